@@ -1,0 +1,57 @@
+"""Parameters of each phase, in one place; lengths relative to the hair's size are fractions of
+the bounding-box diagonal of all hair meshes together (``diag``)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+
+@dataclass(frozen=True)
+class PreprocessParams:
+    weld_tolerance: float = 1e-4  # fraction of diag; vertices closer than this are one vertex
+    drop_duplicates: bool = True  # set aside faces repeating another face (either winding)
+    bump_tolerance: float = 0.0  # fraction of diag; 0 disables the removal of fine bumps
+    max_hausdorff: float = 0.005  # fraction of diag the preprocessed surface may deviate
+    pair_min_quality: float = 0.35  # lowest rectangularity (0..1) a tri pair may have
+    pair_max_fold_deg: float = 40.0  # largest fold between two paired triangles
+
+
+@dataclass(frozen=True)
+class BeltParams:
+    max_turn_deg: float = 60.0  # largest turn between consecutive face cores
+    max_fold_deg: float = 75.0  # largest fold between consecutive face normals
+    split_rule: bool = True  # the paper's rule: split B2 where B1's end node edge is B2's side
+
+
+@dataclass(frozen=True)
+class PillarParams:
+    enabled: bool = True
+    engine: str = "auto"  # "triangle", "scipy" or "auto" (triangle when importable)
+    min_roundness: float = 0.45  # isoperimetric quotient a merged region must reach
+
+
+@dataclass(frozen=True)
+class ChainParams:
+    head_center: tuple[float, float, float] | None = None  # world; None = estimate
+    tolerance: float | None = None  # fraction of diag; max chain-to-centre-line deviation
+    bone_length: float | None = None  # fraction of diag; resample joints to this spacing
+    max_joints: int | None = None  # per chain, end joint included
+    max_chains: int | None = None  # global budget over all meshes
+    smooth: int = 0  # Laplacian smoothing passes over joint positions
+    sheet_max_aspect: float = 0.5  # a sheet narrower than this x its length gets one chain
+    min_strand_length: float = 0.02  # fraction of diag; shorter strands ride on the root joint
+
+
+@dataclass(frozen=True)
+class WeightParams:
+    max_influences: int = 4
+    blend: float = 0.5  # fraction of a bone over which it hands over to the next
+
+
+@dataclass(frozen=True)
+class RigParams:
+    preprocess: PreprocessParams = field(default_factory=PreprocessParams)
+    belts: BeltParams = field(default_factory=BeltParams)
+    pillars: PillarParams = field(default_factory=PillarParams)
+    chains: ChainParams = field(default_factory=ChainParams)
+    weights: WeightParams = field(default_factory=WeightParams)

@@ -1,0 +1,266 @@
+"""Frozen dataclasses passed between the phases of the pipeline.
+
+Every phase is a pure function from the previous phase's dataclass(es) to its own; arrays are
+numpy, made read-only on construction, and no ``pxr`` type appears here. Index conventions:
+
+* *original vertex / face*: as in the user's mesh prim (``HairMesh``);
+* *vertex*: a welded vertex, an index into ``QuadMesh.points``;
+* *quad*: a row of ``QuadMesh.quads``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Literal
+
+import numpy as np
+
+
+def frozen_array(a: np.ndarray | list | tuple, dtype: type | None = None) -> np.ndarray:
+    """Return a read-only copy-free view of ``a`` (copied only when dtype conversion needs it)."""
+    arr = np.asarray(a, dtype=dtype)
+    if arr.flags.writeable:
+        arr = arr.view()
+        arr.flags.writeable = False
+    return arr
+
+
+def _freeze(obj: object, *names: str) -> None:
+    for name in names:
+        value = getattr(obj, name)
+        if isinstance(value, np.ndarray) and value.flags.writeable:
+            object.__setattr__(obj, name, frozen_array(value))
+
+
+Severity = Literal["info", "warning", "error"]
+
+
+@dataclass(frozen=True)
+class Diagnostic:
+    """A non-fatal finding, returned with the result and printed by the CLI."""
+
+    code: str  # short stable identifier, e.g. "faces-dropped"
+    message: str
+    severity: Severity = "warning"
+    prim: str | None = None
+    count: int | None = None
+
+
+@dataclass(frozen=True)
+class PrimSettings:
+    """Per-prim settings, from the ``HairRigAPI`` schema when present (``None`` = use the CLI's)."""
+
+    enabled: bool = True
+    max_chains: int | None = None
+    bone_length: float | None = None
+    root_hint: tuple[float, float, float] | None = None  # world space
+
+
+@dataclass(frozen=True)
+class HairMesh:
+    """One hair mesh prim as read from the stage, points in world space."""
+
+    name: str  # prim path (or object name for adapters); used in messages
+    points: np.ndarray  # (n, 3) float64
+    face_counts: np.ndarray  # (m,) int64
+    face_indices: np.ndarray  # (sum(face_counts),) int64
+    settings: PrimSettings = field(default_factory=PrimSettings)
+
+    def __post_init__(self) -> None:
+        _freeze(self, "points", "face_counts", "face_indices")
+
+    @property
+    def n_points(self) -> int:
+        return int(self.points.shape[0])
+
+    @property
+    def n_faces(self) -> int:
+        return int(self.face_counts.shape[0])
+
+
+@dataclass(frozen=True)
+class QuadMesh:
+    """The paper's intermediate model (§3.2 (1)): welded, cleaned, every face a quad.
+
+    A lone triangle becomes a trapezoid stored as a quad with its apex repeated
+    (``a, b, t, t``: the apex ``t`` is the vertex opposite the shortest edge ``a-b``), so its face
+    core runs from the middle of ``a-b`` to the apex, as a pointed strand tip needs.
+    """
+
+    points: np.ndarray  # (p, 3) float64 welded vertex positions
+    quads: np.ndarray  # (q, 4) int64 indices into points, consistent winding where possible
+    vertex_map: np.ndarray  # (n,) int64 original vertex -> welded vertex
+    quad_source: np.ndarray  # (q, 2) int64 original faces of each quad; second is -1 if one face
+    face_quad: np.ndarray  # (m,) int64 original face -> quad, -1 when set aside
+    face_twin: np.ndarray  # (m,) int64 original face a set-aside duplicate repeats, else -1
+    stats: Mapping[str, float] = field(default_factory=dict)
+    diagnostics: tuple[Diagnostic, ...] = ()
+
+    def __post_init__(self) -> None:
+        _freeze(self, "points", "quads", "vertex_map", "quad_source", "face_quad", "face_twin")
+
+    @property
+    def n_quads(self) -> int:
+        return int(self.quads.shape[0])
+
+
+@dataclass(frozen=True)
+class Belt:
+    """A strip of quads linked across node edges (§3.2 (2)), in strip order.
+
+    ``node_edges[i]`` is the edge by which ``faces[i]`` is entered and ``node_edges[i + 1]`` the edge
+    by which it is left, each as a (welded) vertex pair; a trapezoid tip's far edge repeats one
+    vertex. ``closed`` marks a ring whose last node edge is its first.
+    """
+
+    faces: np.ndarray  # (k,) int64 quads
+    node_edges: np.ndarray  # (k + 1, 2) int64 vertex pairs
+    closed: bool = False
+
+    def __post_init__(self) -> None:
+        _freeze(self, "faces", "node_edges")
+
+    @property
+    def n_faces(self) -> int:
+        return int(self.faces.shape[0])
+
+
+@dataclass(frozen=True)
+class Belts:
+    """All belts of one mesh: a partition of its quads."""
+
+    belts: tuple[Belt, ...]
+    face_belt: np.ndarray  # (q,) int64 belt of each quad
+    # Belts side by side in one open card, in order across it (only groups of two or more).
+    sheets: tuple[tuple[int, ...], ...] = ()
+    stats: Mapping[str, float] = field(default_factory=dict)
+    diagnostics: tuple[Diagnostic, ...] = ()
+
+    def __post_init__(self) -> None:
+        _freeze(self, "face_belt")
+
+
+@dataclass(frozen=True)
+class Pillar:
+    """Belts ringing one bundle, merged into a tube (§3.2 (3)).
+
+    ``centers[s]`` is the centroid of the node face at station ``s`` (in the member belts' strip
+    order, not yet oriented root to tip) and ``radii[s]`` its mean radius.
+    """
+
+    belts: tuple[int, ...]
+    centers: np.ndarray  # (s, 3) float64
+    radii: np.ndarray  # (s,) float64
+
+    def __post_init__(self) -> None:
+        _freeze(self, "centers", "radii")
+
+
+@dataclass(frozen=True)
+class Pillars:
+    pillars: tuple[Pillar, ...]
+    belt_pillar: np.ndarray  # (n_belts,) int64 pillar of each belt, -1 if it stays a belt
+    stats: Mapping[str, float] = field(default_factory=dict)
+    diagnostics: tuple[Diagnostic, ...] = ()
+
+    def __post_init__(self) -> None:
+        _freeze(self, "belt_pillar")
+
+
+StrandKind = Literal["belt", "sheet", "pillar"]
+
+
+@dataclass(frozen=True)
+class Chain:
+    """One unbranched bone chain, root (scalp end) first, ending in an end joint at the tip."""
+
+    mesh: int  # index of the HairMesh it belongs to
+    kind: StrandKind
+    belts: tuple[int, ...]  # the belts whose faces it owns
+    joints: np.ndarray  # (j, 3) float64 world positions, root first, end joint last
+    label: str  # readable stem for joint names, unique across the rig, e.g. "bangs_2"
+
+    def __post_init__(self) -> None:
+        _freeze(self, "joints")
+
+    @property
+    def n_joints(self) -> int:
+        return int(self.joints.shape[0])
+
+
+@dataclass(frozen=True)
+class Chains:
+    """The chains of one mesh and the ownership of its quads."""
+
+    chains: tuple[Chain, ...]
+    quad_chain: np.ndarray  # (q,) int64 index into ``chains``, -1 = rigid on the hair root joint
+    root_method: str  # how the root end was chosen, for the report
+    stats: Mapping[str, float] = field(default_factory=dict)
+    diagnostics: tuple[Diagnostic, ...] = ()
+
+    def __post_init__(self) -> None:
+        _freeze(self, "quad_chain")
+
+
+@dataclass(frozen=True)
+class Skeleton:
+    """The joints of the whole rig; world-space bind matrices in Gf's row-vector convention."""
+
+    joints: tuple[str, ...]  # joint paths, parents before children ("hair_root/bangs_0_0")
+    parents: np.ndarray  # (j,) int64, -1 for the root joint
+    bind: np.ndarray  # (j, 4, 4) float64 world-space bind transforms
+
+    def __post_init__(self) -> None:
+        _freeze(self, "parents", "bind")
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        return tuple(j.rsplit("/", 1)[-1] for j in self.joints)
+
+
+@dataclass(frozen=True)
+class Weights:
+    """Skin weights of one mesh per *original* vertex, heaviest first, rows summing to 1."""
+
+    indices: np.ndarray  # (n, k) int32 joint indices into Skeleton.joints
+    weights: np.ndarray  # (n, k) float32
+
+    def __post_init__(self) -> None:
+        _freeze(self, "indices", "weights")
+
+    @property
+    def influences(self) -> int:
+        return int(self.indices.shape[1])
+
+
+@dataclass(frozen=True)
+class MeshRig:
+    """Everything the pipeline found for one hair mesh."""
+
+    mesh: HairMesh
+    quads: QuadMesh
+    belts: Belts
+    pillars: Pillars
+    chains: Chains
+    weights: Weights
+    seconds: Mapping[str, float]
+    diagnostics: tuple[Diagnostic, ...] = ()
+
+
+@dataclass(frozen=True)
+class Rig:
+    """The result of the pipeline over all hair meshes: one skeleton, weights per mesh."""
+
+    meshes: tuple[MeshRig, ...]
+    skeleton: Skeleton
+    head_center: np.ndarray  # (3,) float64
+    root_method: str
+    diagnostics: tuple[Diagnostic, ...] = ()
+
+    def __post_init__(self) -> None:
+        _freeze(self, "head_center")
+
+    @property
+    def chains(self) -> tuple[Chain, ...]:
+        return tuple(c for m in self.meshes for c in m.chains.chains)
