@@ -1,0 +1,110 @@
+"""File adapters: a model file -> an in-memory USD stage the pipeline reads like any other.
+
+Built-in formats are listed in ``_MANIFEST`` (module per format, each with ``SUFFIXES`` and
+``load(path, options) -> Usd.Stage``); third-party adapters add themselves through the entry-point
+group ``hairrig_usd.adapters``, each entry point naming such a module (or any object with
+``SUFFIXES`` and ``load``). A plugin that fails to import is skipped with a logged warning.
+
+Every stage has the same shape (see ``_stage``): a root Xform named after the file stem
+(defaultPrim), one Mesh per object, faces as in the file (never triangulated), ``st`` as an
+indexed faceVarying primvar, ``orientation = rightHanded``, ``upAxis``/``metersPerUnit`` on the
+layer, materials as ``UsdShade.Material`` prims under ``<root>/Materials`` bound per face
+(GeomSubsets) and, on every Mesh, ``customData["hairrig:source"]`` =
+``{"file", "object" (exact original name), "kind", "index", "materials" (original names)}``.
+"""
+
+from __future__ import annotations
+
+import importlib
+import logging
+from collections.abc import Callable
+from importlib.metadata import entry_points
+from pathlib import Path
+from types import ModuleType
+from typing import Any
+
+from hairrig_usd.errors import InputError
+
+from ._options import AdapterOptions
+from ._stage import DIAGNOSTICS_KEY, HEAD_CENTER_KEY, SOURCE_KEY, ascii_name
+
+__all__ = [
+    "DIAGNOSTICS_KEY",
+    "ENTRY_POINT_GROUP",
+    "HEAD_CENTER_KEY",
+    "SOURCE_KEY",
+    "AdapterOptions",
+    "adapters",
+    "ascii_name",
+    "load",
+    "suffixes",
+]
+
+log = logging.getLogger(__name__)
+
+ENTRY_POINT_GROUP = "hairrig_usd.adapters"
+_MANIFEST = ("obj",)
+
+Loader = Callable[[Path, AdapterOptions], Any]
+_registry: dict[str, Loader] | None = None
+
+
+def _register(reg: dict[str, Loader], mod: ModuleType | Any, override: bool) -> None:
+    for suf in getattr(mod, "SUFFIXES"):  # noqa: B009 - plugins are duck-typed
+        suf = suf.lower() if suf.startswith(".") else "." + suf.lower()
+        if override or suf not in reg:
+            reg[suf] = mod.load
+
+
+def adapters() -> dict[str, Loader]:
+    """Loaders keyed by lower-case suffix (``".obj"``): built-ins, then entry-point plugins.
+
+    Built-in suffixes win over plugins claiming the same suffix.
+    """
+    global _registry
+    if _registry is not None:
+        return _registry
+    reg: dict[str, Loader] = {}
+    for name in _MANIFEST:
+        try:
+            mod = importlib.import_module(f"{__name__}.{name}")
+        except ImportError as e:  # an optional dependency missing: keep the others usable
+            log.warning("hairrig adapter %s unavailable: %s", name, e)
+            continue
+        _register(reg, mod, override=True)
+    for ep in entry_points(group=ENTRY_POINT_GROUP):
+        try:
+            _register(reg, ep.load(), override=False)
+        except Exception as e:  # a broken plugin must not break the tool
+            log.warning("hairrig adapter plugin %s skipped: %s", ep.name, e)
+    _registry = reg
+    return reg
+
+
+def suffixes() -> tuple[str, ...]:
+    """Suffixes :func:`load` accepts, lower case with the dot, e.g. ``(".obj", ".mqo", ...)``."""
+    return tuple(adapters())
+
+
+_DEFAULT = AdapterOptions()
+
+
+def load(path: Path | str, options: AdapterOptions = _DEFAULT):  # -> Usd.Stage
+    """Read a model file into a new in-memory ``Usd.Stage`` (anonymous root layer).
+
+    Raises
+    ------
+    InputError
+        The file is missing, of an unknown type, or malformed (message names the line or byte).
+    """
+    path = Path(path)
+    loader = adapters().get(path.suffix.lower())
+    if loader is None:
+        raise InputError(
+            f"no adapter for {path.suffix or 'files without a suffix'!r} "
+            f"(known: {', '.join(suffixes())})",
+            file=str(path),
+        )
+    if not path.is_file():
+        raise InputError("no such file", file=str(path))
+    return loader(path, options)

@@ -1,0 +1,267 @@
+"""Shared builder: plain numpy parts -> an in-memory USD stage, the same way for every format.
+
+Layout of the stage every adapter returns::
+
+    /<stem>                 Xform, defaultPrim, customData hairrig:source {file, kind, format}
+        <object>            Mesh (or Xform when the object has children; its own faces are then
+                            a child Mesh named "<object>_mesh")
+        Materials/<name>    Material per material name, bound to faces by GeomSubsets
+
+Every Mesh and Xform made from a file object carries
+``customData["hairrig:source"] = {"file", "object", "kind", "index", ...}`` where ``object`` is
+the exact original name (Japanese included) and ``materials`` the original names of the materials
+its faces use. Prim names are ASCII-safe (see :func:`ascii_name`); the original name is also the
+prim's ``displayName``.
+"""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from pxr import Gf, Sdf, Usd, UsdGeom, UsdShade, Vt
+
+SOURCE_KEY = "hairrig:source"
+DIAGNOSTICS_KEY = "hairrig:diagnostics"
+HEAD_CENTER_KEY = "hairrig:headCenter"
+MATERIALS_SCOPE = "Materials"
+
+_ASCII_OK = re.compile(r"[A-Za-z0-9_]")
+
+
+def ascii_name(name: str, fallback: str = "obj") -> str:
+    """A valid, ASCII-only prim name that stays readable and is stable under reordering.
+
+    ASCII letters, digits and ``_`` are kept, other ASCII characters become ``_`` and each run of
+    non-ASCII characters becomes ``u`` followed by their code points in hex joined by ``_``
+    (``前髪_L`` -> ``u524d_9aea_L``). The name depends only on the original name, so an override
+    layer written against it survives objects being added or reordered in the source file.
+    ``Tf.MakeValidIdentifier`` is not used: it turns Japanese names into underscores only.
+    """
+    out: list[str] = []
+    run: list[str] = []
+
+    def flush() -> None:
+        if run:
+            if out and out[-1] != "_":
+                out.append("_")
+            out.append("u" + "_".join(f"{ord(c):x}" for c in run))
+            out.append("_")
+            run.clear()
+
+    for ch in name:
+        if ord(ch) < 128:
+            flush()
+            out.append(ch if _ASCII_OK.match(ch) else "_")
+        else:
+            run.append(ch)
+    flush()
+    s = re.sub(r"_+", "_", "".join(out)).strip("_")
+    if not s:
+        s = fallback
+    if s[0].isdigit():
+        s = "_" + s
+    return s
+
+
+def unique_name(base: str, taken: set[str]) -> str:
+    """``base`` or ``base_1``, ``base_2``... whichever is not in ``taken``; adds it to ``taken``."""
+    name, k = base, 1
+    while name in taken:
+        name = f"{base}_{k}"
+        k += 1
+    taken.add(name)
+    return name
+
+
+@dataclass
+class MeshData:
+    """Polygons of one object, already in USD conventions (right-handed winding, st v up).
+
+    ``points`` (n, 3) float, ``counts`` (m,) int, ``indices`` (sum(counts),) int, ``uv`` (k, 2)
+    float with ``uv_indices`` (sum(counts),) int per face corner (or both None), ``face_material``
+    (m,) int into ``materials`` (-1 = none) or None.
+    """
+
+    points: np.ndarray
+    counts: np.ndarray
+    indices: np.ndarray
+    uv: np.ndarray | None = None
+    uv_indices: np.ndarray | None = None
+    face_material: np.ndarray | None = None
+    materials: Sequence[str] = ()
+
+
+@dataclass
+class Node:
+    """One object of the file: a mesh, a group of children, or both."""
+
+    name: str  # original name, exactly as in the file
+    kind: str  # "obj-group", "obj-object", "mqo-object", "gltf-mesh", ...
+    mesh: MeshData | None = None
+    children: list[Node] = field(default_factory=list)
+    extra: dict[str, object] = field(default_factory=dict)  # more hairrig:source entries
+    display_name: str | None = None  # None = name
+    prim_name: str | None = None  # None = ascii_name(name)
+
+
+@dataclass
+class MaterialInfo:
+    name: str
+    color: tuple[float, float, float] | None = None
+    opacity: float | None = None
+
+
+def new_stage(
+    path: Path,
+    *,
+    fmt: str,
+    up_axis: str,
+    meters_per_unit: float,
+) -> tuple[Usd.Stage, Usd.Prim]:
+    """An in-memory stage with the root Xform (defaultPrim) named after the file stem."""
+    stage = Usd.Stage.CreateInMemory(f"{ascii_name(path.stem, 'model')}.usda")
+    UsdGeom.SetStageUpAxis(stage, UsdGeom.Tokens.z if up_axis == "Z" else UsdGeom.Tokens.y)
+    UsdGeom.SetStageMetersPerUnit(stage, float(meters_per_unit))
+    root = UsdGeom.Xform.Define(stage, "/" + ascii_name(path.stem, "model")).GetPrim()
+    stage.SetDefaultPrim(root)
+    if root.GetName() != path.stem:
+        root.SetDisplayName(path.stem)
+    root.SetCustomDataByKey(SOURCE_KEY, {"file": str(path), "kind": "file", "format": fmt})
+    return stage, root
+
+
+def set_diagnostics(root: Usd.Prim, diagnostics: dict[str, str]) -> None:
+    """Non-fatal findings of the reader as ``customData["hairrig:diagnostics"]`` code -> text."""
+    if diagnostics:
+        root.SetCustomDataByKey(DIAGNOSTICS_KEY, dict(diagnostics))
+
+
+def _define_materials(
+    stage: Usd.Stage, root: Usd.Prim, materials: Iterable[MaterialInfo]
+) -> dict[str, UsdShade.Material]:
+    out: dict[str, UsdShade.Material] = {}
+    taken: set[str] = set()
+    scope_path = root.GetPath().AppendChild(MATERIALS_SCOPE)
+    for info in materials:
+        if info.name in out:
+            continue
+        if not out:
+            UsdGeom.Scope.Define(stage, scope_path)
+        pname = unique_name(ascii_name(info.name, "material"), taken)
+        mat = UsdShade.Material.Define(stage, scope_path.AppendChild(pname))
+        prim = mat.GetPrim()
+        prim.SetDisplayName(info.name)
+        prim.SetCustomDataByKey(SOURCE_KEY, {"object": info.name, "kind": "material"})
+        if info.color is not None:
+            shader = UsdShade.Shader.Define(stage, mat.GetPath().AppendChild("Preview"))
+            shader.CreateIdAttr("UsdPreviewSurface")
+            shader.CreateInput("diffuseColor", Sdf.ValueTypeNames.Color3f).Set(
+                Gf.Vec3f(*(float(c) for c in info.color))
+            )
+            if info.opacity is not None and info.opacity < 1.0:
+                shader.CreateInput("opacity", Sdf.ValueTypeNames.Float).Set(float(info.opacity))
+            mat.CreateSurfaceOutput().ConnectToSource(shader.ConnectableAPI(), "surface")
+        out[info.name] = mat
+    return out
+
+
+def _author_mesh(
+    stage: Usd.Stage,
+    path: Sdf.Path,
+    data: MeshData,
+    materials: dict[str, UsdShade.Material],
+) -> tuple[Usd.Prim, list[str]]:
+    mesh = UsdGeom.Mesh.Define(stage, path)
+    pts = np.ascontiguousarray(data.points, dtype=np.float32).reshape(-1, 3)
+    mesh.CreatePointsAttr(Vt.Vec3fArray.FromNumpy(pts))
+    mesh.CreateFaceVertexCountsAttr(Vt.IntArray.FromNumpy(np.asarray(data.counts, np.int32)))
+    mesh.CreateFaceVertexIndicesAttr(Vt.IntArray.FromNumpy(np.asarray(data.indices, np.int32)))
+    mesh.CreateOrientationAttr(UsdGeom.Tokens.rightHanded)
+    # Hair cards are polygons, not subdivision cages.
+    mesh.CreateSubdivisionSchemeAttr(UsdGeom.Tokens.none)
+    if len(pts):
+        lo, hi = pts.min(axis=0), pts.max(axis=0)
+        mesh.CreateExtentAttr(Vt.Vec3fArray([Gf.Vec3f(*lo.tolist()), Gf.Vec3f(*hi.tolist())]))
+    if data.uv is not None and data.uv_indices is not None:
+        pv = UsdGeom.PrimvarsAPI(mesh).CreatePrimvar(
+            "st", Sdf.ValueTypeNames.TexCoord2fArray, UsdGeom.Tokens.faceVarying
+        )
+        pv.Set(Vt.Vec2fArray.FromNumpy(np.ascontiguousarray(data.uv, dtype=np.float32)))
+        pv.SetIndices(Vt.IntArray.FromNumpy(np.asarray(data.uv_indices, np.int32)))
+    used: list[str] = []
+    fm = data.face_material
+    if fm is not None and len(fm) and len(data.materials):
+        fm = np.asarray(fm, np.int64)
+        present = [int(k) for k in np.unique(fm) if k >= 0]
+        used = [data.materials[k] for k in present]
+        binding = UsdShade.MaterialBindingAPI.Apply(mesh.GetPrim())
+        if len(present) == 1 and np.all(fm == present[0]):
+            binding.Bind(materials[used[0]])
+        else:
+            taken: set[str] = set()
+            for k, name in zip(present, used, strict=True):
+                faces = np.flatnonzero(fm == k).astype(np.int32)
+                sub = binding.CreateMaterialBindSubset(
+                    unique_name(ascii_name(name, "material"), taken), Vt.IntArray.FromNumpy(faces)
+                )
+                UsdShade.MaterialBindingAPI.Apply(sub.GetPrim()).Bind(materials[name])
+    return mesh.GetPrim(), used
+
+
+def build(
+    stage: Usd.Stage,
+    root: Usd.Prim,
+    nodes: Sequence[Node],
+    *,
+    file: Path,
+    materials: Sequence[MaterialInfo] = (),
+) -> None:
+    """Author ``nodes`` (a forest) under ``root``; see the module docstring for the layout."""
+    infos = {m.name: m for m in materials}
+
+    def collect(ns: Sequence[Node]) -> None:
+        for n in ns:
+            for m in n.mesh.materials if n.mesh else ():
+                infos.setdefault(m, MaterialInfo(m))
+            collect(n.children)
+
+    collect(nodes)
+    mats = _define_materials(stage, root, infos.values())
+    taken_root: set[str] = {MATERIALS_SCOPE} if mats else set()
+
+    def source(node: Node, used: list[str]) -> dict[str, object]:
+        d: dict[str, object] = {"file": str(file), "object": node.name, "kind": node.kind}
+        d.update(node.extra)
+        if used:
+            d["materials"] = Vt.StringArray(used)
+        return d
+
+    def walk(node: Node, parent: Sdf.Path, taken: set[str]) -> None:
+        pname = unique_name(node.prim_name or ascii_name(node.name), taken)
+        path = parent.AppendChild(pname)
+        if node.children:
+            prim = UsdGeom.Xform.Define(stage, path).GetPrim()
+            child_taken: set[str] = set()
+            if node.mesh is not None:
+                mpath = path.AppendChild(unique_name(pname + "_mesh", child_taken))
+                mprim, used = _author_mesh(stage, mpath, node.mesh, mats)
+                mprim.SetDisplayName(node.display_name or node.name)
+                mprim.SetCustomDataByKey(SOURCE_KEY, source(node, used))
+            prim.SetDisplayName(node.display_name or node.name)
+            prim.SetCustomDataByKey(SOURCE_KEY, source(node, []))
+            for c in node.children:
+                walk(c, path, child_taken)
+        else:
+            if node.mesh is not None:
+                prim, used = _author_mesh(stage, path, node.mesh, mats)
+            else:
+                prim, used = UsdGeom.Xform.Define(stage, path).GetPrim(), []
+            prim.SetDisplayName(node.display_name or node.name)
+            prim.SetCustomDataByKey(SOURCE_KEY, source(node, used))
+
+    for n in nodes:
+        walk(n, root.GetPath(), taken_root)
