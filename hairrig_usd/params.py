@@ -6,6 +6,18 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 
+def resolve_length(value: float | str | None, diag: float) -> float | None:
+    """Scene units from a number, or from ``"N%"`` of ``diag``; None stays None."""
+    if value is None:
+        return None
+    if isinstance(value, str):
+        text = value.strip()
+        if text.endswith("%"):
+            return float(text[:-1]) / 100.0 * diag
+        return float(text)
+    return float(value)
+
+
 @dataclass(frozen=True)
 class PreprocessParams:
     weld_tolerance: float = 1e-4  # fraction of diag; vertices closer than this are one vertex
@@ -33,8 +45,9 @@ class PillarParams:
 @dataclass(frozen=True)
 class ChainParams:
     head_center: tuple[float, float, float] | None = None  # world; None = estimate
-    tolerance: float | None = None  # fraction of diag; max chain-to-centre-line deviation
-    bone_length: float | None = None  # fraction of diag; resample joints to this spacing
+    # Lengths a user sets are scene units, or a string "N%" of the hair's bounding-box diagonal.
+    tolerance: float | str | None = None  # largest chain-to-centre-line deviation
+    bone_length: float | str | None = None  # resample joints to this spacing
     max_joints: int | None = None  # per chain, end joint included
     max_chains: int | None = None  # global budget over all meshes
     smooth: int = 0  # Laplacian smoothing passes over joint positions

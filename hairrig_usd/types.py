@@ -109,8 +109,8 @@ class QuadMesh:
 class Belt:
     """A strip of quads linked across node edges (§3.2 (2)), in strip order.
 
-    ``node_edges[i]`` is the edge by which ``faces[i]`` is entered and ``node_edges[i + 1]`` the edge
-    by which it is left, each as a (welded) vertex pair; a trapezoid tip's far edge repeats one
+    ``node_edges[i]`` is the edge by which ``faces[i]`` is entered and ``node_edges[i + 1]`` the
+    edge by which it is left, each as a (welded) vertex pair; a trapezoid tip's far edge repeats one
     vertex. ``closed`` marks a ring whose last node edge is its first.
     """
 

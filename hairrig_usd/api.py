@@ -1,0 +1,156 @@
+"""``rig()``: the Python entry point, usable on a path or on a stage open in a DCC."""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from pxr import Sdf, Usd
+
+from . import pipeline
+from .errors import InputError
+from .params import RigParams
+from .types import Diagnostic, Rig
+from .usd import read, write
+from .usd.schema import register
+
+
+@dataclass(frozen=True)
+class RigResult:
+    """What ``rig()`` made: the rig, its override layer, where it went, and a report."""
+
+    rig: Rig
+    layer: Sdf.Layer
+    output: Path | None  # None when nothing was written (a stage in, or a dry run)
+    prims: tuple[str, ...]
+    report: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def diagnostics(self) -> tuple[Diagnostic, ...]:
+        return self.rig.diagnostics + tuple(d for m in self.rig.meshes for d in m.diagnostics)
+
+    def summary(self) -> str:
+        r = self.report
+        where = f" -> {self.output}" if self.output else ""
+        return (
+            f"rigged {len(self.prims)} prim(s): {r['chains']} chains, {r['joints']} joints, "
+            f"{r['faces']} faces in {r['seconds']:.2f}s{where}"
+        )
+
+
+def _load(source: str | Path, adapter_options: Any | None) -> tuple[Usd.Stage, Path]:
+    path = Path(source)
+    if path.suffix.lower() in read.USD_SUFFIXES or not path.exists():
+        return read.open_stage(path), path
+    try:
+        import hairrig_adapters
+    except ImportError:  # pragma: no cover - installed with the package
+        raise InputError("no adapter for this file type", file=str(path)) from None
+    if path.suffix.lower() not in hairrig_adapters.suffixes():
+        raise InputError(
+            f"unknown file type (expected USD or one of {', '.join(hairrig_adapters.suffixes())})",
+            file=str(path),
+        )
+    register()
+    options = adapter_options or hairrig_adapters.AdapterOptions()
+    return hairrig_adapters.load(path, options), path
+
+
+def _report(rig: Rig, prims: Sequence[str], seconds: dict[str, float]) -> dict[str, Any]:
+    per_prim = []
+    for path, m in zip(prims, rig.meshes):
+        per_prim.append(
+            {
+                "prim": path,
+                "points": m.mesh.n_points,
+                "faces": m.mesh.n_faces,
+                "quads": m.quads.n_quads,
+                "belts": len(m.belts.belts),
+                "sheets": len(m.belts.sheets),
+                "pillars": len(m.pillars.pillars),
+                "chains": len(m.chains.chains),
+                "joints": sum(c.n_joints for c in m.chains.chains),
+                "preprocess": dict(m.quads.stats),
+                "belt_stats": dict(m.belts.stats),
+                "pillar_stats": dict(m.pillars.stats),
+                "chain_stats": dict(m.chains.stats),
+                "warnings": [
+                    {"code": d.code, "severity": d.severity, "message": d.message}
+                    for d in m.diagnostics
+                ],
+                "seconds": dict(m.seconds),
+            }
+        )
+    return {
+        "prims": per_prim,
+        "faces": sum(p["faces"] for p in per_prim),
+        "chains": len(rig.chains),
+        "joints": len(rig.skeleton.joints),
+        "root_method": rig.root_method,
+        "head_center": [float(v) for v in rig.head_center],
+        "seconds": sum(seconds.values()),
+        "phase_seconds": seconds,
+    }
+
+
+def rig(
+    source: str | Path | Usd.Stage,
+    output: str | Path | None = None,
+    *,
+    params: RigParams | None = None,
+    prims: Sequence[str] = (),
+    match: str = read.DEFAULT_MATCH,
+    all_meshes: bool = False,
+    time_code: float | None = None,
+    sublayer: bool = True,
+    dry_run: bool = False,
+    adapter_options: Any | None = None,
+) -> RigResult:
+    """Rig the hair of ``source`` and write the override layer.
+
+    ``source`` is a path (USD, or a format an adapter reads) or an open ``Usd.Stage``. For a
+    path the layer is written to ``output`` (default ``<stem>.hairrig.usda`` beside it) unless
+    ``dry_run``; for a stage it is written only when ``output`` is given, and is always returned
+    as ``result.layer`` (insert it into the stage's session layer to see the rig there).
+    """
+    params = params or RigParams()
+    seconds: dict[str, float] = {}
+    t0 = time.perf_counter()
+    if isinstance(source, Usd.Stage):
+        stage, in_path = source, None
+        real = stage.GetRootLayer().realPath
+        name = real or stage.GetRootLayer().identifier
+        out_path = Path(output) if output is not None else None
+        inputs = [Path(real)] if real else []
+    else:
+        stage, in_path = _load(source, adapter_options)
+        name = str(source)
+        out_path = Path(output) if output is not None else write.default_output(in_path)
+        inputs = [in_path]
+    if out_path is not None and not dry_run:
+        write.check_output(out_path, inputs)
+    seconds["open"] = time.perf_counter() - t0
+
+    t0 = time.perf_counter()
+    tc = Usd.TimeCode.Default() if time_code is None else Usd.TimeCode(time_code)
+    selection = read.Selection(prims=tuple(prims), match=match, all_meshes=all_meshes)
+    hair = read.read_hair(stage, selection, tc, name)
+    seconds["read"] = time.perf_counter() - t0
+
+    t0 = time.perf_counter()
+    result = pipeline.run([h.mesh for h in hair], params)
+    seconds["pipeline"] = time.perf_counter() - t0
+    kept = [h for h, m in zip(hair, [h.mesh for h in hair]) if m.n_faces and m.n_points]
+    paths = tuple(h.path for h in kept)
+
+    t0 = time.perf_counter()
+    layer = write.build_layer(stage, kept, result, output=out_path, sublayer=sublayer, source=name)
+    written = None
+    if out_path is not None and not dry_run:
+        write.export_atomically(layer, out_path)
+        written = out_path
+    seconds["write"] = time.perf_counter() - t0
+    return RigResult(result, layer, written, paths, _report(result, paths, seconds))

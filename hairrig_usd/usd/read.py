@@ -1,0 +1,185 @@
+"""Opening a stage and choosing its hair prims; the only reader of USD geometry."""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from pxr import Sdf, Usd, UsdGeom
+
+from ..errors import InputError, NoHairError
+from ..types import HairMesh
+from .schema import has_hairrig_api, read_settings, register
+
+# Matched against a prim's path, display name and source object name (adapters keep the
+# original, perhaps Japanese, name in customData), case-insensitively.
+DEFAULT_MATCH = (
+    r"hair|髪|bangs?|fringe|pony_?tail|twin_?tails?|braids?|ahoge|前髪|後髪|横髪|アホ毛|もみあげ"
+)
+USD_SUFFIXES = (".usd", ".usda", ".usdc", ".usdz")
+
+
+@dataclass(frozen=True)
+class Selection:
+    prims: tuple[str, ...] = ()  # --prim PATH: exactly these (invisible or guide allowed)
+    match: str = DEFAULT_MATCH
+    all_meshes: bool = False
+
+
+@dataclass(frozen=True)
+class HairPrim:
+    """A chosen hair prim: the composed path to override and its geometry in world space."""
+
+    path: str
+    mesh: HairMesh
+    local_to_world: np.ndarray  # (4, 4) row-vector
+    instance_root: str | None  # the instanceable ancestor to make editable, if any
+
+
+def open_stage(path: str | Path) -> Usd.Stage:
+    """Open a USD file, turning every failure into one clear line."""
+    register()
+    p = Path(path)
+    if not p.exists():
+        raise InputError("no such file", file=str(path))
+    if p.is_dir():
+        raise InputError("is a folder, not a USD file", file=str(path))
+    if p.suffix.lower() not in USD_SUFFIXES:
+        raise InputError(
+            f"not a USD file (expected one of {', '.join(USD_SUFFIXES)})", file=str(path)
+        )
+    try:
+        stage = Usd.Stage.Open(str(p), Usd.Stage.LoadAll)
+    except Exception as exc:  # pxr raises Tf.ErrorException with multi-line text
+        first = str(exc).strip().splitlines()
+        detail = next((ln.strip() for ln in first if "Error" not in ln[:12]), "")
+        raise InputError(
+            f"cannot be opened as a USD stage{': ' + detail if detail else ''}", file=str(path)
+        ) from None
+    if stage is None:
+        raise InputError("cannot be opened as a USD stage", file=str(path))
+    return stage
+
+
+def _names(prim: Usd.Prim) -> list[str]:
+    names = [str(prim.GetPath())]
+    display = prim.GetMetadata("displayName")
+    if display:
+        names.append(str(display))
+    src = prim.GetCustomDataByKey("hairrig:source")
+    if isinstance(src, dict) and src.get("object"):
+        names.append(str(src["object"]))
+    for attr in ("primvars:hairrig:material",):
+        a = prim.GetAttribute(attr)
+        if a and a.HasAuthoredValue():
+            names.append(str(a.Get()))
+    return names
+
+
+def _hidden(prim: Usd.Prim, time: Usd.TimeCode) -> bool:
+    img = UsdGeom.Imageable(prim)
+    if img.ComputeVisibility(time) == UsdGeom.Tokens.invisible:
+        return True
+    return img.ComputePurpose() == UsdGeom.Tokens.guide
+
+
+def _instance_root(prim: Usd.Prim) -> str | None:
+    if not prim.IsInstanceProxy():
+        return None
+    p = prim.GetParent()
+    while p and not p.IsInstance():
+        p = p.GetParent()
+    return str(p.GetPath()) if p else None
+
+
+def mesh_prims(stage: Usd.Stage) -> list[Usd.Prim]:
+    pred = Usd.TraverseInstanceProxies(Usd.PrimDefaultPredicate)
+    return [p for p in Usd.PrimRange.Stage(stage, pred) if p.IsA(UsdGeom.Mesh)]
+
+
+def select_hair(
+    stage: Usd.Stage, selection: Selection, time: Usd.TimeCode, source: str
+) -> list[Usd.Prim]:
+    """The hair prims by the rules, in order: named prims; else HairRigAPI prims and meshes
+    matching the regex (or every mesh with ``all_meshes``), leaving out invisible and guide
+    prims and prims whose ``hairRig:enabled`` is false."""
+    if selection.prims:
+        out = []
+        for path in selection.prims:
+            prim = stage.GetPrimAtPath(path) if Sdf.Path.IsValidPathString(path) else None
+            if not prim:
+                raise InputError("no prim at this path", file=source, prim=path)
+            found = (
+                [prim]
+                if prim.IsA(UsdGeom.Mesh)
+                else [
+                    p
+                    for p in Usd.PrimRange(
+                        prim, Usd.TraverseInstanceProxies(Usd.PrimDefaultPredicate)
+                    )
+                    if p.IsA(UsdGeom.Mesh)
+                ]
+            )
+            if not found:
+                raise InputError("is neither a Mesh nor above one", file=source, prim=path)
+            out.extend(found)
+        return list(dict.fromkeys(out))
+    try:
+        pattern = re.compile(selection.match, re.IGNORECASE)
+    except re.error as exc:
+        raise InputError(f"--match is not a valid regular expression: {exc}") from None
+    chosen = []
+    for prim in mesh_prims(stage):
+        settings = read_settings(prim)
+        if not settings.enabled or _hidden(prim, time):
+            continue
+        if (
+            has_hairrig_api(prim)
+            or selection.all_meshes
+            or any(pattern.search(n) for n in _names(prim))
+        ):
+            chosen.append(prim)
+    return chosen
+
+
+def no_hair_message(stage: Usd.Stage, selection: Selection) -> str:
+    meshes = [str(p.GetPath()) for p in mesh_prims(stage)]
+    seen = ", ".join(meshes[:12]) + (f", ... ({len(meshes)} in all)" if len(meshes) > 12 else "")
+    return (
+        "no hair prims found (rules: --prim PATH; prims with HairRigAPI; visible, non-guide "
+        f"meshes whose path or name matches --match {selection.match!r}; or --all). "
+        f"Mesh prims seen: {seen or 'none'}"
+    )
+
+
+def read_mesh(prim: Usd.Prim, time: Usd.TimeCode, source: str) -> HairPrim:
+    """Geometry of one mesh prim in world space (points through its local-to-world matrix)."""
+    mesh = UsdGeom.Mesh(prim)
+    path = str(prim.GetPath())
+    pts = mesh.GetPointsAttr().Get(time)
+    counts = mesh.GetFaceVertexCountsAttr().Get(time)
+    indices = mesh.GetFaceVertexIndicesAttr().Get(time)
+    if pts is None:
+        raise InputError("mesh has no points", file=source, prim=path)
+    pts = np.asarray(pts, dtype=np.float64).reshape(-1, 3)
+    counts = np.asarray(counts if counts is not None else [], dtype=np.int64)
+    indices = np.asarray(indices if indices is not None else [], dtype=np.int64)
+    xf = np.asarray(UsdGeom.Xformable(prim).ComputeLocalToWorldTransform(time), dtype=np.float64)
+    world = pts @ xf[:3, :3] + xf[3, :3]
+    return HairPrim(
+        path=path,
+        mesh=HairMesh(path, world, counts, indices, read_settings(prim)),
+        local_to_world=xf,
+        instance_root=_instance_root(prim),
+    )
+
+
+def read_hair(
+    stage: Usd.Stage, selection: Selection, time: Usd.TimeCode, source: str
+) -> list[HairPrim]:
+    prims = select_hair(stage, selection, time, source)
+    if not prims:
+        raise NoHairError(no_hair_message(stage, selection), file=source)
+    return [read_mesh(p, time, source) for p in prims]

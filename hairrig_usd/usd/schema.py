@@ -1,0 +1,54 @@
+"""Registration of the codeless ``HairRigAPI`` schema and reading its settings from a prim."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from pxr import Plug, Usd
+
+from ..types import PrimSettings
+
+SCHEMA_NAME = "HairRigAPI"
+_registered = False
+
+
+def schema_dir() -> Path:
+    """The folder holding ``plugInfo.json``: installed as ``hairrig_usd.schemas``, which maps to
+    the top-level ``schemas/`` folder in a checkout."""
+    from .. import schemas
+
+    return Path(schemas.__file__).resolve().parent
+
+
+def register() -> None:
+    """Register the schema plug-in; must run before the first stage is opened, or the schema
+    stays silently unknown for the life of the process."""
+    global _registered
+    if not _registered:
+        Plug.Registry().RegisterPlugins(str(schema_dir()))
+        _registered = True
+
+
+def has_hairrig_api(prim: Usd.Prim) -> bool:
+    return SCHEMA_NAME in prim.GetAppliedSchemas()
+
+
+def read_settings(prim: Usd.Prim) -> PrimSettings:
+    """Settings authored on ``prim`` through ``HairRigAPI``; unauthored ones stay ``None``."""
+    if not has_hairrig_api(prim):
+        return PrimSettings()
+
+    def authored(name: str):
+        attr = prim.GetAttribute(f"hairRig:{name}")
+        return attr.Get() if attr and attr.HasAuthoredValue() else None
+
+    enabled = authored("enabled")
+    max_chains = authored("maxChains")
+    bone_length = authored("boneLength")
+    hint = authored("rootHint")
+    return PrimSettings(
+        enabled=True if enabled is None else bool(enabled),
+        max_chains=int(max_chains) if max_chains else None,
+        bone_length=float(bone_length) if bone_length else None,
+        root_hint=tuple(float(v) for v in hint) if hint is not None else None,
+    )

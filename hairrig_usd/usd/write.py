@@ -1,0 +1,182 @@
+"""Writing the rig as a UsdSkel override layer over the untouched asset."""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+from pxr import Gf, Sdf, Usd, UsdGeom, UsdSkel, Vt
+
+from ..errors import InputError, OutputError
+from ..types import Rig
+from .read import HairPrim
+
+SKELETON_NAME = "HairSkeleton"
+
+
+def _common_ancestor(paths: Sequence[str]) -> Sdf.Path:
+    common = Sdf.Path(paths[0])
+    for p in paths[1:]:
+        common = common.GetCommonPrefix(Sdf.Path(p))
+    return common
+
+
+def skel_root_path(stage: Usd.Stage, prims: Sequence[HairPrim], source: str) -> Sdf.Path:
+    """The hair prims' nearest common ancestor that can be a SkelRoot.
+
+    An existing SkelRoot at or above it is reused (nested SkelRoots are not supported); else the
+    nearest ancestor that is not itself a Mesh (a mesh cannot be retyped) and not the
+    pseudo-root is retyped by an ``over``.
+    """
+    path = _common_ancestor([p.path for p in prims])
+    cursor = path
+    while cursor != Sdf.Path.absoluteRootPath:
+        prim = stage.GetPrimAtPath(cursor)
+        if prim and prim.IsA(UsdSkel.Root):
+            return cursor
+        cursor = cursor.GetParentPath()
+    while path != Sdf.Path.absoluteRootPath:
+        prim = stage.GetPrimAtPath(path)
+        if prim and not prim.IsA(UsdGeom.Gprim):
+            return path
+        path = path.GetParentPath()
+    raise InputError(
+        "hair mesh is a root prim: UsdSkel needs it under a SkelRoot; put it under an Xform",
+        file=source,
+        prim=prims[0].path,
+    )
+
+
+def _free_child(stage: Usd.Stage, parent: Sdf.Path, name: str) -> Sdf.Path:
+    path, k = parent.AppendChild(name), 1
+    while stage.GetPrimAtPath(path) and not stage.GetPrimAtPath(path).IsA(UsdSkel.Skeleton):
+        k += 1
+        path = parent.AppendChild(f"{name}{k}")
+    return path
+
+
+def _matrix(m: np.ndarray) -> Gf.Matrix4d:
+    return Gf.Matrix4d(*[float(v) for v in np.asarray(m).ravel()])
+
+
+def author_rig(stage: Usd.Stage, prims: Sequence[HairPrim], rig: Rig, source: str) -> Sdf.Path:
+    """Author the SkelRoot, Skeleton and bindings into ``stage``'s current edit target."""
+    for root in sorted({p.instance_root for p in prims if p.instance_root}):
+        # Instance proxies cannot take opinions; de-instancing at the composed path can.
+        stage.OverridePrim(root).SetInstanceable(False)
+    root_path = skel_root_path(stage, prims, source)
+    root_prim = stage.GetPrimAtPath(root_path)
+    if not root_prim.IsA(UsdSkel.Root):
+        stage.OverridePrim(root_path).SetTypeName("SkelRoot")
+    skel_path = _free_child(stage, root_path, SKELETON_NAME)
+    skel = UsdSkel.Skeleton.Define(stage, skel_path)
+    skel.GetPrim().SetCustomDataByKey("hairrig:generator", "hairrig_usd")
+    skel.GetPrim().SetCustomDataByKey("hairrig:rootMethod", rig.root_method)
+    skel.GetPrim().SetCustomDataByKey("hairrig:headCenter", Gf.Vec3d(*map(float, rig.head_center)))
+
+    sk = rig.skeleton
+    skel_to_world = np.asarray(
+        UsdGeom.Xformable(skel.GetPrim()).ComputeLocalToWorldTransform(Usd.TimeCode.Default())
+    )
+    world_to_skel = np.linalg.inv(skel_to_world)
+    bind = sk.bind @ world_to_skel  # row vectors: world -> skeleton space on the right
+    parents = sk.parents
+    rest = bind.copy()
+    has_parent = parents >= 0
+    rest[has_parent] = bind[has_parent] @ np.linalg.inv(bind[parents[has_parent]])
+    skel.CreateJointsAttr(Vt.TokenArray(list(sk.joints)))
+    skel.CreateJointNamesAttr(Vt.TokenArray(list(sk.names)))
+    skel.CreateBindTransformsAttr(Vt.Matrix4dArray.FromNumpy(np.ascontiguousarray(bind)))
+    skel.CreateRestTransformsAttr(Vt.Matrix4dArray.FromNumpy(np.ascontiguousarray(rest)))
+
+    for hp, mr in zip(prims, rig.meshes):
+        prim = stage.OverridePrim(hp.path)
+        binding = UsdSkel.BindingAPI.Apply(prim)
+        binding.CreateSkeletonRel().SetTargets([skel_path])
+        joints_attr = prim.GetAttribute("skel:joints")
+        if joints_attr and joints_attr.HasAuthoredValue():
+            joints_attr.Block()  # our indices address the whole skeleton, not a subset
+        k = mr.weights.influences
+        binding.CreateJointIndicesPrimvar(False, k).Set(
+            Vt.IntArray.FromNumpy(np.ascontiguousarray(mr.weights.indices.ravel()))
+        )
+        binding.CreateJointWeightsPrimvar(False, k).Set(
+            Vt.FloatArray.FromNumpy(np.ascontiguousarray(mr.weights.weights.ravel()))
+        )
+        binding.CreateGeomBindTransformAttr(_matrix(hp.local_to_world @ world_to_skel))
+    return skel_path
+
+
+def _relative(target: Path, start_dir: Path) -> str:
+    rel = os.path.relpath(target.resolve(), start_dir.resolve())
+    return rel.replace(os.sep, "/") if rel.startswith("..") else "./" + rel.replace(os.sep, "/")
+
+
+def build_layer(
+    source_stage: Usd.Stage,
+    prims: Sequence[HairPrim],
+    rig: Rig,
+    *,
+    output: Path | None,
+    sublayer: bool = True,
+    source: str = "",
+) -> Sdf.Layer:
+    """The override layer, in memory: sublayers the input (relative to ``output``) unless
+    ``sublayer`` is false; an input with no file (an adapter's stage) is carried inside."""
+    src_layer = source_stage.GetRootLayer()
+    layer = Sdf.Layer.CreateAnonymous(".usda")
+    in_file = not src_layer.anonymous and bool(src_layer.realPath)
+    if in_file:
+        layer.subLayerPaths.append(src_layer.identifier)
+    else:
+        layer.TransferContent(src_layer)
+    work = Usd.Stage.Open(layer)
+    work.SetEditTarget(Usd.EditTarget(layer))
+    UsdGeom.SetStageUpAxis(work, UsdGeom.GetStageUpAxis(source_stage))
+    UsdGeom.SetStageMetersPerUnit(work, UsdGeom.GetStageMetersPerUnit(source_stage))
+    if src_layer.HasDefaultPrim():
+        layer.defaultPrim = src_layer.defaultPrim
+    author_rig(work, prims, rig, source)
+    layer.documentation = "Hair rig written by hairrig_usd; layer it over the asset it names."
+    if in_file:
+        del layer.subLayerPaths[0]
+        if sublayer:
+            where = output.parent if output is not None else Path(src_layer.realPath).parent
+            layer.subLayerPaths.append(_relative(Path(src_layer.realPath), where))
+    return layer
+
+
+def default_output(input_path: Path) -> Path:
+    name = input_path.name
+    stem = name[: -len(input_path.suffix)] if input_path.suffix else name
+    return input_path.with_name(f"{stem}.hairrig.usda")
+
+
+def check_output(output: Path, inputs: Sequence[Path]) -> None:
+    out = output.resolve()
+    for p in inputs:
+        if p.exists() and out == p.resolve():
+            raise OutputError("refusing to write over the input", file=str(output))
+    if output.suffix.lower() not in (".usda", ".usd", ".usdc"):
+        raise OutputError("output must end in .usda, .usdc or .usd", file=str(output))
+    parent = out.parent
+    if not parent.is_dir():
+        raise OutputError("folder does not exist", file=str(parent))
+    if not os.access(parent, os.W_OK):
+        raise OutputError("folder is not writable", file=str(parent))
+
+
+def export_atomically(layer: Sdf.Layer, output: Path) -> None:
+    """Write next to ``output`` and rename over it, so a killed run leaves the old file or none."""
+    tmp = output.with_name(f".{output.name}.tmp{os.getpid()}{output.suffix}")
+    try:
+        if not layer.Export(str(tmp)):
+            raise OutputError("USD could not write the layer", file=str(output))
+        os.replace(tmp, output)
+    except OSError as exc:
+        raise OutputError(f"cannot write: {exc.strerror or exc}", file=str(output)) from None
+    finally:
+        if tmp.exists():
+            tmp.unlink()
