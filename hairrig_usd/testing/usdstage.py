@@ -1,0 +1,96 @@
+"""Write a synthetic :class:`SynthHair` to a USD stage, for tests and benchmarks."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+from pxr import Gf, Sdf, Usd, UsdGeom, Vt
+
+from hairrig_usd.testing.synth import SynthHair
+
+
+def _mesh(stage: Usd.Stage, path: str, points, counts, indices) -> UsdGeom.Mesh:
+    mesh = UsdGeom.Mesh.Define(stage, path)
+    pts = np.ascontiguousarray(points, dtype=np.float32)
+    mesh.CreatePointsAttr(Vt.Vec3fArray.FromNumpy(pts))
+    mesh.CreateFaceVertexCountsAttr(Vt.IntArray.FromNumpy(np.asarray(counts, dtype=np.int32)))
+    mesh.CreateFaceVertexIndicesAttr(Vt.IntArray.FromNumpy(np.asarray(indices, dtype=np.int32)))
+    mesh.CreateSubdivisionSchemeAttr(UsdGeom.Tokens.none)
+    mesh.CreateDoubleSidedAttr(True)
+    lo, hi = pts.min(axis=0), pts.max(axis=0)
+    mesh.CreateExtentAttr(Vt.Vec3fArray([Gf.Vec3f(*map(float, lo)), Gf.Vec3f(*map(float, hi))]))
+    return mesh
+
+
+def write_stage(
+    path: str | Path,
+    hair: SynthHair,
+    *,
+    split: bool = False,
+    root: str = "/Hair",
+    mesh_name: str = "hair",
+    strand_name: str = "strand_{:03d}",
+    with_head: bool = False,
+) -> Path:
+    """Write ``hair`` as a ``.usda`` (or any USD format by suffix) and return the path.
+
+    Parameters
+    ----------
+    split : one Mesh per strand (``strand_name.format(i)``, cap included) instead of one merged
+        Mesh ``mesh_name``; a split strand's points are only its own (indices renumbered).
+    root : the Xform holding the meshes; it is the default prim.
+    with_head : also write a head sphere Mesh at ``/Body/head``, outside ``root`` (a body mesh
+        the hair selection must leave alone).
+
+    The stage's ``upAxis`` comes from ``hair.up_axis`` and ``metersPerUnit`` from
+    ``hair.meters_per_unit``; points are authored as given (world space, identity transforms).
+    """
+    path = Path(path)
+    stage = Usd.Stage.CreateNew(str(path))
+    UsdGeom.SetStageUpAxis(stage, UsdGeom.Tokens.z if hair.up_axis == "Z" else UsdGeom.Tokens.y)
+    UsdGeom.SetStageMetersPerUnit(stage, float(hair.meters_per_unit))
+    top = Sdf.Path(root)
+    for prefix in top.GetPrefixes():
+        UsdGeom.Xform.Define(stage, prefix)
+    stage.SetDefaultPrim(stage.GetPrimAtPath(top.GetPrefixes()[0]))
+    if not split:
+        _mesh(stage, str(top.AppendChild(mesh_name)), hair.points, hair.face_counts,
+              hair.face_indices)  # fmt: skip
+    else:
+        for i, s in enumerate(hair.strands):
+            counts, indices = hair.faces_of(i)
+            lo, hi = s.vertices
+            _mesh(stage, str(top.AppendChild(strand_name.format(i))), hair.points[lo:hi],
+                  counts, indices - lo)  # fmt: skip
+    if with_head:
+        _write_head(stage, hair)
+    stage.GetRootLayer().Save()
+    return path
+
+
+def _write_head(stage: Usd.Stage, hair: SynthHair) -> None:
+    UsdGeom.Xform.Define(stage, "/Body")
+    n_lat, n_lon = 12, 24
+    th = np.linspace(0.0, np.pi, n_lat + 1)[1:-1]
+    ph = np.arange(n_lon) * (2 * np.pi / n_lon)
+    st = np.sin(th)[:, None]
+    ring = np.stack(
+        [st * np.cos(ph)[None], np.repeat(np.cos(th)[:, None], n_lon, 1), st * np.sin(ph)[None]],
+        axis=-1,
+    ).reshape(-1, 3)
+    unit = np.concatenate([[[0.0, 1.0, 0.0]], ring, [[0.0, -1.0, 0.0]]])
+    if hair.up_axis == "Z":
+        unit = unit[:, [0, 2, 1]] * np.array([1.0, -1.0, 1.0])
+    pts = hair.head_center + 0.97 * hair.head_radius * unit
+    j = np.arange(n_lon)
+    k = (j + 1) % n_lon
+    faces = [np.stack([np.zeros(n_lon, int), 1 + k, 1 + j], 1)]
+    for r in range(n_lat - 2):
+        a, b = 1 + r * n_lon, 1 + (r + 1) * n_lon
+        faces.append(np.stack([a + j, a + k, b + k, b + j], 1))
+    last = len(pts) - 1
+    faces.append(np.stack([last - n_lon + j, last - n_lon + k, np.full(n_lon, last)], 1))
+    counts = np.concatenate([np.full(len(f), f.shape[1]) for f in faces])
+    indices = np.concatenate([f.ravel() for f in faces])
+    _mesh(stage, "/Body/head", pts, counts, indices)
