@@ -1,0 +1,195 @@
+"""Mesh topology helpers shared by the phases: flat polygon lists, edge keys, adjacency, splitting.
+
+Polygons are kept in the USD layout: ``face_counts`` ``(m,) int`` and ``face_indices``
+``(sum(face_counts),) int``. Everything here is vectorised over faces and never modifies its
+inputs.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def face_offsets(face_counts: np.ndarray) -> np.ndarray:
+    """Start of each face in the flat index list.
+
+    Parameters
+    ----------
+    face_counts : (m,) int
+
+    Returns
+    -------
+    (m + 1,) int64, ``offsets[f]:offsets[f + 1]`` slices face ``f``.
+    """
+    offsets = np.zeros(len(face_counts) + 1, dtype=np.int64)
+    np.cumsum(face_counts, out=offsets[1:])
+    return offsets
+
+
+def corner_faces(face_counts: np.ndarray) -> np.ndarray:
+    """Face of each corner of the flat index list, ``(sum(face_counts),) int64``."""
+    return np.repeat(np.arange(len(face_counts), dtype=np.int64), face_counts)
+
+
+def next_corners(face_counts: np.ndarray) -> np.ndarray:
+    """Index of the next corner around the same face (cyclic), ``(sum(face_counts),) int64``."""
+    offsets = face_offsets(face_counts)
+    nxt = np.arange(1, offsets[-1] + 1, dtype=np.int64)
+    nonempty = face_counts > 0
+    nxt[offsets[1:][nonempty] - 1] = offsets[:-1][nonempty]
+    return nxt
+
+
+def edge_keys(a: np.ndarray, b: np.ndarray, n_vertices: int) -> np.ndarray:
+    """Undirected edge keys ``min * n + max`` (int64) for vertex pairs ``a``, ``b`` of any shape."""
+    a = np.asarray(a, dtype=np.int64)
+    b = np.asarray(b, dtype=np.int64)
+    return np.minimum(a, b) * np.int64(n_vertices) + np.maximum(a, b)
+
+
+def decode_edge_keys(keys: np.ndarray, n_vertices: int) -> np.ndarray:
+    """Inverse of :func:`edge_keys`: ``(k, 2) int64`` vertex pairs, smaller index first."""
+    keys = np.asarray(keys, dtype=np.int64)
+    return np.stack([keys // n_vertices, keys % n_vertices], axis=-1)
+
+
+def polygon_edges(
+    face_counts: np.ndarray, face_indices: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Directed boundary edges of every polygon, in winding order.
+
+    Returns
+    -------
+    edges : (c, 2) int64, corner ``i`` to the next corner of the same face
+    face : (c,) int64, face of each edge
+    corner : (c,) int64, position of the edge's first vertex in its face (0-based)
+    """
+    face_counts = np.asarray(face_counts, dtype=np.int64)
+    face_indices = np.asarray(face_indices, dtype=np.int64)
+    face = corner_faces(face_counts)
+    corner = np.arange(len(face_indices), dtype=np.int64) - face_offsets(face_counts)[face]
+    edges = np.stack([face_indices, face_indices[next_corners(face_counts)]], axis=1)
+    return edges, face, corner
+
+
+def edge_face_incidence(
+    keys: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Group equal edge keys.
+
+    Parameters
+    ----------
+    keys : (c,) int64 edge key of each face side
+
+    Returns
+    -------
+    order : (c,) int64, sides sorted by key (stable)
+    group_start : (g + 1,) int64, ``order[group_start[i]:group_start[i + 1]]`` share one edge
+    group_key : (g,) int64, the key of each group
+    """
+    keys = np.asarray(keys, dtype=np.int64)
+    order = np.argsort(keys, kind="stable")
+    sk = keys[order]
+    if len(sk) == 0:
+        return order, np.zeros(1, dtype=np.int64), sk
+    starts = np.flatnonzero(np.r_[True, sk[1:] != sk[:-1]])
+    group_start = np.r_[starts, len(sk)].astype(np.int64)
+    return order, group_start, sk[starts]
+
+
+def face_adjacency(
+    face_counts: np.ndarray, face_indices: np.ndarray, n_vertices: int | None = None
+) -> tuple[np.ndarray, np.ndarray]:
+    """Pairs of faces sharing a manifold edge (an edge used by exactly two faces).
+
+    Returns
+    -------
+    pairs : (k, 2) int64 face pairs, smaller face first, sorted by edge key
+    edges : (k, 2) int64 the shared edge as a vertex pair, smaller vertex first
+    """
+    face_indices = np.asarray(face_indices, dtype=np.int64)
+    if n_vertices is None:
+        n_vertices = int(face_indices.max()) + 1 if len(face_indices) else 0
+    sides, face, _ = polygon_edges(face_counts, face_indices)
+    keys = edge_keys(sides[:, 0], sides[:, 1], n_vertices)
+    order, start, gkey = edge_face_incidence(keys)
+    two = np.flatnonzero(np.diff(start) == 2)
+    f0 = face[order[start[two]]]
+    f1 = face[order[start[two] + 1]]
+    pairs = np.stack([np.minimum(f0, f1), np.maximum(f0, f1)], axis=1)
+    return pairs, decode_edge_keys(gkey[two], n_vertices)
+
+
+def fan_triangles(
+    face_counts: np.ndarray, face_indices: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Split every polygon into a triangle fan from its first corner.
+
+    Returns
+    -------
+    tris : (sum(max(count - 2, 0)),) x 3 int64 vertex triples, winding kept
+    face : (t,) int64 polygon each triangle comes from
+    """
+    face_counts = np.asarray(face_counts, dtype=np.int64)
+    face_indices = np.asarray(face_indices, dtype=np.int64)
+    n_tri = np.maximum(face_counts - 2, 0)
+    face = np.repeat(np.arange(len(face_counts), dtype=np.int64), n_tri)
+    first = face_offsets(face_counts)[face]
+    # k-th triangle of a face uses corners 0, k + 1, k + 2
+    k = np.arange(len(face), dtype=np.int64) - face_offsets(n_tri)[face]
+    tris = np.stack(
+        [face_indices[first], face_indices[first + k + 1], face_indices[first + k + 2]], axis=1
+    )
+    return tris.reshape(-1, 3), face
+
+
+def split_polygon_strips(
+    points: np.ndarray, polys: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Split polygons of one size ``k >= 5`` into a ladder of quads along their longest direction.
+
+    The ladder starts at one boundary edge and runs to the opposite edge (even ``k``) or to the
+    opposite vertex (odd ``k``, where the last piece is a triangle); the start edge is the one
+    whose ladder axis is longest, so the rungs cut across the polygon's long direction, as a
+    strand wants. Pieces keep the polygon's winding. Non-convex polygons may give non-convex
+    pieces.
+
+    Parameters
+    ----------
+    points : (p, 3) float
+    polys : (m, k) int vertex indices, in winding order
+
+    Returns
+    -------
+    quads : (m * ((k - 2) // 2), 4) int64
+    quad_poly : (len(quads),) int64 row of ``polys`` of each quad
+    tris : (m, 3) int64 when ``k`` is odd, else (0, 3)
+    tri_poly : (len(tris),) int64
+    """
+    polys = np.asarray(polys, dtype=np.int64)
+    m, k = polys.shape
+    if k < 5:
+        raise ValueError(f"split_polygon_strips needs k >= 5, got {k}")
+    h = k // 2
+    p = np.asarray(points, dtype=np.float64)[polys]  # (m, k, 3)
+    r = np.arange(k)
+    start_mid = 0.5 * (p[:, (r - 1) % k] + p[:, r])
+    if k % 2 == 0:
+        end = 0.5 * (p[:, (r + h - 1) % k] + p[:, (r + h) % k])
+    else:
+        end = p[:, (r + h) % k]
+    rot = np.argmax(np.linalg.norm(end - start_mid, axis=2), axis=1)  # (m,)
+    rolled = polys[np.arange(m)[:, None], (rot[:, None] + r[None, :]) % k]
+    s = np.arange(h - 1)
+    # piece s: corners s, s+1, k-2-s, k-1-s (increasing cyclic order keeps the winding)
+    quads = np.stack(
+        [rolled[:, s], rolled[:, s + 1], rolled[:, k - 2 - s], rolled[:, k - 1 - s]], axis=2
+    ).reshape(-1, 4)
+    quad_poly = np.repeat(np.arange(m, dtype=np.int64), h - 1)
+    if k % 2 == 1:
+        tris = rolled[:, [h - 1, h, h + 1]]
+        tri_poly = np.arange(m, dtype=np.int64)
+    else:
+        tris = np.zeros((0, 3), dtype=np.int64)
+        tri_poly = np.zeros(0, dtype=np.int64)
+    return quads, quad_poly, tris, tri_poly

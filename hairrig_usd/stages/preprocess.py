@@ -1,0 +1,710 @@
+"""Preprocessing (paper §3.2 (1)): weld, clean, pair triangles into quads, make every face a quad.
+
+The steps, all vectorised over faces:
+
+1. *Weld* vertices closer than ``weld_tolerance * diag`` (connected components of close pairs;
+   the welded position is the members' mean). Cards split at UV seams join up again.
+2. *Clean*: faces with fewer than three distinct corners after welding, non-simple ones (a corner
+   repeated around the face) and zero-area ones are dropped; faces repeating another face's
+   vertex set (either winding, as double-sided cards have) are set aside with ``face_twin``.
+3. *Bumps* (optional, ``bump_tolerance > 0``): edges shorter than ``bump_tolerance * diag`` are
+   collapsed in rounds of independent edges, while the surface stays within
+   ``max_hausdorff * diag`` of the input.
+4. *Quads*: input quads stay; n-gons are cut into a ladder of quads along their long direction;
+   triangles are paired across shared edges by a maximum-weight matching on a score of
+   rectangularity and planarity; each leftover triangle becomes a trapezoid ``(a, b, t, t)``.
+   Pairing and trapezoids never move a point.
+
+The Hausdorff deviation of the result from the input is always reported in ``stats``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
+from scipy.spatial import cKDTree
+
+from ..errors import GeometryError, HairRigError, InputError
+from ..geometry import topology
+from ..params import PreprocessParams
+from ..types import Diagnostic, HairMesh, QuadMesh
+
+__all__ = [
+    "bbox_diagonal",
+    "hausdorff",
+    "match_pairs",
+    "pair_scores",
+    "pair_triangles",
+    "preprocess",
+    "weld",
+]
+
+# face status codes (internal)
+_KEPT, _DUPLICATE, _COLLAPSED, _NONSIMPLE, _ZERO_AREA, _TOO_FEW, _BUMP = range(7)
+_REASONS = {
+    _COLLAPSED: "fewer than 3 distinct vertices after welding",
+    _NONSIMPLE: "a vertex repeated around the face after welding",
+    _ZERO_AREA: "zero area",
+    _TOO_FEW: "fewer than 3 corners in the input",
+    _BUMP: "removed with a fine bump",
+}
+
+
+# ----------------------------------------------------------------------------------------------
+# welding
+
+
+def bbox_diagonal(points: np.ndarray) -> float:
+    """Length of the axis-aligned bounding-box diagonal of ``(n, 3) float`` points (0 if empty)."""
+    points = np.asarray(points, dtype=np.float64)
+    if len(points) == 0:
+        return 0.0
+    return float(np.linalg.norm(points.max(axis=0) - points.min(axis=0)))
+
+
+def weld(points: np.ndarray, tolerance: float) -> tuple[np.ndarray, np.ndarray]:
+    """Merge points closer than ``tolerance`` (transitively), deterministically.
+
+    Parameters
+    ----------
+    points : (n, 3) float
+    tolerance : float, absolute distance; 0 merges exact duplicates only
+
+    Returns
+    -------
+    welded : (p, 3) float64, mean position of each group
+    vertex_map : (n,) int64, group of each input point; groups are numbered in the order of
+        their first member, so a mesh without close points keeps its numbering
+    """
+    points = np.asarray(points, dtype=np.float64)
+    n = len(points)
+    if n == 0:
+        return np.zeros((0, 3)), np.zeros(0, dtype=np.int64)
+    pairs = cKDTree(points).query_pairs(float(tolerance), output_type="ndarray")
+    if len(pairs) == 0:
+        return points.copy(), np.arange(n, dtype=np.int64)
+    graph = coo_matrix(
+        (np.ones(len(pairs), dtype=np.int8), (pairs[:, 0], pairs[:, 1])), shape=(n, n)
+    )
+    n_groups, labels = connected_components(graph, directed=False)
+    first = np.full(n_groups, n, dtype=np.int64)
+    np.minimum.at(first, labels, np.arange(n, dtype=np.int64))
+    relabel = np.empty(n_groups, dtype=np.int64)
+    relabel[np.argsort(first, kind="stable")] = np.arange(n_groups, dtype=np.int64)
+    vertex_map = relabel[labels]
+    size = np.bincount(vertex_map, minlength=n_groups).astype(np.float64)
+    welded = np.stack(
+        [np.bincount(vertex_map, weights=points[:, c], minlength=n_groups) for c in range(3)],
+        axis=1,
+    )
+    return welded / size[:, None], vertex_map
+
+
+# ----------------------------------------------------------------------------------------------
+# cleaning
+
+
+def _clean_faces(
+    points: np.ndarray,
+    counts: np.ndarray,
+    indices: np.ndarray,
+    area_eps: float,
+    drop_duplicates: bool,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Remove repeated corners and classify faces.
+
+    Returns
+    -------
+    status : (m,) int, one of the ``_*`` codes
+    twin : (m,) int64, kept face a duplicate repeats, else -1
+    new_counts : (m,) int64, corners left (meaningful for kept faces)
+    new_indices : flat welded corner list of all faces after removing repeated corners
+    """
+    m = len(counts)
+    status = np.full(m, _KEPT, dtype=np.int64)
+    twin = np.full(m, -1, dtype=np.int64)
+    status[counts < 3] = _TOO_FEW
+    face = topology.corner_faces(counts)
+    keep = indices != indices[topology.next_corners(counts)]
+    new_indices = indices[keep]
+    new_counts = np.bincount(face[keep], minlength=m).astype(np.int64)
+    nface = face[keep]
+    # distinct corners per face: sort (face, vertex) and count changes
+    order = np.lexsort((new_indices, nface))
+    sf, sv = nface[order], new_indices[order]
+    first = np.r_[True, (sf[1:] != sf[:-1]) | (sv[1:] != sv[:-1])] if len(sf) else sf.astype(bool)
+    distinct = np.bincount(sf[first], minlength=m)
+    ok = status == _KEPT
+    status[ok & (distinct < 3)] = _COLLAPSED
+    status[(status == _KEPT) & (distinct != new_counts)] = _NONSIMPLE
+    # polygon area vector, relative to each face's first corner for accuracy
+    offs = topology.face_offsets(new_counts)
+    rel = points[new_indices] - points[new_indices[offs[:-1][nface]]] if len(nface) else points[:0]
+    cr = np.cross(rel, rel[topology.next_corners(new_counts)]) if len(rel) else rel
+    area = 0.5 * np.linalg.norm(
+        np.stack([np.bincount(nface, weights=cr[:, c], minlength=m) for c in range(3)], axis=1),
+        axis=1,
+    )
+    status[(status == _KEPT) & (area <= area_eps)] = _ZERO_AREA
+    if drop_duplicates:
+        for k in np.unique(new_counts[status == _KEPT]):
+            fk = np.flatnonzero((status == _KEPT) & (new_counts == k))
+            if len(fk) < 2:
+                continue
+            rows = np.sort(new_indices[offs[fk][:, None] + np.arange(k)], axis=1)
+            o = np.lexsort(rows.T[::-1])  # stable: equal rows keep face order
+            sr = rows[o]
+            new_group = np.r_[True, np.any(sr[1:] != sr[:-1], axis=1)]
+            gid = np.cumsum(new_group) - 1
+            keeper = fk[o][new_group][gid]  # first (lowest) face of each group
+            dup = ~new_group
+            status[fk[o][dup]] = _DUPLICATE
+            twin[fk[o][dup]] = keeper[dup]
+    return status, twin, new_counts, new_indices
+
+
+# ----------------------------------------------------------------------------------------------
+# triangle pairing
+
+
+def _angle(u: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Angle in radians between row vectors (0 where one is zero)."""
+    cr = np.linalg.norm(np.cross(u, v), axis=-1)
+    return np.arctan2(cr, np.einsum("...i,...i->...", u, v))
+
+
+def pair_scores(
+    points: np.ndarray, quads: np.ndarray, max_fold_deg: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Score candidate quads ``(u, b, v, a)`` made of triangles ``(u, v, a)`` and ``(v, u, b)``.
+
+    Parameters
+    ----------
+    points : (p, 3) float
+    quads : (k, 4) int, the shared edge is the diagonal ``quads[:, 0]``-``quads[:, 2]``
+    max_fold_deg : float, fold at which the planarity factor reaches 0.5
+
+    Returns
+    -------
+    score : (k,) float, ``quality * (1 - 0.5 * fold / max_fold)``
+    quality : (k,) float in [0, 1], ``1 - max |corner angle - 90°| / 90°``
+    fold_deg : (k,) float, angle between the two triangles' normals
+    convex : (k,) bool, all four corners turn the same way around the quad normal
+    """
+    p = np.asarray(points, dtype=np.float64)[quads]  # (k, 4, 3)
+    e = np.roll(p, -1, axis=1) - p  # e[i] = p[i+1] - p[i]
+    prev = -np.roll(e, 1, axis=1)  # from p[i] back to p[i-1]
+    ang = _angle(e, prev)  # corner angles (k, 4)
+    quality = 1.0 - np.max(np.abs(ang - 0.5 * np.pi), axis=1) / (0.5 * np.pi)
+    n = np.cross(p[:, 2] - p[:, 0], p[:, 3] - p[:, 1])
+    turn = np.einsum("kij,kj->ki", np.cross(np.roll(e, 1, axis=1), e), n)
+    convex = np.all(turn > 0, axis=1)
+    n1 = np.cross(p[:, 2] - p[:, 0], p[:, 3] - p[:, 0])  # (u, v, a)
+    n2 = np.cross(p[:, 0] - p[:, 2], p[:, 1] - p[:, 2])  # (v, u, b)
+    fold = np.degrees(_angle(n1, n2))
+    score = quality * (1.0 - 0.5 * fold / max(max_fold_deg, 1e-9))
+    return score, quality, fold, convex
+
+
+def match_pairs(
+    n_nodes: int,
+    e0: np.ndarray,
+    e1: np.ndarray,
+    weight: np.ndarray,
+    *,
+    max_rounds: int = 64,
+    augment_passes: int = 8,
+) -> tuple[np.ndarray, dict[str, int]]:
+    """Approximate maximum-weight matching of a graph of small degree (triangle adjacency).
+
+    Rounds of *locally dominant* edges (an edge heavier than every other edge at both its ends,
+    ties broken by edge order) match exactly what a globally sorted greedy would, but each round
+    is one vectorised pass; after ``max_rounds`` the few edges left are matched by the sorted
+    greedy itself. Then augmenting passes look for an unmatched node ``u`` next to a matched pair
+    ``x-y`` whose ``y`` is next to another unmatched node ``w``: ``u-x, y-w`` replaces ``x-y`` when
+    the total weight grows (and the pair count always does); conflicting moves are resolved by
+    the same dominance rule.
+
+    Parameters
+    ----------
+    n_nodes : int
+    e0, e1 : (k,) int, edge ends (no self loops)
+    weight : (k,) float, positive
+
+    Returns
+    -------
+    mate : (n_nodes,) int64, matched node or -1
+    info : dict with "rounds", "greedy_tail", "augmented"
+    """
+    e0 = np.asarray(e0, dtype=np.int64)
+    e1 = np.asarray(e1, dtype=np.int64)
+    weight = np.asarray(weight, dtype=np.float64)
+    mate = np.full(n_nodes, -1, dtype=np.int64)
+    mate_w = np.zeros(n_nodes)
+    info = {"rounds": 0, "greedy_tail": 0, "augmented": 0}
+    if len(e0) == 0:
+        return mate, info
+    rank = np.empty(len(e0), dtype=np.int64)
+    rank[np.lexsort((np.arange(len(e0)), -weight))] = np.arange(len(e0))
+    alive = np.arange(len(e0))
+    best = np.full(n_nodes, len(e0), dtype=np.int64)
+    while len(alive) and info["rounds"] < max_rounds:
+        info["rounds"] += 1
+        a, b, r = e0[alive], e1[alive], rank[alive]
+        best[a] = len(e0)
+        best[b] = len(e0)
+        np.minimum.at(best, a, r)
+        np.minimum.at(best, b, r)
+        win = (best[a] == r) & (best[b] == r)
+        wa, wb, ww = a[win], b[win], weight[alive[win]]
+        mate[wa], mate[wb] = wb, wa
+        mate_w[wa] = mate_w[wb] = ww
+        alive = alive[(mate[a] < 0) & (mate[b] < 0)]
+    if len(alive):  # rare long monotone chains: finish with the plain sorted greedy
+        for i in alive[np.argsort(rank[alive])]:
+            a, b = e0[i], e1[i]
+            if mate[a] < 0 and mate[b] < 0:
+                mate[a], mate[b] = b, a
+                mate_w[a] = mate_w[b] = weight[i]
+                info["greedy_tail"] += 1
+    # node -> incident edges (CSR) for the augmenting passes
+    ends = np.r_[e0, e1]
+    other = np.r_[e1, e0]
+    w2 = np.r_[weight, weight]
+    o = np.argsort(ends, kind="stable")
+    ends, other, w2 = ends[o], other[o], w2[o]
+    start = np.searchsorted(ends, np.arange(n_nodes + 1))
+    for _ in range(augment_passes):
+        # half edges u -> x with u unmatched and x matched
+        h = np.flatnonzero((mate[ends] < 0) & (mate[other] >= 0))
+        if len(h) == 0:
+            break
+        u, x, wux = ends[h], other[h], w2[h]
+        y = mate[x]
+        deg = start[y + 1] - start[y]
+        rep = np.repeat(np.arange(len(h)), deg)
+        j = start[y][rep] + (np.arange(len(rep)) - np.repeat(np.cumsum(deg) - deg, deg))
+        w_node = other[j]
+        gain = wux[rep] + w2[j] - mate_w[x][rep]
+        ok = (mate[w_node] < 0) & (w_node != u[rep]) & (gain > 1e-12)
+        if not ok.any():
+            break
+        cu, cx, cy, cw, cg = u[rep][ok], x[rep][ok], y[rep][ok], w_node[ok], gain[ok]
+        cwux, cwyw = wux[rep][ok], w2[j][ok]
+        crank = np.empty(len(cg), dtype=np.int64)
+        crank[np.lexsort((np.arange(len(cg)), -cg))] = np.arange(len(cg))
+        bst = np.full(n_nodes, len(cg), dtype=np.int64)
+        for nodes in (cu, cx, cy, cw):
+            np.minimum.at(bst, nodes, crank)
+        win = (bst[cu] == crank) & (bst[cx] == crank) & (bst[cy] == crank) & (bst[cw] == crank)
+        cu, cx, cy, cw = cu[win], cx[win], cy[win], cw[win]
+        mate[cu], mate[cx], mate[cy], mate[cw] = cx, cu, cw, cy
+        mate_w[cu] = mate_w[cx] = cwux[win]
+        mate_w[cy] = mate_w[cw] = cwyw[win]
+        info["augmented"] += int(win.sum())
+    return mate, info
+
+
+def pair_triangles(
+    points: np.ndarray,
+    tris: np.ndarray,
+    params: PreprocessParams,
+    blocked_keys: np.ndarray | None = None,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, dict[str, int]]:
+    """Pair triangles sharing an edge into quads by a global matching.
+
+    Parameters
+    ----------
+    points : (p, 3) float
+    tris : (t, 3) int, in winding order
+    params : thresholds ``pair_min_quality`` and ``pair_max_fold_deg``
+    blocked_keys : (k,) int64 edge keys (:func:`topology.edge_keys` with ``len(points)``) also
+        used by faces other than these triangles; such edges are not merged across
+
+    Returns
+    -------
+    pairs : (k, 2) int64 triangle indices, the first gives the quad's winding
+    quads : (k, 4) int64 ``(u, b, v, a)`` over the shared edge ``u-v`` of ``(u, v, a)``
+    score : (k,) float
+    info : matching counters
+    """
+    tris = np.asarray(tris, dtype=np.int64)
+    nt, nv = len(tris), len(points)
+    empty = np.zeros((0, 2), dtype=np.int64)
+    if nt < 2:
+        return empty, np.zeros((0, 4), dtype=np.int64), np.zeros(0), {}
+    u = tris.ravel()
+    v = tris[:, [1, 2, 0]].ravel()
+    opp = tris[:, [2, 0, 1]].ravel()
+    keys = topology.edge_keys(u, v, nv)
+    order, start, gkey = topology.edge_face_incidence(keys)
+    two = np.diff(start) == 2
+    if blocked_keys is not None and len(blocked_keys):
+        two &= ~np.isin(gkey, blocked_keys)
+    g = np.flatnonzero(two)
+    s0, s1 = order[start[g]], order[start[g] + 1]  # sides, s0 < s1 (stable sort)
+    t0, t1 = s0 // 3, s1 // 3
+    quads = np.stack([u[s0], opp[s1], v[s0], opp[s0]], axis=1)
+    valid = (t0 != t1) & (opp[s0] != opp[s1])
+    score, quality, fold, convex = pair_scores(points, quads, params.pair_max_fold_deg)
+    valid &= convex & (quality >= params.pair_min_quality) & (fold <= params.pair_max_fold_deg)
+    valid &= score > 0
+    t0, t1, quads, score = t0[valid], t1[valid], quads[valid], score[valid]
+    mate, info = match_pairs(nt, t0, t1, score)
+    sel = mate[t0] == t1
+    info["candidates"] = len(t0)
+    return np.stack([t0[sel], t1[sel]], axis=1), quads[sel], score[sel], info
+
+
+# ----------------------------------------------------------------------------------------------
+# Hausdorff distance
+
+
+def _as_triangles(faces: np.ndarray | tuple[np.ndarray, np.ndarray]) -> np.ndarray:
+    """(k, 3) triangles from (k, 3) tris, (k, 4) quads or a (counts, indices) pair; drop repeats."""
+    if isinstance(faces, tuple):
+        tris, _ = topology.fan_triangles(*faces)
+    else:
+        faces = np.asarray(faces, dtype=np.int64)
+        if faces.ndim != 2 or faces.shape[1] < 3:
+            raise ValueError("faces must be (k, 3), (k, 4) or (counts, indices)")
+        k = faces.shape[1]
+        counts = np.full(len(faces), k, dtype=np.int64)
+        tris, _ = topology.fan_triangles(counts, faces.ravel())
+    ok = (tris[:, 0] != tris[:, 1]) & (tris[:, 1] != tris[:, 2]) & (tris[:, 0] != tris[:, 2])
+    return tris[ok]
+
+
+def closest_points_on_triangles(
+    p: np.ndarray, a: np.ndarray, b: np.ndarray, c: np.ndarray
+) -> np.ndarray:
+    """Closest point of each triangle ``(a, b, c)`` to ``p`` (all ``(..., 3) float``, broadcast).
+
+    Region tests on the barycentric plane (vertex, edge, interior), robust to degenerate
+    triangles, which behave like their longest edge.
+    """
+    p, a, b, c = np.broadcast_arrays(*(np.asarray(x, dtype=np.float64) for x in (p, a, b, c)))
+
+    def seg(q: np.ndarray, s: np.ndarray, t: np.ndarray) -> np.ndarray:
+        d = t - s
+        den = np.einsum("...i,...i->...", d, d)
+        lam = np.clip(np.einsum("...i,...i->...", q - s, d) / np.where(den > 0, den, 1), 0, 1)
+        return s + lam[..., None] * d
+
+    ab, ac = b - a, c - a
+    n = np.cross(ab, ac)
+    nn = np.einsum("...i,...i->...", n, n)
+    # projection onto the plane and its barycentric coordinates
+    ap = p - a
+    safe = np.where(nn > 0, nn, 1.0)
+    w_b = np.einsum("...i,...i->...", np.cross(ap, ac), n) / safe
+    w_c = np.einsum("...i,...i->...", np.cross(ab, ap), n) / safe
+    inside = (nn > 0) & (w_b >= 0) & (w_c >= 0) & (w_b + w_c <= 1)
+    proj = a + w_b[..., None] * ab + w_c[..., None] * ac
+    cands = np.stack([seg(p, a, b), seg(p, b, c), seg(p, c, a)], axis=0)
+    d2 = np.einsum("k...i,k...i->k...", cands - p, cands - p)
+    best = np.take_along_axis(cands, np.argmin(d2, axis=0)[None, ..., None], axis=0)[0]
+    return np.where(inside[..., None], proj, best)
+
+
+def _surface_samples(
+    points: np.ndarray, tris: np.ndarray, level: int
+) -> tuple[np.ndarray, np.ndarray]:
+    """Barycentric lattice samples ``i/L, j/L, k/L`` on every triangle and their owner."""
+    ij = np.array([(i, j) for i in range(level + 1) for j in range(level + 1 - i)], dtype=float)
+    bary = np.c_[ij, level - ij.sum(axis=1)] / level  # (s, 3)
+    tp = points[tris]  # (t, 3, 3)
+    samples = np.einsum("sk,tkd->tsd", bary, tp).reshape(-1, 3)
+    owner = np.repeat(np.arange(len(tris)), len(bary))
+    return samples, owner
+
+
+def _one_sided(
+    pa: np.ndarray, ta: np.ndarray, pb: np.ndarray, tb: np.ndarray, level: int, k: int
+) -> float:
+    if len(ta) == 0:
+        return 0.0
+    if len(tb) == 0:
+        return float("inf")
+    sa, _ = _surface_samples(pa, ta, level)
+    sb, ob = _surface_samples(pb, tb, level)
+    tree = cKDTree(sb)
+    k = min(k, len(sb))
+    worst = 0.0
+    for lo in range(0, len(sa), 65536):  # bound memory on big meshes
+        q = sa[lo : lo + 65536]
+        _, idx = tree.query(q, k=k)
+        idx = idx.reshape(len(q), k)
+        cand = tb[ob[idx]]  # (n, k, 3)
+        cp = closest_points_on_triangles(
+            q[:, None, :], pb[cand[..., 0]], pb[cand[..., 1]], pb[cand[..., 2]]
+        )
+        d = np.sqrt(np.min(np.sum((cp - q[:, None, :]) ** 2, axis=2), axis=1))
+        worst = max(worst, float(d.max()))
+    return worst
+
+
+def hausdorff(
+    points_a: np.ndarray,
+    faces_a: np.ndarray | tuple[np.ndarray, np.ndarray],
+    points_b: np.ndarray,
+    faces_b: np.ndarray | tuple[np.ndarray, np.ndarray],
+    *,
+    level: int = 4,
+    candidates: int = 8,
+) -> float:
+    """Estimate of the symmetric Hausdorff distance between two polygon surfaces.
+
+    Each surface is sampled on a barycentric lattice of ``level`` steps per triangle edge
+    (vertices, edge points, interior); every sample's distance to the other surface is the exact
+    point-to-triangle distance to the triangles owning its ``candidates`` nearest samples there.
+    The result is exact up to the sampling of the sup (it can only miss a worse point between
+    samples, by at most the lattice spacing) and the rare nearest triangle not among the
+    candidates (which can only over-estimate).
+
+    Parameters
+    ----------
+    points_a, points_b : (n, 3) float
+    faces_a, faces_b : (k, 3) triangles, (k, 4) quads (split along their 0-2 diagonal; a
+        trapezoid ``a, b, t, t`` is one triangle) or a ``(face_counts, face_indices)`` pair
+        (fan-triangulated)
+
+    Returns
+    -------
+    float, in the units of the points (``inf`` if exactly one surface is empty)
+    """
+    pa = np.asarray(points_a, dtype=np.float64)
+    pb = np.asarray(points_b, dtype=np.float64)
+    ta, tb = _as_triangles(faces_a), _as_triangles(faces_b)
+    return max(
+        _one_sided(pa, ta, pb, tb, level, candidates), _one_sided(pb, tb, pa, ta, level, candidates)
+    )
+
+
+# ----------------------------------------------------------------------------------------------
+# the phase
+
+
+def _validate(mesh: HairMesh) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    points = np.asarray(mesh.points, dtype=np.float64)
+    counts = np.asarray(mesh.face_counts, dtype=np.int64)
+    indices = np.asarray(mesh.face_indices, dtype=np.int64)
+    if points.ndim != 2 or points.shape[1] != 3:
+        raise InputError(f"points must be (n, 3), got {points.shape}", prim=mesh.name)
+    if counts.ndim != 1 or indices.ndim != 1:
+        raise InputError("face_counts and face_indices must be 1-d", prim=mesh.name)
+    if np.any(counts < 0) or int(counts.sum()) != len(indices):
+        raise InputError(
+            f"face_counts sum to {int(counts.sum())} but there are {len(indices)} face_indices",
+            prim=mesh.name,
+        )
+    if len(indices) and (indices.min() < 0 or indices.max() >= len(points)):
+        raise InputError(f"face_indices out of range 0..{len(points) - 1}", prim=mesh.name)
+    if not np.all(np.isfinite(points)):
+        raise GeometryError("points contain NaN or infinity", prim=mesh.name)
+    if len(counts) == 0:
+        raise GeometryError("mesh has no faces", prim=mesh.name)
+    return points, counts, indices
+
+
+def _check_params(params: PreprocessParams) -> None:
+    for name in ("weld_tolerance", "bump_tolerance", "max_hausdorff"):
+        if not getattr(params, name) >= 0:
+            raise HairRigError(f"PreprocessParams.{name} must be >= 0")
+    if not 0 <= params.pair_min_quality <= 1:
+        raise HairRigError("PreprocessParams.pair_min_quality must be in [0, 1]")
+    if not 0 <= params.pair_max_fold_deg <= 180:
+        raise HairRigError("PreprocessParams.pair_max_fold_deg must be in [0, 180]")
+
+
+def preprocess(
+    mesh: HairMesh, params: PreprocessParams | None = None, diag: float | None = None
+) -> QuadMesh:
+    """Turn a hair mesh into the paper's intermediate all-quad model (§3.2 (1)).
+
+    Parameters
+    ----------
+    mesh : HairMesh, any polygons (faces with fewer than 3 corners are dropped)
+    params : PreprocessParams, default values when None
+    diag : float, length that relative tolerances scale with (the bounding-box diagonal of all
+        hair meshes together); default this mesh's own
+
+    Returns
+    -------
+    QuadMesh; ``stats`` holds the counts, ``tri_pair_share`` (share of the kept triangles
+    paired into quads) and ``hausdorff`` (deviation from the input, fraction of ``diag``).
+    """
+    params = params or PreprocessParams()
+    _check_params(params)
+    points_in, counts, indices = _validate(mesh)
+    if diag is None:
+        diag = bbox_diagonal(points_in)
+    diag = float(diag) if diag and np.isfinite(diag) and diag > 0 else 1.0
+    tol = params.weld_tolerance * diag
+    diagnostics: list[Diagnostic] = []
+
+    points, vertex_map = weld(points_in, tol)
+    fidx = vertex_map[indices]
+    area_eps = 0.5 * max(tol, 1e-9 * diag) ** 2
+    status, twin, ncounts, nidx = _clean_faces(
+        points, counts, fidx, area_eps, params.drop_duplicates
+    )
+    noffs = topology.face_offsets(ncounts)
+
+    # pieces: (quads, quad source face) and the pool of triangles to pair
+    kept = status == _KEPT
+    f4 = np.flatnonzero(kept & (ncounts == 4))
+    f3 = np.flatnonzero(kept & (ncounts == 3))
+    quad_parts = [nidx[noffs[f4][:, None] + np.arange(4)]]
+    quad_src = [f4]
+    tri_parts = [nidx[noffs[f3][:, None] + np.arange(3)]]
+    tri_src = [f3]
+    n_ngons = 0
+    for k in np.unique(ncounts[kept & (ncounts >= 5)]):
+        fk = np.flatnonzero(kept & (ncounts == k))
+        n_ngons += len(fk)
+        q, qp, t, tp = topology.split_polygon_strips(
+            points, nidx[noffs[fk][:, None] + np.arange(k)]
+        )
+        quad_parts.append(q)
+        quad_src.append(fk[qp])
+        tri_parts.append(t)
+        tri_src.append(fk[tp])
+    base_quads = np.concatenate(quad_parts).astype(np.int64)
+    base_src = np.concatenate(quad_src).astype(np.int64)
+    tris = np.concatenate(tri_parts).astype(np.int64)
+    tsrc = np.concatenate(tri_src).astype(np.int64)
+    # pool triangles in face order so the lower face of a pair gives its winding
+    o = np.argsort(tsrc, kind="stable")
+    tris, tsrc = tris[o], tsrc[o]
+
+    qkeys = topology.edge_keys(base_quads, np.roll(base_quads, -1, axis=1), len(points)).ravel()
+    pairs, pquads, pscore, pinfo = pair_triangles(points, tris, params, blocked_keys=qkeys)
+    paired = np.zeros(len(tris), dtype=bool)
+    paired[pairs.ravel()] = True
+    lone = np.flatnonzero(~paired)
+    trap = _trapezoids(points, tris[lone])
+
+    quads = np.concatenate([base_quads, pquads, trap])
+    src = np.concatenate(
+        [
+            np.c_[base_src, np.full(len(base_src), -1)],
+            np.c_[tsrc[pairs[:, 0]], tsrc[pairs[:, 1]]],
+            np.c_[tsrc[lone], np.full(len(lone), -1)],
+        ]
+    ).astype(np.int64)
+    o = np.lexsort((src[:, 1], src[:, 0]))  # quads in the order of their first source face
+    quads, src = quads[o], src[o]
+    m = len(counts)
+    face_quad = np.full(m, -1, dtype=np.int64)
+    qi = np.arange(len(quads), dtype=np.int64)
+    has2 = src[:, 1] >= 0
+    face_quad[src[has2, 1]] = qi[has2]
+    # reversed assignment so a face split into several pieces maps to its first one
+    face_quad[src[::-1, 0]] = qi[::-1]
+    face_twin = np.where(status == _DUPLICATE, twin, -1)
+
+    # Hausdorff: with no points moved but the weld, every kept face maps to its welded image,
+    # so the largest vertex displacement bounds the deviation; dropped degenerate faces are
+    # measured explicitly against the result.
+    used = np.zeros(len(points_in), dtype=bool)
+    used[indices] = True
+    disp = np.linalg.norm(points_in[used] - points[vertex_map[used]], axis=1)
+    h = float(disp.max()) if len(disp) else 0.0
+    degenerate = np.isin(status, [_COLLAPSED, _NONSIMPLE, _ZERO_AREA])
+    if degenerate.any():
+        sel = np.isin(topology.corner_faces(counts), np.flatnonzero(degenerate))
+        deg_tris = _as_triangles((counts[degenerate], indices[sel]))
+        h = max(h, _one_sided(points_in, deg_tris, points, _as_triangles(quads), 4, 8))
+
+    n_tri_in = int(np.sum(counts == 3))
+    n_pool = len(tris)
+    stats = {
+        "diag": diag,
+        "n_points_in": float(len(points_in)),
+        "n_points_out": float(len(points)),
+        "n_faces_in": float(m),
+        "n_triangles_in": float(n_tri_in),
+        "n_quads_in": float(np.sum(counts == 4)),
+        "n_ngons_in": float(np.sum(counts >= 5)),
+        "n_quads_out": float(len(quads)),
+        "n_pairs": float(len(pairs)),
+        "n_trapezoids": float(len(lone)),
+        "n_triangles_pooled": float(n_pool),
+        "tri_pair_share": float(2 * len(pairs) / n_pool) if n_pool else 1.0,
+        "pair_mean_score": float(pscore.mean()) if len(pscore) else 0.0,
+        "pair_rounds": float(pinfo.get("rounds", 0)),
+        "pair_augmented": float(pinfo.get("augmented", 0)),
+        "weld_merged": float(len(points_in) - len(points)),
+        "duplicates_dropped": float(np.sum(status == _DUPLICATE)),
+        "degenerate_dropped": float(
+            np.sum(np.isin(status, [_COLLAPSED, _NONSIMPLE, _ZERO_AREA, _TOO_FEW]))
+        ),
+        "hausdorff": h / diag,
+    }
+    for code, reason in _REASONS.items():
+        c = int(np.sum(status == code))
+        if c:
+            diagnostics.append(
+                Diagnostic(
+                    "faces-dropped",
+                    f"{c} face(s) dropped: {reason}",
+                    "warning",
+                    prim=mesh.name,
+                    count=c,
+                )
+            )
+    c = int(stats["duplicates_dropped"])
+    if c:
+        diagnostics.append(
+            Diagnostic(
+                "faces-duplicate",
+                f"{c} face(s) repeat another face (double-sided?) and were set aside",
+                "info",
+                prim=mesh.name,
+                count=c,
+            )
+        )
+    if len(lone):
+        diagnostics.append(
+            Diagnostic(
+                "triangles-unpaired",
+                f"{len(lone)} triangle(s) found no partner and became trapezoids",
+                "info",
+                prim=mesh.name,
+                count=len(lone),
+            )
+        )
+    if n_ngons:
+        diagnostics.append(
+            Diagnostic(
+                "ngons-split",
+                f"{n_ngons} n-gon(s) split into quads",
+                "info",
+                prim=mesh.name,
+                count=n_ngons,
+            )
+        )
+    return QuadMesh(
+        points=points,
+        quads=quads,
+        vertex_map=vertex_map,
+        quad_source=src,
+        face_quad=face_quad,
+        face_twin=face_twin,
+        stats=stats,
+        diagnostics=tuple(diagnostics),
+    )
+
+
+def _trapezoids(points: np.ndarray, tris: np.ndarray) -> np.ndarray:
+    """Triangles ``(k, 3)`` as trapezoids ``(a, b, t, t)`` (``a-b`` shortest); winding kept."""
+    if len(tris) == 0:
+        return np.zeros((0, 4), dtype=np.int64)
+    p = points[tris]
+    length = np.linalg.norm(np.roll(p, -1, axis=1) - p, axis=2)  # edge i: corner i -> i+1
+    i = np.argmin(length, axis=1)
+    r = np.arange(len(tris))
+    a, b, t = tris[r, i], tris[r, (i + 1) % 3], tris[r, (i + 2) % 3]
+    return np.stack([a, b, t, t], axis=1)

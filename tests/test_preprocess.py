@@ -1,0 +1,407 @@
+"""Preprocessing (§3.2 (1)): welding, cleaning, triangle pairing, trapezoids, n-gons."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from hairrig_usd.errors import GeometryError, InputError
+from hairrig_usd.geometry import topology
+from hairrig_usd.params import PreprocessParams
+from hairrig_usd.stages.preprocess import (
+    closest_points_on_triangles,
+    hausdorff,
+    match_pairs,
+    preprocess,
+    weld,
+)
+from hairrig_usd.testing import meshgen as mg
+
+REAL = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "real"
+
+
+def quad_set(quads: np.ndarray) -> set[tuple[int, ...]]:
+    return {tuple(sorted(q)) for q in np.asarray(quads).tolist()}
+
+
+def original_quads_recovered(result, points, quads) -> float:
+    """Share of the generator's quads found (as welded vertex sets) among the output quads."""
+    # map generator vertices to welded vertices by position
+    from scipy.spatial import cKDTree
+
+    _, near = cKDTree(result.points).query(points)
+    want = quad_set(near[quads])
+    return len(want & quad_set(result.quads)) / len(want)
+
+
+def face_normals(points, counts, indices) -> np.ndarray:
+    tris, face = topology.fan_triangles(counts, indices)
+    p = points[tris]
+    n = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
+    out = np.zeros((len(counts), 3))
+    np.add.at(out, face, n)
+    return out
+
+
+def quad_normals(points, quads) -> np.ndarray:
+    p = points[quads]
+    return np.cross(p[:, 2] - p[:, 0], p[:, 3] - p[:, 1])
+
+
+# ----------------------------------------------------------------------------------------------
+# hand-built cases
+
+
+def test_two_triangles_make_one_quad():
+    pts = np.array([[0, 0, 0], [1, 0, 0], [1, 2, 0], [0, 2, 0]], float)
+    mesh = mg.hair_mesh(pts, [3, 3], [0, 1, 2, 0, 2, 3])
+    r = preprocess(mesh, PreprocessParams())
+    assert r.n_quads == 1
+    assert quad_set(r.quads) == {(0, 1, 2, 3)}
+    assert r.quad_source.tolist() == [[0, 1]]
+    assert r.face_quad.tolist() == [0, 0]
+    assert r.stats["tri_pair_share"] == 1.0
+    # the winding of the input (+z normal) is kept
+    assert quad_normals(r.points, r.quads)[0, 2] > 0
+
+
+def test_triangulated_grid_gives_back_exactly_its_quads():
+    rng = np.random.default_rng(3)
+    pts, quads = mg.grid_strip(3, 10, width=1.0, length=6.0, bend=1.0)
+    counts, idx, tri_quad = mg.triangulate(quads, rng)
+    r = preprocess(mg.hair_mesh(pts, counts, idx))
+    assert r.n_quads == 30
+    assert quad_set(r.quads) == quad_set(quads)
+    # each quad's two sources are the two halves of one generator quad
+    assert np.all(tri_quad[r.quad_source[:, 0]] == tri_quad[r.quad_source[:, 1]])
+    assert r.stats["n_trapezoids"] == 0
+
+
+def test_winding_follows_the_input_faces():
+    rng = np.random.default_rng(5)
+    pts, quads = mg.tube(8, 6)
+    counts, idx, _ = mg.triangulate(quads, rng)
+    r = preprocess(mg.hair_mesh(pts, counts, idx))
+    fn = face_normals(pts, counts, idx)
+    qn = quad_normals(r.points, r.quads)
+    assert np.all(np.einsum("ij,ij->i", qn, fn[r.quad_source[:, 0]]) > 0)
+
+
+def test_seam_split_vertices_weld_back():
+    rng = np.random.default_rng(1)
+    pts, quads = mg.grid_strip(4, 8)
+    counts, idx = mg.as_polygons(quads)
+    spts, scounts, sidx = mg.split_seams(pts, counts, idx, rng, share=0.5, jitter=1e-7)
+    assert len(spts) > len(pts)
+    r = preprocess(mg.hair_mesh(spts, scounts, sidx))
+    assert len(r.points) == len(pts)
+    assert r.stats["weld_merged"] == len(spts) - len(pts)
+    assert quad_set(r.quads) == quad_set(quads)
+    # every copy maps to the vertex it was split from
+    _, near = __import__("scipy.spatial", fromlist=["cKDTree"]).cKDTree(pts).query(spts)
+    assert len(set(zip(near.tolist(), r.vertex_map.tolist(), strict=True))) == len(pts)
+    assert r.stats["hausdorff"] < 1e-6
+
+
+def test_weld_means_and_keeps_far_points():
+    pts = np.array([[0, 0, 0], [0.001, 0, 0], [1, 0, 0], [5, 5, 5]], float)
+    welded, vmap = weld(pts, 0.01)
+    assert vmap.tolist() == [0, 0, 1, 2]
+    np.testing.assert_allclose(welded[0], [0.0005, 0, 0])
+    welded, vmap = weld(pts, 0.0)
+    assert vmap.tolist() == [0, 1, 2, 3]
+
+
+def test_double_sided_card_sets_duplicates_aside():
+    rng = np.random.default_rng(2)
+    pts, quads = mg.grid_strip(2, 5)
+    counts, idx, _ = mg.triangulate(quads, rng)
+    dpts, dcounts, didx = mg.double_sided(pts, counts, idx)
+    r = preprocess(mg.hair_mesh(dpts, dcounts, didx))
+    m = len(counts)
+    assert r.stats["duplicates_dropped"] == m
+    assert np.all(r.face_quad[m:] == -1)
+    assert np.all(r.face_quad[:m] >= 0)
+    assert np.all(r.face_twin[:m] == -1)
+    # each reversed copy names the face it repeats
+    assert np.array_equal(r.face_twin[m:], np.arange(m))
+    assert quad_set(r.quads) == quad_set(quads)
+    assert any(d.code == "faces-duplicate" for d in r.diagnostics)
+    # quads and tris alike: a double-sided quad card
+    qc, qi = mg.as_polygons(quads)
+    r2 = preprocess(mg.hair_mesh(*mg.double_sided(pts, qc, qi)))
+    assert r2.n_quads == len(quads)
+    assert np.array_equal(r2.face_twin[len(quads) :], np.arange(len(quads)))
+
+
+def test_duplicates_kept_when_asked():
+    pts, quads = mg.grid_strip(1, 2)
+    qc, qi = mg.as_polygons(quads)
+    r = preprocess(
+        mg.hair_mesh(*mg.double_sided(pts, qc, qi)), PreprocessParams(drop_duplicates=False)
+    )
+    assert r.n_quads == 2 * len(quads)
+    assert np.all(r.face_twin == -1)
+
+
+def test_degenerate_faces_are_dropped_with_reasons():
+    pts = np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0], [1e-9, 0, 0], [2, 0, 0]], float)
+    # face 1 collapses (0 and 4 weld), face 2 is a segment, face 3 is collinear (zero area)
+    counts = [4, 3, 2, 3]
+    idx = [0, 1, 2, 3, 0, 4, 1, 0, 1, 0, 1, 5]
+    r = preprocess(mg.hair_mesh(pts, counts, idx))
+    assert r.n_quads == 1
+    assert r.face_quad.tolist() == [0, -1, -1, -1]
+    assert r.stats["degenerate_dropped"] == 3
+    msgs = " ".join(d.message for d in r.diagnostics if d.code == "faces-dropped")
+    assert "distinct" in msgs and "zero area" in msgs and "corners" in msgs
+
+
+def test_welding_turns_a_quad_into_a_triangle_that_still_pairs():
+    pts = np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0], [1, 1 + 1e-9, 0]], float)
+    # quad 0,1,4,2 collapses to triangle 0,1,2 (4 welds onto 2); triangle 0,2,3 pairs with it
+    r = preprocess(mg.hair_mesh(pts, [4, 3], [0, 1, 4, 2, 0, 2, 3]))
+    assert r.n_quads == 1
+    assert quad_set(r.quads) == {(0, 1, 2, 3)}
+
+
+@pytest.mark.parametrize("k", [5, 6, 7, 8, 9])
+def test_ngon_split_into_quads_along_its_length(k):
+    # an elongated convex polygon along y
+    a = np.linspace(0, 2 * np.pi, k, endpoint=False) + 0.1
+    pts = np.stack([0.3 * np.cos(a), 3 * np.sin(a), np.zeros(k)], axis=1)
+    r = preprocess(mg.hair_mesh(pts, [k], np.arange(k)))
+    n_quads = (k - 2) // 2
+    real = r.quads[:, 2] != r.quads[:, 3]
+    assert real.sum() == n_quads
+    assert (~real).sum() == k % 2  # odd: one triangle left, as a trapezoid
+    assert np.all(r.quad_source[:, 0] == 0)
+    assert r.face_quad.tolist() == [0]
+    # the pieces tile the polygon: areas add up and winding (+z) is kept
+    p = r.points[r.quads]
+    area = 0.5 * np.cross(p[:, 2] - p[:, 0], p[:, 3] - p[:, 1])[:, 2]
+    poly = 0.5 * np.sum(pts[:, 0] * np.roll(pts[:, 1], -1) - np.roll(pts[:, 0], -1) * pts[:, 1])
+    assert np.all(area > 0)
+    np.testing.assert_allclose(area.sum(), poly)
+    # rungs cut across the long (y) direction: every internal cut is shorter than the width*2
+    used = [set(q) for q in r.quads.tolist()]
+    for s, t in zip(used, used[1:], strict=False):
+        cut = sorted(s & t)
+        assert len(cut) == 2
+        d = pts[cut[0]] - pts[cut[1]]
+        assert abs(d[0]) > abs(d[1]) * 0.2
+
+
+def test_lone_triangle_becomes_trapezoid_with_apex_repeated():
+    pts = np.array([[0, 0, 0], [0.2, 0, 0], [0.1, 3, 0]], float)
+    r = preprocess(mg.hair_mesh(pts, [3], [1, 2, 0]))
+    assert r.quads.tolist() == [[0, 1, 2, 2]]  # shortest edge 0-1, apex 2, winding kept
+    assert r.quad_source.tolist() == [[0, -1]]
+    assert r.stats["n_trapezoids"] == 1
+    assert r.stats["tri_pair_share"] == 0.0
+
+
+def test_vertex_map_covers_every_original_vertex_and_inputs_unchanged():
+    rng = np.random.default_rng(4)
+    pts, quads = mg.grid_strip(2, 3)
+    counts, idx, _ = mg.triangulate(quads, rng)
+    pts = np.vstack([pts, [[50, 50, 50], pts[0] + 1e-9]])  # isolated vertex and a near copy
+    mesh = mg.hair_mesh(pts, counts, idx)
+    before = (mesh.points.copy(), mesh.face_counts.copy(), mesh.face_indices.copy())
+    r = preprocess(mesh)
+    assert r.vertex_map.shape == (len(pts),)
+    assert r.vertex_map.min() >= 0 and r.vertex_map.max() < len(r.points)
+    assert r.vertex_map[-1] == r.vertex_map[0]
+    np.testing.assert_allclose(r.points[r.vertex_map[-2]], [50, 50, 50])
+    for a, b in zip(before, (mesh.points, mesh.face_counts, mesh.face_indices), strict=True):
+        assert np.array_equal(a, b)
+    assert r.face_quad.shape == (len(counts),) and r.face_twin.shape == (len(counts),)
+
+
+def test_every_kept_face_is_accounted_for():
+    rng = np.random.default_rng(7)
+    pts, quads = mg.grid_strip(3, 6)
+    counts, idx, _ = mg.triangulate(quads[:-1], rng)
+    counts = np.r_[counts, 4]
+    idx = np.r_[idx, quads[-1]]
+    r = preprocess(mg.hair_mesh(pts, counts, idx))
+    assert np.all(r.face_quad >= 0)
+    srcs = r.quad_source[r.quad_source >= 0]
+    assert sorted(srcs.tolist()) == list(range(len(counts)))
+    for f in range(len(counts)):
+        assert f in r.quad_source[r.face_quad[f]]
+
+
+def test_bad_input_raises():
+    with pytest.raises(InputError):
+        preprocess(mg.hair_mesh(np.zeros((3, 3)), [3], [0, 1, 5]))
+    with pytest.raises(InputError):
+        preprocess(mg.hair_mesh(np.zeros((3, 3)), [4], [0, 1, 2]))
+    with pytest.raises(GeometryError):
+        preprocess(mg.hair_mesh(np.full((3, 3), np.nan), [3], [0, 1, 2]))
+    with pytest.raises(GeometryError):
+        preprocess(mg.hair_mesh(np.zeros((3, 3)), [], []))
+
+
+# ----------------------------------------------------------------------------------------------
+# matching and Hausdorff kernels
+
+
+def test_matching_is_near_optimal_against_networkx():
+    nx = pytest.importorskip("networkx")
+    rng = np.random.default_rng(11)
+    ratios = []
+    for _ in range(15):
+        pts, quads = mg.grid_strip(4, 8, bend=1.5, twist=1.0)
+        pts = pts + rng.normal(0, 0.08, pts.shape)  # noisy: many competing candidates
+        counts, idx, _ = mg.triangulate(quads, rng)
+        tris = idx.reshape(-1, 3)
+        u = tris.ravel()
+        v = tris[:, [1, 2, 0]].ravel()
+        pairs, edges = topology.face_adjacency(counts, idx)
+        # candidate scores from the library's own scoring, weights any positive numbers
+        w = rng.uniform(0.1, 1.0, len(pairs))
+        mate, _ = match_pairs(len(tris), pairs[:, 0], pairs[:, 1], w)
+        ours = sum(w[i] for i, (a, b) in enumerate(pairs) if mate[a] == b)
+        g = nx.Graph()
+        for (a, b), wi in zip(pairs.tolist(), w, strict=True):
+            g.add_edge(a, b, weight=wi)
+        best = nx.max_weight_matching(g)
+        opt = sum(g[a][b]["weight"] for a, b in best)
+        ratios.append(ours / opt)
+        # a matching: symmetric, no node twice
+        m = mate >= 0
+        assert np.all(mate[mate[m]] == np.flatnonzero(m))
+        del u, v, edges
+    assert min(ratios) > 0.9
+    assert np.mean(ratios) > 0.95
+
+
+def test_matching_beats_first_come_greedy():
+    # path a-b-c-d: weights 0.6, 1.0, 0.6. Sorted greedy takes b-c (1.0); augmenting finds a-b, c-d
+    mate, info = match_pairs(4, np.array([0, 1, 2]), np.array([1, 2, 3]), np.array([0.6, 1.0, 0.6]))
+    assert mate.tolist() == [1, 0, 3, 2]
+    assert info["augmented"] == 1
+    mate, _ = match_pairs(4, np.array([0, 1, 2]), np.array([1, 2, 3]), np.array([0.4, 1.0, 0.4]))
+    assert mate.tolist() == [-1, 2, 1, -1]
+
+
+def test_closest_point_on_triangle_regions():
+    a, b, c = np.array([0.0, 0, 0]), np.array([1.0, 0, 0]), np.array([0.0, 1, 0])
+    p = np.array([[0.2, 0.2, 1.0], [-1, -1, 0], [2, -1, 0], [0.5, -2, 3], [1, 1, 0]])
+    want = np.array([[0.2, 0.2, 0], [0, 0, 0], [1, 0, 0], [0.5, 0, 0], [0.5, 0.5, 0]])
+    np.testing.assert_allclose(closest_points_on_triangles(p, a, b, c), want, atol=1e-12)
+    # degenerate triangle behaves like a segment
+    got = closest_points_on_triangles(np.array([0.5, 1, 0]), a, b, b)
+    np.testing.assert_allclose(got, [0.5, 0, 0])
+
+
+def test_hausdorff_of_shifted_and_partial_surfaces():
+    pts, quads = mg.grid_strip(3, 4, width=1.0, length=2.0)
+    assert hausdorff(pts, quads, pts, quads) < 1e-12
+    shifted = pts + [0.0, 0.0, 0.05]
+    assert hausdorff(pts, quads, shifted, quads) == pytest.approx(0.05, abs=1e-9)
+    # dropping the last row leaves its far edge 0.5 away from the rest
+    assert hausdorff(pts, quads, pts, quads[:-3]) == pytest.approx(0.5, abs=1e-9)
+    counts, idx = mg.as_polygons(quads)
+    assert hausdorff(pts, (counts, idx), shifted, quads) == pytest.approx(0.05, abs=1e-9)
+
+
+def test_reported_hausdorff_bounds_the_sampled_one():
+    rng = np.random.default_rng(9)
+    pts, quads = mg.grid_strip(3, 6, bend=1.0)
+    counts, idx, _ = mg.triangulate(quads, rng)
+    spts, scounts, sidx = mg.split_seams(pts, counts, idx, rng, share=0.5, jitter=2e-4)
+    p = PreprocessParams(weld_tolerance=1e-3)
+    r = preprocess(mg.hair_mesh(spts, scounts, sidx), p)
+    diag = r.stats["diag"]
+    sampled = hausdorff(spts, (scounts, sidx), r.points, r.quads) / diag
+    assert 0 < r.stats["hausdorff"] < p.weld_tolerance
+    assert sampled <= r.stats["hausdorff"] + 1e-12
+
+
+# ----------------------------------------------------------------------------------------------
+# properties on random strips, cards and tubes
+
+
+def damaged(kind: str, seed: int, double: bool):
+    rng = np.random.default_rng(seed)
+    if kind == "strip":
+        pts, quads = mg.grid_strip(
+            int(rng.integers(1, 5)),
+            int(rng.integers(3, 15)),
+            width=rng.uniform(0.3, 2),
+            length=rng.uniform(3, 12),
+            bend=rng.uniform(0, 2.5),
+            twist=rng.uniform(0, 1.5),
+        )
+    elif kind == "card":
+        pts, quads = mg.grid_strip(
+            int(rng.integers(4, 9)),
+            int(rng.integers(4, 12)),
+            width=rng.uniform(1, 4),
+            length=rng.uniform(3, 8),
+            bend=rng.uniform(0, 1.0),
+        )
+    else:
+        pts, quads = mg.tube(
+            int(rng.integers(5, 12)),
+            int(rng.integers(3, 12)),
+            radius=rng.uniform(0.2, 1),
+            length=rng.uniform(3, 12),
+            taper=rng.uniform(0, 0.8),
+        )
+    counts, idx, _ = mg.triangulate(quads, rng)
+    spts, scounts, sidx = mg.split_seams(
+        pts, counts, idx, rng, share=rng.uniform(0, 0.6), jitter=1e-6
+    )
+    if double:
+        spts, scounts, sidx = mg.double_sided(spts, scounts, sidx)
+    return pts, quads, mg.hair_mesh(spts, scounts, sidx)
+
+
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(
+    kind=st.sampled_from(["strip", "card", "tube"]),
+    seed=st.integers(0, 2**31),
+    double=st.booleans(),
+)
+def test_welding_and_pairing_recover_the_quads(kind, seed, double):
+    pts, quads, mesh = damaged(kind, seed, double)
+    r = preprocess(mesh)
+    assert original_quads_recovered(r, pts, quads) >= 0.98
+    assert len(r.points) == len(pts)
+    m = mesh.n_faces
+    if double:
+        assert r.stats["duplicates_dropped"] == m // 2
+        assert np.all(r.face_twin[m // 2 :] >= 0)
+    # structural invariants
+    assert r.quads.min() >= 0 and r.quads.max() < len(r.points)
+    assert np.all(r.face_quad[r.face_twin >= 0] == -1)
+    kept = r.face_quad >= 0
+    assert np.all(np.any(r.quad_source[r.face_quad[kept]] == np.flatnonzero(kept)[:, None], 1))
+    assert r.stats["hausdorff"] < 1e-4
+
+
+# ----------------------------------------------------------------------------------------------
+# real models
+
+
+@pytest.mark.real
+@pytest.mark.parametrize("name,min_share", [("seedsan", 0.9), ("godette", 0.9)])
+def test_real_models(name, min_share):
+    path = REAL / f"{name}.hair.obj"
+    if not path.exists():
+        pytest.skip(f"{path} absent")
+    pts, counts, idx = mg.read_obj_faces(str(path))
+    r = preprocess(mg.hair_mesh(pts, counts, idx, name=name))
+    s = r.stats
+    assert s["n_faces_in"] == len(counts)
+    assert s["tri_pair_share"] >= min_share
+    assert s["weld_merged"] > 0  # both are split at UV seams
+    assert s["hausdorff"] < PreprocessParams().max_hausdorff
+    assert np.all((r.face_quad >= 0) | (r.face_twin >= 0) | (s["degenerate_dropped"] > 0))
