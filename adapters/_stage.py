@@ -219,8 +219,12 @@ def build(
     *,
     file: Path,
     materials: Sequence[MaterialInfo] = (),
-) -> None:
-    """Author ``nodes`` (a forest) under ``root``; see the module docstring for the layout."""
+) -> dict[int, str]:
+    """Author ``nodes`` (a forest) under ``root``; see the module docstring for the layout.
+
+    Returns the path of the Mesh prim authored for each node with a mesh, keyed by ``id(node)``.
+    """
+    paths: dict[int, str] = {}
     infos = {m.name: m for m in materials}
 
     def collect(ns: Sequence[Node]) -> None:
@@ -249,6 +253,7 @@ def build(
             if node.mesh is not None:
                 mpath = path.AppendChild(unique_name(pname + "_mesh", child_taken))
                 mprim, used = _author_mesh(stage, mpath, node.mesh, mats)
+                paths[id(node)] = str(mpath)
                 mprim.SetDisplayName(node.display_name or node.name)
                 mprim.SetCustomDataByKey(SOURCE_KEY, source(node, used))
             prim.SetDisplayName(node.display_name or node.name)
@@ -258,6 +263,7 @@ def build(
         else:
             if node.mesh is not None:
                 prim, used = _author_mesh(stage, path, node.mesh, mats)
+                paths[id(node)] = str(path)
             else:
                 prim, used = UsdGeom.Xform.Define(stage, path).GetPrim(), []
             prim.SetDisplayName(node.display_name or node.name)
@@ -265,3 +271,4 @@ def build(
 
     for n in nodes:
         walk(n, root.GetPath(), taken_root)
+    return paths
