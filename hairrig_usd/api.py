@@ -11,7 +11,7 @@ from typing import Any
 from pxr import Sdf, Usd
 
 from . import pipeline
-from .errors import InputError
+from .errors import HairRigError, InputError
 from .params import RigParams
 from .types import Diagnostic, Rig
 from .usd import read, write
@@ -141,7 +141,11 @@ def rig(
     seconds["read"] = time.perf_counter() - t0
 
     t0 = time.perf_counter()
-    result = pipeline.run([h.mesh for h in hair], params)
+    try:
+        result = pipeline.run([h.mesh for h in hair], params)
+    except HairRigError as exc:
+        exc.file = exc.file or name  # the phases know prims, not files
+        raise
     seconds["pipeline"] = time.perf_counter() - t0
     kept = [h for h, m in zip(hair, [h.mesh for h in hair]) if m.n_faces and m.n_points]
     paths = tuple(h.path for h in kept)

@@ -33,6 +33,10 @@ class BeltParams:
     max_turn_deg: float = 60.0  # largest turn between consecutive face cores
     max_fold_deg: float = 75.0  # largest fold between consecutive face normals
     split_rule: bool = True  # the paper's rule: split B2 where B1's end node edge is B2's side
+    # A belt may enter a quad across what would be its side edge when the core it then takes is
+    # at least this fraction of the quad's longer core (0: always; see stages/belts.py).
+    min_core_ratio: float = 0.0
+    split_min_faces: int = 2  # B1 needs this many quads for its end to split B2 (paper: 1)
 
 
 @dataclass(frozen=True)

@@ -30,9 +30,10 @@ def build_skeleton(
         path = ROOT_JOINT
         parent = 0
         for i in range(chain.n_joints):
-            leaf = f"{chain.label}_{i}"
-            if leaf in seen:
-                raise ValueError(f"joint name {leaf!r} is not unique")
+            leaf, k = f"{chain.label}_{i}", 1
+            while leaf in seen:  # labels are unique; this only guards odd prim names
+                k += 1
+                leaf = f"{chain.label}_{i}x{k}"
             seen.add(leaf)
             path = f"{path}/{leaf}"
             names.append(path)

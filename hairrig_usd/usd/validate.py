@@ -33,7 +33,7 @@ def skel_errors(stage: Usd.Stage) -> list[str]:
             skel = binding.GetSkeleton()
             query = cache.GetSkelQuery(skel)
             where = str(skel.GetPath())
-            if not query.IsValid():
+            if not query:
                 out.append(f"{where}: skeleton query is invalid (joint order?)")
                 continue
             joints = list(query.GetJointOrder())

@@ -139,6 +139,7 @@ def build_layer(
     if src_layer.HasDefaultPrim():
         layer.defaultPrim = src_layer.defaultPrim
     author_rig(work, prims, rig, source)
+    del work  # recomposing on the relative sublayer below would warn from an anonymous layer
     layer.documentation = "Hair rig written by hairrig_usd; layer it over the asset it names."
     if in_file:
         del layer.subLayerPaths[0]
