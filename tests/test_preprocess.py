@@ -16,6 +16,7 @@ from hairrig_usd.stages.preprocess import (
     closest_points_on_triangles,
     hausdorff,
     match_pairs,
+    pair_scores,
     preprocess,
     weld,
 )
@@ -288,6 +289,32 @@ def test_matching_beats_first_come_greedy():
     assert info["augmented"] == 1
     mate, _ = match_pairs(4, np.array([0, 1, 2]), np.array([1, 2, 3]), np.array([0.4, 1.0, 0.4]))
     assert mate.tolist() == [-1, 2, 1, -1]
+
+
+def test_pair_scores_of_known_shapes():
+    c60, s60 = np.cos(np.pi / 3), np.sin(np.pi / 3)
+    pts = np.array(
+        [
+            [0, 0, 0],
+            [2, 0, 0],
+            [2, 1, 0],
+            [0, 1, 0],  # rectangle 0-3
+            [1 + c60, s60, 0],
+            [c60, s60, 0],  # rhombus 0, 1, 4, 5 (60°/120°)
+            [0, 1, 1],  # lifts the rectangle's second half out of the plane
+            [1.0, 0.2, 0],  # a dart: 0, 1, 7, 3 is not convex
+        ],
+        float,
+    )
+    # (u, b, v, a): shared diagonal u-v
+    quads = np.array([[0, 1, 2, 3], [0, 1, 4, 5], [0, 1, 2, 6], [0, 1, 7, 3]])
+    score, quality, fold, convex = pair_scores(pts, quads, 40.0)
+    np.testing.assert_allclose(quality[:2], [1.0, 2 / 3], atol=1e-12)
+    np.testing.assert_allclose(fold[:2], [0.0, 0.0], atol=1e-6)
+    # normals (1, -2, 2) and (0, 0, 1): cos = 2/3
+    assert fold[2] == pytest.approx(np.degrees(np.arccos(2 / 3)), abs=1e-9)
+    assert convex.tolist()[:2] == [True, True] and not convex[3]
+    assert score[0] == pytest.approx(1.0) and score[2] < quality[2]
 
 
 def test_closest_point_on_triangle_regions():

@@ -81,7 +81,9 @@ def weld(points: np.ndarray, tolerance: float) -> tuple[np.ndarray, np.ndarray]:
     n = len(points)
     if n == 0:
         return np.zeros((0, 3)), np.zeros(0, dtype=np.int64)
-    pairs = cKDTree(points).query_pairs(float(tolerance), output_type="ndarray")
+    # an unbalanced tree builds faster and answers this short-range query as fast
+    tree = cKDTree(points, balanced_tree=False)
+    pairs = tree.query_pairs(float(tolerance), output_type="ndarray")
     if len(pairs) == 0:
         return points.copy(), np.arange(n, dtype=np.int64)
     graph = coo_matrix(
@@ -105,6 +107,46 @@ def weld(points: np.ndarray, tolerance: float) -> tuple[np.ndarray, np.ndarray]:
 # cleaning
 
 
+def _row_keys(rows: np.ndarray, n: int) -> list[np.ndarray]:
+    """Sort keys for integer rows ``(m, k)`` with values < ``n``: columns packed two by two."""
+    k = rows.shape[1]
+    if n < 2**21 and k == 3:
+        return [(rows[:, 0] << 42) | (rows[:, 1] << 21) | rows[:, 2]]
+    if n < 2**31:
+        keys = [rows[:, j] * np.int64(n) + rows[:, j + 1] for j in range(0, k - 1, 2)]
+        return keys + ([rows[:, -1]] if k % 2 else [])
+    return [rows[:, j] for j in range(k)]
+
+
+def _first_of_equal_rows(rows: np.ndarray, n: int) -> np.ndarray:
+    """For each row, the index of the first row equal to it (itself when it is the first)."""
+    keys = _row_keys(rows, n)
+    order = np.lexsort(keys[::-1]) if len(keys) > 1 else np.argsort(keys[0], kind="stable")
+    sk = [key[order] for key in keys]
+    new = np.ones(len(order), dtype=bool)
+    if len(order):
+        same = np.ones(len(order) - 1, dtype=bool)
+        for key in sk:
+            same &= key[1:] == key[:-1]
+        new[1:] = ~same
+    head = order[new][np.cumsum(new) - 1]  # stable sort: the first of a run is the lowest row
+    first = np.empty(len(order), dtype=np.int64)
+    first[order] = head
+    return first
+
+
+def _polygon_area(points: np.ndarray, rows: np.ndarray) -> np.ndarray:
+    """Area (norm of the area vector) of polygons ``(m, k)``, relative to corner 0 for accuracy."""
+    p0 = points[rows[:, 0]]
+    vec = np.zeros((len(rows), 3))
+    prev = points[rows[:, 1]] - p0
+    for j in range(2, rows.shape[1]):  # fan from corner 0
+        cur = points[rows[:, j]] - p0
+        vec += _cross(prev, cur)
+        prev = cur
+    return 0.5 * np.sqrt(_dot(vec, vec))
+
+
 def _clean_faces(
     points: np.ndarray,
     counts: np.ndarray,
@@ -125,42 +167,31 @@ def _clean_faces(
     status = np.full(m, _KEPT, dtype=np.int64)
     twin = np.full(m, -1, dtype=np.int64)
     status[counts < 3] = _TOO_FEW
-    face = topology.corner_faces(counts)
+    # a corner equal to the next one around the face is a collapsed edge: drop it
     keep = indices != indices[topology.next_corners(counts)]
     new_indices = indices[keep]
-    new_counts = np.bincount(face[keep], minlength=m).astype(np.int64)
-    nface = face[keep]
-    # distinct corners per face: sort (face, vertex) and count changes
-    order = np.lexsort((new_indices, nface))
-    sf, sv = nface[order], new_indices[order]
-    first = np.r_[True, (sf[1:] != sf[:-1]) | (sv[1:] != sv[:-1])] if len(sf) else sf.astype(bool)
-    distinct = np.bincount(sf[first], minlength=m)
-    ok = status == _KEPT
-    status[ok & (distinct < 3)] = _COLLAPSED
-    status[(status == _KEPT) & (distinct != new_counts)] = _NONSIMPLE
-    # polygon area vector, relative to each face's first corner for accuracy
+    new_counts = np.bincount(topology.corner_faces(counts)[keep], minlength=m).astype(np.int64)
+    status[(status == _KEPT) & (new_counts < 3)] = _COLLAPSED
     offs = topology.face_offsets(new_counts)
-    rel = points[new_indices] - points[new_indices[offs[:-1][nface]]] if len(nface) else points[:0]
-    cr = np.cross(rel, rel[topology.next_corners(new_counts)]) if len(rel) else rel
-    area = 0.5 * np.linalg.norm(
-        np.stack([np.bincount(nface, weights=cr[:, c], minlength=m) for c in range(3)], axis=1),
-        axis=1,
-    )
-    status[(status == _KEPT) & (area <= area_eps)] = _ZERO_AREA
-    if drop_duplicates:
-        for k in np.unique(new_counts[status == _KEPT]):
-            fk = np.flatnonzero((status == _KEPT) & (new_counts == k))
-            if len(fk) < 2:
-                continue
-            rows = np.sort(new_indices[offs[fk][:, None] + np.arange(k)], axis=1)
-            o = np.lexsort(rows.T[::-1])  # stable: equal rows keep face order
-            sr = rows[o]
-            new_group = np.r_[True, np.any(sr[1:] != sr[:-1], axis=1)]
-            gid = np.cumsum(new_group) - 1
-            keeper = fk[o][new_group][gid]  # first (lowest) face of each group
-            dup = ~new_group
-            status[fk[o][dup]] = _DUPLICATE
-            twin[fk[o][dup]] = keeper[dup]
+    n = len(points)
+    for k in np.unique(new_counts[status == _KEPT]):  # a few sizes: 3, 4, the odd n-gon
+        fk = np.flatnonzero((status == _KEPT) & (new_counts == k))
+        rows = new_indices[offs[fk][:, None] + np.arange(k)]
+        srows = np.sort(rows, axis=1)
+        distinct = 1 + np.count_nonzero(srows[:, 1:] != srows[:, :-1], axis=1)
+        status[fk[distinct < 3]] = _COLLAPSED
+        status[fk[(distinct >= 3) & (distinct < k)]] = _NONSIMPLE
+        ok = distinct == k
+        zero = ok.copy()
+        zero[ok] = _polygon_area(points, rows[ok]) <= area_eps
+        status[fk[zero]] = _ZERO_AREA
+        ok &= ~zero
+        if drop_duplicates and ok.sum() > 1:
+            fo = fk[ok]
+            first = fo[_first_of_equal_rows(srows[ok], n)]
+            dup = first != fo
+            status[fo[dup]] = _DUPLICATE
+            twin[fo[dup]] = first[dup]
     return status, twin, new_counts, new_indices
 
 
@@ -168,10 +199,36 @@ def _clean_faces(
 # triangle pairing
 
 
-def _angle(u: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """Angle in radians between row vectors (0 where one is zero)."""
-    cr = np.linalg.norm(np.cross(u, v), axis=-1)
-    return np.arctan2(cr, np.einsum("...i,...i->...", u, v))
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Row-wise cross product of ``(k, 3)`` arrays (faster than ``np.cross`` for long arrays)."""
+    return np.stack(
+        [
+            a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1],
+            a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2],
+            a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0],
+        ],
+        axis=1,
+    )
+
+
+_Vec = tuple[np.ndarray, np.ndarray, np.ndarray]
+
+
+def _sub(a: _Vec, b: _Vec) -> _Vec:
+    return (a[0] - b[0], a[1] - b[1], a[2] - b[2])
+
+
+def _dot3(a: _Vec, b: _Vec) -> np.ndarray:
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+
+
+def _cross3(a: _Vec, b: _Vec) -> _Vec:
+    """Cross product of vectors held as coordinate triples of ``(k,)`` arrays."""
+    return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
+
+
+def _dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    return np.einsum("ij,ij->i", a, b)
 
 
 def pair_scores(
@@ -192,17 +249,27 @@ def pair_scores(
     fold_deg : (k,) float, angle between the two triangles' normals
     convex : (k,) bool, all four corners turn the same way around the quad normal
     """
-    p = np.asarray(points, dtype=np.float64)[quads]  # (k, 4, 3)
-    e = np.roll(p, -1, axis=1) - p  # e[i] = p[i+1] - p[i]
-    prev = -np.roll(e, 1, axis=1)  # from p[i] back to p[i-1]
-    ang = _angle(e, prev)  # corner angles (k, 4)
-    quality = 1.0 - np.max(np.abs(ang - 0.5 * np.pi), axis=1) / (0.5 * np.pi)
-    n = np.cross(p[:, 2] - p[:, 0], p[:, 3] - p[:, 1])
-    turn = np.einsum("kij,kj->ki", np.cross(np.roll(e, 1, axis=1), e), n)
-    convex = np.all(turn > 0, axis=1)
-    n1 = np.cross(p[:, 2] - p[:, 0], p[:, 3] - p[:, 0])  # (u, v, a)
-    n2 = np.cross(p[:, 0] - p[:, 2], p[:, 1] - p[:, 2])  # (v, u, b)
-    fold = np.degrees(_angle(n1, n2))
+    q = np.asarray(quads, dtype=np.int64)
+    cols = np.ascontiguousarray(np.asarray(points, dtype=np.float64).T)
+    # structure of arrays: p[i] = (x, y, z) of corner i, each a contiguous (k,) array
+    p = [tuple(cols[c][q[:, i]] for c in range(3)) for i in range(4)]
+    e = [_sub(p[(i + 1) % 4], p[i]) for i in range(4)]  # e[i] leaves corner i
+    le = [np.sqrt(_dot3(x, x)) for x in e]
+    # deviation of a corner from 90° is asin |cos|: keep the largest |cos|
+    cmax = np.zeros(len(q))
+    for i in range(4):
+        c = np.abs(_dot3(e[i], e[i - 1])) / np.maximum(le[i] * le[i - 1], 1e-300)
+        np.maximum(cmax, c, out=cmax)
+    quality = 1.0 - np.arcsin(np.minimum(cmax, 1.0)) / (0.5 * np.pi)
+    n = _cross3(_sub(p[2], p[0]), _sub(p[3], p[1]))
+    convex = np.ones(len(q), dtype=bool)
+    for i in range(4):
+        convex &= _dot3(_cross3(e[i - 1], e[i]), n) > 0
+    d = _sub(p[2], p[0])  # the shared edge u -> v
+    n1 = _cross3(d, _sub(p[3], p[0]))  # (u, v, a)
+    n2 = _cross3(_sub(p[1], p[0]), d)  # (v, u, b), oriented like (u, v, a)
+    cf = _dot3(n1, n2) / np.maximum(np.sqrt(_dot3(n1, n1) * _dot3(n2, n2)), 1e-300)
+    fold = np.degrees(np.arccos(np.clip(cf, -1.0, 1.0)))
     score = quality * (1.0 - 0.5 * fold / max(max_fold_deg, 1e-9))
     return score, quality, fold, convex
 
@@ -268,9 +335,11 @@ def match_pairs(
                 mate[a], mate[b] = b, a
                 mate_w[a] = mate_w[b] = weight[i]
                 info["greedy_tail"] += 1
-    # node -> incident edges (CSR) for the augmenting passes
     ends = np.r_[e0, e1]
     other = np.r_[e1, e0]
+    if not np.any((mate[ends] < 0) & (mate[other] >= 0)):
+        return mate, info  # no unmatched node touches a pair: nothing to augment
+    # node -> incident edges (CSR) for the augmenting passes
     w2 = np.r_[weight, weight]
     o = np.argsort(ends, kind="stable")
     ends, other, w2 = ends[o], other[o], w2[o]
@@ -599,10 +668,12 @@ def preprocess(
     m = len(counts)
     face_quad = np.full(m, -1, dtype=np.int64)
     qi = np.arange(len(quads), dtype=np.int64)
+    # a face split into several pieces maps to its first one
+    first_quad = np.full(m, len(quads), dtype=np.int64)
+    np.minimum.at(first_quad, src[:, 0], qi)
     has2 = src[:, 1] >= 0
-    face_quad[src[has2, 1]] = qi[has2]
-    # reversed assignment so a face split into several pieces maps to its first one
-    face_quad[src[::-1, 0]] = qi[::-1]
+    np.minimum.at(first_quad, src[has2, 1], qi[has2])
+    face_quad[first_quad < len(quads)] = first_quad[first_quad < len(quads)]
     face_twin = np.where(status == _DUPLICATE, twin, -1)
 
     # Hausdorff: with no points moved but the weld, every kept face maps to its welded image,
