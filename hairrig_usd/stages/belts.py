@@ -1,0 +1,597 @@
+"""Belt division (§3.2 (2)): cut the quad mesh into strips of quads linked across node edges.
+
+Rules, as implemented here:
+
+* **Face core.** Of the two segments joining the midpoints of opposite edges of a quad, the
+  longer; its end edges are the quad's node edges, the other two its side edges
+  (:func:`hairrig_usd.geometry.quads.face_cores`).
+* **Seeds.** The unassigned quad with the longest face core seeds the next belt, which grows
+  from it in both directions.
+* **Growth.** Across a node edge the next quad is the one neighbour sharing that edge (on a
+  non-manifold edge: the one neighbour not yet in a belt, if there is exactly one); its far node
+  edge is the edge opposite the shared one. The step is taken when it is smooth: the turn between
+  the two cores (each oriented along the strip) is at most ``max_turn_deg`` and the fold between
+  the two normals (oriented by the strip, so independent of winding) at most ``max_fold_deg``.
+  Growth stops at a boundary, a rough step or a quad already in a belt; coming back into the seed
+  through its other node edge closes a ring.
+* **Entering across a "side" edge.** The next quad's core is forced to run from the shared edge
+  to the opposite one, even when that is the shorter of its two cores: the strip, not the single
+  quad, decides the direction (only the seed uses its own longer core). A strict rule would
+  break strips of near-square quads wherever the aspect ratio flips, and on a tube of short, wide
+  quads it would stop every step along the tube. ``BeltParams.min_core_ratio`` (default 0, i.e.
+  always allowed) can require the entered core to be at least that fraction of the quad's longer
+  core. Where a strip runs head-on into the side of another strip (a T), the entered quad is
+  taken out again by the split rule, so the result does not depend on which strip grew first.
+* **Rings on tubes.** On a tube of short, wide quads the longest core runs around the tube and
+  the seed's belt closes into a ring, which no bone chain can follow. When a seed's belt closes,
+  the belt across it (grown from the seed along its other core) is tried; if that one is open and
+  at least two quads long, the tube is taken lengthwise instead: every quad of the ring seeds a
+  belt along the tube. A ring with nothing across it (a one-row band) stays a ring.
+* **Lone seeds.** Likewise, a seed whose core leads nowhere (a rough step or a taken quad at
+  both ends, as around a box-like tube of short quads, or a quad jittered crosswise in a card)
+  is grown along its other core when that gives a strip of two or more. A seed stopped by the
+  mesh boundary keeps its core (the quads of a one-row fringe stay one-quad belts side by side).
+* **Split rule** (``split_rule``). If an end node edge of belt B1 is a side edge of a quad ``f``
+  of another belt B2 (longer than one quad), ``f`` becomes a belt of its own and B2 is split
+  there (a ring is opened there). Repeated to a fixed point (at most ``_MAX_SPLIT_PASSES``).
+  Unlike the paper, B1 must have ``split_min_faces`` quads (default 2): a one-quad belt's
+  direction is only its own aspect ratio, and letting it split its neighbours fragments
+  whole regions of near-square quads.
+* **Sheets.** Belts whose quads share side edges with a neighbouring belt's quads, station by
+  station (the shared edges keep one offset between the two belts' positions, over at least half
+  of the shorter belt), are side neighbours; each belt keeps its best neighbour on each side, and
+  mutual neighbours chain into groups. A group that is an open chain is a sheet (in order across
+  it); a group that closes into a ring is a tube and left to the pillars phase.
+
+Growth is inherently sequential per belt; it walks precomputed flat int arrays (the next state
+across every edge slot, with smoothness already decided for all slots at once), so the Python
+loop does a handful of list look-ups per quad. Everything else is vectorised.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
+
+from ..geometry.quads import (
+    BOUNDARY,
+    NON_MANIFOLD,
+    QuadAdjacency,
+    face_cores,
+    face_normals,
+    quad_adjacency,
+    slot_midpoints,
+)
+from ..params import BeltParams
+from ..types import Belt, Belts, Diagnostic, QuadMesh
+
+_MAX_SPLIT_PASSES = 16
+_ROUGH = -3  # next-state code: a quad lies across, but the step is not smooth
+_OPEN, _BLOCKED, _RING = 0, 1, 2  # how a walk (or both ends of a belt) stopped
+_ANGLE_EPS = 1e-9  # cosine slack so that a turn of exactly max_turn_deg is still smooth
+_SHORT_BELT_SHARE = 0.5  # below this share of quads in belts of >= 3 quads, warn
+
+
+def find_belts(quads: QuadMesh, params: BeltParams) -> Belts:
+    """Divide a quad mesh into belts (a partition of its quads) and group side-by-side sheets.
+
+    Parameters
+    ----------
+    quads : the preprocessed mesh; ``quads.quads`` is ``(q, 4) int``
+    params : thresholds and switches, see :class:`hairrig_usd.params.BeltParams`
+
+    Returns
+    -------
+    Belts with ``face_belt`` ``(q,) int64``; see the module docstring for the rules.
+    """
+    qd = np.asarray(quads.quads, dtype=np.int64)
+    pts = np.asarray(quads.points, dtype=np.float64)
+    nq = qd.shape[0]
+    if nq == 0:
+        return Belts((), np.zeros(0, dtype=np.int64), (), _stats([], 0, 0, 0, 0, 0), ())
+
+    adj = quad_adjacency(qd, pts.shape[0])
+    lengths, axis = face_cores(pts, qd)
+    core_len = lengths[np.arange(nq), axis]
+    nxt, nm_cands = _transitions(pts, qd, adj, lengths, params)
+
+    seeds = np.argsort(-core_len, kind="stable")
+    flat_f, flat_s, starts, closed, n_reoriented, n_turned = _grow_all(
+        nq, nxt, nm_cands, seeds.tolist(), axis.tolist()
+    )
+
+    n_split = 0
+    if params.split_rule:
+        flat_f, flat_s, starts, closed, n_split = _apply_split_rule(
+            flat_f, flat_s, starts, closed, adj, nq, params.split_min_faces
+        )
+
+    lens = np.diff(starts)
+    nb = lens.shape[0]
+    belt_of_pos = np.repeat(np.arange(nb, dtype=np.int64), lens)
+    parity, node_edges = _node_edges(qd, flat_f, flat_s, starts, belt_of_pos)
+
+    face_belt = np.empty(nq, dtype=np.int64)
+    face_belt[flat_f] = belt_of_pos
+    face_pos = np.empty(nq, dtype=np.int64)
+    face_pos[flat_f] = np.arange(nq) - starts[belt_of_pos]
+    face_entry = np.empty(nq, dtype=np.int64)
+    face_entry[flat_f] = flat_s
+    face_parity = np.empty(nq, dtype=np.int64)
+    face_parity[flat_f] = parity
+
+    sheets = _find_sheets(qd, adj, face_belt, face_pos, face_entry, face_parity, lens)
+
+    st = starts.tolist()
+    cl = closed.tolist()
+    belts = tuple(
+        Belt(flat_f[st[b] : st[b + 1]], node_edges[st[b] + b : st[b + 1] + b + 1], cl[b])
+        for b in range(nb)
+    )
+    stats = _stats(lens.tolist(), len(sheets), n_split, n_reoriented, n_turned, int(closed.sum()))
+    return Belts(belts, face_belt, sheets, stats, _diagnostics(stats, adj))
+
+
+# --- transitions -----------------------------------------------------------------------------
+
+
+def _transitions(
+    pts: np.ndarray,
+    qd: np.ndarray,
+    adj: QuadAdjacency,
+    lengths: np.ndarray,
+    params: BeltParams,
+) -> tuple[list[int], dict[int, list[tuple[int, bool]]]]:
+    """Next state across every slot when the step is smooth, else a code: ``BOUNDARY``,
+    ``NON_MANIFOLD`` or ``_ROUGH``; and the candidates of every non-manifold slot."""
+    nq = qd.shape[0]
+    mid = slot_midpoints(pts, qd).reshape(4 * nq, 3)
+    # Core leaving through slot k: from the opposite slot's midpoint to slot k's.
+    out_dir = mid - mid[np.arange(4 * nq) ^ 2]
+    out_len = np.linalg.norm(out_dir, axis=1)
+    out_dir = np.divide(
+        out_dir, out_len[:, None], out=np.zeros_like(out_dir), where=out_len[:, None] > 0
+    )
+    # A core entered through slot k must reach min_core_ratio of the quad's longer core.
+    longest = lengths.max(axis=1)
+    enterable = out_len > 0
+    if params.min_core_ratio > 0:
+        enterable &= out_len >= params.min_core_ratio * np.repeat(longest, 4)
+    normals = face_normals(pts, qd)
+    first = qd.reshape(-1)
+    second = np.roll(qd, -1, axis=1).reshape(-1)
+    cos_turn = math.cos(math.radians(params.max_turn_deg)) - _ANGLE_EPS
+    cos_fold = math.cos(math.radians(params.max_fold_deg)) - _ANGLE_EPS
+
+    def smooth(sa: np.ndarray, sb: np.ndarray) -> np.ndarray:
+        turn = -(out_dir[sa] * out_dir[sb]).sum(axis=1)
+        # Shared edge walked in opposite directions = consistent winding; else flip a normal.
+        sign = np.where(first[sa] == second[sb], 1.0, -1.0)
+        fold = (normals[sa >> 2] * normals[sb >> 2]).sum(axis=1) * sign
+        return (out_len[sa] > 0) & enterable[sb] & (turn >= cos_turn) & (fold >= cos_fold)
+
+    partner = adj.partner
+    sa = np.flatnonzero(partner >= 0)
+    sb = partner[sa]
+    nxt = np.full(4 * nq, -1, dtype=np.int64)
+    good = smooth(sa, sb)
+    nxt[sa] = np.where(good, sb, _ROUGH)
+    nxt[partner == NON_MANIFOLD] = NON_MANIFOLD
+
+    nm_cands: dict[int, list[tuple[int, bool]]] = {}
+    if adj.n_non_manifold:
+        g = adj.nm_group[adj.nm_states]
+        size = np.diff(adj.nm_start)[g]
+        # All ordered pairs within each group, other quads only.
+        a = np.repeat(adj.nm_states, size)
+        rank = np.arange(a.shape[0]) - np.repeat(np.cumsum(size) - size, size)
+        b = adj.nm_states[np.repeat(adj.nm_start[g], size) + rank]
+        keep = (a >> 2) != (b >> 2)
+        a, b = a[keep], b[keep]
+        ok = smooth(a, b)
+        for x, y, z in zip(a.tolist(), b.tolist(), ok.tolist(), strict=True):
+            nm_cands.setdefault(x, []).append((y, z))
+    return nxt.tolist(), nm_cands
+
+
+# --- growth ----------------------------------------------------------------------------------
+
+
+def _grow_all(
+    nq: int,
+    nxt: list[int],
+    nm_cands: dict[int, list[tuple[int, bool]]],
+    seeds: list[int],
+    axis: list[int],
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, int, int]:
+    """Grow belts from seeds in order until every quad is in one.
+
+    Returns flat quads and entry slots of all belts in strip order, belt starts ``(b + 1,)``,
+    ``closed`` ``(b,) bool``, the number of rings turned lengthwise and of lone seeds turned to
+    their other core.
+    """
+    assigned = bytearray(nq)
+
+    def walk(st: int, ring_state: int) -> tuple[list[int], list[int], int]:
+        """Walk out of state ``st``: the quads entered, their entry slots and how it stopped
+        (``_RING``, ``_OPEN`` at a mesh boundary, ``_BLOCKED`` by a rough step or a taken quad)."""
+        fs: list[int] = []
+        ss: list[int] = []
+        while True:
+            e = nxt[st]
+            if e < 0:
+                if e == BOUNDARY:
+                    return fs, ss, _OPEN
+                if e == NON_MANIFOLD:
+                    free = [(y, ok) for y, ok in nm_cands.get(st, ()) if not assigned[y >> 2]]
+                    e = free[0][0] if len(free) == 1 and free[0][1] else -1
+                if e < 0:
+                    return fs, ss, _BLOCKED
+            g = e >> 2
+            if assigned[g]:
+                return fs, ss, _RING if e == ring_state else _BLOCKED
+            assigned[g] = 1
+            fs.append(g)
+            ss.append(e & 3)
+            st = e ^ 2
+
+    def grow(seed: int, a: int) -> tuple[list[int], list[int], int]:
+        """Belt through ``seed`` entered by slot ``a``, in strip order, and how its ends stopped:
+        ``_RING``, ``_BLOCKED`` (both ends) or ``_OPEN``."""
+        assigned[seed] = 1
+        entry = 4 * seed + a
+        ff, fsl, fwd = walk(entry ^ 2, entry)
+        if fwd == _RING:
+            return [seed, *ff], [a, *fsl], _RING
+        bf, bsl, bwd = walk(entry, -1)
+        bf.reverse()
+        ends = _BLOCKED if fwd == bwd == _BLOCKED else _OPEN
+        return bf + [seed] + ff, [s ^ 2 for s in reversed(bsl)] + [a] + fsl, ends
+
+    out_f: list[int] = []
+    out_s: list[int] = []
+    starts = [0]
+    closed: list[bool] = []
+    n_reoriented = 0
+    n_turned = 0
+
+    def emit(f: list[int], s: list[int], c: bool) -> None:
+        out_f.extend(f)
+        out_s.extend(s)
+        starts.append(len(out_f))
+        closed.append(c)
+
+    for seed in seeds:
+        if assigned[seed]:
+            continue
+        a = axis[seed]
+        f, s, how = grow(seed, a)
+        if how == _RING:
+            # A tube of short, wide quads? Try it lengthwise: the belt across the ring.
+            for g in f[1:]:
+                assigned[g] = 0
+            pf, ps, phow = grow(seed, a ^ 1)
+            if phow != _RING and len(pf) >= 2:
+                n_reoriented += 1
+                emit(pf, ps, False)
+                for g, sg in zip(f[1:], s[1:], strict=True):
+                    if not assigned[g]:
+                        gf, gs, gh = grow(g, (sg + 1) & 1)
+                        emit(gf, gs, gh == _RING)
+                continue
+            for g in pf:
+                assigned[g] = 0
+            for g in f:
+                assigned[g] = 1
+        elif how == _BLOCKED and len(f) == 1:
+            # Its core leads nowhere (rough or taken both ways, e.g. around a box-like tube of
+            # short quads): take the seed along its other core when that makes a strip.
+            pf, ps, _ = grow(seed, a ^ 1)
+            if len(pf) >= 2:
+                n_turned += 1
+                emit(pf, ps, False)
+                continue
+            for g in pf:
+                assigned[g] = 0
+            assigned[seed] = 1
+        emit(f, s, how == _RING)
+
+    return (
+        np.asarray(out_f, dtype=np.int64),
+        np.asarray(out_s, dtype=np.int64),
+        np.asarray(starts, dtype=np.int64),
+        np.asarray(closed, dtype=bool),
+        n_reoriented,
+        n_turned,
+    )
+
+
+# --- split rule ------------------------------------------------------------------------------
+
+
+def _apply_split_rule(
+    flat_f: np.ndarray,
+    flat_s: np.ndarray,
+    starts: np.ndarray,
+    closed: np.ndarray,
+    adj: QuadAdjacency,
+    nq: int,
+    min_faces: int,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, int]:
+    """The paper's rule, to a fixed point; returns the new belts and the quads split out."""
+    n_split = 0
+    for _ in range(_MAX_SPLIT_PASSES):
+        lens = np.diff(starts)
+        nb = lens.shape[0]
+        belt_of_pos = np.repeat(np.arange(nb, dtype=np.int64), lens)
+        face_belt = np.empty(nq, dtype=np.int64)
+        face_belt[flat_f] = belt_of_pos
+        face_entry = np.empty(nq, dtype=np.int64)
+        face_entry[flat_f] = flat_s
+
+        ob = np.flatnonzero(~closed & (lens >= min_faces))
+        first = starts[ob]
+        last = starts[ob + 1] - 1
+        ends = np.r_[4 * flat_f[first] + flat_s[first], 4 * flat_f[last] + (flat_s[last] ^ 2)]
+        end_belt = np.r_[ob, ob]
+        p = adj.partner[ends]
+        cand = [p[p >= 0]]
+        cand_belt = [end_belt[p >= 0]]
+        for i in np.flatnonzero(p == NON_MANIFOLD).tolist():
+            others = adj.sharing(int(ends[i]))
+            cand.append(others)
+            cand_belt.append(np.full(others.shape[0], end_belt[i]))
+        c = np.concatenate(cand)
+        cb = np.concatenate(cand_belt)
+        g = c >> 2
+        b2 = face_belt[g]
+        hit = (b2 != cb) & (lens[b2] > 1) & (((c & 3) & 1) != (face_entry[g] & 1))
+        flagged = np.unique(g[hit])
+        if flagged.shape[0] == 0:
+            break
+        n_split += int(flagged.shape[0])
+
+        face_pos = np.empty(nq, dtype=np.int64)
+        face_pos[flat_f] = np.arange(nq)
+        fpos = face_pos[flagged]
+        fbelt = face_belt[flagged]
+
+        # Open each affected ring at its first flagged quad (rotate it to start there).
+        ring_hit = closed[fbelt]
+        if ring_hit.any():
+            rb = np.unique(fbelt[ring_hit])
+            # First flagged position of every affected ring.
+            p0 = np.full(nb, -1, dtype=np.int64)
+            order = np.lexsort((fpos[ring_hit], fbelt[ring_hit]))
+            rbs, rps = fbelt[ring_hit][order], fpos[ring_hit][order]
+            firsts = np.r_[True, rbs[1:] != rbs[:-1]]
+            p0[rbs[firsts]] = rps[firsts]
+            in_ring = np.isin(belt_of_pos, rb)
+            pos = np.flatnonzero(in_ring)
+            bp = belt_of_pos[pos]
+            new_pos = starts[bp] + (pos - p0[bp]) % lens[bp]
+            perm = np.arange(nq)
+            perm[new_pos] = pos
+            flat_f = flat_f[perm]
+            flat_s = flat_s[perm]
+            face_pos[flat_f] = np.arange(nq)
+            fpos = face_pos[flagged]
+
+        was_closed_start = set(starts[:-1][closed].tolist()) - set(
+            starts[:-1][np.unique(fbelt)].tolist()
+        )
+        new_starts = np.unique(np.r_[starts, fpos, fpos + 1])
+        new_starts = new_starts[new_starts <= nq]
+        closed = np.isin(new_starts[:-1], np.fromiter(was_closed_start, dtype=np.int64))
+        starts = new_starts
+    return flat_f, flat_s, starts, closed, n_split
+
+
+# --- node edges ------------------------------------------------------------------------------
+
+
+def _node_edges(
+    qd: np.ndarray,
+    flat_f: np.ndarray,
+    flat_s: np.ndarray,
+    starts: np.ndarray,
+    belt_of_pos: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Node edges of all belts, oriented so that first vertices run along one side rail.
+
+    Returns the parity of every position (1 = its entry edge is stored against the quad's own
+    winding) and the ``(q + b, 2)`` node edges, belt ``b``'s at rows ``starts[b] + b`` to
+    ``starts[b + 1] + b`` inclusive.
+    """
+    nq = flat_f.shape[0]
+    nb = starts.shape[0] - 1
+    q = qd[flat_f]
+    s = flat_s
+    ent0 = q[np.arange(nq), s]
+    ent1 = q[np.arange(nq), (s + 1) & 3]
+    ex1 = q[np.arange(nq), (s + 2) & 3]
+    ex0 = q[np.arange(nq), (s + 3) & 3]
+    # Going into the next quad, does its own winding reverse the rails?
+    flip = np.zeros(nq, dtype=np.int64)
+    flip[1:] = ex0[:-1] != ent0[1:]
+    flip[starts[:-1]] = 0
+    c = np.cumsum(flip)
+    parity = (c - c[starts[belt_of_pos]]) & 1
+    rev = parity.astype(bool)
+    edges = np.empty((nq + nb, 2), dtype=np.int64)
+    rows = np.arange(nq) + belt_of_pos
+    edges[rows, 0] = np.where(rev, ent1, ent0)
+    edges[rows, 1] = np.where(rev, ent0, ent1)
+    last = starts[1:] - 1
+    tail = starts[1:] + np.arange(nb)
+    edges[tail, 0] = np.where(rev[last], ex1[last], ex0[last])
+    edges[tail, 1] = np.where(rev[last], ex0[last], ex1[last])
+    return parity, edges
+
+
+# --- sheets ----------------------------------------------------------------------------------
+
+
+def _find_sheets(
+    qd: np.ndarray,
+    adj: QuadAdjacency,
+    face_belt: np.ndarray,
+    face_pos: np.ndarray,
+    face_entry: np.ndarray,
+    face_parity: np.ndarray,
+    lens: np.ndarray,
+) -> tuple[tuple[int, ...], ...]:
+    """Open groups of side-by-side belts, each in order across the card."""
+    nb = lens.shape[0]
+    if nb < 2:
+        return ()
+    partner = adj.partner
+    sa = np.flatnonzero(partner >= 0)
+    sb = partner[sa]
+    fa, ka = sa >> 2, sa & 3
+    fb, kb = sb >> 2, sb & 3
+    ea, eb = face_entry[fa], face_entry[fb]
+    keep = ((ka & 1) != (ea & 1)) & ((kb & 1) != (eb & 1)) & (face_belt[fa] != face_belt[fb])
+    if not keep.any():
+        return ()
+    fa, ka, fb, kb, ea, eb = fa[keep], ka[keep], fb[keep], kb[keep], ea[keep], eb[keep]
+    ba, bb = face_belt[fa], face_belt[fb]
+    pa, pb = face_pos[fa], face_pos[fb]
+
+    def entry_vertex(f: np.ndarray, k: np.ndarray, e: np.ndarray) -> np.ndarray:
+        # Side slot e+1 starts on the entry edge; side slot e+3 ends on it.
+        return np.where(k == ((e + 1) & 3), qd[f, k], qd[f, (k + 1) & 3])
+
+    same = entry_vertex(fa, ka, ea) == entry_vertex(fb, kb, eb)
+    offset = np.where(same, pb - pa, pb + pa)
+    # Side 0 is the rail of the node edges' first vertices.
+    side_a = ((ka == ((ea + 3) & 3)) != (face_parity[fa] == 0)).astype(np.int64)
+
+    # Pairs sharing one alignment (direction, offset) per (belt, side, neighbour).
+    k1 = (ba * 2 + side_a) * nb + bb
+    k2 = offset * 2 + same
+    order = np.lexsort((k2, k1))
+    k1s, k2s = k1[order], k2[order]
+    run = np.flatnonzero(np.r_[True, (k1s[1:] != k1s[:-1]) | (k2s[1:] != k2s[:-1])])
+    run_n = np.diff(np.r_[run, k1s.shape[0]])
+    run_k1 = k1s[run]
+    grp = np.flatnonzero(np.r_[True, run_k1[1:] != run_k1[:-1]])
+    aligned = np.maximum.reduceat(run_n, grp)
+    gk1 = run_k1[grp]
+    nbr = gk1 % nb
+    owner_side = gk1 // nb  # belt * 2 + side
+    owner = owner_side // 2
+    need = np.maximum(1, (np.minimum(lens[owner], lens[nbr]) + 1) // 2)
+    ok = aligned >= need
+    owner_side, nbr, aligned = owner_side[ok], nbr[ok], aligned[ok]
+    # Best neighbour per (belt, side): most aligned pairs, then lowest index.
+    o = np.lexsort((nbr, -aligned, owner_side))
+    owner_side, nbr = owner_side[o], nbr[o]
+    top = np.r_[True, owner_side[1:] != owner_side[:-1]]
+    best = np.full(2 * nb, -1, dtype=np.int64)
+    best[owner_side[top]] = nbr[top]
+
+    a_side = np.flatnonzero(best >= 0)
+    a = a_side // 2
+    b = best[a_side]
+    mutual = (best[2 * b] == a) | (best[2 * b + 1] == a)
+    link = mutual & (a < b)
+    ea_, eb_ = a[link], b[link]
+    if ea_.shape[0] == 0:
+        return ()
+    graph = coo_matrix((np.ones(ea_.shape[0]), (ea_, eb_)), shape=(nb, nb))
+    _, label = connected_components(graph, directed=False)
+    n_nodes = np.bincount(label, minlength=label.max() + 1)
+    n_links = np.bincount(label[ea_], minlength=label.max() + 1)
+    # Any side contact at all between two belts (to spot a tube closed by a weak link).
+    touching = set((np.minimum(ba, bb) * nb + np.maximum(ba, bb)).tolist())
+
+    neighbours: dict[int, list[int]] = {}
+    for x, y in zip(ea_.tolist(), eb_.tolist(), strict=True):
+        neighbours.setdefault(x, []).append(y)
+        neighbours.setdefault(y, []).append(x)
+    sheets = []
+    for comp in np.flatnonzero((n_nodes >= 2) & (n_links == n_nodes - 1)).tolist():
+        members = np.flatnonzero(label == comp).tolist()
+        ends = [m for m in members if len(neighbours[m]) == 1]
+        start = min(ends)
+        path = [start]
+        prev, cur = -1, start
+        while len(path) < len(members):
+            nxt = next(n for n in neighbours[cur] if n != prev)
+            path.append(nxt)
+            prev, cur = cur, nxt
+        lo, hi = min(path[0], path[-1]), max(path[0], path[-1])
+        if len(path) > 2 and lo * nb + hi in touching:
+            continue  # the ends touch too: a tube, not a card
+        sheets.append(tuple(path))
+    sheets.sort()
+    return tuple(sheets)
+
+
+# --- report ----------------------------------------------------------------------------------
+
+
+def _stats(
+    lens: list[int], n_sheets: int, n_split: int, n_reoriented: int, n_turned: int, n_closed: int
+) -> dict[str, float]:
+    arr = np.asarray(lens, dtype=np.int64)
+    total = int(arr.sum())
+    return {
+        "n_belts": float(arr.shape[0]),
+        "belts_len1": float((arr == 1).sum()),
+        "belts_len2": float((arr == 2).sum()),
+        "belts_len3plus": float((arr >= 3).sum()),
+        "share_faces_in_belts_ge3": float(arr[arr >= 3].sum() / total) if total else 0.0,
+        "n_closed": float(n_closed),
+        "n_sheets": float(n_sheets),
+        "faces_split_out": float(n_split),
+        "rings_turned_lengthwise": float(n_reoriented),
+        "seeds_turned": float(n_turned),
+    }
+
+
+def _diagnostics(stats: dict, adj: QuadAdjacency) -> tuple[Diagnostic, ...]:
+    out = []
+    if adj.n_non_manifold:
+        out.append(
+            Diagnostic(
+                "non-manifold-edges",
+                f"{adj.n_non_manifold} edges are shared by three or more quads; belts do not "
+                "grow across them unless only one of those quads is still free",
+                count=adj.n_non_manifold,
+            )
+        )
+    if stats["faces_split_out"]:
+        n = int(stats["faces_split_out"])
+        out.append(
+            Diagnostic(
+                "belts-split",
+                f"{n} quads were split out of their belts where another belt ends on their side",
+                severity="info",
+                count=n,
+            )
+        )
+    if stats["rings_turned_lengthwise"]:
+        n = int(stats["rings_turned_lengthwise"])
+        out.append(
+            Diagnostic(
+                "rings-turned-lengthwise",
+                f"{n} tubes of short, wide quads were divided lengthwise instead of into rings",
+                severity="info",
+                count=n,
+            )
+        )
+    if stats["n_belts"] and stats["share_faces_in_belts_ge3"] < _SHORT_BELT_SHARE:
+        share = stats["share_faces_in_belts_ge3"]
+        out.append(
+            Diagnostic(
+                "short-belts",
+                f"only {share:.0%} of the quads lie in belts of three or more quads; the mesh is "
+                "far from strips of quads",
+            )
+        )
+    return tuple(out)

@@ -1,0 +1,402 @@
+"""Belt division (§3.2 (2)): strips, cards, tubes, kinks, the split rule, sheets."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from hairrig_usd.geometry.quads import face_cores, quad_adjacency
+from hairrig_usd.params import BeltParams
+from hairrig_usd.stages.belts import find_belts
+from hairrig_usd.types import Belts, QuadMesh
+
+# --- builders --------------------------------------------------------------------------------
+
+
+def quad_mesh(points: np.ndarray, quads: np.ndarray) -> QuadMesh:
+    """A QuadMesh straight from quads: every quad its own original face."""
+    points = np.asarray(points, dtype=np.float64)
+    quads = np.asarray(quads, dtype=np.int64)
+    n = quads.shape[0]
+    return QuadMesh(
+        points=points,
+        quads=quads,
+        vertex_map=np.arange(points.shape[0]),
+        quad_source=np.stack([np.arange(n), np.full(n, -1)], axis=1),
+        face_quad=np.arange(n),
+        face_twin=np.full(n, -1),
+    )
+
+
+def grid_quads(rows: int, cols: int, closed: bool = False, offset: int = 0) -> np.ndarray:
+    """Quads of a (rows + 1) x (cols [+ 1]) vertex grid; quad ``(i, j)`` is row ``i * cols + j``.
+
+    Slots 0 and 2 of every quad are its edges across the rows (at stations i and i + 1).
+    """
+    w = cols if closed else cols + 1
+    i, j = np.meshgrid(np.arange(rows), np.arange(cols), indexing="ij")
+    i, j = i.ravel(), j.ravel()
+    j1 = (j + 1) % w if closed else j + 1
+    return offset + np.stack([i * w + j, i * w + j1, (i + 1) * w + j1, (i + 1) * w + j], axis=1)
+
+
+def bent_sheet(
+    rows: int,
+    cols: int,
+    *,
+    width: float = 0.3,
+    height: float = 1.0,
+    bend_deg: float = 0.0,
+    tube: bool = False,
+    jitter: float = 0.0,
+    seed: int = 0,
+) -> tuple[np.ndarray, np.ndarray]:
+    """A card (``cols`` quads across, each ``width``) or a tube (``cols`` sides), ``rows`` quads
+    of ``height`` long, bending by ``bend_deg`` about the x axis at every station."""
+    rng = np.random.default_rng(seed)
+    phi = np.radians(bend_deg) * np.arange(rows + 1)
+    tangent = np.stack([np.zeros_like(phi), np.cos(phi), np.sin(phi)], axis=1)
+    normal = np.stack([np.zeros_like(phi), -np.sin(phi), np.cos(phi)], axis=1)
+    steps = np.vstack([np.zeros(3), height * 0.5 * (tangent[1:] + tangent[:-1])])
+    center = np.cumsum(steps, axis=0)
+    if tube:
+        radius = width / (2 * math.sin(math.pi / cols))
+        theta = 2 * math.pi * np.arange(cols) / cols
+        across = radius * (
+            np.cos(theta)[None, :, None] * np.array([1.0, 0.0, 0.0])[None, None, :]
+            + np.sin(theta)[None, :, None] * normal[:, None, :]
+        )
+    else:
+        x = width * (np.arange(cols + 1) - cols / 2)
+        across = x[None, :, None] * np.array([1.0, 0.0, 0.0])[None, None, :]
+        across = np.broadcast_to(across, (rows + 1, cols + 1, 3))
+    pts = (center[:, None, :] + across).reshape(-1, 3)
+    pts = pts + rng.normal(scale=jitter * min(width, height), size=pts.shape)
+    return pts, grid_quads(rows, cols, closed=tube)
+
+
+# --- invariants ------------------------------------------------------------------------------
+
+
+def check_invariants(mesh: QuadMesh, belts: Belts) -> None:
+    """Partition, strip order and rails of every belt."""
+    nq = mesh.n_quads
+    allf = np.concatenate([b.faces for b in belts.belts]) if belts.belts else np.zeros(0, int)
+    assert np.array_equal(np.sort(allf), np.arange(nq)), "belts must partition the quads"
+    for i, b in enumerate(belts.belts):
+        assert np.all(belts.face_belt[b.faces] == i)
+        assert b.node_edges.shape == (b.n_faces + 1, 2)
+        for k, f in enumerate(b.faces.tolist()):
+            q = mesh.quads[f].tolist()
+            slots = [(q[s], q[(s + 1) % 4]) for s in range(4)]
+            into = tuple(b.node_edges[k].tolist())
+            out = tuple(b.node_edges[k + 1].tolist())
+            s_in = [s for s in range(4) if set(slots[s]) == set(into) and len(set(into)) == 2]
+            assert s_in, f"node edge {k} of belt {i} is not an edge of its quad"
+            s_out = [(s + 2) % 4 for s in s_in]
+            assert any(set(slots[s]) == set(out) for s in s_out), "leaves by the opposite edge"
+            # Rails: the first vertices of both node edges are joined by a side of the quad.
+            rail = {into[0], out[0]}
+            sides = [set(slots[(s + 1) % 4]) for s in s_in] + [
+                set(slots[(s + 3) % 4]) for s in s_in
+            ]
+            assert any(rail == side or rail <= side for side in sides)
+        if b.closed:
+            assert set(b.node_edges[0].tolist()) == set(b.node_edges[-1].tolist())
+    for sheet in belts.sheets:
+        assert len(sheet) >= 2 and len(set(sheet)) == len(sheet)
+
+
+def shared_edge(mesh: QuadMesh, f: int, g: int) -> set[int]:
+    return set(mesh.quads[f].tolist()) & set(mesh.quads[g].tolist())
+
+
+def belt_sets(belts: Belts) -> set[frozenset[int]]:
+    return {frozenset(b.faces.tolist()) for b in belts.belts}
+
+
+P = BeltParams()
+
+# --- examples --------------------------------------------------------------------------------
+
+
+def test_straight_strip_is_one_belt_in_order():
+    pts, quads = bent_sheet(10, 1)
+    mesh = quad_mesh(pts, quads)
+    res = find_belts(mesh, P)
+    check_invariants(mesh, res)
+    assert len(res.belts) == 1
+    b = res.belts[0]
+    assert b.n_faces == 10 and not b.closed
+    faces = b.faces.tolist()
+    assert faces in (list(range(10)), list(range(9, -1, -1)))
+    # Node edges are the rows' cross edges, station after station.
+    stations = [{2 * i, 2 * i + 1} for i in range(11)]
+    got = [set(e) for e in b.node_edges.tolist()]
+    assert got in (stations, stations[::-1])
+    for i in range(9):
+        assert set(b.node_edges[i + 1].tolist()) <= shared_edge(mesh, faces[i], faces[i + 1])
+    assert res.sheets == ()
+    assert res.stats["n_belts"] == 1 and res.stats["share_faces_in_belts_ge3"] == 1.0
+
+
+def test_card_three_wide_is_one_sheet_in_order():
+    pts, quads = bent_sheet(10, 3, width=0.3, height=1.0, bend_deg=5)
+    mesh = quad_mesh(pts, quads)
+    res = find_belts(mesh, P)
+    check_invariants(mesh, res)
+    assert len(res.belts) == 3
+    columns = {frozenset(range(j, 30, 3)) for j in range(3)}
+    assert belt_sets(res) == columns
+    assert len(res.sheets) == 1 and len(res.sheets[0]) == 3
+    middle = res.sheets[0][1]
+    assert set(res.belts[middle].faces.tolist()) == set(range(1, 30, 3))
+    assert res.stats["n_sheets"] == 1
+
+
+def test_tube_is_lengthwise_belts_and_no_sheet():
+    pts, quads = bent_sheet(10, 8, width=0.3, height=1.0, tube=True, bend_deg=4)
+    mesh = quad_mesh(pts, quads)
+    res = find_belts(mesh, P)
+    check_invariants(mesh, res)
+    assert belt_sets(res) == {frozenset(range(j, 80, 8)) for j in range(8)}
+    assert not any(b.closed for b in res.belts)
+    assert res.sheets == ()
+
+
+def test_tube_of_short_wide_quads_is_divided_lengthwise():
+    # Every quad's longer core runs around the tube: the paper's rule alone gives rings.
+    pts, quads = bent_sheet(10, 8, width=1.0, height=0.3, tube=True)
+    mesh = quad_mesh(pts, quads)
+    _, axis = face_cores(pts, quads)
+    assert np.all(axis == 1)  # cores around the tube
+    res = find_belts(mesh, P)
+    check_invariants(mesh, res)
+    assert belt_sets(res) == {frozenset(range(j, 80, 8)) for j in range(8)}
+    assert res.stats["rings_turned_lengthwise"] == 1
+    assert res.sheets == ()
+
+
+def test_one_row_band_stays_a_ring():
+    pts, quads = bent_sheet(1, 8, width=1.0, height=0.3, tube=True)
+    mesh = quad_mesh(pts, quads)
+    res = find_belts(mesh, P)
+    check_invariants(mesh, res)
+    assert len(res.belts) == 1 and res.belts[0].closed and res.belts[0].n_faces == 8
+    assert res.stats["n_closed"] == 1
+
+
+def kinked_strip(turn_deg: float, rows_each: int = 5, half_width: float = 0.15):
+    """A flat strip in the xy plane turning by ``turn_deg`` at one station."""
+    d0 = np.array([0.0, 1.0, 0.0])
+    t = math.radians(turn_deg)
+    d1 = np.array([-math.sin(t), math.cos(t), 0.0])
+    centers = [i * d0 for i in range(rows_each + 1)]
+    centers += [centers[-1] + i * d1 for i in range(1, rows_each + 1)]
+    dirs = [d0] * rows_each + [(d0 + d1) / np.linalg.norm(d0 + d1)] + [d1] * rows_each
+    pts = []
+    for c, d in zip(centers, dirs, strict=True):
+        perp = np.array([d[1], -d[0], 0.0])
+        scale = half_width / max(float(np.dot(perp, np.array([d0[1], -d0[0], 0.0]))), 0.2)
+        if d is dirs[rows_each]:
+            pts += [c - scale * perp, c + scale * perp]
+        else:
+            pts += [c - half_width * perp, c + half_width * perp]
+    return np.array(pts), grid_quads(2 * rows_each, 1)
+
+
+@pytest.mark.parametrize("turn", [120.0, 90.0])
+def test_sharp_kink_splits_the_strip(turn):
+    pts, quads = kinked_strip(turn)
+    mesh = quad_mesh(pts, quads)
+    res = find_belts(mesh, P)
+    check_invariants(mesh, res)
+    assert belt_sets(res) == {frozenset(range(5)), frozenset(range(5, 10))}
+
+
+def test_gentle_kink_keeps_one_belt():
+    pts, quads = kinked_strip(30.0)
+    mesh = quad_mesh(pts, quads)
+    res = find_belts(mesh, P)
+    check_invariants(mesh, res)
+    assert len(res.belts) == 1
+
+
+def test_fold_threshold_alone_stops_growth():
+    # Bend the strip out of its plane by 90 degrees at one station: the turn is allowed here
+    # (max_turn 180), so only the fold between normals decides.
+    pts, quads = bent_sheet(2, 1, height=1.0, bend_deg=90)
+    mesh = quad_mesh(pts, quads)
+    strict = find_belts(mesh, BeltParams(max_turn_deg=180, max_fold_deg=75))
+    loose = find_belts(mesh, BeltParams(max_turn_deg=180, max_fold_deg=100))
+    assert len(strict.belts) == 2 and len(loose.belts) == 1
+
+
+def test_inconsistent_winding_does_not_break_a_strip():
+    pts, quads = bent_sheet(10, 1, bend_deg=20)
+    quads = quads.copy()
+    # Reverse every other quad and rotate its slots, so windings and slot numbers disagree.
+    quads[1::2] = quads[1::2, ::-1]
+    quads[2::4] = np.roll(quads[2::4], 1, axis=1)
+    mesh = quad_mesh(pts, quads)
+    res = find_belts(mesh, P)
+    check_invariants(mesh, res)
+    assert len(res.belts) == 1 and res.belts[0].n_faces == 10
+
+
+def test_trapezoid_tip_ends_the_belt():
+    pts, quads = bent_sheet(4, 1)
+    tip = np.array([[0.0, 4.8, 0.0]])
+    quads = np.vstack([quads, [[8, 9, 10, 10]]])  # a, b, t, t on the last cross edge
+    mesh = quad_mesh(np.vstack([pts, tip]), quads)
+    res = find_belts(mesh, P)
+    check_invariants(mesh, res)
+    assert len(res.belts) == 1
+    ne = res.belts[0].node_edges
+    tip_end = ne[-1] if res.belts[0].faces[-1] == 4 else ne[0]
+    assert tip_end.tolist() == [10, 10]
+
+
+def t_junction(bar_end_width: float):
+    """A bar of 7 quads along x (y in [0, 1]) and a stem of 5 quads below its middle quad.
+
+    Returns the mesh and the quad indices of the bar's left part, middle, right part and stem.
+    """
+    xs = np.array([0.0, 2, 4, 6, 8, 10, 12, 14])
+    xs[0] = xs[1] - bar_end_width
+    xs[-1] = xs[-2] + bar_end_width
+    bar_pts = np.array([[x, y, 0.0] for y in (0.0, 1.0) for x in xs])
+    bar = grid_quads(1, 7)
+    # Stem: x in [6, 8], y from -15 up to 0, sharing the bar's vertices 3 and 4 at y = 0.
+    stem_pts = np.array([[x, -3.0 * k, 0.0] for k in range(5, 0, -1) for x in (6.0, 8.0)])
+    s0 = len(bar_pts)
+    rails = [(s0 + 2 * k, s0 + 2 * k + 1) for k in range(5)] + [(3, 4)]
+    stem = np.array([[a, b, d, c] for (a, b), (c, d) in zip(rails[:-1], rails[1:], strict=True)])
+    mesh = quad_mesh(np.vstack([bar_pts, stem_pts]), np.vstack([bar, stem]))
+    return mesh, {0, 1, 2}, 3, {4, 5, 6}, set(range(7, 12))
+
+
+@pytest.mark.parametrize("bar_end_width", [2.0, 10.0])  # stem seeded first / bar seeded first
+def test_t_junction_split_rule(bar_end_width):
+    mesh, left, middle, right, stem = t_junction(bar_end_width)
+    assert mesh.n_quads == 12
+    res = find_belts(mesh, P)
+    check_invariants(mesh, res)
+    expect = {frozenset(left), frozenset({middle}), frozenset(right), frozenset(stem)}
+    assert belt_sets(res) == expect
+    assert res.stats["faces_split_out"] == 1
+    assert any(d.code == "belts-split" for d in res.diagnostics)
+
+
+def test_t_junction_without_split_rule_keeps_the_long_belt():
+    mesh, left, middle, right, _ = t_junction(10.0)
+    res = find_belts(mesh, BeltParams(split_rule=False))
+    check_invariants(mesh, res)
+    assert frozenset(left | {middle} | right) in belt_sets(res)
+    assert res.stats["faces_split_out"] == 0
+
+
+def test_non_manifold_edge_needs_a_single_free_neighbour():
+    pts, quads = bent_sheet(4, 1, width=1.0, height=1.0)
+    fins = np.array([[-0.5, 5.0, 1.0], [0.5, 5.0, 1.0], [-0.5, 5.0, -1.0], [0.5, 5.0, -1.0]])
+    quads = np.vstack([quads, [[8, 9, 11, 10], [8, 9, 13, 12]]])
+    mesh = quad_mesh(np.vstack([pts, fins]), quads)
+    assert quad_adjacency(mesh.quads).n_non_manifold == 1
+    res = find_belts(mesh, P)
+    check_invariants(mesh, res)
+    sets = belt_sets(res)
+    # Fin 4 seeds first (longest core) and stops: both other quads on the edge are free; fin 5
+    # then finds the strip as the only free quad and continues into it.
+    assert sets == {frozenset({4}), frozenset({0, 1, 2, 3, 5})}
+    assert any(d.code == "non-manifold-edges" for d in res.diagnostics)
+
+
+def test_empty_mesh():
+    mesh = quad_mesh(np.zeros((0, 3)), np.zeros((0, 4), dtype=np.int64))
+    res = find_belts(mesh, P)
+    assert res.belts == () and res.face_belt.shape == (0,)
+
+
+def test_input_not_modified_and_result_frozen():
+    pts, quads = bent_sheet(6, 2, jitter=0.1)
+    mesh = quad_mesh(pts, quads)
+    before = mesh.quads.copy(), mesh.points.copy()
+    res = find_belts(mesh, P)
+    assert np.array_equal(mesh.quads, before[0]) and np.array_equal(mesh.points, before[1])
+    assert not res.face_belt.flags.writeable
+    assert not res.belts[0].node_edges.flags.writeable
+
+
+# --- properties ------------------------------------------------------------------------------
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    rows=st.integers(1, 14),
+    cols=st.integers(1, 5),
+    tube=st.booleans(),
+    aspect=st.floats(0.2, 4.0),
+    bend=st.floats(0.0, 50.0),
+    jitter=st.floats(0.0, 0.3),
+    seed=st.integers(0, 2**16),
+)
+def test_belts_partition_and_strip_order(rows, cols, tube, aspect, bend, jitter, seed):
+    cols = max(cols, 3) if tube else cols
+    pts, quads = bent_sheet(
+        rows, cols, width=1.0, height=aspect, bend_deg=bend, tube=tube, jitter=jitter, seed=seed
+    )
+    mesh = quad_mesh(pts, quads)
+    res = find_belts(mesh, P)
+    check_invariants(mesh, res)
+    for b in res.belts:
+        f = b.faces.tolist()
+        for i in range(len(f) - 1):
+            assert set(b.node_edges[i + 1].tolist()) <= shared_edge(mesh, f[i], f[i + 1])
+    columns = {frozenset(range(j, rows * cols, cols)) for j in range(cols)}
+    if tube and rows > 1 and belt_sets(res) == columns:
+        assert res.sheets == ()  # lengthwise belts around a tube are no sheet
+
+
+@settings(max_examples=25, deadline=None)
+@given(
+    rows=st.integers(2, 12),
+    # Six sides turn by exactly max_turn_deg around the tube: arcs break at random there.
+    sides=st.sampled_from([3, 4, 5, 7, 8, 9, 10]),
+    long_quads=st.booleans(),
+    bend=st.floats(0.0, 25.0),
+    jitter=st.floats(0.0, 0.05),
+    seed=st.integers(0, 2**16),
+)
+def test_tubes_are_divided_lengthwise(rows, sides, long_quads, bend, jitter, seed):
+    # Long quads follow the paper's rule; short wide ones need the ring / lone-seed rules.
+    height = 2.0 if long_quads else 0.4
+    pts, quads = bent_sheet(
+        rows, sides, width=1.0, height=height, bend_deg=bend, tube=True, jitter=jitter, seed=seed
+    )
+    mesh = quad_mesh(pts, quads)
+    res = find_belts(mesh, P)
+    check_invariants(mesh, res)
+    assert belt_sets(res) == {frozenset(range(j, rows * sides, sides)) for j in range(sides)}
+    assert res.sheets == ()
+
+
+@settings(max_examples=25, deadline=None)
+@given(
+    rows=st.integers(2, 12),
+    cols=st.integers(2, 6),
+    jitter=st.floats(0.0, 0.15),
+    seed=st.integers(0, 2**16),
+)
+def test_long_quad_cards_are_one_sheet_of_columns(rows, cols, jitter, seed):
+    pts, quads = bent_sheet(rows, cols, width=0.4, height=1.0, jitter=jitter, seed=seed)
+    mesh = quad_mesh(pts, quads)
+    res = find_belts(mesh, P)
+    check_invariants(mesh, res)
+    assert belt_sets(res) == {frozenset(range(j, rows * cols, cols)) for j in range(cols)}
+    assert len(res.sheets) == 1
+    order = [int(res.belts[b].faces[0]) % cols for b in res.sheets[0]]
+    assert order in (list(range(cols)), list(range(cols))[::-1])
