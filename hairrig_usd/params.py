@@ -42,8 +42,12 @@ class BeltParams:
 @dataclass(frozen=True)
 class PillarParams:
     enabled: bool = True
-    engine: str = "auto"  # "triangle", "scipy" or "auto" (triangle when importable)
+    engine: str = "auto"  # "triangle", "earclip" (licence-free) or "auto" (triangle if importable)
     min_roundness: float = 0.45  # isoperimetric quotient a merged region must reach
+    # Two regions merge while the union keeps this fraction of the rounder part's roundness (1 =
+    # only strictly rounder unions: jittered round loops then stay split; 0.9 splits a 3:1
+    # cross-section in 2-3, 5:1 in 3-5).
+    merge_ratio: float = 0.9
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,289 @@
+"""Constrained Delaunay triangulation of a simple polygon, behind one function with two engines.
+
+This is the only module that imports ``triangle``. Engines:
+
+``"triangle"``
+    Shewchuk's Triangle through the ``triangle`` package with the ``p`` switch (a planar straight
+    line graph: the segments stay, triangles outside them are removed). Triangle is free for
+    research and non-commercial use only; its licence restricts commercial distribution.
+``"earclip"``
+    Written here with numpy only, no licence restriction: ear clipping of the polygon loop, then
+    Lawson edge flips of every non-constraint edge until each is locally Delaunay, which for a
+    triangulated simple polygon ends at its constrained Delaunay triangulation. It handles one
+    simple polygon loop (no holes, no interior points), which is all a node loop needs, in
+    O(n^2) Python steps: fine for cross-sections of tens of vertices, not for big meshes.
+    ``"scipy"`` is accepted as an alias (the earlier name of the licence-free engine).
+``"auto"``
+    ``"triangle"`` when the package imports, else ``"earclip"``.
+
+For points in general position both engines give the same triangles (the CDT is unique).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+try:  # optional at runtime: the licence-free engine needs nothing but numpy
+    import triangle as _triangle
+except ImportError:  # pragma: no cover - exercised only where triangle is absent
+    _triangle = None
+
+ENGINES = ("auto", "triangle", "earclip", "scipy")
+
+
+def has_triangle() -> bool:
+    """Whether the ``triangle`` engine is available."""
+    return _triangle is not None
+
+
+def cdt(points2d: np.ndarray, segments: np.ndarray, engine: str = "auto") -> np.ndarray:
+    """Constrained Delaunay triangulation of the polygon bounded by ``segments``.
+
+    Parameters
+    ----------
+    points2d : (n, 2) float
+        Distinct polygon vertices.
+    segments : (m, 2) int
+        Constraint edges into ``points2d``. For ``"earclip"`` they must form one closed simple
+        loop; ``"triangle"`` takes any planar straight line graph but must not need Steiner points.
+    engine : {"auto", "triangle", "earclip"}
+
+    Returns
+    -------
+    (t, 3) int64
+        Triangles into ``points2d``, counter-clockwise, covering the region the segments bound.
+
+    Raises
+    ------
+    ValueError
+        On bad shapes, an unknown or unavailable engine, a loop that is not simple, or input for
+        which Triangle had to add points (crossing segments).
+    """
+    pts = np.asarray(points2d, dtype=np.float64)
+    seg = np.asarray(segments, dtype=np.int64)
+    if pts.ndim != 2 or pts.shape[1] != 2:
+        raise ValueError(f"points2d must be (n, 2), got {pts.shape}")
+    if seg.ndim != 2 or seg.shape[1] != 2:
+        raise ValueError(f"segments must be (m, 2), got {seg.shape}")
+    if seg.size and (seg.min() < 0 or seg.max() >= len(pts)):
+        raise ValueError("segments index outside points2d")
+    if not np.isfinite(pts).all():
+        raise ValueError("points2d must be finite")
+    if engine not in ENGINES:
+        raise ValueError(f"unknown cdt engine {engine!r}; expected one of {ENGINES}")
+    if engine == "auto":
+        engine = "triangle" if _triangle is not None else "earclip"
+    if engine == "triangle":
+        return _cdt_triangle(pts, seg)
+    return _cdt_earclip(pts, seg)
+
+
+def _cdt_triangle(pts: np.ndarray, seg: np.ndarray) -> np.ndarray:
+    if _triangle is None:
+        raise ValueError("cdt engine 'triangle' needs the 'triangle' package")
+    if len(seg) < 3:
+        return np.zeros((0, 3), dtype=np.int64)
+    # Q: quiet (Triangle writes to stdout otherwise).
+    out = _triangle.triangulate({"vertices": pts, "segments": seg}, "pQ")
+    if len(out["vertices"]) != len(pts):
+        raise ValueError("triangle added Steiner points: the segments cross or touch")
+    tri = np.asarray(out.get("triangles", np.zeros((0, 3))), dtype=np.int64).reshape(-1, 3)
+    return _ccw(pts, tri)
+
+
+def _ccw(pts: np.ndarray, tri: np.ndarray) -> np.ndarray:
+    a, b, c = pts[tri[:, 0]], pts[tri[:, 1]], pts[tri[:, 2]]
+    cross = (b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1]) - (b[:, 1] - a[:, 1]) * (c[:, 0] - a[:, 0])
+    tri = tri.copy()
+    flip = cross < 0
+    tri[flip] = tri[flip][:, [0, 2, 1]]
+    return tri
+
+
+def loop_order(segments: np.ndarray) -> np.ndarray:
+    """Vertex order of the single closed loop the segments form.
+
+    Parameters
+    ----------
+    segments : (m, 2) int
+
+    Returns
+    -------
+    (m,) int64
+        Vertices along the loop, ``segments`` direction ignored.
+
+    Raises
+    ------
+    ValueError
+        When the segments are not exactly one closed loop.
+    """
+    seg = np.asarray(segments, dtype=np.int64)
+    m = len(seg)
+    if m < 3:
+        raise ValueError("a loop needs at least 3 segments")
+    verts, inv = np.unique(seg, return_inverse=True)
+    inv = inv.reshape(-1, 2)
+    if len(verts) != m or (np.bincount(inv.ravel(), minlength=m) != 2).any():
+        raise ValueError("segments do not form one closed loop")
+    # Two neighbours per vertex; walk from vertex 0.
+    nb = np.full((m, 2), -1, dtype=np.int64)
+    fill = np.zeros(m, dtype=np.int64)
+    for a, b in inv:  # m is a loop length (tens), not a mesh size
+        nb[a, fill[a]] = b
+        fill[a] += 1
+        nb[b, fill[b]] = a
+        fill[b] += 1
+    order = np.empty(m, dtype=np.int64)
+    prev, cur = -1, 0
+    for i in range(m):
+        order[i] = cur
+        nxt = nb[cur, 0] if nb[cur, 0] != prev else nb[cur, 1]
+        prev, cur = cur, nxt
+    if cur != 0 or len(set(order.tolist())) != m:
+        raise ValueError("segments do not form one closed loop")
+    return verts[order]
+
+
+def _cross(o: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
+    return float((a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0]))
+
+
+def _check_simple(P: np.ndarray) -> None:
+    """Raise if the closed polygon ``P`` (n, 2) has crossing or touching non-adjacent edges."""
+    n = len(P)
+    a = P
+    b = np.roll(P, -1, axis=0)
+    # Vectorised proper-intersection test of all edge pairs; n is small.
+    d = b - a
+    ia, ib = np.triu_indices(n, k=2)
+    keep = ~((ia == 0) & (ib == n - 1))
+    ia, ib = ia[keep], ib[keep]
+
+    def orient(o, u, v):
+        return (u[:, 0] - o[:, 0]) * (v[:, 1] - o[:, 1]) - (u[:, 1] - o[:, 1]) * (v[:, 0] - o[:, 0])
+
+    d1 = orient(a[ia], b[ia], a[ib])
+    d2 = orient(a[ia], b[ia], b[ib])
+    d3 = orient(a[ib], b[ib], a[ia])
+    d4 = orient(a[ib], b[ib], b[ia])
+    scale = float(np.abs(d).max()) ** 2 * 1e-12
+    hit = (d1 * d2 <= scale) & (d3 * d4 <= scale)
+    # Collinear edges pass the orientation test; they meet only if their boxes do.
+    lo = np.minimum(a, b)
+    hi = np.maximum(a, b)
+    hit &= (np.maximum(lo[ia], lo[ib]) <= np.minimum(hi[ia], hi[ib])).all(axis=1)
+    if hit.any():
+        raise ValueError("the polygon loop is not simple")
+
+
+def _cdt_earclip(pts: np.ndarray, seg: np.ndarray) -> np.ndarray:
+    order = loop_order(seg)
+    P = pts[order]
+    n = len(P)
+    if len(np.unique(P, axis=0)) != n:
+        raise ValueError("the polygon loop has repeated points")
+    x, y = P[:, 0], P[:, 1]
+    area2 = float(np.dot(x, np.roll(y, -1)) - np.dot(np.roll(x, -1), y))
+    if area2 == 0.0:
+        raise ValueError("the polygon loop has no area")
+    if area2 < 0:
+        order = order[::-1]
+        P = P[::-1]
+    _check_simple(P)
+    tri_local = _ear_clip(P)
+    tri_local = _lawson(P, tri_local)
+    return order[tri_local]
+
+
+def _ear_clip(P: np.ndarray) -> np.ndarray:
+    """Ear clipping of a counter-clockwise simple polygon (n, 2) -> (n - 2, 3) local indices."""
+    n = len(P)
+    idx = list(range(n))
+    tris: list[tuple[int, int, int]] = []
+    scale = float(np.ptp(P, axis=0).max()) ** 2
+    eps = scale * 1e-14
+    while len(idx) > 3:
+        m = len(idx)
+        best, best_cross = -1, -np.inf
+        for k in range(m):
+            i0, i1, i2 = idx[k - 1], idx[k], idx[(k + 1) % m]
+            a, b, c = P[i0], P[i1], P[i2]
+            cr = _cross(a, b, c)
+            if cr <= eps:
+                continue  # reflex or flat: not an ear
+            ok = True
+            for j in idx:
+                if j in (i0, i1, i2):
+                    continue
+                p = P[j]
+                # Inside or on the triangle blocks the ear (a touching vertex would make a
+                # degenerate diagonal).
+                if _cross(a, b, p) >= -eps and _cross(b, c, p) >= -eps and _cross(c, a, p) >= -eps:
+                    ok = False
+                    break
+            if ok:
+                # Prefer the fattest ear: fewer slivers for the flips to repair.
+                if cr > best_cross:
+                    best, best_cross = k, cr
+        if best < 0:
+            raise ValueError("ear clipping found no ear: the polygon loop is not simple")
+        tris.append((idx[best - 1], idx[best], idx[(best + 1) % m]))
+        del idx[best]
+    tris.append((idx[0], idx[1], idx[2]))
+    return np.asarray(tris, dtype=np.int64)
+
+
+def _in_circle(a: np.ndarray, b: np.ndarray, c: np.ndarray, d: np.ndarray) -> float:
+    """> 0 when ``d`` lies inside the circumcircle of the counter-clockwise triangle a, b, c."""
+    m = np.array(
+        [
+            [a[0] - d[0], a[1] - d[1], (a[0] - d[0]) ** 2 + (a[1] - d[1]) ** 2],
+            [b[0] - d[0], b[1] - d[1], (b[0] - d[0]) ** 2 + (b[1] - d[1]) ** 2],
+            [c[0] - d[0], c[1] - d[1], (c[0] - d[0]) ** 2 + (c[1] - d[1]) ** 2],
+        ]
+    )
+    return float(np.linalg.det(m))
+
+
+def _lawson(P: np.ndarray, tri: np.ndarray) -> np.ndarray:
+    """Flip non-constraint edges until every one is locally Delaunay (the CDT of the polygon)."""
+    n = len(P)
+    tris = [list(t) for t in tri]
+    scale = float(np.ptp(P, axis=0).max()) ** 4
+    tol = scale * 1e-12
+
+    def is_boundary(u: int, v: int) -> bool:
+        return (u - v) % n in (1, n - 1)
+
+    # Edge -> the triangles using it (directed edges u->v inside CCW triangles).
+    changed = True
+    guard = 0
+    while changed and guard < 10 * n * n:
+        changed = False
+        edge_tri: dict[tuple[int, int], int] = {}
+        for ti, (a, b, c) in enumerate(tris):
+            edge_tri[(a, b)] = ti
+            edge_tri[(b, c)] = ti
+            edge_tri[(c, a)] = ti
+        for (u, v), ti in list(edge_tri.items()):
+            if u > v or is_boundary(u, v):
+                continue
+            tj = edge_tri.get((v, u))
+            if tj is None:
+                continue
+            t1, t2 = tris[ti], tris[tj]
+            if u not in t1 or v not in t1 or u not in t2 or v not in t2:
+                continue  # stale after an earlier flip in this sweep
+            w = next(k for k in t1 if k not in (u, v))  # opposite in t1 (u, v, w CCW)
+            z = next(k for k in t2 if k not in (u, v))  # opposite in t2
+            if _in_circle(P[u], P[v], P[w], P[z]) <= tol:
+                continue
+            # Flip only a strictly convex quad u, z, v, w.
+            if _cross(P[z], P[v], P[w]) <= 0 or _cross(P[w], P[u], P[z]) <= 0:
+                continue
+            tris[ti] = [w, u, z]
+            tris[tj] = [z, v, w]
+            changed = True
+            guard += 1
+            break  # rebuild the edge map: it is tiny
+    return np.asarray(tris, dtype=np.int64)
