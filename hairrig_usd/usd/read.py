@@ -52,15 +52,30 @@ def open_stage(path: str | Path) -> Usd.Stage:
         )
     try:
         stage = Usd.Stage.Open(str(p), Usd.Stage.LoadAll)
-    except Exception as exc:  # pxr raises Tf.ErrorException with multi-line text
-        first = str(exc).strip().splitlines()
-        detail = next((ln.strip() for ln in first if "Error" not in ln[:12]), "")
+    except Exception as exc:  # pxr raises Tf.ErrorException carrying Tf.Error records
+        reason = _pxr_reason(exc, p)
         raise InputError(
-            f"cannot be opened as a USD stage{': ' + detail if detail else ''}", file=str(path)
+            "cannot be opened as a USD stage" + (f": {reason}" if reason else ""), file=str(path)
         ) from None
     if stage is None:
         raise InputError("cannot be opened as a USD stage", file=str(path))
     return stage
+
+
+_PXR_NS = re.compile(r"pxrInternal_v\w+?__pxrReserved__::")
+
+
+def _pxr_reason(exc: Exception, path: Path) -> str:
+    """The first parser message of a USD error, on one line and without C++ namespaces."""
+    try:
+        first = exc.args[0]
+        text = str(getattr(first, "commentary", first))
+    except Exception:  # undecodable bytes from a corrupt file end up in the message
+        return ""
+    text = _PXR_NS.sub("", " ".join(text.split()))
+    for prefix in (str(path.resolve()) + ":", str(path) + ":"):
+        text = text.removeprefix(prefix)
+    return text[:200]
 
 
 def _names(prim: Usd.Prim) -> list[str]:
@@ -69,12 +84,12 @@ def _names(prim: Usd.Prim) -> list[str]:
     if display:
         names.append(str(display))
     src = prim.GetCustomDataByKey("hairrig:source")
-    if isinstance(src, dict) and src.get("object"):
-        names.append(str(src["object"]))
-    for attr in ("primvars:hairrig:material",):
-        a = prim.GetAttribute(attr)
-        if a and a.HasAuthoredValue():
-            names.append(str(a.Get()))
+    if isinstance(src, dict):
+        # Adapters keep the exact object name and its material names (hair is often found
+        # by material: "Hair", "髪").
+        if src.get("object"):
+            names.append(str(src["object"]))
+        names.extend(str(m) for m in src.get("materials") or ())
     return names
 
 
@@ -154,6 +169,19 @@ def no_hair_message(stage: Usd.Stage, selection: Selection) -> str:
     )
 
 
+def _array(value, dtype, name: str, source: str, prim: str) -> np.ndarray:
+    """An attribute value as a numpy array, or a clear error when its type is wrong."""
+    try:
+        arr = np.asarray(value, dtype=dtype)
+    except (TypeError, ValueError, OverflowError):
+        raise InputError(f"{name} has values of the wrong type", file=source, prim=prim) from None
+    if name == "points" and (arr.ndim != 2 or arr.shape[1] != 3):
+        raise InputError("points is not an array of 3-vectors", file=source, prim=prim)
+    if name != "points" and arr.ndim != 1:
+        raise InputError(f"{name} is not a flat array of integers", file=source, prim=prim)
+    return arr
+
+
 def read_mesh(prim: Usd.Prim, time: Usd.TimeCode, source: str) -> HairPrim:
     """Geometry of one mesh prim in world space (points through its local-to-world matrix)."""
     mesh = UsdGeom.Mesh(prim)
@@ -163,11 +191,15 @@ def read_mesh(prim: Usd.Prim, time: Usd.TimeCode, source: str) -> HairPrim:
     indices = mesh.GetFaceVertexIndicesAttr().Get(time)
     if pts is None:
         raise InputError("mesh has no points", file=source, prim=path)
-    pts = np.asarray(pts, dtype=np.float64).reshape(-1, 3)
-    counts = np.asarray(counts if counts is not None else [], dtype=np.int64)
-    indices = np.asarray(indices if indices is not None else [], dtype=np.int64)
+    pts = _array(pts, np.float64, "points", source, path).reshape(-1, 3)
+    counts = _array(
+        counts if counts is not None else [], np.int64, "faceVertexCounts", source, path
+    )
+    indices = _array(indices if indices is not None else [], np.int64, "faceVertexIndices",
+                     source, path)  # fmt: skip
     xf = np.asarray(UsdGeom.Xformable(prim).ComputeLocalToWorldTransform(time), dtype=np.float64)
-    world = pts @ xf[:3, :3] + xf[3, :3]
+    with np.errstate(all="ignore"):  # non-finite points are reported by the pipeline's check
+        world = pts @ xf[:3, :3] + xf[3, :3]
     return HairPrim(
         path=path,
         mesh=HairMesh(path, world, counts, indices, read_settings(prim)),
