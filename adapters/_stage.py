@@ -10,7 +10,8 @@ Layout of the stage every adapter returns::
 Every Mesh and Xform made from a file object carries
 ``customData["hairrig:source"] = {"file", "object", "kind", "index", ...}`` where ``object`` is
 the exact original name (Japanese included) and ``materials`` the original names of the materials
-its faces use. Prim names are ASCII-safe (see :func:`ascii_name`); the original name is also the
+its faces use (also per face as the indexed uniform primvar ``primvars:hairrig:material``).
+Prim names are ASCII-safe (see :func:`ascii_name`); the original name is also the
 prim's ``displayName``.
 """
 
@@ -198,6 +199,15 @@ def _author_mesh(
         fm = np.asarray(fm, np.int64)
         present = [int(k) for k in np.unique(fm) if k >= 0]
         used = [data.materials[k] for k in present]
+        # per-face material names as a string primvar: what name-based hair matching reads
+        names = [*used, ""] if np.any(fm < 0) else used
+        remap = np.full(len(data.materials) + 1, len(names) - 1, np.int32)
+        remap[present] = np.arange(len(present), dtype=np.int32)
+        pv = UsdGeom.PrimvarsAPI(mesh).CreatePrimvar(
+            "hairrig:material", Sdf.ValueTypeNames.StringArray, UsdGeom.Tokens.uniform
+        )
+        pv.Set(Vt.StringArray(names))
+        pv.SetIndices(Vt.IntArray.FromNumpy(remap[fm]))
         binding = UsdShade.MaterialBindingAPI.Apply(mesh.GetPrim())
         if len(present) == 1 and np.all(fm == present[0]):
             binding.Bind(materials[used[0]])

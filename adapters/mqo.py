@@ -73,7 +73,7 @@ class MqoObject:
     vertex_span: tuple[int, int] | None = None
     vertexattr_span: tuple[int, int] | None = None
     face_span: tuple[int, int] | None = None
-    mirror_spans: list[tuple[int, int]] = field(default_factory=list)
+    mirror_span: tuple[int, int] | None = None  # the ``mirror n`` line
 
     @property
     def mirror_axes(self) -> int:
@@ -362,11 +362,9 @@ def _object(r: _Reader, name_raw: bytes, opened_at: int, doc_enc: str, diag: dic
             else:
                 if key == b"mirror":
                     obj.mirror = v
+                    obj.mirror_span = (off, r.pos)
                 else:
                     obj.mirror_axis = v
-                obj.mirror_spans.append((off, r.pos))
-        elif key == b"mirror_dis":
-            obj.mirror_spans.append((off, r.pos))
         elif key == b"vertex" and s.endswith(b"{"):
             n = _int(r, arg, off, "vertex count")
             bstart, block = r.block("vertex", off)
