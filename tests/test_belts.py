@@ -367,13 +367,16 @@ def test_belts_partition_and_strip_order(rows, cols, tube, aspect, bend, jitter,
     # Six sides turn by exactly max_turn_deg around the tube: arcs break at random there.
     sides=st.sampled_from([3, 4, 5, 7, 8, 9, 10]),
     long_quads=st.booleans(),
-    bend=st.floats(0.0, 25.0),
+    bend=st.floats(0.0, 1.0),
     jitter=st.floats(0.0, 0.05),
     seed=st.integers(0, 2**16),
 )
 def test_tubes_are_divided_lengthwise(rows, sides, long_quads, bend, jitter, seed):
     # Long quads follow the paper's rule; short wide ones need the ring / lone-seed rules.
     height = 2.0 if long_quads else 0.4
+    # Bend at most to a curvature radius of twice the tube's radius (no self-intersection).
+    radius = 1.0 / (2 * math.sin(math.pi / sides))
+    bend = bend * min(25.0, math.degrees(height / (2 * radius)))
     pts, quads = bent_sheet(
         rows, sides, width=1.0, height=height, bend_deg=bend, tube=True, jitter=jitter, seed=seed
     )
