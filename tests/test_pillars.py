@@ -314,3 +314,115 @@ def test_wide_loop_regions_are_round_and_cover_it():
         )
         per = np.linalg.norm(np.roll(Q, -1, axis=0) - Q, axis=1).sum()
         assert roundness(area, per) >= max(0.45, float(whole))
+
+
+# --------------------------------------------------------------------------- through the pipeline
+
+
+def _through_pipeline(hair):
+    from hairrig_usd.params import BeltParams, PreprocessParams
+    from hairrig_usd.stages.belts import find_belts
+    from hairrig_usd.stages.preprocess import preprocess
+    from hairrig_usd.types import HairMesh
+
+    mesh = HairMesh(
+        name="/hair",
+        points=hair.points,
+        face_counts=hair.face_counts,
+        face_indices=hair.face_indices,
+    )
+    qm = preprocess(mesh, PreprocessParams())
+    belts = find_belts(qm, BeltParams())
+    res = find_pillars(qm, belts, PillarParams())
+    # Strand of every belt (by the original faces of its quads).
+    fs = hair.face_strand()
+    belt_strand = np.array(
+        [np.bincount(fs[qm.quad_source[b.faces, 0]]).argmax() for b in belts.belts]
+    )
+    return qm, belts, res, belt_strand
+
+
+@pytest.mark.parametrize("sides", [4, 6, 8, 12])
+@pytest.mark.parametrize("variant", ["plain", "triangulate", "split_seams", "tip"])
+def test_synthetic_tubes_one_pillar_each_on_the_axis(sides, variant):
+    from hairrig_usd.testing.synth import make_hair
+
+    kinds = ("tube_tip",) if variant == "tip" else ("tube",)
+    opts = {v: True for v in ("triangulate", "split_seams") if v == variant}
+    hair = make_hair(kinds=kinds, n_strands=3, seed=sides, sides=(sides, sides), **opts)
+    _, _, res, belt_strand = _through_pipeline(hair)
+    assert len(res.pillars) == 3
+    assert (res.belt_pillar >= 0).all()
+    for p in res.pillars:
+        strands = set(belt_strand[list(p.belts)].tolist())
+        assert len(strands) == 1
+        s = hair.strands[strands.pop()]
+        assert axis_distance(p.centers, s.centerline).mean() <= 0.1 * s.radius
+        assert len(p.centers) >= len(s.centerline) - 1
+        if variant == "tip":
+            assert np.isclose(p.centers[[0, -1]], s.centerline[-1]).all(axis=1).any()
+            assert p.radii[0] == 0.0 or p.radii[-1] == 0.0
+
+
+def test_synthetic_flat_bundles_split_into_pillars_inside():
+    from hairrig_usd.testing.synth import make_hair
+
+    hair = make_hair(
+        kinds=("flat_bundle",), n_strands=4, seed=3, sides=(14, 18), flat_ratio=(3.0, 4.5)
+    )
+    qm, belts, res, belt_strand = _through_pipeline(hair)
+    assert (res.belt_pillar >= 0).all()
+    per = np.bincount([belt_strand[p.belts[0]] for p in res.pillars], minlength=4)
+    assert np.all((per >= 2) & (per <= 4))
+    for p in res.pillars:
+        sid = belt_strand[p.belts[0]]
+        s = hair.strands[sid]
+        own = Belts(
+            belts=tuple(b for b, k in zip(belts.belts, belt_strand, strict=True) if k == sid),
+            face_belt=belts.face_belt,
+        )
+        clear = _skin_clearance(p, qm, own)
+        assert np.all(clear >= 0.3 * s.thickness)
+        # Inside: nearer the centre line than the major semi-axis.
+        assert np.all(axis_distance(p.centers, s.centerline) < s.radius)
+
+
+def test_synthetic_mixed_asset_cards_stay_belts():
+    from hairrig_usd.testing.synth import make_hair
+
+    kinds = ("card", "tube", "ribbon", "tube_tip", "card", "flat_bundle")
+    hair = make_hair(kinds=kinds, n_strands=12, seed=5, sides=(8, 12))
+    _, _, res, belt_strand = _through_pipeline(hair)
+    kind = np.array([hair.strands[k].kind for k in belt_strand])
+    sheet = np.isin(kind, ["card", "ribbon"])
+    assert (res.belt_pillar[sheet] == -1).all()
+    assert (res.belt_pillar[~sheet] >= 0).all()
+    tubes = {k for k in belt_strand[~sheet].tolist() if hair.strands[k].kind != "flat_bundle"}
+    owners = {belt_strand[p.belts[0]] for p in res.pillars}
+    assert tubes <= owners
+
+
+@pytest.mark.parametrize("sides", [8, 12])
+def test_tube_with_end_cap_takes_its_cap_belts(sides):
+    from hairrig_usd.params import BeltParams, PreprocessParams
+    from hairrig_usd.stages.belts import find_belts
+    from hairrig_usd.stages.preprocess import preprocess
+    from hairrig_usd.types import HairMesh
+
+    P, Q, _, line = tube_part(sides, 10)
+    ring = np.arange(sides) + 10 * sides
+    faces = [*map(list, Q), list(ring[::-1])]  # an n-gon closing the far end
+    mesh = HairMesh(
+        name="/capped",
+        points=P,
+        face_counts=np.array([len(f) for f in faces]),
+        face_indices=np.concatenate(faces),
+    )
+    qm = preprocess(mesh, PreprocessParams())
+    belts = find_belts(qm, BeltParams())
+    assert len(belts.belts) > sides  # the cap makes belts of its own
+    res = find_pillars(qm, belts, PillarParams())
+    assert len(res.pillars) == 1
+    assert (res.belt_pillar == 0).all()
+    assert res.stats["cap_belts"] >= 1
+    assert axis_distance(res.pillars[0].centers, line).mean() < 0.1

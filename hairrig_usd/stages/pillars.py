@@ -560,6 +560,8 @@ def find_pillars(quads: QuadMesh, belts: Belts, params: PillarParams | None = No
     comp_order = comp[order]
     cuts = np.r_[0, np.nonzero(np.diff(comp_order))[0] + 1, len(order)]
     results: list[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]] = []
+    # Open bundle ends (no tip), for end caps: ring vertices, centre, radius, result indices.
+    ends: list[tuple[np.ndarray, np.ndarray, float, list[int]]] = []
     n_interp = 0
     n_fail = 0
     for ci in range(len(cuts) - 1):
@@ -589,6 +591,7 @@ def find_pillars(quads: QuadMesh, belts: Belts, params: PillarParams | None = No
             regions = [j]
         smax = int(st[-1] - st[0])
         full = np.arange(smax + 1)
+        first_result = len(results)
         n_interp += smax + 1 - len(st)
         for reg in regions:
             c, _, r = polygon_centroids(X[:, reg])
@@ -607,6 +610,13 @@ def find_pillars(quads: QuadMesh, belts: Belts, params: PillarParams | None = No
             if len(redges) == 0:
                 continue
             results.append((c, r, edges[:, redges], st))
+        mine = list(range(first_result, len(results)))
+        if mine:
+            ec, _, _ = polygon_centroids(X[[0, -1]])
+            for k, end in ((0, 0), (1, -1)):
+                if tip[k] is None:
+                    rad = float(np.linalg.norm(X[end] - ec[k], axis=1).max())
+                    ends.append((verts[end], ec[k], rad, mine))
 
     # --- belts vote for the pillar holding most of their node edges --------------------------
     npil = len(results)
@@ -623,8 +633,16 @@ def find_pillars(quads: QuadMesh, belts: Belts, params: PillarParams | None = No
     vb = np.concatenate(vote_b)
     vs = np.concatenate(vote_s)
     vi = np.concatenate(vote_i)
-    votes = coo_matrix((np.ones(len(vp)), (vb, vp)), shape=(nb, npil)).toarray()
-    belt_pillar = np.where(votes.max(axis=1) > 0, votes.argmax(axis=1), -1)
+    # Count votes per (belt, pillar); each belt takes its most voted pillar.
+    pairs, nvotes = np.unique(vb * npil + vp, return_counts=True)
+    pb, pp = pairs // npil, pairs % npil
+    best = np.lexsort((-nvotes, pb))
+    pb, pp, nvotes = pb[best], pp[best], nvotes[best]
+    top = np.r_[True, pb[1:] != pb[:-1]]
+    belt_pillar = np.full(nb, -1, dtype=np.int64)
+    belt_pillar[pb[top]] = pp[top]
+    belt_votes = np.zeros(nb, dtype=np.int64)
+    belt_votes[pb[top]] = nvotes[top]
 
     pillars: list[Pillar] = []
     remap = np.full(npil, -1, dtype=np.int64)
@@ -632,15 +650,27 @@ def find_pillars(quads: QuadMesh, belts: Belts, params: PillarParams | None = No
         members = np.nonzero(belt_pillar == pi)[0]
         if len(members) == 0:
             continue
-        members = members[np.argsort(-votes[members, pi], kind="stable")]
-        b0 = members[0]
-        sel = (vp == pi) & (vb == b0)
-        if sel.sum() >= 2 and np.corrcoef(vs[sel], vi[sel])[0, 1] < 0:
+        members = members[np.argsort(-belt_votes[members], kind="stable")]
+        sel = np.nonzero((vp == pi) & (vb == members[0]))[0]
+        lo, hi = sel[np.argmin(vs[sel])], sel[np.argmax(vs[sel])]
+        if vi[hi] < vi[lo]:  # the first belt runs against the bundle's station order
             c, r = c[::-1], r[::-1]
         remap[pi] = len(pillars)
         pillars.append(Pillar(belts=tuple(int(b) for b in members), centers=c, radii=r))
     belt_pillar = np.where(belt_pillar >= 0, remap[np.maximum(belt_pillar, 0)], -1)
-    belt_pillar = _absorb_caps(quads, belts, belt_pillar, pillars, pts)
+    ends = [(v, c, r, [int(remap[i]) for i in m if remap[i] >= 0]) for v, c, r, m in ends]
+    belt_pillar, n_cap = _absorb_caps(quads, belts, belt_pillar, pillars, ends)
+    if n_cap:
+        pillars = [
+            Pillar(
+                belts=tuple(np.nonzero(belt_pillar == i)[0].tolist()),
+                centers=p.centers,
+                radii=p.radii,
+            )
+            if (belt_pillar == i).sum() != len(p.belts)
+            else p
+            for i, p in enumerate(pillars)
+        ]
     if n_fail:
         diags.append(
             Diagnostic(
@@ -654,6 +684,7 @@ def find_pillars(quads: QuadMesh, belts: Belts, params: PillarParams | None = No
         "loops": float(nloop),
         "pillar_belts": float((belt_pillar >= 0).sum()),
         "interpolated_stations": float(n_interp),
+        "cap_belts": float(n_cap),
     }
     return Pillars(
         pillars=tuple(pillars),
@@ -710,6 +741,72 @@ def _tip(end_edges, by_e, e_start, L, R, prev_deg, next_deg) -> int | None:
     return int(allv[0])
 
 
-def _absorb_caps(quads, belts, belt_pillar, pillars, pts) -> np.ndarray:
-    """Small unassigned belts lying on a pillar's end (an end cap) join that pillar."""
-    return belt_pillar
+def _absorb_caps(quads, belts, belt_pillar, pillars, ends, passes: int = 4):
+    """Small unassigned belts lying on an open pillar end (an end cap) join that pillar.
+
+    A belt qualifies when it touches one end ring in two or more vertices, its other vertices
+    belong to no pillar, and all its vertices lie within 1.25 ring radii of the end's centre (so a
+    card leaving the tube end is not swallowed). Caps of several rings are taken ring by ring.
+    Returns the new ``belt_pillar`` and the number of belts absorbed.
+    """
+    belt_pillar = belt_pillar.copy()
+    if not ends or not pillars:
+        return belt_pillar, 0
+    Q = np.asarray(quads.quads, dtype=np.int64)
+    pts = np.asarray(quads.points, dtype=np.float64)
+    nv = len(pts)
+    end_of = np.full(nv, -1, dtype=np.int64)
+    for k, (v, _, _, _) in enumerate(ends):
+        end_of[v] = k
+    centre = np.array([e[1] for e in ends])
+    radius = np.array([e[2] for e in ends])
+    face_belt = np.asarray(belts.face_belt, dtype=np.int64)
+    absorbed = 0
+    for _ in range(passes):
+        free = belt_pillar[face_belt] < 0
+        used = np.zeros(nv, dtype=bool)
+        used[Q[~free].ravel()] = True
+        fa = np.nonzero(free)[0]
+        if len(fa) == 0:
+            break
+        fb = face_belt[fa]
+        V = Q[fa]  # (F, 4)
+        ev = end_of[V]
+        nbig = len(ends)
+        on_ring = ev >= 0
+        blocked = (used[V] & ~on_ring).any(axis=1)
+        emax = np.where(on_ring, ev, -1).max(axis=1)
+        emin = np.where(on_ring, ev, nbig).min(axis=1)
+        nb = len(belts.belts)
+        bad = np.zeros(nb, dtype=bool)
+        np.logical_or.at(bad, fb, blocked)
+        bmax = np.full(nb, -1, dtype=np.int64)
+        np.maximum.at(bmax, fb, emax)
+        bmin = np.full(nb, nbig, dtype=np.int64)
+        np.minimum.at(bmin, fb, emin)
+        bad |= (bmax < 0) | (bmin != bmax)
+        # Ring vertices touched: at least two distinct per belt.
+        rv = np.unique(np.c_[np.repeat(fb, 4), V.ravel()][on_ring.ravel()], axis=0)
+        touch = np.bincount(rv[:, 0], minlength=nb) if len(rv) else np.zeros(nb, np.int64)
+        bad |= touch < 2
+        eb = np.maximum(bmax, 0)
+        dist = np.linalg.norm(pts[V] - centre[eb[fb]][:, None, :], axis=2).max(axis=1)
+        far = dist > 1.25 * radius[eb[fb]]
+        np.logical_or.at(bad, fb, far)
+        take = np.nonzero(~bad & (belt_pillar < 0))[0]
+        if len(take) == 0:
+            break
+        for b in take.tolist():  # a few cap belts
+            e = int(bmax[b])
+            cands = ends[e][3]
+            if not cands:
+                continue
+            mid = pts[Q[belts.belts[b].faces].ravel()].mean(axis=0)
+            belt_pillar[b] = min(
+                cands, key=lambda i: float(np.linalg.norm(pillars[i].centers - mid, axis=1).min())
+            )
+            absorbed += 1
+            # Its vertices now extend that end's ring, so caps of several rings come in next.
+            vv = Q[belts.belts[b].faces].ravel()
+            end_of[vv[end_of[vv] < 0]] = e
+    return belt_pillar, absorbed
