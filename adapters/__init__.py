@@ -43,7 +43,7 @@ __all__ = [
 log = logging.getLogger(__name__)
 
 ENTRY_POINT_GROUP = "hairrig_usd.adapters"
-_MANIFEST = ("obj", "mqo")
+_MANIFEST = ("obj", "mqo", "gltf")
 
 Loader = Callable[[Path, AdapterOptions], Any]
 _registry: dict[str, Loader] | None = None
