@@ -25,6 +25,8 @@ from pathlib import Path
 import numpy as np
 from pxr import Gf, Sdf, Usd, UsdGeom, UsdShade, Vt
 
+from hairrig_usd.errors import InputError
+
 SOURCE_KEY = "hairrig:source"
 DIAGNOSTICS_KEY = "hairrig:diagnostics"
 HEAD_CENTER_KEY = "hairrig:headCenter"
@@ -222,6 +224,21 @@ def _author_mesh(
     return mesh.GetPrim(), used
 
 
+_F32_MAX = float(np.finfo(np.float32).max)
+
+
+def _check_range(nodes: Sequence[Node], file: Path) -> None:
+    """Points and uvs must fit float32 (USD's point3f / texCoord2f): an InputError otherwise."""
+    for n in nodes:
+        if n.mesh is not None:
+            for what, a in (("coordinates", n.mesh.points), ("texture coordinates", n.mesh.uv)):
+                if a is not None and len(a) and not np.abs(a).max() <= _F32_MAX:
+                    raise InputError(
+                        f"object {n.name!r}: {what} beyond the float32 range", file=str(file)
+                    )
+        _check_range(n.children, file)
+
+
 def build(
     stage: Usd.Stage,
     root: Usd.Prim,
@@ -244,6 +261,7 @@ def build(
             collect(n.children)
 
     collect(nodes)
+    _check_range(nodes, file)
     mats = _define_materials(stage, root, infos.values())
     taken_root: set[str] = {MATERIALS_SCOPE} if mats else set()
 

@@ -184,6 +184,8 @@ def _numbers(r: _Reader, start: int, block: bytes, dtype: type, what: str) -> np
     toks = block.split()
     try:
         out = np.array(toks).astype(dtype) if toks else np.zeros(0, dtype)
+    except OverflowError:
+        raise r.error(start, f"number out of range in {what}") from None
     except ValueError:
         for k, t in enumerate(toks):
             try:
@@ -223,7 +225,7 @@ def _faces(
         raise r.error(start + bad.start(1), f"object {obj}: expected 'n V(...)' face line")
     if len(cm) != n_faces:
         raise r.error(opened_at, f"object {obj}: face chunk says {n_faces} faces, holds {len(cm)}")
-    counts = np.array([m.group(1) for m in cm]).astype(np.int64) if cm else np.zeros(0, np.int64)
+    counts = _numbers(r, start, b" ".join(m.group(1) for m in cm), int, "face vertex counts")
     face_line = np.searchsorted(nl, np.array([m.start() for m in cm], np.int64))
 
     def where(face: int) -> int:

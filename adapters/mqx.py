@@ -416,6 +416,8 @@ def read_mqx(path: Path) -> tuple[list[MqxBone], MqxWeights]:
         root = ET.parse(path).getroot()
     except ET.ParseError as e:
         raise InputError(f"line {e.position[0]}: not well-formed XML ({e})", file=file) from None
+    except (LookupError, UnicodeError, ValueError) as e:  # bad encoding declaration or bytes
+        raise InputError(f"not readable XML ({e})", file=file) from None
     except OSError as e:
         raise InputError(f"cannot read: {e.strerror or e}", file=file) from None
     if root.tag != "MetasequoiaDocument":

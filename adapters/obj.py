@@ -91,6 +91,11 @@ def _floats(
 def _ints(tokens: list[str], what: str, corner_line: np.ndarray, file: str) -> np.ndarray:
     try:
         return np.array([int(t) if t else 0 for t in tokens], dtype=np.int64)
+    except OverflowError:
+        big = next(k for k, t in enumerate(tokens) if t and abs(int(t)) > 2**62)
+        raise InputError(
+            f"line {int(corner_line[big])}: {what} index {tokens[big][:20]} out of range", file=file
+        ) from None
     except ValueError:
         for k, t in enumerate(tokens):
             try:
