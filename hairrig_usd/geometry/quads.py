@@ -49,13 +49,19 @@ def face_cores(points: np.ndarray, quads: np.ndarray) -> tuple[np.ndarray, np.nd
     Returns
     -------
     lengths : (q, 2) float, length of core 0 (slots 0-2) and core 1 (slots 1-3)
-    axis : (q,) int64, the face core: 0 or 1 (ties, to a relative 1e-9, go to 0)
+    axis : (q,) int64, the face core: 0 or 1, see :func:`core_axis`
     """
     mid = slot_midpoints(points, quads)
     lengths = np.linalg.norm(mid[:, 2:4] - mid[:, 0:2], axis=-1)
-    # Ties (squares) go to core 0 whatever the rounding of the two lengths.
-    axis = (lengths[:, 1] > lengths[:, 0] * (1 + _TIE)).astype(np.int64)
-    return lengths, axis
+    return lengths, core_axis(lengths)
+
+
+def core_axis(lengths: np.ndarray) -> np.ndarray:
+    """The longer core of each quad from ``(q, 2) float`` core lengths, ``(q,) int64``.
+
+    Ties (squares) go to core 0 whatever the rounding of the two lengths (relative 1e-9).
+    """
+    return (lengths[:, 1] > lengths[:, 0] * (1 + _TIE)).astype(np.int64)
 
 
 def face_normals(points: np.ndarray, quads: np.ndarray) -> np.ndarray:
@@ -66,10 +72,11 @@ def face_normals(points: np.ndarray, quads: np.ndarray) -> np.ndarray:
     p = np.asarray(points, dtype=np.float64)
     quads = np.asarray(quads, dtype=np.int64)
     n = np.cross(p[quads[:, 2]] - p[quads[:, 0]], p[quads[:, 3]] - p[quads[:, 1]])
-    return _unit(n)
+    return unit_rows(n)
 
 
-def _unit(v: np.ndarray) -> np.ndarray:
+def unit_rows(v: np.ndarray) -> np.ndarray:
+    """Rows of ``(..., 3) float`` scaled to unit length (zero rows stay zero)."""
     norm = np.linalg.norm(v, axis=-1, keepdims=True)
     return np.divide(v, norm, out=np.zeros_like(v), where=norm > 0)
 

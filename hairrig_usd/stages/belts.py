@@ -60,10 +60,9 @@ from ..geometry.quads import (
     BOUNDARY,
     NON_MANIFOLD,
     QuadAdjacency,
-    face_cores,
-    face_normals,
+    core_axis,
     quad_adjacency,
-    slot_midpoints,
+    unit_rows,
 )
 from ..params import BeltParams
 from ..types import Belt, Belts, Diagnostic, QuadMesh
@@ -94,9 +93,9 @@ def find_belts(quads: QuadMesh, params: BeltParams) -> Belts:
         return Belts((), np.zeros(0, dtype=np.int64), (), _stats([], 0, 0, 0, 0, 0), ())
 
     adj = quad_adjacency(qd, pts.shape[0])
-    lengths, axis = face_cores(pts, qd)
+    nxt, nm_cands, lengths = _transitions(pts, qd, adj, params)
+    axis = core_axis(lengths)
     core_len = lengths[np.arange(nq), axis]
-    nxt, nm_cands = _transitions(pts, qd, adj, lengths, params)
 
     seeds = np.argsort(-core_len, kind="stable")
     flat_f, flat_s, starts, closed, n_reoriented, n_turned = _grow_all(
@@ -142,44 +141,48 @@ def _transitions(
     pts: np.ndarray,
     qd: np.ndarray,
     adj: QuadAdjacency,
-    lengths: np.ndarray,
     params: BeltParams,
-) -> tuple[list[int], dict[int, list[tuple[int, bool]]]]:
+) -> tuple[list[int], dict[int, list[tuple[int, bool]]], np.ndarray]:
     """Next state across every slot when the step is smooth, else a code: ``BOUNDARY``,
-    ``NON_MANIFOLD`` or ``_ROUGH``; and the candidates of every non-manifold slot."""
+    ``NON_MANIFOLD`` or ``_ROUGH``; the candidates of every non-manifold slot; and the
+    ``(q, 2)`` core lengths (as :func:`hairrig_usd.geometry.quads.face_cores`)."""
     nq = qd.shape[0]
-    mid = slot_midpoints(pts, qd).reshape(4 * nq, 3)
+    corners = pts[qd]  # (q, 4, 3)
+    mid = 0.5 * (corners + np.roll(corners, -1, axis=1))
     # Core leaving through slot k: from the opposite slot's midpoint to slot k's.
-    out_dir = mid - mid[np.arange(4 * nq) ^ 2]
-    out_len = np.linalg.norm(out_dir, axis=1)
-    out_dir = np.divide(
-        out_dir, out_len[:, None], out=np.zeros_like(out_dir), where=out_len[:, None] > 0
+    core = mid[:, 2:4] - mid[:, 0:2]  # (q, 2, 3): cores 0 and 1, leaving by slots 2 and 3
+    lengths = np.sqrt(np.einsum("ijk,ijk->ij", core, core))
+    core = np.divide(
+        core, lengths[..., None], out=np.zeros_like(core), where=lengths[..., None] > 0
     )
-    # A core entered through slot k must reach min_core_ratio of the quad's longer core.
-    longest = lengths.max(axis=1)
+    out_dir = np.concatenate([-core, core], axis=1).reshape(4 * nq, 3)
+    out_len = np.concatenate([lengths, lengths], axis=1).reshape(4 * nq)
+    # A quad may be crossed along a core of at least min_core_ratio of its longer one.
     enterable = out_len > 0
     if params.min_core_ratio > 0:
-        enterable &= out_len >= params.min_core_ratio * np.repeat(longest, 4)
-    normals = face_normals(pts, qd)
+        enterable &= out_len >= params.min_core_ratio * np.repeat(lengths.max(axis=1), 4)
+    normals = np.cross(corners[:, 2] - corners[:, 0], corners[:, 3] - corners[:, 1])
+    normals = unit_rows(normals)
     first = qd.reshape(-1)
     second = np.roll(qd, -1, axis=1).reshape(-1)
     cos_turn = math.cos(math.radians(params.max_turn_deg)) - _ANGLE_EPS
     cos_fold = math.cos(math.radians(params.max_fold_deg)) - _ANGLE_EPS
 
     def smooth(sa: np.ndarray, sb: np.ndarray) -> np.ndarray:
-        turn = -(out_dir[sa] * out_dir[sb]).sum(axis=1)
+        """Is the step between slots ``sa`` and ``sb`` smooth (either way: it is symmetric)?"""
+        turn = -np.einsum("ij,ij->i", out_dir[sa], out_dir[sb])
+        fold = np.einsum("ij,ij->i", normals[sa >> 2], normals[sb >> 2])
         # Shared edge walked in opposite directions = consistent winding; else flip a normal.
-        sign = np.where(first[sa] == second[sb], 1.0, -1.0)
-        fold = (normals[sa >> 2] * normals[sb >> 2]).sum(axis=1) * sign
-        return (out_len[sa] > 0) & enterable[sb] & (turn >= cos_turn) & (fold >= cos_fold)
+        fold = np.where(first[sa] == second[sb], fold, -fold)
+        return enterable[sa] & enterable[sb] & (turn >= cos_turn) & (fold >= cos_fold)
 
     partner = adj.partner
-    sa = np.flatnonzero(partner >= 0)
+    sa = np.flatnonzero(partner > np.arange(4 * nq))  # each manifold edge once
     sb = partner[sa]
-    nxt = np.full(4 * nq, -1, dtype=np.int64)
     good = smooth(sa, sb)
+    nxt = partner.copy()
     nxt[sa] = np.where(good, sb, _ROUGH)
-    nxt[partner == NON_MANIFOLD] = NON_MANIFOLD
+    nxt[sb] = np.where(good, sa, _ROUGH)
 
     nm_cands: dict[int, list[tuple[int, bool]]] = {}
     if adj.n_non_manifold:
@@ -194,7 +197,7 @@ def _transitions(
         ok = smooth(a, b)
         for x, y, z in zip(a.tolist(), b.tolist(), ok.tolist(), strict=True):
             nm_cands.setdefault(x, []).append((y, z))
-    return nxt.tolist(), nm_cands
+    return nxt.tolist(), nm_cands, lengths
 
 
 # --- growth ----------------------------------------------------------------------------------
@@ -215,93 +218,97 @@ def _grow_all(
     """
     assigned = bytearray(nq)
 
-    def walk(st: int, ring_state: int) -> tuple[list[int], list[int], int]:
-        """Walk out of state ``st``: the quads entered, their entry slots and how it stopped
-        (``_RING``, ``_OPEN`` at a mesh boundary, ``_BLOCKED`` by a rough step or a taken quad)."""
-        fs: list[int] = []
-        ss: list[int] = []
+    def walk(st: int, ring_state: int, flip: int) -> tuple[list[int], int]:
+        """Walk out of state ``st``: the entry states of the quads entered (``^ flip``), and how
+        it stopped (``_RING``, ``_OPEN`` at a mesh boundary, ``_BLOCKED`` by a rough step or a
+        taken quad)."""
+        out: list[int] = []
+        append = out.append
+        taken = assigned
+        step = nxt
         while True:
-            e = nxt[st]
+            e = step[st]
             if e < 0:
                 if e == BOUNDARY:
-                    return fs, ss, _OPEN
+                    return out, _OPEN
                 if e == NON_MANIFOLD:
-                    free = [(y, ok) for y, ok in nm_cands.get(st, ()) if not assigned[y >> 2]]
+                    free = [(y, ok) for y, ok in nm_cands.get(st, ()) if not taken[y >> 2]]
                     e = free[0][0] if len(free) == 1 and free[0][1] else -1
                 if e < 0:
-                    return fs, ss, _BLOCKED
+                    return out, _BLOCKED
             g = e >> 2
-            if assigned[g]:
-                return fs, ss, _RING if e == ring_state else _BLOCKED
-            assigned[g] = 1
-            fs.append(g)
-            ss.append(e & 3)
+            if taken[g]:
+                return out, _RING if e == ring_state else _BLOCKED
+            taken[g] = 1
+            append(e ^ flip)
             st = e ^ 2
 
-    def grow(seed: int, a: int) -> tuple[list[int], list[int], int]:
-        """Belt through ``seed`` entered by slot ``a``, in strip order, and how its ends stopped:
-        ``_RING``, ``_BLOCKED`` (both ends) or ``_OPEN``."""
+    def grow(seed: int, a: int) -> tuple[list[int], int]:
+        """Entry states of the belt through ``seed`` entered by slot ``a``, in strip order, and
+        how its ends stopped: ``_RING``, ``_BLOCKED`` (both ends) or ``_OPEN``."""
         assigned[seed] = 1
         entry = 4 * seed + a
-        ff, fsl, fwd = walk(entry ^ 2, entry)
-        if fwd == _RING:
-            return [seed, *ff], [a, *fsl], _RING
-        bf, bsl, bwd = walk(entry, -1)
-        bf.reverse()
-        ends = _BLOCKED if fwd == bwd == _BLOCKED else _OPEN
-        return bf + [seed] + ff, [s ^ 2 for s in reversed(bsl)] + [a] + fsl, ends
+        fwd, how_f = walk(entry ^ 2, entry, 0)
+        if how_f == _RING:
+            return [entry, *fwd], _RING
+        # Walking backwards a quad is entered by the slot it is left by in strip order.
+        back, how_b = walk(entry, -1, 2)
+        back.reverse()
+        back.append(entry)
+        back.extend(fwd)
+        return back, _BLOCKED if how_f == how_b == _BLOCKED else _OPEN
 
-    out_f: list[int] = []
-    out_s: list[int] = []
+    out: list[int] = []
     starts = [0]
     closed: list[bool] = []
     n_reoriented = 0
     n_turned = 0
 
-    def emit(f: list[int], s: list[int], c: bool) -> None:
-        out_f.extend(f)
-        out_s.extend(s)
-        starts.append(len(out_f))
-        closed.append(c)
+    def emit(states: list[int], ring: bool) -> None:
+        out.extend(states)
+        starts.append(len(out))
+        closed.append(ring)
+
+    def release(states: list[int]) -> None:
+        for e in states:
+            assigned[e >> 2] = 0
 
     for seed in seeds:
         if assigned[seed]:
             continue
         a = axis[seed]
-        f, s, how = grow(seed, a)
+        belt, how = grow(seed, a)
         if how == _RING:
             # A tube of short, wide quads? Try it lengthwise: the belt across the ring.
-            for g in f[1:]:
-                assigned[g] = 0
-            pf, ps, phow = grow(seed, a ^ 1)
-            if phow != _RING and len(pf) >= 2:
+            release(belt[1:])
+            across, how_x = grow(seed, a ^ 1)
+            if how_x != _RING and len(across) >= 2:
                 n_reoriented += 1
-                emit(pf, ps, False)
-                for g, sg in zip(f[1:], s[1:], strict=True):
-                    if not assigned[g]:
-                        gf, gs, gh = grow(g, (sg + 1) & 1)
-                        emit(gf, gs, gh == _RING)
+                emit(across, False)
+                for e in belt[1:]:
+                    if not assigned[e >> 2]:
+                        sub, how_s = grow(e >> 2, ((e & 3) + 1) & 1)
+                        emit(sub, how_s == _RING)
                 continue
-            for g in pf:
-                assigned[g] = 0
-            for g in f:
-                assigned[g] = 1
-        elif how == _BLOCKED and len(f) == 1:
+            release(across)
+            for e in belt:
+                assigned[e >> 2] = 1
+        elif how == _BLOCKED and len(belt) == 1:
             # Its core leads nowhere (rough or taken both ways, e.g. around a box-like tube of
             # short quads): take the seed along its other core when that makes a strip.
-            pf, ps, _ = grow(seed, a ^ 1)
-            if len(pf) >= 2:
+            across, _ = grow(seed, a ^ 1)
+            if len(across) >= 2:
                 n_turned += 1
-                emit(pf, ps, False)
+                emit(across, False)
                 continue
-            for g in pf:
-                assigned[g] = 0
+            release(across)
             assigned[seed] = 1
-        emit(f, s, how == _RING)
+        emit(belt, how == _RING)
 
+    states = np.asarray(out, dtype=np.int64)
     return (
-        np.asarray(out_f, dtype=np.int64),
-        np.asarray(out_s, dtype=np.int64),
+        states >> 2,
+        states & 3,
         np.asarray(starts, dtype=np.int64),
         np.asarray(closed, dtype=bool),
         n_reoriented,
@@ -448,27 +455,37 @@ def _find_sheets(
     nb = lens.shape[0]
     if nb < 2:
         return ()
+    nq = face_belt.shape[0]
+    state = np.arange(4 * nq)
     partner = adj.partner
-    sa = np.flatnonzero(partner >= 0)
+    # Side slots of every quad in its belt; pairs of them across manifold edges, once each.
+    is_side = ((state & 1) != (np.repeat(face_entry, 4) & 1)) & (partner >= 0)
+    sa = np.flatnonzero(is_side & (partner > state))
     sb = partner[sa]
-    fa, ka = sa >> 2, sa & 3
-    fb, kb = sb >> 2, sb & 3
-    ea, eb = face_entry[fa], face_entry[fb]
-    keep = ((ka & 1) != (ea & 1)) & ((kb & 1) != (eb & 1)) & (face_belt[fa] != face_belt[fb])
+    keep = is_side[sb] & (face_belt[sa >> 2] != face_belt[sb >> 2])
     if not keep.any():
         return ()
-    fa, ka, fb, kb, ea, eb = fa[keep], ka[keep], fb[keep], kb[keep], ea[keep], eb[keep]
-    ba, bb = face_belt[fa], face_belt[fb]
-    pa, pb = face_pos[fa], face_pos[fb]
+    sa, sb = sa[keep], sb[keep]
+    flat = qd.reshape(-1)
 
-    def entry_vertex(f: np.ndarray, k: np.ndarray, e: np.ndarray) -> np.ndarray:
+    def features(s: np.ndarray) -> tuple[np.ndarray, ...]:
+        """Belt, position, the side edge's vertex on the entry node edge, and rail (0/1)."""
+        f, k = s >> 2, s & 3
+        e = face_entry[f]
         # Side slot e+1 starts on the entry edge; side slot e+3 ends on it.
-        return np.where(k == ((e + 1) & 3), qd[f, k], qd[f, (k + 1) & 3])
+        on_entry = np.where(k == ((e + 1) & 3), flat[s], flat[4 * f + ((k + 1) & 3)])
+        # Rail 0 carries the node edges' first vertices.
+        rail = ((k == ((e + 3) & 3)) != (face_parity[f] == 0)).astype(np.int64)
+        return face_belt[f], face_pos[f], on_entry, rail
 
-    same = entry_vertex(fa, ka, ea) == entry_vertex(fb, kb, eb)
-    offset = np.where(same, pb - pa, pb + pa)
-    # Side 0 is the rail of the node edges' first vertices.
-    side_a = ((ka == ((ea + 3) & 3)) != (face_parity[fa] == 0)).astype(np.int64)
+    b0, p0, v0, r0 = features(sa)
+    b1, p1, v1, r1 = features(sb)
+    same0 = v0 == v1
+    # Station offset of the neighbour: constant along two belts that run side by side.
+    off0 = np.where(same0, p1 - p0, p1 + p0)
+    off1 = np.where(same0, -off0, off0)
+    ba, side_a, bb = np.r_[b0, b1], np.r_[r0, r1], np.r_[b1, b0]
+    same, offset = np.r_[same0, same0], np.r_[off0, off1]
 
     # Pairs sharing one alignment (direction, offset) per (belt, side, neighbour).
     k1 = (ba * 2 + side_a) * nb + bb
@@ -507,7 +524,7 @@ def _find_sheets(
     n_nodes = np.bincount(label, minlength=label.max() + 1)
     n_links = np.bincount(label[ea_], minlength=label.max() + 1)
     # Any side contact at all between two belts (to spot a tube closed by a weak link).
-    touching = set((np.minimum(ba, bb) * nb + np.maximum(ba, bb)).tolist())
+    touching = set((np.minimum(b0, b1) * nb + np.maximum(b0, b1)).tolist())
 
     neighbours: dict[int, list[int]] = {}
     for x, y in zip(ea_.tolist(), eb_.tolist(), strict=True):
