@@ -249,6 +249,76 @@ def test_bad_input_raises():
 
 
 # ----------------------------------------------------------------------------------------------
+# fine bumps
+
+
+def sliver_strip(rng):
+    """A 3 x 10 strip whose row 5 is squeezed to a sliver 1/300 of a row long, triangulated."""
+    pts, quads = mg.grid_strip(3, 10, width=1.0, length=10.0, bend=1.0)
+    pts = pts.copy()
+    row = 4  # vertices per row
+    pts[6 * row : 7 * row] = pts[5 * row : 6 * row] + 0.003 * (
+        pts[6 * row : 7 * row] - pts[5 * row : 6 * row]
+    )
+    counts, idx, _ = mg.triangulate(quads, rng)
+    return pts, quads, counts, idx
+
+
+def test_bumps_off_by_default_keep_every_face():
+    pts, _, counts, idx = sliver_strip(np.random.default_rng(0))
+    r = preprocess(mg.hair_mesh(pts, counts, idx))
+    assert r.n_quads == 30 and r.stats["bump_faces_removed"] == 0
+
+
+def test_sliver_row_is_collapsed_within_the_hausdorff_budget():
+    pts, _, counts, idx = sliver_strip(np.random.default_rng(0))
+    p = PreprocessParams(bump_tolerance=0.002, max_hausdorff=0.005)
+    r = preprocess(mg.hair_mesh(pts, counts, idx), p)
+    assert r.n_quads == 27  # the sliver row's three quads are gone
+    assert r.stats["bump_faces_removed"] == 6
+    assert len(r.points) == len(pts) - 4
+    assert np.all(r.quads[:, 2] != r.quads[:, 3])  # the rows around it still pair into quads
+    sampled = hausdorff(pts, (counts, idx), r.points, r.quads) / r.stats["diag"]
+    assert sampled <= r.stats["hausdorff"] + 1e-12 <= p.max_hausdorff
+    # a tight budget forbids the collapse
+    tight = PreprocessParams(bump_tolerance=0.002, max_hausdorff=1e-6)
+    r2 = preprocess(mg.hair_mesh(pts, counts, idx), tight)
+    assert r2.n_quads == 30 and r2.stats["hausdorff"] <= 1e-6
+
+
+def test_bump_removal_never_exceeds_max_hausdorff():
+    rng = np.random.default_rng(8)
+    pts, quads = mg.tube(10, 12, radius=0.3, length=4.0)
+    pts = pts + rng.normal(0, 0.004, pts.shape)  # fine noise
+    counts, idx, _ = mg.triangulate(quads, rng)
+    # edges around (0.19) are short, collapsing one moves 0.095: the budget allows one round
+    p = PreprocessParams(bump_tolerance=0.05, max_hausdorff=0.03)
+    r = preprocess(mg.hair_mesh(pts, counts, idx), p)
+    assert r.stats["bump_collapsed"] > 0
+    sampled = hausdorff(pts, (counts, idx), r.points, r.quads) / r.stats["diag"]
+    assert sampled <= r.stats["hausdorff"] + 1e-12 <= p.max_hausdorff
+
+
+def test_small_loose_part_on_the_surface_is_removed_a_far_one_kept():
+    pts, quads = mg.grid_strip(4, 10, width=2.0, length=10.0)
+    counts, idx = mg.as_polygons(quads)
+    speck = np.array([[0.2, -5.3, 0.002], [0.21, -5.3, 0.002], [0.2, -5.31, 0.002]])
+    far = speck + [0.0, 0.0, 3.0]
+    allp = np.vstack([pts, speck, far])
+    n = len(pts)
+    counts2 = np.r_[counts, 3, 3]
+    idx2 = np.r_[idx, n, n + 1, n + 2, n + 3, n + 4, n + 5]
+    p = PreprocessParams(bump_tolerance=0.005, max_hausdorff=0.005)
+    r = preprocess(mg.hair_mesh(allp, counts2, idx2), p)
+    m = len(counts)
+    assert r.face_quad[m] == -1  # the speck lying on the card
+    assert r.face_quad[m + 1] >= 0  # the far one is real shape
+    assert r.stats["bump_loose_faces"] == 1
+    assert r.stats["hausdorff"] <= p.max_hausdorff
+    assert r.vertex_map.shape == (len(allp),)
+
+
+# ----------------------------------------------------------------------------------------------
 # matching and Hausdorff kernels
 
 

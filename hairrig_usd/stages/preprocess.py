@@ -196,6 +196,170 @@ def _clean_faces(
 
 
 # ----------------------------------------------------------------------------------------------
+# fine bumps
+
+
+def collapse_short_edges(
+    points: np.ndarray,
+    counts: np.ndarray,
+    indices: np.ndarray,
+    short: float,
+    budget: float,
+    radius: np.ndarray | None = None,
+    max_rounds: int = 8,
+) -> tuple[np.ndarray, np.ndarray, dict[str, int]]:
+    """Collapse edges shorter than ``short`` while every vertex stays within ``budget`` of the
+    input points it stands for.
+
+    Each round collapses an independent set of the shortest edges (no face touches two of them),
+    each to its midpoint, or onto its boundary end when one end is on the boundary, so outlines
+    stay put. An edge is skipped when the collapse would break the surface (the polygon link
+    condition: the two ends share no neighbours beyond the faces of the edge), join two boundary
+    parts, flip a face, or push a vertex past ``budget`` from any input point merged into it.
+    Since every face maps onto its image, the largest such distance bounds the Hausdorff
+    deviation the collapses cause.
+
+    Parameters
+    ----------
+    points : (p, 3) float
+    counts, indices : the polygons (USD layout), corners distinct within each face
+    short : float, edges shorter than this are candidates
+    budget : float, the largest distance a vertex may end up from its input points
+    radius : (p,) float, distance already used by each vertex (e.g. by welding), default 0
+
+    Returns
+    -------
+    points : (p, 3) float64, moved (rows of merged-away vertices unused)
+    merge : (p,) int64, the vertex each vertex was merged into (itself if kept)
+    info : dict with "rounds", "collapsed"
+    """
+    from scipy.sparse import csr_matrix
+
+    pts = np.array(points, dtype=np.float64)
+    n = len(pts)
+    merge = np.arange(n, dtype=np.int64)
+    rad = np.zeros(n) if radius is None else np.array(radius, dtype=np.float64)
+    counts = np.asarray(counts, dtype=np.int64)
+    idx = np.asarray(indices, dtype=np.int64).copy()
+    info = {"rounds": 0, "collapsed": 0}
+    for _ in range(max_rounds):
+        # drop corners merged onto their neighbour and faces left with < 3 corners
+        face = topology.corner_faces(counts)
+        keep = idx != idx[topology.next_corners(counts)]
+        counts = np.bincount(face[keep], minlength=len(counts)).astype(np.int64)
+        idx = idx[keep]
+        alive = counts >= 3
+        sel = alive[topology.corner_faces(counts)]
+        counts, idx = counts[alive], idx[sel]
+        if len(counts) == 0:
+            break
+        sides, sface, _ = topology.polygon_edges(counts, idx)
+        keys = topology.edge_keys(sides[:, 0], sides[:, 1], n)
+        order, start, gkey = topology.edge_face_incidence(keys)
+        mult = np.diff(start)
+        ev = topology.decode_edge_keys(gkey, n)
+        a, b = ev[:, 0], ev[:, 1]
+        length = np.linalg.norm(pts[a] - pts[b], axis=1)
+        boundary = np.zeros(n, dtype=bool)
+        boundary[ev[mult != 2].ravel()] = True  # boundary and non-manifold edges pin their ends
+        cand = (length < short) & (mult <= 2)
+        ba, bb = boundary[a], boundary[b]
+        cand &= ~(ba & bb & (mult == 2))  # would pinch two boundary parts together
+        # a triangle whose two other sides are both boundary would shrink to a bare segment
+        # that no face covers: keep such ears
+        side_group = np.empty(len(keys), dtype=np.int64)
+        side_group[order] = np.repeat(np.arange(len(gkey)), mult)
+        tri_side = counts[sface] == 3
+        offs = topology.face_offsets(counts)[sface]
+        pos_in = np.arange(len(keys)) - offs
+        m1 = mult[side_group[offs + (pos_in + 1) % 3 * tri_side]] == 1
+        m2 = mult[side_group[offs + (pos_in + 2) % 3 * tri_side]] == 1
+        ear = np.zeros(len(gkey), dtype=bool)
+        ear[side_group[tri_side & m1 & m2]] = True
+        cand &= ~ear
+        ci = np.flatnonzero(cand)
+        if len(ci) == 0:
+            break
+        ca, cb = a[ci], b[ci]
+        t = np.where(ba[ci] & ~bb[ci], 0.0, np.where(bb[ci] & ~ba[ci], 1.0, 0.5))
+        pos = pts[ca] + t[:, None] * (pts[cb] - pts[ca])
+        new_rad = np.maximum(
+            rad[ca] + np.linalg.norm(pts[ca] - pos, axis=1),
+            rad[cb] + np.linalg.norm(pts[cb] - pos, axis=1),
+        )
+        ok = new_rad <= budget
+        # link condition over face neighbourhoods
+        face_of_corner = topology.corner_faces(counts)
+        inc = csr_matrix(
+            (np.ones(len(idx), dtype=np.int32), (face_of_corner, idx)), shape=(len(counts), n)
+        )
+        adj = (inc.T @ inc).tocsr()
+        adj.data[:] = 1
+        common = np.asarray(adj[ca].multiply(adj[cb]).sum(axis=1)).ravel() - 2
+        extra = np.add.reduceat(counts[sface[order]] - 2, start[:-1])[ci] if len(order) else 0
+        ok &= common == extra
+        ci, ca, cb, pos, new_rad = ci[ok], ca[ok], cb[ok], pos[ok], new_rad[ok]
+        if len(ci) == 0:
+            break
+        # independent set: an edge wins if it is the shortest candidate within one face of both
+        # ends, so no face sees two winners
+        rank = np.empty(len(ci), dtype=np.int64)
+        rank[np.lexsort((ci, length[ci]))] = np.arange(len(ci))
+        best = np.full(n, len(ci), dtype=np.int64)
+        np.minimum.at(best, ca, rank)
+        np.minimum.at(best, cb, rank)
+        coo = adj.tocoo()
+        best2 = best.copy()
+        np.minimum.at(best2, coo.row, best[coo.col])
+        win = (best2[ca] == rank) & (best2[cb] == rank)
+        ca, cb, pos, new_rad = ca[win], cb[win], pos[win], new_rad[win]
+        # reject collapses that flip a face around them
+        target = np.arange(n)
+        target[cb] = ca
+        newpos = pts.copy()
+        newpos[ca] = pos
+        owner = np.full(n, -1, dtype=np.int64)
+        owner[ca] = np.arange(len(ca))
+        owner[cb] = np.arange(len(ca))
+        f_owner = np.full(len(counts), -1, dtype=np.int64)
+        np.maximum.at(f_owner, face_of_corner, owner[idx])
+        touched = np.flatnonzero(f_owner >= 0)
+        tsel = np.isin(face_of_corner, touched)
+        tc = counts[touched]
+        old_n = _area_vectors(pts, tc, idx[tsel])
+        new_n = _area_vectors(newpos, tc, target[idx[tsel]])
+        collapsed_face = np.einsum("ij,ij->i", new_n, new_n) <= 1e-18 * np.einsum(
+            "ij,ij->i", old_n, old_n
+        )
+        flip = (np.einsum("ij,ij->i", old_n, new_n) <= 0) & ~collapsed_face
+        bad = np.zeros(len(ca), dtype=bool)
+        bad[f_owner[touched[flip]]] = True
+        ca, cb, pos, new_rad = ca[~bad], cb[~bad], pos[~bad], new_rad[~bad]
+        if len(ca) == 0:
+            break
+        pts[ca] = pos
+        rad[ca] = new_rad
+        step = np.arange(n)
+        step[cb] = ca
+        merge = step[merge]
+        idx = step[idx]
+        info["rounds"] += 1
+        info["collapsed"] += len(ca)
+    return pts, merge, info
+
+
+def _area_vectors(points: np.ndarray, counts: np.ndarray, indices: np.ndarray) -> np.ndarray:
+    """Area vectors ``(m, 3)`` of polygons in the USD layout (fan from corner 0)."""
+    face = topology.corner_faces(counts)
+    first = indices[topology.face_offsets(counts)[:-1]][face]
+    rel = points[indices] - points[first]
+    cr = _cross(rel, rel[topology.next_corners(counts)])
+    return 0.5 * np.stack(
+        [np.bincount(face, weights=cr[:, c], minlength=len(counts)) for c in range(3)], axis=1
+    )
+
+
+# ----------------------------------------------------------------------------------------------
 # triangle pairing
 
 
@@ -489,18 +653,19 @@ def _surface_samples(
     return samples, owner
 
 
-def _one_sided(
+def _one_sided_per_triangle(
     pa: np.ndarray, ta: np.ndarray, pb: np.ndarray, tb: np.ndarray, level: int, k: int
-) -> float:
+) -> np.ndarray:
+    """Largest sampled distance from each triangle of ``ta`` to the surface ``tb``."""
+    out = np.zeros(len(ta))
     if len(ta) == 0:
-        return 0.0
+        return out
     if len(tb) == 0:
-        return float("inf")
-    sa, _ = _surface_samples(pa, ta, level)
+        return np.full(len(ta), np.inf)
+    sa, oa = _surface_samples(pa, ta, level)
     sb, ob = _surface_samples(pb, tb, level)
     tree = cKDTree(sb)
     k = min(k, len(sb))
-    worst = 0.0
     for lo in range(0, len(sa), 65536):  # bound memory on big meshes
         q = sa[lo : lo + 65536]
         _, idx = tree.query(q, k=k)
@@ -510,8 +675,15 @@ def _one_sided(
             q[:, None, :], pb[cand[..., 0]], pb[cand[..., 1]], pb[cand[..., 2]]
         )
         d = np.sqrt(np.min(np.sum((cp - q[:, None, :]) ** 2, axis=2), axis=1))
-        worst = max(worst, float(d.max()))
-    return worst
+        np.maximum.at(out, oa[lo : lo + 65536], d)
+    return out
+
+
+def _one_sided(
+    pa: np.ndarray, ta: np.ndarray, pb: np.ndarray, tb: np.ndarray, level: int, k: int
+) -> float:
+    d = _one_sided_per_triangle(pa, ta, pb, tb, level, k)
+    return float(d.max()) if len(d) else 0.0
 
 
 def hausdorff(
@@ -619,6 +791,24 @@ def preprocess(
     status, twin, ncounts, nidx = _clean_faces(
         points, counts, fidx, area_eps, params.drop_duplicates
     )
+    n_bump = 0
+    binfo: dict[str, int] = {}
+    if params.bump_tolerance > 0:
+        points, vertex_map, status, twin, ncounts, nidx, binfo = _remove_bumps(
+            points_in,
+            counts,
+            indices,
+            points,
+            vertex_map,
+            status,
+            twin,
+            ncounts,
+            nidx,
+            params,
+            diag,
+            area_eps,
+        )
+        n_bump = int(np.sum(status == _BUMP))
     noffs = topology.face_offsets(ncounts)
 
     # pieces: (quads, quad source face) and the pool of triangles to pair
@@ -683,7 +873,7 @@ def preprocess(
     used[indices] = True
     disp = np.linalg.norm(points_in[used] - points[vertex_map[used]], axis=1)
     h = float(disp.max()) if len(disp) else 0.0
-    degenerate = np.isin(status, [_COLLAPSED, _NONSIMPLE, _ZERO_AREA])
+    degenerate = np.isin(status, [_COLLAPSED, _NONSIMPLE, _ZERO_AREA, _BUMP])
     if degenerate.any():
         sel = np.isin(topology.corner_faces(counts), np.flatnonzero(degenerate))
         deg_tris = _as_triangles((counts[degenerate], indices[sel]))
@@ -713,6 +903,9 @@ def preprocess(
             np.sum(np.isin(status, [_COLLAPSED, _NONSIMPLE, _ZERO_AREA, _TOO_FEW]))
         ),
         "hausdorff": h / diag,
+        "bump_collapsed": float(binfo.get("collapsed", 0)),
+        "bump_faces_removed": float(n_bump),
+        "bump_loose_faces": float(binfo.get("loose_faces", 0)),
     }
     for code, reason in _REASONS.items():
         c = int(np.sum(status == code))
@@ -767,6 +960,107 @@ def preprocess(
         stats=stats,
         diagnostics=tuple(diagnostics),
     )
+
+
+def _remove_bumps(
+    points_in,
+    counts,
+    indices,
+    points,
+    vertex_map,
+    status,
+    twin,
+    ncounts,
+    nidx,
+    params,
+    diag,
+    area_eps,
+):
+    """Collapse fine detail (:func:`collapse_short_edges`) and re-clean the faces."""
+    kept = status == _KEPT
+    disp = np.linalg.norm(points_in - points[vertex_map], axis=1)
+    rad = np.zeros(len(points))
+    np.maximum.at(rad, vertex_map, disp)
+    status = status.copy()
+    twin = twin.copy()
+    loose = _small_loose_parts(
+        points, ncounts, nidx, kept, params.bump_tolerance * diag, params.max_hausdorff * diag, rad
+    )
+    status[loose] = _BUMP
+    kept = status == _KEPT
+    corner_kept = kept[topology.corner_faces(ncounts)]
+    moved, merge, info = collapse_short_edges(
+        points,
+        ncounts[kept],
+        nidx[corner_kept],
+        params.bump_tolerance * diag,
+        params.max_hausdorff * diag,
+        rad,
+    )
+    info["loose_faces"] = int(loose.sum())
+    if info["collapsed"] == 0:
+        return points, vertex_map, status, twin, ncounts, nidx, info
+    vertex_map = merge[vertex_map]
+    alive = np.zeros(len(points), dtype=bool)
+    alive[vertex_map] = True
+    new_id = np.cumsum(alive) - 1
+    points, vertex_map = moved[alive], new_id[vertex_map]
+    status2, twin2, ncounts, nidx = _clean_faces(
+        points, counts, vertex_map[indices], area_eps, params.drop_duplicates
+    )
+    lost = kept & (status2 != _KEPT)
+    dup = lost & (status2 == _DUPLICATE)
+    status[lost] = _BUMP
+    status[dup] = _DUPLICATE
+    twin[dup] = twin2[dup]
+    return points, vertex_map, status, twin, ncounts, nidx, info
+
+
+def _small_loose_parts(
+    points: np.ndarray,
+    counts: np.ndarray,
+    indices: np.ndarray,
+    kept: np.ndarray,
+    size: float,
+    budget: float,
+    radius: np.ndarray,
+) -> np.ndarray:
+    """Kept faces ``(m,) bool`` of connected parts smaller than ``size`` (bounding-box diagonal)
+    lying within ``budget`` of the rest of the surface, so removing them hides no shape."""
+    out = np.zeros(len(counts), dtype=bool)
+    face = topology.corner_faces(counts)
+    ck = kept[face]
+    if not ck.any():
+        return out
+    n = len(points)
+    nxt = topology.next_corners(counts)
+    e0, e1 = indices[ck], indices[nxt][ck]
+    graph = coo_matrix((np.ones(len(e0), dtype=np.int8), (e0, e1)), shape=(n, n))
+    n_parts, label = connected_components(graph, directed=False)
+    used = np.zeros(n, dtype=bool)
+    used[e0] = True
+    lo = np.full((n_parts, 3), np.inf)
+    hi = np.full((n_parts, 3), -np.inf)
+    for c in range(3):
+        np.minimum.at(lo[:, c], label[used], points[used, c])
+        np.maximum.at(hi[:, c], label[used], points[used, c])
+    small = np.linalg.norm(hi - lo, axis=1) < size
+    fpart = np.full(len(counts), -1, dtype=np.int64)
+    fpart[face[ck]] = label[indices[ck]]
+    cand = kept & (fpart >= 0) & small[np.maximum(fpart, 0)]
+    if not cand.any() or cand.sum() == kept.sum():
+        return out
+    sel_c = cand[face]
+    sel_r = (kept & ~cand)[face]
+    tris_c, tface = topology.fan_triangles(counts[cand], indices[sel_c])
+    tris_r, _ = topology.fan_triangles(counts[kept & ~cand], indices[sel_r])
+    d = _one_sided_per_triangle(points, tris_c, points, tris_r, 4, 8)
+    d += radius[tris_c].max(axis=1)  # welding already moved these points this far
+    part_d = np.zeros(n_parts)
+    tpart = fpart[np.flatnonzero(cand)][tface]
+    np.maximum.at(part_d, tpart, d)
+    out[cand] = part_d[fpart[cand]] <= budget
+    return out
 
 
 def _trapezoids(points: np.ndarray, tris: np.ndarray) -> np.ndarray:
