@@ -426,3 +426,23 @@ def test_tube_with_end_cap_takes_its_cap_belts(sides):
     assert (res.belt_pillar == 0).all()
     assert res.stats["cap_belts"] >= 1
     assert axis_distance(res.pillars[0].centers, line).mean() < 0.1
+
+
+def test_fan_tip_paired_into_quads_still_closes_the_pillar():
+    """Fan triangles paired two by two into quads (a, b, c, t), each a belt of its own."""
+    n = 8
+    P, Q, B, line = tube_part(n, rows=10)
+    last = np.arange(n) + 10 * n
+    t = len(P)
+    P = np.vstack([P, line[-1] + (line[-1] - line[-2])])  # the apex one station further on
+    fan = np.array([[last[j], last[(j + 1) % n], last[(j + 2) % n], t] for j in range(0, n, 2)])
+    base = len(Q)
+    Q = np.vstack([Q, fan])
+    B = [*B, *[(np.array([base + i]), np.array([f[:2], [t, f[2]]])) for i, f in enumerate(fan)]]
+    qm, belts = assemble([(P, Q, B, line)])
+    res = find_pillars(qm, belts, PillarParams())
+    assert len(res.pillars) == 1
+    assert (res.belt_pillar == 0).all()
+    p = res.pillars[0]
+    assert len(p.centers) == 12
+    assert np.allclose(p.centers[-1], P[t]) and p.radii[-1] == 0.0

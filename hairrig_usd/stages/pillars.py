@@ -95,6 +95,57 @@ def polygon_centroids(polys: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.nda
     return centers, area, radii
 
 
+def _batched_centroids(polys: list[np.ndarray], pts: np.ndarray):
+    """:func:`polygon_centroids` of many ``(s_i, m_i)`` vertex-index arrays in few numpy calls.
+
+    Polygons are padded to a common width by repeating their last vertex: a zero-length edge and
+    zero-area fan triangles change neither the centroid nor the length-weighted radius.
+    """
+    out_c: list[np.ndarray | None] = [None] * len(polys)
+    out_r: list[np.ndarray | None] = [None] * len(polys)
+    widths = np.array([p.shape[1] for p in polys])
+    buckets = np.ceil(np.log2(np.maximum(widths, 1))).astype(int)
+    for bk in np.unique(buckets):
+        ids = np.nonzero(buckets == bk)[0]
+        w = int(widths[ids].max())
+        rows = []
+        for i in ids.tolist():
+            v = polys[i]
+            if v.shape[1] < w:
+                v = np.concatenate([v, np.repeat(v[:, -1:], w - v.shape[1], axis=1)], axis=1)
+            rows.append(v)
+        stacked = np.concatenate(rows)
+        c, _, r = polygon_centroids(pts[stacked])
+        cuts = np.cumsum([polys[i].shape[0] for i in ids.tolist()])[:-1]
+        for i, ci, ri in zip(ids.tolist(), np.split(c, cuts), np.split(r, cuts), strict=True):
+            out_c[i], out_r[i] = ci, ri
+    return out_c, out_r
+
+
+def _loop_shapes(pts: np.ndarray, ring_v: np.ndarray, off: np.ndarray):
+    """Vector-area magnitude, area centroid and largest vertex distance of every loop at once."""
+    n = np.diff(off)
+    loop_of = np.repeat(np.arange(len(n)), n)
+    P = pts[ring_v]
+    m0 = np.add.reduceat(P, off[:-1], axis=0) / n[:, None]
+    nxt = np.arange(len(ring_v)) + 1
+    nxt[off[1:] - 1] = off[:-1]
+    a = P - m0[loop_of]
+    b = P[nxt] - m0[loop_of]
+    cr = np.cross(a, b)
+    avec = 0.5 * np.add.reduceat(cr, off[:-1], axis=0)
+    area = np.linalg.norm(avec, axis=1)
+    nrm = avec / np.where(area > 0, area, 1.0)[:, None]
+    w = 0.5 * np.einsum("ik,ik->i", cr, nrm[loop_of])
+    wsum = np.add.reduceat(w, off[:-1])
+    mom = np.add.reduceat(w[:, None] * (a + b) / 3.0, off[:-1], axis=0)
+    ok = np.abs(wsum) > 1e-300
+    centre = m0 + np.where(ok[:, None], mom / np.where(ok, wsum, 1.0)[:, None], 0.0)
+    dist = np.linalg.norm(P - centre[loop_of], axis=1)
+    rmax = np.maximum.reduceat(dist, off[:-1])
+    return area, centre, rmax
+
+
 def _plane_2d(P: np.ndarray) -> np.ndarray:
     """Project (n, 3) points onto their best-fit plane (SVD) -> (n, 2)."""
     c = P - P.mean(axis=0)
@@ -177,13 +228,15 @@ def partition_loop(
         adj[a][b] = adj[a].get(b, 0.0) + s
         adj[b][a] = adj[b].get(a, 0.0) + s
 
+    four_pi = 4.0 * np.pi
+
     def q_of(r: int) -> float:
-        return float(roundness(reg_area[r], reg_perim[r]))
+        p = reg_perim[r]
+        return four_pi * reg_area[r] / (p * p) if p > 0 else 0.0
 
     def q_union(r: int, s: int) -> float:
-        return float(
-            roundness(reg_area[r] + reg_area[s], reg_perim[r] + reg_perim[s] - 2 * adj[r][s])
-        )
+        p = reg_perim[r] + reg_perim[s] - 2 * adj[r][s]
+        return four_pi * (reg_area[r] + reg_area[s]) / (p * p) if p > 0 else 0.0
 
     def merge(r: int, s: int) -> None:
         """Merge region s into r."""
@@ -276,6 +329,32 @@ def _rails(quads: QuadMesh, belts: Belts):
     return inst_belt, inst_station, L, R, start, ks
 
 
+def _unique_rows(a: np.ndarray, return_counts: bool = False):
+    """Sorted unique rows of a 2D int array, far faster than ``np.unique(axis=0)``.
+
+    Rows are packed into one int64 key (mixed radix over the columns' ranges) when it fits,
+    else sorted with ``lexsort``.
+    """
+    a = np.asarray(a, dtype=np.int64)
+    if len(a) == 0:
+        return (a, np.zeros(0, dtype=np.int64)) if return_counts else a
+    lo = a.min(axis=0)
+    span = a.max(axis=0) - lo + 1
+    if float(np.prod(span.astype(np.float64))) < 2.0**62:
+        radix = np.r_[np.cumprod(span[::-1])[::-1][1:], 1]
+        key = (a - lo) @ radix
+        uk, counts = np.unique(key, return_counts=True)
+        out = (uk[:, None] // radix) % span + lo
+        return (out, counts) if return_counts else out
+    order = np.lexsort(a.T[::-1])
+    b = a[order]
+    first = np.r_[True, (b[1:] != b[:-1]).any(axis=1)]
+    out = b[first]
+    if return_counts:
+        return out, np.diff(np.r_[np.nonzero(first)[0], len(b)])
+    return out
+
+
 def _group_pairs(keys: np.ndarray, vals: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Pairs of ``vals`` sharing a key that occurs exactly twice."""
     if len(keys) == 0:
@@ -337,11 +416,11 @@ def _node_loops(L, R, inst_station, ks_inst, n_points):
             key_l.append(v * n_points + w)
     slot = np.concatenate(slot_l)
     skey = np.concatenate(key_l)
-    rows = np.unique(np.c_[skey, slot], axis=0) if len(slot) else np.zeros((0, 2), np.int64)
+    rows = _unique_rows(np.c_[skey, slot]) if len(slot) else np.zeros((0, 2), np.int64)
     s1, s2 = _group_pairs(rows[:, 0], rows[:, 1])
     keep = (s1 // 2) != (s2 // 2)
     s1, s2 = s1[keep], s2[keep]
-    pr = np.unique(np.c_[np.minimum(s1, s2), np.maximum(s1, s2)], axis=0)
+    pr = _unique_rows(np.c_[np.minimum(s1, s2), np.maximum(s1, s2)]).reshape(-1, 2)
     cnt = np.bincount(pr.ravel(), minlength=2 * U)
     partner = np.full(2 * U, -1, dtype=np.int64)
     partner[pr[:, 0]] = pr[:, 1]
@@ -397,7 +476,7 @@ def _node_loops(L, R, inst_station, ks_inst, n_points):
     closed = np.ones(nloop, dtype=bool)
     if nloop:
         closed &= cur_v == ring_v[off[:-1]]
-        pairs = np.unique(np.c_[loop_of, ring_v], axis=0)
+        pairs = _unique_rows(np.c_[loop_of, ring_v])
         closed &= np.bincount(pairs[:, 0], minlength=nloop) == lens
         closed &= np.bincount(loop_of, weights=(ring_e < 0), minlength=nloop) == 0
     if not closed.all():
@@ -443,7 +522,7 @@ def _link_loops(loops: _Loops, E, L, inst_belt, inst_station):
     swap = l1 > l2
     l1, l2 = np.where(swap, l2, l1), np.where(swap, l1, l2)
     tau = np.where(swap & (sig == 1), (-tau) % nn, tau)
-    rows, votes = np.unique(np.c_[l1, l2, sig, tau, gap], axis=0, return_counts=True)
+    rows, votes = _unique_rows(np.c_[l1, l2, sig, tau, gap], return_counts=True)
     # The most voted transform per loop pair.
     order = np.lexsort((-votes, rows[:, 1], rows[:, 0]))
     rows = rows[order]
@@ -551,20 +630,23 @@ def find_pillars(quads: QuadMesh, belts: Belts, params: PillarParams | None = No
     nd_inst = np.nonzero(E >= 0)[0]
     by_e = nd_inst[np.argsort(E[nd_inst], kind="stable")]
     e_start = np.searchsorted(E[by_e], np.arange(len(loops.edge_loop) + 1))
-    prev_deg = np.zeros(len(L), dtype=bool)
-    next_deg = np.zeros(len(L), dtype=bool)
-    prev_deg[1:] = (L[:-1] == R[:-1]) & (inst_station[1:] > 0)
-    next_deg[:-1] = (L[1:] == R[1:]) & (inst_station[:-1] < ks_inst[:-1])
+    # Vertex -> quads incidence, for the cone test at bundle ends.
+    Qall = np.asarray(quads.quads, dtype=np.int64)
+    corner_v = Qall.ravel()
+    vq_order = np.argsort(corner_v, kind="stable")
+    vq_start = np.searchsorted(corner_v[vq_order], np.arange(len(pts) + 1))
 
     # --- per bundle: partition and node faces -------------------------------------------------
+    loop_area, loop_centre, loop_rmax = _loop_shapes(pts, loops.ring_v, loops.off)
     comp_order = comp[order]
     cuts = np.r_[0, np.nonzero(np.diff(comp_order))[0] + 1, len(order)]
-    results: list[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]] = []
-    # Open bundle ends (no tip), for end caps: ring vertices, centre, radius, result indices.
+    # One job per region: (stations, region edges (S, k), tips, vertex ids (S, m)).
+    jobs: list[tuple[np.ndarray, np.ndarray, list, np.ndarray]] = []
+    # Open bundle ends (no tip), for end caps: ring vertices, centre, radius, job indices.
     ends: list[tuple[np.ndarray, np.ndarray, float, list[int]]] = []
     n_interp = 0
     n_fail = 0
-    for ci in range(len(cuts) - 1):
+    for ci in range(len(cuts) - 1):  # one pass per bundle
         lps = order[cuts[ci] : cuts[ci + 1]]
         n = int(nl[lps[0]])
         st = station[lps]
@@ -573,50 +655,61 @@ def find_pillars(quads: QuadMesh, belts: Belts, params: PillarParams | None = No
         verts = loops.ring_v[loops.off[lps, None] + ringpos]  # canonical rings
         epos = np.where(sig[lps, None] == 1, ringpos, (ringpos - 1) % n)
         edges = loops.ring_e[loops.off[lps, None] + epos]  # edge j joins vertex j and j + 1
-        tip = [_tip(edges[k], by_e, e_start, L, R, prev_deg, next_deg) for k in (0, -1)]
+        tip = [
+            _cone_tip(verts[k], verts[k2] if len(lps) > 1 else None, Qall, vq_order, vq_start)
+            for k, k2 in ((0, 1), (-1, -2))
+        ]
         if len(lps) < 2 and tip[0] is None and tip[1] is None:
             continue
-        X = pts[verts]
-        _, area, _ = polygon_centroids(X)
-        rep = int(np.argmax(area))
-        try:
-            regions = partition_loop(
-                _plane_2d(X[rep]),
-                min_roundness=params.min_roundness,
-                merge_ratio=params.merge_ratio,
-                engine=params.engine,
-            )
-        except ValueError:
-            n_fail += 1
-            regions = [j]
-        smax = int(st[-1] - st[0])
-        full = np.arange(smax + 1)
-        first_result = len(results)
-        n_interp += smax + 1 - len(st)
+        rep = int(np.argmax(loop_area[lps]))
+        regions = [j]
+        if n > 3:
+            try:
+                regions = partition_loop(
+                    _plane_2d(pts[verts[rep]]),
+                    min_roundness=params.min_roundness,
+                    merge_ratio=params.merge_ratio,
+                    engine=params.engine,
+                )
+            except ValueError:
+                n_fail += 1
+        n_interp += int(st[-1] - st[0]) + 1 - len(st)
+        first_job = len(jobs)
         for reg in regions:
-            c, _, r = polygon_centroids(X[:, reg])
-            if len(st) != smax + 1:
-                rel = st - st[0]
-                c = np.stack([np.interp(full, rel, c[:, d]) for d in range(3)], axis=1)
-                r = np.interp(full, rel, r)
-            for end in (0, 1):
-                if tip[end] is not None:
-                    tp = pts[tip[end]][None, :]
-                    c = np.vstack([tp, c]) if end == 0 else np.vstack([c, tp])
-                    r = np.r_[0.0, r] if end == 0 else np.r_[r, 0.0]
             inreg = np.zeros(n, dtype=bool)
             inreg[reg] = True
             redges = np.nonzero(inreg & np.roll(inreg, -1))[0]
-            if len(redges) == 0:
-                continue
-            results.append((c, r, edges[:, redges], st))
-        mine = list(range(first_result, len(results)))
+            if len(redges):
+                jobs.append((st, edges[:, redges], tip, verts[:, reg]))
+        mine = list(range(first_job, len(jobs)))
         if mine:
-            ec, _, _ = polygon_centroids(X[[0, -1]])
-            for k, end in ((0, 0), (1, -1)):
+            for k, end, nxt in ((0, 0, 1), (1, len(lps) - 1, len(lps) - 2)):
                 if tip[k] is None:
-                    rad = float(np.linalg.norm(X[end] - ec[k], axis=1).max())
-                    ends.append((verts[end], ec[k], rad, mine))
+                    lp = lps[end]
+                    # A cap may reach a ring radius out, or a station beyond the end (a cone).
+                    step = (
+                        float(np.linalg.norm(loop_centre[lp] - loop_centre[lps[nxt]]))
+                        if len(lps) > 1
+                        else 0.0
+                    )
+                    reach = 1.25 * float(loop_rmax[lp]) + 1.5 * step
+                    ends.append((verts[end], loop_centre[lp], reach, mine, k))
+
+    centres, radii = _batched_centroids([jb[3] for jb in jobs], pts) if jobs else ([], [])
+    results: list[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]] = []
+    for (st, redges, tip, _), c, r in zip(jobs, centres, radii, strict=True):
+        rel = st - st[0]
+        if rel[-1] + 1 != len(st):  # missing stations: interpolate their node faces
+            full = np.arange(rel[-1] + 1)
+            c = np.stack([np.interp(full, rel, c[:, d]) for d in range(3)], axis=1)
+            r = np.interp(full, rel, r)
+        if tip[0] is not None:
+            c = np.vstack([pts[tip[0]][None], c])
+            r = np.r_[0.0, r]
+        if tip[1] is not None:
+            c = np.vstack([c, pts[tip[1]][None]])
+            r = np.r_[r, 0.0]
+        results.append((c, r, redges, st))
 
     # --- belts vote for the pillar holding most of their node edges --------------------------
     npil = len(results)
@@ -646,6 +739,7 @@ def find_pillars(quads: QuadMesh, belts: Belts, params: PillarParams | None = No
 
     pillars: list[Pillar] = []
     remap = np.full(npil, -1, dtype=np.int64)
+    flipped: list[bool] = []
     for pi, (c, r, _, _) in enumerate(results):
         members = np.nonzero(belt_pillar == pi)[0]
         if len(members) == 0:
@@ -653,24 +747,18 @@ def find_pillars(quads: QuadMesh, belts: Belts, params: PillarParams | None = No
         members = members[np.argsort(-belt_votes[members], kind="stable")]
         sel = np.nonzero((vp == pi) & (vb == members[0]))[0]
         lo, hi = sel[np.argmin(vs[sel])], sel[np.argmax(vs[sel])]
-        if vi[hi] < vi[lo]:  # the first belt runs against the bundle's station order
+        flip = bool(vi[hi] < vi[lo])  # the first belt runs against the bundle's station order
+        if flip:
             c, r = c[::-1], r[::-1]
         remap[pi] = len(pillars)
+        flipped.append(flip)
         pillars.append(Pillar(belts=tuple(int(b) for b in members), centers=c, radii=r))
     belt_pillar = np.where(belt_pillar >= 0, remap[np.maximum(belt_pillar, 0)], -1)
-    ends = [(v, c, r, [int(remap[i]) for i in m if remap[i] >= 0]) for v, c, r, m in ends]
+    ends = [(v, c, r, [int(remap[i]) for i in m if remap[i] >= 0], k) for v, c, r, m, k in ends]
+    before = belt_pillar
     belt_pillar, n_cap = _absorb_caps(quads, belts, belt_pillar, pillars, ends)
     if n_cap:
-        pillars = [
-            Pillar(
-                belts=tuple(np.nonzero(belt_pillar == i)[0].tolist()),
-                centers=p.centers,
-                radii=p.radii,
-            )
-            if (belt_pillar == i).sum() != len(p.belts)
-            else p
-            for i, p in enumerate(pillars)
-        ]
+        pillars = _close_capped_ends(quads, belts, before, belt_pillar, pillars, ends, flipped)
     if n_fail:
         diags.append(
             Diagnostic(
@@ -722,32 +810,69 @@ def _break_cycles(links: np.ndarray, nloop: int) -> np.ndarray:
     return links[keep]
 
 
-def _tip(end_edges, by_e, e_start, L, R, prev_deg, next_deg) -> int | None:
-    """The vertex every belt of an end loop runs into next (a fan tip), or None."""
-    tips = []
-    for e in end_edges.tolist():  # one end loop: a few edges
-        inst = by_e[e_start[e] : e_start[e + 1]]
-        last = len(L) - 1
-        cand = np.r_[
-            L[np.maximum(inst - 1, 0)][prev_deg[inst]],
-            L[np.minimum(inst + 1, last)][next_deg[inst]],
-        ]
-        if len(cand) == 0:
-            return None
-        tips.append(cand)
-    allv = np.unique(np.concatenate(tips))
-    if len(allv) != 1:
+def _cone_tip(ring, inner, Q, vq_order, vq_start) -> int | None:
+    """The apex of a cone of faces closing a bundle end beyond ``ring``, or None.
+
+    The faces beyond the end ring (touching it, but not the tube's faces between ``ring`` and
+    the next loop ``inner``) must touch every ring vertex and have exactly one vertex off the
+    ring: a fan into one vertex, whether its triangles are trapezoids of the belts or were paired
+    into quads of their own.
+    """
+    if inner is None:
         return None
-    return int(allv[0])
+    cnt = vq_start[ring + 1] - vq_start[ring]
+    idx = np.repeat(vq_start[ring], cnt) + (
+        np.arange(cnt.sum()) - np.repeat(np.cumsum(cnt) - cnt, cnt)
+    )
+    faces = np.unique(vq_order[idx] // 4)
+    V = Q[faces]
+    in_ring = np.isin(V, ring)
+    tube = (in_ring | np.isin(V, inner)).all(axis=1)
+    V, in_ring = V[~tube], in_ring[~tube]
+    if len(V) == 0:
+        return None
+    off = np.unique(V[~in_ring])
+    if len(off) != 1 or len(np.unique(V[in_ring])) != len(ring):
+        return None
+    return int(off[0])
+
+
+def _close_capped_ends(quads, belts, before, after, pillars, ends, flipped) -> list[Pillar]:
+    """Pillars with their new cap belts; a cap closing into one vertex (a cone of faces the
+    belt phase did not link, e.g. paired fan triangles) adds that vertex as a last node face."""
+    Q = np.asarray(quads.quads, dtype=np.int64)
+    pts = np.asarray(quads.points, dtype=np.float64)
+    out = list(pillars)
+    new = np.nonzero((before < 0) & (after >= 0))[0]
+    for ring, centre, _, cands, k in ends:
+        for pi in cands:
+            mine = [b for b in new.tolist() if after[b] == pi]
+            if not mine:
+                continue
+            vv = np.unique(Q[np.concatenate([belts.belts[b].faces for b in mine])].ravel())
+            extra = np.setdiff1d(vv, ring)
+            p = out[pi]
+            c, r = p.centers, p.radii
+            at_start = (k == 0) != flipped[pi]
+            if len(extra) == 1 and len(c) >= 2:
+                t = pts[extra[0]]
+                inward = c[1] - c[0] if at_start else c[-2] - c[-1]
+                # Only a vertex beyond the end face (away from the tube) is a tip.
+                if np.dot(t - centre, inward) < 0:
+                    c = np.vstack([t[None], c]) if at_start else np.vstack([c, t[None]])
+                    r = np.r_[0.0, r] if at_start else np.r_[r, 0.0]
+            out[pi] = Pillar(belts=(*p.belts, *mine), centers=c, radii=r)
+    return out
 
 
 def _absorb_caps(quads, belts, belt_pillar, pillars, ends, passes: int = 4):
     """Small unassigned belts lying on an open pillar end (an end cap) join that pillar.
 
     A belt qualifies when it touches one end ring in two or more vertices, its other vertices
-    belong to no pillar, and all its vertices lie within 1.25 ring radii of the end's centre (so a
-    card leaving the tube end is not swallowed). Caps of several rings are taken ring by ring.
-    Returns the new ``belt_pillar`` and the number of belts absorbed.
+    belong to no pillar, and all its vertices lie within the end's reach of its centre (1.25 ring
+    radii plus 1.5 station steps, so a card leaving the tube end is not swallowed). Caps of
+    several rings are taken ring by ring. Returns the new ``belt_pillar`` and the number of belts
+    absorbed.
     """
     belt_pillar = belt_pillar.copy()
     if not ends or not pillars:
@@ -756,8 +881,8 @@ def _absorb_caps(quads, belts, belt_pillar, pillars, ends, passes: int = 4):
     pts = np.asarray(quads.points, dtype=np.float64)
     nv = len(pts)
     end_of = np.full(nv, -1, dtype=np.int64)
-    for k, (v, _, _, _) in enumerate(ends):
-        end_of[v] = k
+    for k, e in enumerate(ends):
+        end_of[e[0]] = k
     centre = np.array([e[1] for e in ends])
     radius = np.array([e[2] for e in ends])
     face_belt = np.asarray(belts.face_belt, dtype=np.int64)
@@ -766,7 +891,10 @@ def _absorb_caps(quads, belts, belt_pillar, pillars, ends, passes: int = 4):
         free = belt_pillar[face_belt] < 0
         used = np.zeros(nv, dtype=bool)
         used[Q[~free].ravel()] = True
-        fa = np.nonzero(free)[0]
+        # Only belts touching an end ring can qualify: look at their faces alone.
+        near = np.zeros(len(belts.belts), dtype=bool)
+        near[face_belt[free & (end_of[Q] >= 0).any(axis=1)]] = True
+        fa = np.nonzero(free & near[face_belt])[0]
         if len(fa) == 0:
             break
         fb = face_belt[fa]
@@ -786,12 +914,12 @@ def _absorb_caps(quads, belts, belt_pillar, pillars, ends, passes: int = 4):
         np.minimum.at(bmin, fb, emin)
         bad |= (bmax < 0) | (bmin != bmax)
         # Ring vertices touched: at least two distinct per belt.
-        rv = np.unique(np.c_[np.repeat(fb, 4), V.ravel()][on_ring.ravel()], axis=0)
+        rv = _unique_rows(np.c_[np.repeat(fb, 4), V.ravel()][on_ring.ravel()])
         touch = np.bincount(rv[:, 0], minlength=nb) if len(rv) else np.zeros(nb, np.int64)
         bad |= touch < 2
         eb = np.maximum(bmax, 0)
         dist = np.linalg.norm(pts[V] - centre[eb[fb]][:, None, :], axis=2).max(axis=1)
-        far = dist > 1.25 * radius[eb[fb]]
+        far = dist > radius[eb[fb]]
         np.logical_or.at(bad, fb, far)
         take = np.nonzero(~bad & (belt_pillar < 0))[0]
         if len(take) == 0:
