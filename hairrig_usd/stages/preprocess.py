@@ -791,8 +791,9 @@ def preprocess(
     status, twin, ncounts, nidx = _clean_faces(
         points, counts, fidx, area_eps, params.drop_duplicates
     )
+    n_welded = len(points)
     n_bump = 0
-    binfo: dict[str, int] = {}
+    binfo: dict[str, float] = {}
     if params.bump_tolerance > 0:
         points, vertex_map, status, twin, ncounts, nidx, binfo = _remove_bumps(
             points_in,
@@ -873,7 +874,10 @@ def preprocess(
     used[indices] = True
     disp = np.linalg.norm(points_in[used] - points[vertex_map[used]], axis=1)
     h = float(disp.max()) if len(disp) else 0.0
-    degenerate = np.isin(status, [_COLLAPSED, _NONSIMPLE, _ZERO_AREA, _BUMP])
+    # faces removed with bumps: collapsed ones map onto their neighbours (see
+    # collapse_short_edges), loose parts were measured when they were chosen
+    h = max(h, float(binfo.get("loose_distance", 0.0)))
+    degenerate = np.isin(status, [_COLLAPSED, _NONSIMPLE, _ZERO_AREA])
     if degenerate.any():
         sel = np.isin(topology.corner_faces(counts), np.flatnonzero(degenerate))
         deg_tris = _as_triangles((counts[degenerate], indices[sel]))
@@ -897,7 +901,7 @@ def preprocess(
         "pair_mean_score": float(pscore.mean()) if len(pscore) else 0.0,
         "pair_rounds": float(pinfo.get("rounds", 0)),
         "pair_augmented": float(pinfo.get("augmented", 0)),
-        "weld_merged": float(len(points_in) - len(points)),
+        "weld_merged": float(len(points_in) - n_welded),
         "duplicates_dropped": float(np.sum(status == _DUPLICATE)),
         "degenerate_dropped": float(
             np.sum(np.isin(status, [_COLLAPSED, _NONSIMPLE, _ZERO_AREA, _TOO_FEW]))
@@ -983,7 +987,7 @@ def _remove_bumps(
     np.maximum.at(rad, vertex_map, disp)
     status = status.copy()
     twin = twin.copy()
-    loose = _small_loose_parts(
+    loose, loose_dist = _small_loose_parts(
         points, ncounts, nidx, kept, params.bump_tolerance * diag, params.max_hausdorff * diag, rad
     )
     status[loose] = _BUMP
@@ -998,6 +1002,7 @@ def _remove_bumps(
         rad,
     )
     info["loose_faces"] = int(loose.sum())
+    info["loose_distance"] = loose_dist
     if info["collapsed"] == 0:
         return points, vertex_map, status, twin, ncounts, nidx, info
     vertex_map = merge[vertex_map]
@@ -1024,14 +1029,15 @@ def _small_loose_parts(
     size: float,
     budget: float,
     radius: np.ndarray,
-) -> np.ndarray:
+) -> tuple[np.ndarray, float]:
     """Kept faces ``(m,) bool`` of connected parts smaller than ``size`` (bounding-box diagonal)
-    lying within ``budget`` of the rest of the surface, so removing them hides no shape."""
+    lying within ``budget`` of the rest of the surface, so removing them hides no shape; and the
+    largest distance of a removed part from the rest."""
     out = np.zeros(len(counts), dtype=bool)
     face = topology.corner_faces(counts)
     ck = kept[face]
     if not ck.any():
-        return out
+        return out, 0.0
     n = len(points)
     nxt = topology.next_corners(counts)
     e0, e1 = indices[ck], indices[nxt][ck]
@@ -1049,7 +1055,7 @@ def _small_loose_parts(
     fpart[face[ck]] = label[indices[ck]]
     cand = kept & (fpart >= 0) & small[np.maximum(fpart, 0)]
     if not cand.any() or cand.sum() == kept.sum():
-        return out
+        return out, 0.0
     sel_c = cand[face]
     sel_r = (kept & ~cand)[face]
     tris_c, tface = topology.fan_triangles(counts[cand], indices[sel_c])
@@ -1060,7 +1066,7 @@ def _small_loose_parts(
     tpart = fpart[np.flatnonzero(cand)][tface]
     np.maximum.at(part_d, tpart, d)
     out[cand] = part_d[fpart[cand]] <= budget
-    return out
+    return out, float(part_d[np.unique(fpart[out])].max()) if out.any() else 0.0
 
 
 def _trapezoids(points: np.ndarray, tris: np.ndarray) -> np.ndarray:
