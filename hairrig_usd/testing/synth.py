@@ -16,7 +16,7 @@ so rig metrics can be computed exactly.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -46,6 +46,7 @@ class SynthStrand:
     faces: tuple[int, int]
     sides: int = 0  # tube sides, or quads across a card / ribbon
     thickness: float = 0.0  # minor semi-axis (flat bundle), radius for round tubes, 0 for cards
+    curl: float = 0.0  # helix amplitude of a curly strand's centre line (0 otherwise)
 
     @property
     def length(self) -> float:
@@ -365,11 +366,11 @@ def make_hair(
                 [[n_lon - 1], n_lon + np.arange(n_lat - 1) * n_lon + n_lon - 1]
             )
             pts, faces = _split_seam(pts, faces, seam_faces, col0)
-        pieces.append(("cap", np.zeros((0, 3)), faces, _HEAD_RADIUS, 0, 0.0, pts))
+        pieces.append(("cap", np.zeros((0, 3)), faces, _HEAD_RADIUS, 0, 0.0, 0.0, pts))
 
     all_pts, counts, indices, strands = [], [], [], []
     nv = nf = 0
-    for j, (kind, center, faces, radius, nside, thick, pts) in enumerate(pieces):
+    for j, (kind, center, faces, radius, nside, thick, curl, pts) in enumerate(pieces):
         if triangulate:
             faces = _triangulate(faces, np.random.default_rng([seed, 10_000 + j]))
         if double_sided:
@@ -393,6 +394,7 @@ def make_hair(
                 faces=(nf, nf + len(faces)),
                 sides=int(nside),
                 thickness=float(thick),
+                curl=float(curl),
             )
         )
         all_pts.append(pts)
@@ -485,9 +487,25 @@ def _clearance(chosen: np.ndarray) -> np.ndarray:
     return np.minimum(d.min(axis=1, initial=np.inf) / 2 - 0.0025, 0.05)
 
 
-def _make_strand(kind, slot, rng, *, segments, length, tube_radius, card_half_width, sides,
-                 card_quads, flat_ratio, curl_radius, curl_pitch, split_seams, room):  # fmt: skip
+def _make_strand(
+    kind,
+    slot,
+    rng,
+    *,
+    segments,
+    length,
+    tube_radius,
+    card_half_width,
+    sides,
+    card_quads,
+    flat_ratio,
+    curl_radius,
+    curl_pitch,
+    split_seams,
+    room,
+):
     theta0, phi = float(slot[0]), float(slot[1])
+    curl = 0.0
     ln = float(rng.uniform(*length))
     base = _base_curve(theta0, phi, ln + 0.3)
     # a crown strand rises off the scalp first: make it long enough to end below its root
@@ -506,6 +524,7 @@ def _make_strand(kind, slot, rng, *, segments, length, tube_radius, card_half_wi
         r_curl = min(curl_radius, 0.6 * room)
         amp = r_curl * np.clip(s / 0.01, 0.0, 1.0)
         w = 2 * np.pi * s / curl_pitch
+        curl = r_curl
         helix = c0 + amp[:, None] * (np.cos(w)[:, None] * b + np.sin(w)[:, None] * n)
         center = _resample(helix, nseg + 1, np.inf)
     else:
@@ -549,7 +568,7 @@ def _make_strand(kind, slot, rng, *, segments, length, tube_radius, card_half_wi
             if tip:
                 seam_faces = np.concatenate([seam_faces, [(rows - 1) * nside + nside - 1]])
             pts, faces = _split_seam(pts, faces, seam_faces, seam_verts)
-    return kind, center, faces, radius, nside, thick, pts
+    return kind, center, faces, radius, nside, thick, curl, pts
 
 
 def _face_normals(pts: np.ndarray, faces: np.ndarray) -> np.ndarray:
@@ -563,10 +582,14 @@ def _face_normals(pts: np.ndarray, faces: np.ndarray) -> np.ndarray:
 
 
 def _rotated(s: SynthStrand, rot: np.ndarray) -> SynthStrand:
-    return SynthStrand(s.kind, s.centerline @ rot, s.radius, s.vertices, s.faces, s.sides,
-                       s.thickness)  # fmt: skip
+    return replace(s, centerline=s.centerline @ rot)
 
 
 def _scaled(s: SynthStrand, k: float) -> SynthStrand:
-    return SynthStrand(s.kind, s.centerline * k, s.radius * k, s.vertices, s.faces, s.sides,
-                       s.thickness * k)  # fmt: skip
+    return replace(
+        s,
+        centerline=s.centerline * k,
+        radius=s.radius * k,
+        thickness=s.thickness * k,
+        curl=s.curl * k,
+    )

@@ -55,14 +55,20 @@ def write_stage(
         UsdGeom.Xform.Define(stage, prefix)
     stage.SetDefaultPrim(stage.GetPrimAtPath(top.GetPrefixes()[0]))
     if not split:
-        _mesh(stage, str(top.AppendChild(mesh_name)), hair.points, hair.face_counts,
-              hair.face_indices)  # fmt: skip
+        _mesh(
+            stage, str(top.AppendChild(mesh_name)), hair.points, hair.face_counts, hair.face_indices
+        )
     else:
         for i, s in enumerate(hair.strands):
             counts, indices = hair.faces_of(i)
             lo, hi = s.vertices
-            _mesh(stage, str(top.AppendChild(strand_name.format(i))), hair.points[lo:hi],
-                  counts, indices - lo)  # fmt: skip
+            _mesh(
+                stage,
+                str(top.AppendChild(strand_name.format(i))),
+                hair.points[lo:hi],
+                counts,
+                indices - lo,
+            )
     if with_head:
         _write_head(stage, hair)
     stage.GetRootLayer().Save()

@@ -1,0 +1,140 @@
+"""Shared plumbing of the benchmarks: running the rigger, tables, JSON, the machine."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import platform
+import subprocess
+import sys
+import tempfile
+from collections.abc import Sequence
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+OUT = ROOT / "benchmarks" / "out"
+REAL = ROOT.parent / "shared" / "data" / "real"
+CHILD = Path(__file__).resolve().parent / "_child.py"
+
+
+def rigger_available() -> str | None:
+    """``None`` when ``hairrig_usd``'s pipeline imports, else why not."""
+    r = subprocess.run(
+        [sys.executable, "-c", "import hairrig_usd.api, hairrig_usd.cli"],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+    )
+    if r.returncode:
+        return "rigger does not import: " + (r.stderr.strip().splitlines() or ["?"])[-1]
+    return None
+
+
+def _child(args: Sequence[str]) -> dict:
+    with tempfile.TemporaryDirectory() as tmp:
+        res = Path(tmp) / "res.json"
+        r = subprocess.run(
+            [sys.executable, str(CHILD), str(res), *args],
+            capture_output=True,
+            text=True,
+            cwd=ROOT,
+        )
+        if not res.exists():
+            raise RuntimeError(f"child failed ({r.returncode}): {r.stderr[-3000:]}")
+        out = json.loads(res.read_text())
+        out["stderr"] = r.stderr[-3000:]
+        out["stdout"] = r.stdout[-3000:]
+        return out
+
+
+def run_rigger(src: Path, out: Path, report: Path, extra: Sequence[str] = ()) -> dict:
+    """Rig ``src`` with ``usdrig`` in a fresh process; the ``--report`` JSON plus wall/peak.
+
+    Raises ``RuntimeError`` with the rigger's message when it fails.
+    """
+    res = _child(["rig", "--", str(src), "-o", str(out), "--report", str(report), "-q", *extra])
+    if res["rc"] != 0 or not report.exists():
+        raise RuntimeError(f"usdrig exit {res['rc']}: {res['stderr'].strip()[-500:]}")
+    rep = json.loads(report.read_text())
+    rep["wall"] = res["wall"]
+    rep["maxrss_kb"] = res["maxrss_kb"]
+    return rep
+
+
+def run_floor(src: Path, out: Path) -> dict:
+    """Open ``src`` and write an override layer with nothing in it, in a fresh process."""
+    return _child(["floor", str(src), str(out)])
+
+
+def fmt(v) -> str:
+    if isinstance(v, bool):
+        return "yes" if v else "no"
+    if isinstance(v, int):
+        return str(v)
+    if isinstance(v, float):
+        if math.isnan(v):
+            return "-"
+        if v == 0:
+            return "0"
+        if abs(v) >= 100:
+            return f"{v:.0f}"
+        if abs(v) >= 1:
+            return f"{v:.2f}"
+        return f"{v:.3f}" if abs(v) >= 0.001 else f"{v:.1e}"
+    return str(v)
+
+
+def fmt_table(head: Sequence[str], rows: Sequence[Sequence]) -> str:
+    """A Markdown table."""
+    cells = [([fmt(c) for c in r] + [""] * len(head))[: len(head)] for r in rows]
+    width = [
+        max(len(h), *(len(r[i]) for r in cells)) if cells else len(h) for i, h in enumerate(head)
+    ]
+    line = "| " + " | ".join(h.ljust(w) for h, w in zip(head, width)) + " |"
+    sep = "|" + "|".join("-" * (w + 2) for w in width) + "|"
+    body = ["| " + " | ".join(c.ljust(w) for c, w in zip(r, width)) + " |" for r in cells]
+    return "\n".join([line, sep, *body])
+
+
+def machine() -> dict:
+    """Where the numbers came from."""
+    info = {
+        "python": platform.python_version(),
+        "platform": platform.platform(),
+        "cpus": os.cpu_count(),
+    }
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                info["cpu"] = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    try:
+        from pxr import Usd
+
+        info["usd"] = ".".join(map(str, Usd.GetVersion()))
+    except ImportError:
+        pass
+    return info
+
+
+def write_json(path: Path, data: dict) -> Path:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    data = dict(data, machine=machine())
+    path.write_text(json.dumps(data, indent=2, default=_default) + "\n", encoding="utf-8")
+    return path
+
+
+def _default(o):
+    try:
+        import numpy as np
+
+        if isinstance(o, np.generic):
+            return o.item()
+        if isinstance(o, np.ndarray):
+            return o.tolist()
+    except ImportError:
+        pass
+    return str(o)

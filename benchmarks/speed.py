@@ -1,0 +1,172 @@
+"""Speed and scaling: seconds per phase, peak memory and the floor, against the face count.
+
+Synthetic hair (``scaled_hair``: 96 mixed strands, ribbons to flat bundles) at each size is
+rigged by ``usdrig`` in a fresh process, ``--runs`` times; reported are medians of the rigger's
+own per-phase ``seconds`` (from ``--report``), its total (open + read + pipeline + write), the
+process's peak resident memory, the floor (a fresh process opening the stage and writing an
+override layer with nothing in it, also a median) and total / floor, and the exponent ``b`` of
+a least-squares fit ``total = a * faces^b``.
+
+    python -m benchmarks.speed                       # 25k .. 400k faces, 3 runs each
+    python -m benchmarks.speed --sizes 25000,50000 --runs 5
+    python -m benchmarks.speed --smoke               # two tiny sizes, one run
+
+Writes ``benchmarks/out/speed.json`` and ``benchmarks/out/speed.png``.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+import numpy as np
+
+from benchmarks.common import OUT, fmt_table, rigger_available, run_floor, run_rigger, write_json
+from hairrig_usd.testing.synth import scaled_hair
+from hairrig_usd.testing.usdstage import write_stage
+
+PHASES = ("preprocess", "belts", "pillars", "chains", "weights")
+DEFAULT_SIZES = (25_000, 50_000, 100_000, 200_000, 400_000)
+
+
+def measure(size: int, runs: int, work: Path, seed: int = 0) -> dict:
+    hair = scaled_hair(size, seed=seed)
+    src = write_stage(work / f"hair_{size}.usda", hair)
+    rig_runs, floor_runs = [], []
+    for k in range(runs):
+        rep = run_rigger(src, work / f"hair_{size}.rig.usda", work / f"hair_{size}.report.json")
+        phases = {p: sum(m["seconds"].get(p, 0.0) for m in rep["prims"]) for p in PHASES}
+        rig_runs.append(
+            {
+                "phases": phases,
+                "top": dict(rep["phase_seconds"]),  # open / read / pipeline / write
+                "total": rep["seconds"],
+                "maxrss_mb": rep["maxrss_kb"] / 1024.0,
+                "chains": rep["chains"],
+            }
+        )
+        fl = run_floor(src, str(work / f"hair_{size}.floor.usda"))
+        floor_runs.append({"total": fl["wall"], "maxrss_mb": fl["maxrss_kb"] / 1024.0})
+        del k
+
+    def med(vals):
+        return float(np.median(vals))
+
+    out = {
+        "target": size,
+        "faces": hair.n_faces,
+        "points": len(hair.points),
+        "strands": len(hair.strands),
+        "runs": runs,
+        "phases": {p: med([r["phases"][p] for r in rig_runs]) for p in PHASES},
+        "top": {k: med([r["top"][k] for r in rig_runs]) for k in rig_runs[0]["top"]},
+        "total": med([r["total"] for r in rig_runs]),
+        "maxrss_mb": max(r["maxrss_mb"] for r in rig_runs),
+        "floor": med([r["total"] for r in floor_runs]),
+        "floor_maxrss_mb": max(r["maxrss_mb"] for r in floor_runs),
+        "chains": rig_runs[0]["chains"],
+        "all_runs": rig_runs,
+    }
+    out["ratio"] = out["total"] / out["floor"] if out["floor"] > 0 else float("nan")
+    return out
+
+
+def exponent(faces: list[int], seconds: list[float]) -> float:
+    """Slope of log(seconds) against log(faces) (nan with fewer than two sizes)."""
+    if len(faces) < 2:
+        return float("nan")
+    return float(np.polyfit(np.log(faces), np.log(np.maximum(seconds, 1e-9)), 1)[0])
+
+
+def plot(rows: list[dict], path: Path) -> Path | None:
+    try:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError:
+        return None
+    f = [r["faces"] for r in rows]
+    fig, ax = plt.subplots(figsize=(7, 5))
+    ax.loglog(f, [r["total"] for r in rows], "o-", lw=2, label="total")
+    for p in PHASES:
+        ax.loglog(f, [max(r["phases"][p], 1e-5) for r in rows], ".--", label=p)
+    ax.loglog(f, [r["floor"] for r in rows], "k:", lw=2, label="floor (open + empty layer)")
+    ax.set_xlabel("faces")
+    ax.set_ylabel("seconds (median)")
+    ax.set_title(f"usdrig scaling (total ~ faces^{exponent(f, [r['total'] for r in rows]):.2f})")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+    return path
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description="rigger speed and scaling")
+    ap.add_argument("--smoke", action="store_true", help="two tiny sizes, one run")
+    ap.add_argument("--sizes", default=",".join(map(str, DEFAULT_SIZES)), help="target faces")
+    ap.add_argument("--runs", type=int, default=3, help="runs per size (medians)")
+    args = ap.parse_args(argv)
+    why = rigger_available()
+    if why:
+        print(f"speed: not run: {why}")
+        write_json(OUT / ("speed_smoke.json" if args.smoke else "speed.json"), {"error": why})
+        return 0
+    sizes = [1000, 2000] if args.smoke else [int(s) for s in args.sizes.split(",") if s]
+    runs = 1 if args.smoke else args.runs
+    work = OUT / ("speed_smoke" if args.smoke else "speed")
+    work.mkdir(parents=True, exist_ok=True)
+    rows = []
+    for size in sizes:
+        try:
+            rows.append(measure(size, runs, work))
+        except RuntimeError as exc:
+            rows.append({"target": size, "error": str(exc)[:300]})
+            break  # larger sizes will not do better
+    ok = [r for r in rows if "error" not in r]
+    head = ["faces", "strands", *PHASES, "total s", "floor s", "total/floor", "peak MB", "floor MB"]
+    table_rows = []
+    for r in rows:
+        if "error" in r:
+            table_rows.append([r["target"], f"FAILED: {r['error'][:100]}"])
+            continue
+        table_rows.append(
+            [
+                r["faces"],
+                r["strands"],
+                *[r["phases"][p] for p in PHASES],
+                r["total"],
+                r["floor"],
+                r["ratio"],
+                r["maxrss_mb"],
+                r["floor_maxrss_mb"],
+            ]
+        )
+    text = fmt_table(head, table_rows)
+    f = [r["faces"] for r in ok]
+    b_total = exponent(f, [r["total"] for r in ok])
+    b_phase = {p: exponent(f, [r["phases"][p] for r in ok]) for p in PHASES}
+    text += f"\n\nfitted exponent (total ~ faces^b): b = {b_total:.2f}; per phase: " + ", ".join(
+        f"{p} {b:.2f}" for p, b in b_phase.items()
+    )
+    text += f"\nmedians of {runs} run(s) per size"
+    print(text)
+    stem = "speed_smoke" if args.smoke else "speed"
+    png = plot(ok, OUT / f"{stem}.png") if ok else None
+    write_json(
+        OUT / f"{stem}.json",
+        {
+            "rows": rows,
+            "exponent": b_total,
+            "phase_exponents": b_phase,
+            "table": text,
+            "plot": str(png) if png else None,
+        },
+    )
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

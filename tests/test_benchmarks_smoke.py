@@ -1,0 +1,181 @@
+"""The benchmark instruments: metrics that can fail, posing that matches UsdSkel, quick runs."""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+if str(ROOT) not in sys.path:  # benchmarks/ is not an installed package
+    sys.path.insert(0, str(ROOT))
+
+from benchmarks import metrics, oracle, rigio  # noqa: E402
+from hairrig_usd.testing.synth import KINDS, make_hair  # noqa: E402
+from hairrig_usd.testing.usdstage import write_stage  # noqa: E402
+
+ALL = tuple(k for k in KINDS if k != "cap")
+
+
+@pytest.fixture(scope="module")
+def dense(tmp_path_factory):
+    """100 strands close together, with the honest oracle rig scored once."""
+    tmp = tmp_path_factory.mktemp("dense")
+    hair = make_hair(ALL, 100, seed=0)
+    src = write_stage(tmp / "hair.usda", hair)
+    layout = metrics.synth_layout(hair)
+
+    def score(variant: str) -> dict:
+        chains, w = oracle.oracle_rig(hair, variant, layout=layout)
+        out = rigio.write_rig(src, tmp / f"{variant}.usda", chains, w, hair.head_center)
+        return metrics.score_synthetic(metrics.read_rig(out), hair, layout)["summary"]
+
+    return score, score("honest")
+
+
+def test_honest_oracle_scores_perfectly(dense):
+    _, s = dense
+    assert s["covered_share"] == 1.0 and s["chains_per_strand"] == 1.0
+    assert s["chains_outside"] == 0
+    assert s["root_first_share"] == 1.0
+    assert s["leak_max"] == 0.0 and s["foreign_main_share"] == 0.0
+    assert s["follow_mean"] == pytest.approx(1.0, abs=1e-6)
+    assert s["unweighted"] == 0 and s["unbound"] == 0
+    assert s["weight_sum_error_max"] < 1e-6
+    assert s["axis_error_mean"] < 0.15  # joints on the axis; bones cut the curves a little
+
+
+def test_chains_on_the_skin_score_worse(dense):
+    score, honest = dense
+    s = score("skin")
+    assert s["axis_error_mean"] > honest["axis_error_mean"] + 0.3
+
+
+def test_reversed_chains_score_worse(dense):
+    score, honest = dense
+    s = score("reversed")
+    assert s["root_first_share"] == 0.0 < honest["root_first_share"]
+    assert s["covered_share"] < honest["covered_share"]
+
+
+def test_nearest_joint_weights_leak(dense):
+    score, honest = dense
+    s = score("nearest")
+    assert s["leak_max"] > 0.05 > honest["leak_max"]
+    assert s["foreign_main_share"] > honest["foreign_main_share"]
+    assert s["follow_mean"] < honest["follow_mean"]
+
+
+def test_numpy_pose_matches_usdskel(tmp_path):
+    hair = make_hair(ALL, 8, seed=2, scalp_cap=True)
+    src = write_stage(tmp_path / "h.usda", hair, split=True)
+    layout = metrics.synth_layout(hair, split=True)
+    chains, w = oracle.oracle_rig(hair, layout=layout)
+    out = rigio.write_rig(src, tmp_path / "rig.usda", chains, w, hair.head_center)
+    reading = metrics.read_rig(out)
+    assert len(reading.chains) == len(chains)
+    for c in (0, 5):
+        posed = metrics.posed_points_usd(out, reading, c, 40.0)
+        pivot, axis = metrics.pose_of_chain(reading, c)
+        moved = metrics.descendants(reading.parents, int(reading.chains[c][0]))
+        rot = metrics.rotation(axis, 40.0)
+        biggest = 0.0
+        for m in reading.meshes:
+            d = metrics.swing_displacements(m.points, m.indices, m.weights, moved, pivot, rot)
+            assert np.allclose(posed[m.path], m.points + d, atol=1e-5)
+            biggest = max(biggest, float(np.linalg.norm(d, axis=1).max()))
+        assert biggest > 0.05  # the swing really moved something
+
+
+def test_chains_from_parents_splits_branches():
+    #   0 hub -> 1 -> 2 -> 3, 2 -> 4 (branch), 0 -> 5 -> 6
+    parents = np.array([-1, 0, 1, 2, 2, 0, 5])
+    chains = [c.tolist() for c in metrics.chains_from_parents(parents)]
+    assert chains == [[1, 2, 3], [1, 2, 4], [5, 6]]
+
+
+def test_project_and_sampling():
+    poly = np.array([[0.0, 0, 0], [1, 0, 0], [1, 1, 0]])
+    d, s = metrics.project(np.array([[0.5, 0.2, 0], [1.3, 0.5, 0], [-1, 0, 0]]), poly)
+    assert np.allclose(d, [0.2, 0.3, 1.0]) and np.allclose(s, [0.5, 1.5, 0.0])
+    pts = metrics.sample_polyline(poly, 0.1)
+    assert len(pts) == 21 and np.allclose(pts[-1], poly[-1])
+
+
+def test_authored_comparison_and_rignet():
+    bones = {
+        "hair_chains": [
+            {
+                "tree": {
+                    "head": [0, 1, 0],
+                    "children": [
+                        {
+                            "head": [0, 0.5, 0.1],
+                            "children": [{"head": [0, 0, 0.2], "children": []}],
+                        },
+                        {"head": [0.3, 0.6, 0], "children": []},
+                    ],
+                }
+            },
+        ]
+    }
+    authored = metrics.authored_chains(bones)
+    assert sorted(len(a) for a in authored) == [2, 3]
+    mesh = np.array([[-0.5, 0, -0.5], [0.5, 1, 0.5]])  # unit box
+    same = metrics.compare_chains(authored, authored, 1.0)
+    assert same["recall_5"] == 1.0 and same["distance_mean"] == 0.0
+    rev = metrics.compare_chains(authored, [a[::-1] for a in authored], 1.0)
+    assert rev["recall_5"] == 0.0 and rev["recall_5_any_direction"] == 1.0
+    assert metrics.rignet_distances(authored, authored, mesh)["cd_j2b"] == 0.0
+    shift = [a + [0.01, 0, 0] for a in authored]
+    cd = metrics.rignet_distances(authored, shift, mesh)
+    assert cd["cd_j2j"] == pytest.approx(1.0, rel=1e-6)  # 0.01 in a unit box, x100
+    far = metrics.compare_chains(authored, [a + [0.2, 0, 0] for a in authored], 1.0)
+    assert far["recall_5"] == 0.0
+
+
+def _run(module: str, *args: str) -> None:
+    import importlib
+
+    mod = importlib.import_module(f"benchmarks.{module}")
+    assert mod.main(["--smoke", *args]) == 0
+
+
+def test_quality_smoke(capsys):
+    _run("quality", "--methods", "hairrig,oracle,skeletor-wavefront")
+    out = capsys.readouterr().out
+    assert "| mixed-small" in out
+    data = json.loads((ROOT / "benchmarks" / "out" / "quality_smoke.json").read_text())
+    by = {r["method"]: r for r in data["results"]}
+    assert by["oracle"]["summary"]["covered_share"] == 1.0
+    if "hairrig" in by:  # present when the rigger imports; then it must have run
+        assert "summary" in by["hairrig"], by["hairrig"].get("error")
+
+
+def test_speed_smoke(capsys):
+    _run("speed")
+    data = json.loads((ROOT / "benchmarks" / "out" / "speed_smoke.json").read_text())
+    if "error" not in data:
+        assert len(data["rows"]) == 2 and all(r["total"] > 0 for r in data["rows"])
+        assert all(r["floor"] > 0 for r in data["rows"])
+
+
+@pytest.mark.real
+def test_real_smoke(real_data, capsys):
+    _run("real", "--data", str(real_data))
+    data = json.loads((ROOT / "benchmarks" / "out" / "real_smoke.json").read_text())
+    assert data["results"] and all(r["authored"] == 7 for r in data["results"])
+
+
+@pytest.mark.blender
+def test_peers_smoke(capsys):
+    from benchmarks import peers
+
+    if peers.blender_available():
+        pytest.skip("bpy not importable")
+    _run("peers")
+    data = json.loads((ROOT / "benchmarks" / "out" / "peers_smoke.json").read_text())
+    assert any(r[1] == "blender bone heat" and r[2] != "" for r in data["rows"])
