@@ -32,6 +32,8 @@ from ..types import Diagnostic, HairMesh, QuadMesh
 
 __all__ = [
     "bbox_diagonal",
+    "closest_points_on_triangles",
+    "collapse_short_edges",
     "hausdorff",
     "match_pairs",
     "pair_scores",
