@@ -446,3 +446,14 @@ def test_fan_tip_paired_into_quads_still_closes_the_pillar():
     p = res.pillars[0]
     assert len(p.centers) == 12
     assert np.allclose(p.centers[-1], P[t]) and p.radii[-1] == 0.0
+
+
+def test_scalp_dome_is_flagged_stubby():
+    from hairrig_usd.testing.synth import make_hair
+
+    hair = make_hair(kinds=("tube",), n_strands=2, seed=1, sides=(8, 8), scalp_cap=True)
+    _, _, res, belt_strand = _through_pipeline(hair)
+    kinds = [hair.strands[belt_strand[p.belts[0]]].kind for p in res.pillars]
+    assert kinds.count("tube") == 2
+    stubby = [d for d in res.diagnostics if d.code == "pillar-stubby"]
+    assert len(stubby) == kinds.count("cap") == 1

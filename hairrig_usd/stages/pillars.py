@@ -19,9 +19,13 @@ Outline, every step vectorised over all node edges of the mesh except where note
    about as round as its rounder part (isoperimetric quotient 4πA/P², see
    :func:`partition_loop`). The partition, as sets of canonical loop vertices, is applied at every
    station, so each region sweeps a continuous tube: one pillar.
-5. *Pillars*: centres are the area centroids of the region polygons, radii the mean distance of
-   their boundary to the centre; missing stations are interpolated; a bundle closed by a fan into
-   one vertex ends at that vertex. Each belt joins the pillar holding most of its node edges.
+5. *Pillars*: centres are the area centroids of the region polygons, radii the length-weighted
+   mean distance of their boundary to the centre; missing stations are interpolated. A bundle
+   end closed by a cone of faces into one vertex (fan trapezoids in the belts, or fan triangles
+   paired into quads of their own) ends at that vertex (radius 0). Each belt joins the pillar
+   holding most of its node edges; unassigned belts lying on an open end (an n-gon cap, cone
+   faces) join that end's pillar. Pillars shorter than they are wide (a scalp dome, a hair ball)
+   are kept but reported (``pillar-stubby``).
 
 The user's mesh is never changed; added edges and interpolated node faces live only here.
 """
@@ -759,6 +763,20 @@ def find_pillars(quads: QuadMesh, belts: Belts, params: PillarParams | None = No
     belt_pillar, n_cap = _absorb_caps(quads, belts, belt_pillar, pillars, ends)
     if n_cap:
         pillars = _close_capped_ends(quads, belts, before, belt_pillar, pillars, ends, flipped)
+    stubby = sum(
+        float(np.linalg.norm(np.diff(p.centers, axis=0), axis=1).sum()) < float(p.radii.max())
+        for p in pillars
+    )
+    if stubby:
+        # A dome (a scalp cap, a hair ball) is a closed tube too, but not an elongated bundle.
+        diags.append(
+            Diagnostic(
+                "pillar-stubby",
+                "pillars shorter than they are wide (a dome or a ball rather than a bundle)",
+                severity="info",
+                count=int(stubby),
+            )
+        )
     if n_fail:
         diags.append(
             Diagnostic(
