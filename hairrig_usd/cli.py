@@ -133,7 +133,7 @@ def build_parser() -> argparse.ArgumentParser:
     rig.add_argument("--no-pillars", action="store_true", help="do not merge belts into pillars")
     rig.add_argument(
         "--pillar-engine",
-        choices=("auto", "triangle", "scipy"),
+        choices=("auto", "triangle", "earclip"),
         default="auto",
         help="constrained Delaunay engine (default %(default)s)",
     )
