@@ -37,6 +37,9 @@ class BeltParams:
     # at least this fraction of the quad's longer core (0: always; see stages/belts.py).
     min_core_ratio: float = 0.0
     split_min_faces: int = 2  # B1 needs this many quads for its end to split B2 (paper: 1)
+    # A seed grows along its shorter core when the smooth strip that way is this many times
+    # longer than along its face core (dense ribbons, tubes of short quads); 0 = paper's rule.
+    other_core_ratio: float = 3.0
 
 
 @dataclass(frozen=True)

@@ -177,7 +177,7 @@ def test_tube_of_short_wide_quads_is_divided_lengthwise():
     res = find_belts(mesh, P)
     check_invariants(mesh, res)
     assert belt_sets(res) == {frozenset(range(j, 80, 8)) for j in range(8)}
-    assert res.stats["rings_turned_lengthwise"] == 1
+    assert res.stats["seeds_other_core"] >= 1
     assert res.sheets == ()
 
 
@@ -403,3 +403,89 @@ def test_long_quad_cards_are_one_sheet_of_columns(rows, cols, jitter, seed):
     assert len(res.sheets) == 1
     order = [int(res.belts[b].faces[0]) % cols for b in res.sheets[0]]
     assert order in (list(range(cols)), list(range(cols))[::-1])
+
+
+# --- strips longer across the faces' cores ---------------------------------------------------
+
+
+def test_dense_ribbon_is_one_belt_along_it():
+    # Quads wider than long: every face core runs across the ribbon.
+    pts, quads = bent_sheet(30, 1, width=1.0, height=0.3, bend_deg=2)
+    mesh = quad_mesh(pts, quads)
+    res = find_belts(mesh, P)
+    check_invariants(mesh, res)
+    assert len(res.belts) == 1 and res.belts[0].n_faces == 30
+    assert res.stats["seeds_other_core"] == 1
+    # The paper's rule alone cuts it into one-quad belts across, stacked into a sheet.
+    paper = find_belts(mesh, BeltParams(other_core_ratio=0.0))
+    assert len(paper.belts) == 30 and len(paper.sheets) == 1
+
+
+def test_one_row_fringe_keeps_its_long_quads():
+    # Six long tabs side by side: the strip across (6) is not 3 x longer than a tab (3).
+    pts, quads = bent_sheet(1, 6, width=1.0, height=3.0)
+    mesh = quad_mesh(pts, quads)
+    res = find_belts(mesh, P)
+    check_invariants(mesh, res)
+    assert len(res.belts) == 6
+    assert len(res.sheets) == 1
+    assert [int(res.belts[b].faces[0]) for b in res.sheets[0]] in (
+        list(range(6)),
+        list(range(5, -1, -1)),
+    )
+
+
+def test_dense_card_is_divided_into_columns():
+    pts, quads = bent_sheet(30, 4, width=1.0, height=0.5, bend_deg=1)  # 15 long, 4 across
+    mesh = quad_mesh(pts, quads)
+    res = find_belts(mesh, P)
+    check_invariants(mesh, res)
+    assert belt_sets(res) == {frozenset(range(j, 120, 4)) for j in range(4)}
+    assert len(res.sheets) == 1 and len(res.sheets[0]) == 4
+
+
+def test_flat_bundle_of_short_quads_is_divided_lengthwise():
+    # An elliptical tube: the turn at its narrow ends breaks the arcs around, which are neither
+    # rings nor single quads; the strips along the bundle are much longer.
+    sides, rows = 8, 20
+    t = 2 * np.pi * np.arange(sides) / sides
+    ring = np.stack([np.cos(t), np.zeros(sides), 0.2 * np.sin(t)], axis=1)
+    pts = np.vstack([ring + [0.0, 0.2 * i, 0.0] for i in range(rows + 1)])
+    quads = grid_quads(rows, sides, closed=True)
+    mesh = quad_mesh(pts, quads)
+    res = find_belts(mesh, P)
+    check_invariants(mesh, res)
+    assert belt_sets(res) == {frozenset(range(j, rows * sides, sides)) for j in range(sides)}
+    assert res.sheets == ()
+
+
+def uv_ball(n_lon: int = 8, n_bands: int = 4) -> QuadMesh:
+    """A low-poly hair ball: latitude bands of quads, each pole capped by quads made of two
+    triangles (as pairing leaves them)."""
+    lat = np.linspace(0, np.pi, n_bands + 3)[1:-1]  # n_bands + 1 vertex rings
+    lon = 2 * np.pi * np.arange(n_lon) / n_lon
+    rings = [
+        np.stack([np.sin(a) * np.cos(lon), np.cos(a) * np.ones(n_lon), np.sin(a) * np.sin(lon)], 1)
+        for a in lat
+    ]
+    n_ring = len(rings) * n_lon
+    pts = np.vstack([*rings, [[0.0, 1.0, 0.0], [0.0, -1.0, 0.0]]])
+    bands = grid_quads(n_bands, n_lon, closed=True)
+    top = [[2 * i, (2 * i + 1) % n_lon, (2 * i + 2) % n_lon, n_ring] for i in range(n_lon // 2)]
+    last = n_ring - n_lon
+    bottom = [
+        [last + (2 * i + 2) % n_lon, last + (2 * i + 1) % n_lon, last + 2 * i, n_ring + 1]
+        for i in range(n_lon // 2)
+    ]
+    return quad_mesh(pts, np.vstack([bands, top, bottom]))
+
+
+def test_hair_ball_keeps_its_rings_whole():
+    mesh = uv_ball()
+    res = find_belts(mesh, P)
+    check_invariants(mesh, res)
+    rings = [b for b in res.belts if b.closed]
+    assert len(rings) == 4 and all(b.n_faces == 8 for b in rings)
+    assert res.stats["faces_split_out"] == 0  # the caps end on the rings' sides
+    for sheet in res.sheets:
+        assert not any(res.belts[b].closed for b in sheet)

@@ -6,7 +6,7 @@ Rules, as implemented here:
   longer; its end edges are the quad's node edges, the other two its side edges
   (:func:`hairrig_usd.geometry.quads.face_cores`).
 * **Seeds.** The unassigned quad with the longest face core seeds the next belt, which grows
-  from it in both directions.
+  from it in both directions, normally along that core (see *Which way a seed grows*).
 * **Growth.** Across a node edge the next quad is the one neighbour sharing that edge (on a
   non-manifold edge: the one neighbour not yet in a belt, if there is exactly one); its far node
   edge is the edge opposite the shared one. The step is taken when it is smooth: the turn between
@@ -22,18 +22,23 @@ Rules, as implemented here:
   always allowed) can require the entered core to be at least that fraction of the quad's longer
   core. Where a strip runs head-on into the side of another strip (a T), the entered quad is
   taken out again by the split rule, so the result does not depend on which strip grew first.
-* **Rings on tubes.** On a tube of short, wide quads the longest core runs around the tube and
-  the seed's belt closes into a ring, which no bone chain can follow. When a seed's belt closes,
-  the belt across it (grown from the seed along its other core) is tried; if that one is open and
-  at least two quads long, the tube is taken lengthwise instead: every quad of the ring seeds a
-  belt along the tube. A ring with nothing across it (a one-row band) stays a ring.
-* **Lone seeds.** Likewise, a seed whose core leads nowhere (a rough step or a taken quad at
-  both ends, as around a box-like tube of short quads, or a quad jittered crosswise in a card)
-  is grown along its other core when that gives a strip of two or more. A seed stopped by the
-  mesh boundary keeps its core (the quads of a one-row fringe stay one-quad belts side by side).
+* **Which way a seed grows.** The paper takes the seed's face core. That fails where quads are
+  wider than long: a dense ribbon becomes a stack of one-quad belts across it, and on a tube of
+  short, wide quads the cores run around it into rings (or arcs broken where a flat bundle
+  turns sharply), which no bone chain can follow. So each quad's two maximal smooth strips (one
+  per core, computed for all quads at once as connected components) are compared: a seed takes
+  its other core when that strip is open, two quads or more, and its own strip is a ring, or is
+  *enclosed* (rough at both ends, not reaching the mesh boundary) while the other reaches the
+  boundary and is longer, or the other is ``other_core_ratio`` (default 3) times longer. A
+  one-row band stays a ring; a one-row fringe of six long tabs stays six belts; ``0`` for
+  ``other_core_ratio`` keeps the paper's rule except for rings and enclosed strips.
+* **Lone seeds.** A seed whose belt is its own quad because both ways are blocked (a rough
+  step or a quad already taken, e.g. a quad jittered crosswise in a card) is grown along its
+  other core when that gives a strip of two or more. A seed stopped by the mesh boundary keeps
+  its core.
 * **Split rule** (``split_rule``). If an end node edge of belt B1 is a side edge of a quad ``f``
   of another belt B2 (longer than one quad), ``f`` becomes a belt of its own and B2 is split
-  there (a ring is opened there). Repeated to a fixed point (at most ``_MAX_SPLIT_PASSES``).
+  there; a ring B2 is left whole. Repeated to a fixed point (at most ``_MAX_SPLIT_PASSES``).
   Unlike the paper, B1 must have ``split_min_faces`` quads (default 2): a one-quad belt's
   direction is only its own aspect ratio, and letting it split its neighbours fragments
   whole regions of near-square quads.
@@ -41,7 +46,8 @@ Rules, as implemented here:
   station (the shared edges keep one offset between the two belts' positions, over at least half
   of the shorter belt), are side neighbours; each belt keeps its best neighbour on each side, and
   mutual neighbours chain into groups. A group that is an open chain is a sheet (in order across
-  it); a group that closes into a ring is a tube and left to the pillars phase.
+  it); a group that closes into a ring is a tube and left to the pillars phase. Rings are never
+  sheet members (stacked latitude rings of a hair ball are no card).
 
 Growth is inherently sequential per belt; it walks precomputed flat int arrays (the next state
 across every edge slot, with smoothness already decided for all slots at once), so the Python
@@ -93,14 +99,16 @@ def find_belts(quads: QuadMesh, params: BeltParams) -> Belts:
         return Belts((), np.zeros(0, dtype=np.int64), (), _stats([], 0, 0, 0, 0, 0), ())
 
     adj = quad_adjacency(qd, pts.shape[0])
-    nxt, nm_cands, lengths = _transitions(pts, qd, adj, params)
+    nxt, nm_cands, lengths, links = _transitions(pts, qd, adj, params)
     axis = core_axis(lengths)
     core_len = lengths[np.arange(nq), axis]
+    grow_axis = _preferred_axis(lengths, axis, links, adj.partner, params.other_core_ratio)
 
     seeds = np.argsort(-core_len, kind="stable")
-    flat_f, flat_s, starts, closed, n_reoriented, n_turned = _grow_all(
-        nq, nxt, nm_cands, seeds.tolist(), axis.tolist()
+    flat_f, flat_s, starts, closed, seeds_used, n_turned = _grow_all(
+        nq, nxt, nm_cands, seeds.tolist(), grow_axis.tolist()
     )
+    n_other = int((grow_axis[seeds_used] != axis[seeds_used]).sum())
 
     n_split = 0
     if params.split_rule:
@@ -122,7 +130,7 @@ def find_belts(quads: QuadMesh, params: BeltParams) -> Belts:
     face_parity = np.empty(nq, dtype=np.int64)
     face_parity[flat_f] = parity
 
-    sheets = _find_sheets(qd, adj, face_belt, face_pos, face_entry, face_parity, lens)
+    sheets = _find_sheets(qd, adj, face_belt, face_pos, face_entry, face_parity, lens, closed)
 
     st = starts.tolist()
     cl = closed.tolist()
@@ -130,7 +138,7 @@ def find_belts(quads: QuadMesh, params: BeltParams) -> Belts:
         Belt(flat_f[st[b] : st[b + 1]], node_edges[st[b] + b : st[b + 1] + b + 1], cl[b])
         for b in range(nb)
     )
-    stats = _stats(lens.tolist(), len(sheets), n_split, n_reoriented, n_turned, int(closed.sum()))
+    stats = _stats(lens.tolist(), len(sheets), n_split, n_other, n_turned, int(closed.sum()))
     return Belts(belts, face_belt, sheets, stats, _diagnostics(stats, adj))
 
 
@@ -142,10 +150,11 @@ def _transitions(
     qd: np.ndarray,
     adj: QuadAdjacency,
     params: BeltParams,
-) -> tuple[list[int], dict[int, list[tuple[int, bool]]], np.ndarray]:
+) -> tuple[list[int], dict[int, list[tuple[int, bool]]], np.ndarray, np.ndarray]:
     """Next state across every slot when the step is smooth, else a code: ``BOUNDARY``,
-    ``NON_MANIFOLD`` or ``_ROUGH``; the candidates of every non-manifold slot; and the
-    ``(q, 2)`` core lengths (as :func:`hairrig_usd.geometry.quads.face_cores`)."""
+    ``NON_MANIFOLD`` or ``_ROUGH``; the candidates of every non-manifold slot; the ``(q, 2)``
+    core lengths (as :func:`hairrig_usd.geometry.quads.face_cores`); and the smooth steps
+    across manifold edges as ``(2, k)`` state pairs, each once."""
     nq = qd.shape[0]
     corners = pts[qd]  # (q, 4, 3)
     mid = 0.5 * (corners + np.roll(corners, -1, axis=1))
@@ -197,7 +206,51 @@ def _transitions(
         ok = smooth(a, b)
         for x, y, z in zip(a.tolist(), b.tolist(), ok.tolist(), strict=True):
             nm_cands.setdefault(x, []).append((y, z))
-    return nxt.tolist(), nm_cands, lengths
+    return nxt.tolist(), nm_cands, lengths, np.stack([sa[good], sb[good]])
+
+
+def _preferred_axis(
+    lengths: np.ndarray,
+    axis: np.ndarray,
+    links: np.ndarray,
+    partner: np.ndarray,
+    ratio: float,
+) -> np.ndarray:
+    """The core each quad grows along when it seeds a belt, ``(q,) int64``.
+
+    Every quad lies on two maximal smooth strips (chains of smooth steps), one along each of its
+    cores: the connected components of the graph whose nodes are (quad, core) and whose edges
+    are the smooth steps (every node has at most two, so a component is a path or a ring). A
+    quad keeps its face core unless the strip along its other core is open and at least two
+    quads long, and
+
+    * its own strip is a ring (no chain can follow a ring around a tube), or
+    * its own strip is *enclosed* (both ends are rough steps, not the mesh boundary, as the
+      arcs around a flat bundle), the other reaches the boundary and is longer, or
+    * the other strip is ``ratio`` times longer (lengths are sums of cores along the strip).
+    """
+    nq = axis.shape[0]
+    node_a = 2 * (links[0] >> 2) + (links[0] & 1)
+    node_b = 2 * (links[1] >> 2) + (links[1] & 1)
+    graph = coo_matrix(
+        (np.ones(node_a.shape[0], dtype=np.int8), (node_a, node_b)), shape=(2 * nq, 2 * nq)
+    )
+    n_comp, label = connected_components(graph, directed=False)
+    n_nodes = np.bincount(label, minlength=n_comp)
+    n_edges = np.bincount(label[node_a], minlength=n_comp)
+    length = np.bincount(label, weights=lengths.reshape(-1), minlength=n_comp)
+    ring = n_edges >= n_nodes
+    # Strip ends on the mesh boundary: node (f, a) owns slots a and a + 2.
+    free = (partner.reshape(nq, 2, 2) == BOUNDARY).sum(axis=1).reshape(-1)  # [f, a]
+    to_boundary = np.bincount(label, weights=free, minlength=n_comp) > 0
+    own = label[2 * np.arange(nq) + axis]
+    other = label[2 * np.arange(nq) + (axis ^ 1)]
+    usable = ~ring[other] & (n_nodes[other] >= 2)
+    enclosed = ~ring[own] & ~to_boundary[own]
+    flip = ring[own] | (enclosed & to_boundary[other] & (length[other] > length[own]))
+    if ratio > 0:
+        flip |= length[other] > ratio * length[own]
+    return np.where(usable & flip, axis ^ 1, axis)
 
 
 # --- growth ----------------------------------------------------------------------------------
@@ -209,12 +262,12 @@ def _grow_all(
     nm_cands: dict[int, list[tuple[int, bool]]],
     seeds: list[int],
     axis: list[int],
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, int, int]:
-    """Grow belts from seeds in order until every quad is in one.
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, int]:
+    """Grow belts from seeds in order (each along ``axis[seed]``) until every quad is in one.
 
     Returns flat quads and entry slots of all belts in strip order, belt starts ``(b + 1,)``,
-    ``closed`` ``(b,) bool``, the number of rings turned lengthwise and of lone seeds turned to
-    their other core.
+    ``closed`` ``(b,) bool``, the seeds of the belts grown along ``axis`` and the number of
+    lone seeds turned to their other core.
     """
     assigned = bytearray(nq)
 
@@ -261,8 +314,8 @@ def _grow_all(
     out: list[int] = []
     starts = [0]
     closed: list[bool] = []
-    n_reoriented = 0
     n_turned = 0
+    kept: list[int] = []
 
     def emit(states: list[int], ring: bool) -> None:
         out.extend(states)
@@ -278,22 +331,7 @@ def _grow_all(
             continue
         a = axis[seed]
         belt, how = grow(seed, a)
-        if how == _RING:
-            # A tube of short, wide quads? Try it lengthwise: the belt across the ring.
-            release(belt[1:])
-            across, how_x = grow(seed, a ^ 1)
-            if how_x != _RING and len(across) >= 2:
-                n_reoriented += 1
-                emit(across, False)
-                for e in belt[1:]:
-                    if not assigned[e >> 2]:
-                        sub, how_s = grow(e >> 2, ((e & 3) + 1) & 1)
-                        emit(sub, how_s == _RING)
-                continue
-            release(across)
-            for e in belt:
-                assigned[e >> 2] = 1
-        elif how == _BLOCKED and len(belt) == 1:
+        if how == _BLOCKED and len(belt) == 1:
             # Its core leads nowhere (rough or taken both ways, e.g. around a box-like tube of
             # short quads): take the seed along its other core when that makes a strip.
             across, _ = grow(seed, a ^ 1)
@@ -303,6 +341,7 @@ def _grow_all(
                 continue
             release(across)
             assigned[seed] = 1
+        kept.append(seed)
         emit(belt, how == _RING)
 
     states = np.asarray(out, dtype=np.int64)
@@ -311,7 +350,7 @@ def _grow_all(
         states & 3,
         np.asarray(starts, dtype=np.int64),
         np.asarray(closed, dtype=bool),
-        n_reoriented,
+        np.asarray(kept, dtype=np.int64),
         n_turned,
     )
 
@@ -328,7 +367,11 @@ def _apply_split_rule(
     nq: int,
     min_faces: int,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, int]:
-    """The paper's rule, to a fixed point; returns the new belts and the quads split out."""
+    """The paper's rule, to a fixed point; returns the new belts and the quads split out.
+
+    Rings are not split: no chain follows a ring, and cutting one only leaves scraps (the pole
+    caps of a low-poly hair ball end on the side of its latitude rings).
+    """
     n_split = 0
     for _ in range(_MAX_SPLIT_PASSES):
         lens = np.diff(starts)
@@ -355,7 +398,7 @@ def _apply_split_rule(
         cb = np.concatenate(cand_belt)
         g = c >> 2
         b2 = face_belt[g]
-        hit = (b2 != cb) & (lens[b2] > 1) & (((c & 3) & 1) != (face_entry[g] & 1))
+        hit = (b2 != cb) & (lens[b2] > 1) & ~closed[b2] & (((c & 3) & 1) != (face_entry[g] & 1))
         flagged = np.unique(g[hit])
         if flagged.shape[0] == 0:
             break
@@ -364,36 +407,10 @@ def _apply_split_rule(
         face_pos = np.empty(nq, dtype=np.int64)
         face_pos[flat_f] = np.arange(nq)
         fpos = face_pos[flagged]
-        fbelt = face_belt[flagged]
-
-        # Open each affected ring at its first flagged quad (rotate it to start there).
-        ring_hit = closed[fbelt]
-        if ring_hit.any():
-            rb = np.unique(fbelt[ring_hit])
-            # First flagged position of every affected ring.
-            p0 = np.full(nb, -1, dtype=np.int64)
-            order = np.lexsort((fpos[ring_hit], fbelt[ring_hit]))
-            rbs, rps = fbelt[ring_hit][order], fpos[ring_hit][order]
-            firsts = np.r_[True, rbs[1:] != rbs[:-1]]
-            p0[rbs[firsts]] = rps[firsts]
-            in_ring = np.isin(belt_of_pos, rb)
-            pos = np.flatnonzero(in_ring)
-            bp = belt_of_pos[pos]
-            new_pos = starts[bp] + (pos - p0[bp]) % lens[bp]
-            perm = np.arange(nq)
-            perm[new_pos] = pos
-            flat_f = flat_f[perm]
-            flat_s = flat_s[perm]
-            face_pos[flat_f] = np.arange(nq)
-            fpos = face_pos[flagged]
-
-        was_closed_start = set(starts[:-1][closed].tolist()) - set(
-            starts[:-1][np.unique(fbelt)].tolist()
-        )
-        new_starts = np.unique(np.r_[starts, fpos, fpos + 1])
-        new_starts = new_starts[new_starts <= nq]
-        closed = np.isin(new_starts[:-1], np.fromiter(was_closed_start, dtype=np.int64))
-        starts = new_starts
+        # Cut before and after every flagged quad (rings are never cut, so stay as they are).
+        ring_starts = starts[:-1][closed]
+        starts = np.unique(np.r_[starts, fpos, fpos + 1])
+        closed = np.isin(starts[:-1], ring_starts)
     return flat_f, flat_s, starts, closed, n_split
 
 
@@ -450,8 +467,10 @@ def _find_sheets(
     face_entry: np.ndarray,
     face_parity: np.ndarray,
     lens: np.ndarray,
+    closed: np.ndarray,
 ) -> tuple[tuple[int, ...], ...]:
-    """Open groups of side-by-side belts, each in order across the card."""
+    """Open groups of side-by-side open belts, each in order across the card (rings stacked
+    side by side, as on a hair ball, are no card)."""
     nb = lens.shape[0]
     if nb < 2:
         return ()
@@ -462,7 +481,8 @@ def _find_sheets(
     is_side = ((state & 1) != (np.repeat(face_entry, 4) & 1)) & (partner >= 0)
     sa = np.flatnonzero(is_side & (partner > state))
     sb = partner[sa]
-    keep = is_side[sb] & (face_belt[sa >> 2] != face_belt[sb >> 2])
+    ba_, bb_ = face_belt[sa >> 2], face_belt[sb >> 2]
+    keep = is_side[sb] & (ba_ != bb_) & ~closed[ba_] & ~closed[bb_]
     if not keep.any():
         return ()
     sa, sb = sa[keep], sb[keep]
@@ -553,7 +573,7 @@ def _find_sheets(
 
 
 def _stats(
-    lens: list[int], n_sheets: int, n_split: int, n_reoriented: int, n_turned: int, n_closed: int
+    lens: list[int], n_sheets: int, n_split: int, n_other: int, n_turned: int, n_closed: int
 ) -> dict[str, float]:
     arr = np.asarray(lens, dtype=np.int64)
     total = int(arr.sum())
@@ -566,7 +586,7 @@ def _stats(
         "n_closed": float(n_closed),
         "n_sheets": float(n_sheets),
         "faces_split_out": float(n_split),
-        "rings_turned_lengthwise": float(n_reoriented),
+        "seeds_other_core": float(n_other),
         "seeds_turned": float(n_turned),
     }
 
@@ -592,12 +612,13 @@ def _diagnostics(stats: dict, adj: QuadAdjacency) -> tuple[Diagnostic, ...]:
                 count=n,
             )
         )
-    if stats["rings_turned_lengthwise"]:
-        n = int(stats["rings_turned_lengthwise"])
+    if stats["seeds_other_core"]:
+        n = int(stats["seeds_other_core"])
         out.append(
             Diagnostic(
-                "rings-turned-lengthwise",
-                f"{n} tubes of short, wide quads were divided lengthwise instead of into rings",
+                "seeds-other-core",
+                f"{n} belts grew along their seed's shorter core, where the strip that way is "
+                "much longer or the other way closes into a ring",
                 severity="info",
                 count=n,
             )
