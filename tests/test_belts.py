@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -12,7 +13,8 @@ from hypothesis import strategies as st
 from hairrig_usd.geometry.quads import face_cores, quad_adjacency
 from hairrig_usd.params import BeltParams
 from hairrig_usd.stages.belts import find_belts
-from hairrig_usd.types import Belts, QuadMesh
+from hairrig_usd.stages.preprocess import preprocess
+from hairrig_usd.types import Belts, HairMesh, QuadMesh
 
 # --- builders --------------------------------------------------------------------------------
 
@@ -95,10 +97,11 @@ def check_invariants(mesh: QuadMesh, belts: Belts) -> None:
             slots = [(q[s], q[(s + 1) % 4]) for s in range(4)]
             into = tuple(b.node_edges[k].tolist())
             out = tuple(b.node_edges[k + 1].tolist())
-            s_in = [s for s in range(4) if set(slots[s]) == set(into) and len(set(into)) == 2]
+            # (a trapezoid's collapsed slot t-t counts: a belt may start at a tip)
+            s_in = [s for s in range(4) if sorted(slots[s]) == sorted(into)]
             assert s_in, f"node edge {k} of belt {i} is not an edge of its quad"
             s_out = [(s + 2) % 4 for s in s_in]
-            assert any(set(slots[s]) == set(out) for s in s_out), "leaves by the opposite edge"
+            assert any(sorted(slots[s]) == sorted(out) for s in s_out), "leaves by the opposite"
             # Rails: the first vertices of both node edges are joined by a side of the quad.
             rail = {into[0], out[0]}
             sides = [set(slots[(s + 1) % 4]) for s in s_in] + [
@@ -487,5 +490,97 @@ def test_hair_ball_keeps_its_rings_whole():
     rings = [b for b in res.belts if b.closed]
     assert len(rings) == 4 and all(b.n_faces == 8 for b in rings)
     assert res.stats["faces_split_out"] == 0  # the caps end on the rings' sides
+    for sheet in res.sheets:
+        assert not any(res.belts[b].closed for b in sheet)
+
+
+# --- through preprocessing (triangulated inputs) ---------------------------------------------
+
+
+def triangulated(points: np.ndarray, quads: np.ndarray, seed: int = 0) -> HairMesh:
+    """Each quad split along a random diagonal, faces shuffled, as exporters leave them."""
+    rng = np.random.default_rng(seed)
+    a, b, c, d = quads.T
+    diag = rng.random(len(quads)) < 0.5
+    t1 = np.where(diag[:, None], np.stack([a, b, c], 1), np.stack([a, b, d], 1))
+    t2 = np.where(diag[:, None], np.stack([a, c, d], 1), np.stack([b, c, d], 1))
+    tris = np.vstack([t1, t2])[rng.permutation(2 * len(quads))]
+    return HairMesh("/hair", points, np.full(len(tris), 3), tris.reshape(-1))
+
+
+def original_quads(mesh: QuadMesh, hair: HairMesh, quads: np.ndarray) -> np.ndarray:
+    """For each preprocessed quad, the input quad (row of ``quads``) its triangles came from."""
+    tris = hair.face_indices.reshape(-1, 3)
+    key = {frozenset(q.tolist()): i for i, q in enumerate(quads)}
+    out = np.full(mesh.n_quads, -1)
+    for i, (f0, _) in enumerate(mesh.quad_source.tolist()):
+        corners = frozenset(mesh.vertex_map[tris[f0]].tolist())
+        out[i] = next(v for k, v in key.items() if corners <= k)
+    return out
+
+
+@pytest.mark.parametrize(("rows", "cols", "tube"), [(10, 1, False), (10, 3, False), (10, 8, True)])
+def test_triangulated_inputs_give_the_same_belts(rows, cols, tube):
+    pts, quads = bent_sheet(rows, cols, width=0.3, height=1.0, bend_deg=4, tube=tube)
+    hair = triangulated(pts, quads, seed=rows + cols)
+    mesh = preprocess(hair)
+    assert mesh.n_quads == rows * cols  # every pair of triangles found again
+    res = find_belts(mesh, P)
+    check_invariants(mesh, res)
+    src = original_quads(mesh, hair, quads)
+    got = {frozenset(src[b.faces].tolist()) for b in res.belts}
+    assert got == {frozenset(range(j, rows * cols, cols)) for j in range(cols)}
+    assert len(res.sheets) == (1 if cols > 1 and not tube else 0)
+
+
+def test_triangle_tip_through_preprocessing_ends_in_a_trapezoid():
+    pts, quads = bent_sheet(6, 1, width=0.3, height=1.0)
+    tip = len(pts)
+    pts = np.vstack([pts, [[0.0, 7.5, 0.0]]])
+    hair = triangulated(pts, quads, seed=3)
+    tris = np.vstack([hair.face_indices.reshape(-1, 3), [[12, 13, tip]]])
+    hair = HairMesh("/hair", pts, np.full(len(tris), 3), tris.reshape(-1))
+    mesh = preprocess(hair)
+    res = find_belts(mesh, P)
+    check_invariants(mesh, res)
+    assert len(res.belts) == 1 and res.belts[0].n_faces == 7
+    ends = res.belts[0].node_edges[[0, -1]].tolist()
+    apex = int(mesh.vertex_map[tip])
+    assert [apex, apex] in ends
+
+
+REAL = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "real"
+
+
+def read_obj(path: Path) -> HairMesh:
+    """Vertices and faces of an OBJ (all groups as one mesh), 0-based."""
+    verts, counts, idx = [], [], []
+    for line in path.read_text().splitlines():
+        t = line.split()
+        if not t:
+            continue
+        if t[0] == "v":
+            verts.append([float(x) for x in t[1:4]])
+        elif t[0] == "f":
+            corners = [int(c.split("/")[0]) for c in t[1:]]
+            n = len(verts)
+            idx += [c - 1 if c > 0 else n + c for c in corners]
+            counts.append(len(corners))
+    return HairMesh(path.name, np.array(verts), np.array(counts), np.array(idx))
+
+
+@pytest.mark.real
+@pytest.mark.parametrize("name", ["godette", "seedsan"])
+def test_real_hair_belts_are_a_partition_of_strips(name):
+    path = REAL / f"{name}.hair.obj"
+    if not path.exists():
+        pytest.skip("real data not present")
+    mesh = preprocess(read_obj(path))
+    res = find_belts(mesh, P)
+    check_invariants(mesh, res)
+    s = res.stats
+    assert s["belts_len1"] + s["belts_len2"] + s["belts_len3plus"] == s["n_belts"]
+    # Most of the hair lies in real strips, not scraps.
+    assert s["share_faces_in_belts_ge3"] > 0.75
     for sheet in res.sheets:
         assert not any(res.belts[b].closed for b in sheet)
