@@ -80,6 +80,19 @@ def unique_name(base: str, taken: set[str]) -> str:
     return name
 
 
+def unique_rows_f32(uv: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Distinct (k, 2) rows at float32 precision and the index of each input row.
+
+    One 64-bit key a row (the two float32 bit patterns) keeps it a 1-D sort: fast at 100k+.
+    """
+    with np.errstate(over="ignore"):  # out-of-range values become inf: _check_range reports
+        f = np.ascontiguousarray(uv, dtype=np.float32) + np.float32(0.0)  # -0.0 -> 0.0
+    bits = f.view(np.uint32).astype(np.uint64)
+    key = (bits[:, 0] << np.uint64(32)) | bits[:, 1]
+    _, first, inverse = np.unique(key, return_index=True, return_inverse=True)
+    return f[first].astype(np.float64), inverse.reshape(-1)
+
+
 @dataclass
 class MeshData:
     """Polygons of one object, already in USD conventions (right-handed winding, st v up).

@@ -183,7 +183,7 @@ def _decode(raw: bytes, encoding: str, diagnostics: dict[str, str]) -> str:
 def _numbers(r: _Reader, start: int, block: bytes, dtype: type, what: str) -> np.ndarray:
     toks = block.split()
     try:
-        out = np.array(toks).astype(dtype) if toks else np.zeros(0, dtype)
+        out = np.array(list(map(dtype, toks)), dtype) if toks else np.zeros(0, dtype)
     except OverflowError:
         raise r.error(start, f"number out of range in {what}") from None
     except ValueError:
@@ -211,10 +211,88 @@ _FIELD = {key: re.compile(rb"(?<![A-Za-z])" + key + rb"\(([^)]*)\)") for key in 
 _COUNT = re.compile(rb"(?m)^[ \t]*(-?\d+)(?=[ \t]|$)")
 
 
+_SHAPE_DELETE = b"0123456789.-+eE \t\r"
+_FAST_FIELDS = {b"V", b"M", b"UV", b"COL", b"CRS", b"UID"}
+_FIELD_NAME = re.compile(rb"([A-Z]+)\(\)")
+
+
+def _faces_fast(
+    block: bytes, n_faces: int, n_verts: int
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray | None, np.ndarray | None] | None:
+    """The usual face chunk, parsed group by group of lines with the same layout.
+
+    Returns None whenever anything is unusual; the general parser then finds and reports it.
+    """
+    lines = [ln for ln in block.split(b"\n") if ln.strip()]
+    if len(lines) != n_faces:
+        return None
+    groups: dict[tuple[bytes, bytes], list[int]] = {}
+    for i, ln in enumerate(lines):
+        groups.setdefault((ln.split(None, 1)[0], ln.translate(None, _SHAPE_DELETE)), []).append(i)
+    counts = np.zeros(n_faces, np.int64)
+    parsed = []
+    for (head, shape), rows in groups.items():
+        if not head.isdigit():
+            return None
+        c = int(head)
+        fields = _FIELD_NAME.findall(shape)
+        if (
+            c < 1
+            or b"".join(f + b"()" for f in fields) != shape
+            or len(set(fields)) != len(fields)
+            or not set(fields) <= _FAST_FIELDS
+            or b"V" not in fields
+        ):
+            return None
+        widths = {b"V": c, b"M": 1, b"UV": 2 * c, b"COL": c, b"CRS": c, b"UID": 1}
+        width = 1 + sum(widths[f] for f in fields)
+        joined = b" ".join(lines[i] for i in rows)
+        for f in sorted(fields, key=len, reverse=True):  # "UV(" before "V("
+            joined = joined.replace(f + b"(", b" ")
+        toks = joined.replace(b")", b" ").split()
+        if len(toks) != width * len(rows):
+            return None
+        table = np.array(toks, dtype=object).reshape(len(rows), width)
+        cols, at = {}, 1
+        for f in fields:
+            cols[f] = table[:, at : at + widths[f]]
+            at += widths[f]
+        idx = np.asarray(rows)
+        counts[idx] = c
+        parsed.append((idx, c, cols))
+    offsets = np.cumsum(counts) - counts
+    indices = np.zeros(int(counts.sum()), np.int64)
+    material = np.full(n_faces, -1, np.int64)
+    uv = has_uv = None
+    try:
+        for idx, c, cols in parsed:
+            where = (offsets[idx][:, None] + np.arange(c)).ravel()
+            indices[where] = np.array(list(map(int, cols[b"V"].ravel())), np.int64)
+            if b"M" in cols:
+                material[idx] = np.array(list(map(int, cols[b"M"].ravel())), np.int64)
+            if b"UV" in cols:
+                if uv is None:
+                    uv = np.zeros((len(indices), 2))
+                    has_uv = np.zeros(n_faces, bool)
+                vals = np.array(list(map(float, cols[b"UV"].ravel())), np.float64)
+                uv[where] = vals.reshape(-1, 2)
+                has_uv[idx] = True
+    except (ValueError, OverflowError):
+        return None
+    if len(indices) and (indices.min() < 0 or indices.max() >= n_verts):
+        return None
+    if uv is not None and not np.all(np.isfinite(uv)):
+        return None
+    return counts, indices, material, uv, has_uv
+
+
 def _faces(
     r: _Reader, start: int, block: bytes, n_faces: int, n_verts: int, obj: str, opened_at: int
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray | None, np.ndarray | None]:
     """Vectorised parse of a ``face`` chunk body: counts, indices, material, uv, has_uv."""
+    got = _faces_fast(block, n_faces, n_verts)
+    if got is not None:
+        return got
     nl = np.flatnonzero(np.frombuffer(block, np.uint8) == 10)
     nonblank = [m for m in re.finditer(rb"(?m)^[ \t]*(\S)", block)]
     cm = [m for m in _COUNT.finditer(block)]
@@ -608,9 +686,7 @@ def _mesh(obj: MqoObject, axes: int, materials: list[str], diag: dict) -> _stage
     if uv is not None and obj.has_uv is not None and obj.has_uv[keep].any():
         if not obj.has_uv[keep].all():
             diag["mqo-uv-partial"] = "some faces have no UV(): st is (0, 1) there"
-        kept = uv[corner_keep]
-        uv_data, uv_idx = np.unique(kept, axis=0, return_inverse=True)
-        uv_idx = uv_idx.reshape(-1)
+        uv_data, uv_idx = _stage.unique_rows_f32(uv[corner_keep])
     return _stage.MeshData(
         points=pts,
         counts=counts[keep],

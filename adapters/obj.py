@@ -108,6 +108,67 @@ def _ints(tokens: list[str], what: str, corner_line: np.ndarray, file: str) -> n
         raise  # pragma: no cover
 
 
+def _columns(
+    rests: list[str], width: int, minimum: int, lines: np.ndarray, expected: str, file: str
+) -> np.ndarray:
+    """Rows of numbers after a keyword -> (n, width) float; extra columns dropped, missing 0."""
+    if not rests:
+        return np.zeros((0, width))
+    toks = " ".join(rests).split()
+    if len(toks) == width * len(rests):  # the usual case: exactly ``width`` numbers a line
+        try:
+            out = np.array(list(map(float, toks)), np.float64).reshape(-1, width)
+        except (ValueError, OverflowError):
+            out = None
+        if out is not None and np.all(np.isfinite(out)):
+            return out
+    rows = [r.split() for r in rests]
+    for r, ln in zip(rows, lines, strict=True):
+        if len(r) < minimum:
+            raise InputError(f"line {int(ln)}: expected '{expected}'", file=file)
+    return _floats(rows, width, [int(x) for x in lines], expected.split()[0], file)
+
+
+def _corners(
+    corners: list[str], corner_line: np.ndarray, file: str
+) -> tuple[np.ndarray, np.ndarray]:
+    """Vertex and texture indices (0 = none) of ``v``, ``v/vt``, ``v//vn``, ``v/vt/vn`` corners."""
+    n = len(corners)
+    if not n:
+        return np.zeros(0, np.int64), np.zeros(0, np.int64)
+    big = " ".join(corners)
+    slashes = big.count("/")
+    try:  # one form throughout: C-speed conversion of the whole face list
+        if slashes == 0:
+            return np.array(list(map(int, corners)), np.int64), np.zeros(n, np.int64)
+        if slashes in (n, 2 * n):
+            width = 2 if slashes == n else 3
+            arr = np.array(corners)
+            doubles = big.count("//")
+            nums = big.replace("//", "/0/").replace("/", " ").split()
+            if len(nums) == width * n and np.all(np.char.count(arr, "/") == width - 1):
+                a = np.array(list(map(int, nums)), np.int64).reshape(n, width)
+                if np.all(a[:, 0] != 0) and int((a[:, 1] == 0).sum()) == doubles:
+                    return a[:, 0], a[:, 1]
+    except (ValueError, OverflowError):
+        pass
+    split = [c.split("/") for c in corners]
+    if any(len(s) > 3 for s in split):
+        k = next(k for k, s in enumerate(split) if len(s) > 3)
+        raise InputError(
+            f"line {int(corner_line[k])}: expected v, v/vt, v//vn or v/vt/vn, got {corners[k]!r}",
+            file=file,
+        )
+    if any(not s[0] for s in split):
+        k = next(k for k, s in enumerate(split) if not s[0])
+        raise InputError(
+            f"line {int(corner_line[k])}: missing vertex index in {corners[k]!r}", file=file
+        )
+    vi = _ints([s[0] for s in split], "vertex", corner_line, file)
+    ti = _ints([s[1] if len(s) > 1 else "" for s in split], "texture", corner_line, file)
+    return vi, ti
+
+
 def _resolve(
     idx: np.ndarray, defined: np.ndarray, total: int, what: str, lines: np.ndarray, file: str
 ) -> np.ndarray:
@@ -137,28 +198,41 @@ def read(path: Path, options: AdapterOptions) -> tuple[list[_stage.Node], dict[s
 def parse(
     data: bytes, file: str, options: AdapterOptions
 ) -> tuple[list[_stage.Node], dict[str, str]]:
-    lines, numbers = _logical_lines(_decode(data))
+    text = _decode(data)
+    lines, numbers = _logical_lines(text)
+    if "#" in text:
+        lines = [ln.split("#", 1)[0] if "#" in ln else ln for ln in lines]
     diagnostics: dict[str, str] = {}
-    toks = [ln.split("#", 1)[0].split() for ln in lines]
-    keys = [t[0] if t else "" for t in toks]
+    heads = [ln.split(None, 1) for ln in lines]  # one split a line: keyword, rest
+    keys = np.array([h[0] if h else "" for h in heads])
+    rests = [h[1] if len(h) > 1 else "" for h in heads]
+    line_no = np.asarray(numbers, np.int64)
 
-    v_rows, v_ln, vt_rows, vt_ln = [], [], [], []
-    n_v = 0
-    n_vt = 0
-    # per face: corner tokens, line, vertices/uvs defined so far, part, material
-    f_tokens: list[list[str]] = []
-    f_ln: list[int] = []
-    f_nv: list[int] = []
-    f_nvt: list[int] = []
-    f_part: list[int] = []
-    f_mat: list[int] = []
+    known = {"v", "vt", "vn", "f", "o", "g", "usemtl", "vp", "s", "mtllib", "usemap", "maplib"}
+    ignored = {str(k) for k in np.unique(keys)} - known - {""}
+    if ignored:
+        diagnostics["statements-ignored"] = "ignored statements: " + ", ".join(sorted(ignored))
+
+    v_at = np.flatnonzero(keys == "v")
+    vt_at = np.flatnonzero(keys == "vt")
+    points = _columns([rests[i] for i in v_at], 3, 3, line_no[v_at], "v x y z", file)
+    uvs = _columns([rests[i] for i in vt_at], 2, 1, line_no[vt_at], "vt u [v]", file)
+    n_v, n_vt = len(points), len(uvs)
+
+    f_at = np.flatnonzero(keys == "f")
+    f_tok = [rests[i].split() for i in f_at]
+    counts = np.array([len(t) for t in f_tok], dtype=np.int64)
+    if np.any(counts < 3):
+        keep = counts >= 3
+        diagnostics["faces-dropped"] = (
+            f"{int((~keep).sum())} faces with fewer than 3 corners ignored"
+        )
+        f_at, counts = f_at[keep], counts[keep]
+        f_tok = [t for t, k in zip(f_tok, keep, strict=True) if k]
+
+    # parts (o / g) and materials (usemtl): few statements, faces mapped by line order
     parts: dict[tuple[str, str], int] = {}
     part_order: list[tuple[str, str]] = []
-    materials: dict[str, int] = {}
-    cur_part = -1
-    cur_mat = -1
-    dropped = 0
-    ignored: set[str] = set()
 
     def start_part(kind: str, name: str) -> int:
         key = ("obj-merged", "") if options.merge_groups else (kind, name)
@@ -167,75 +241,34 @@ def parse(
             part_order.append(key)
         return parts[key]
 
-    for i, key in enumerate(keys):
-        if not key:
-            continue
-        t = toks[i]
-        if key == "v":
-            v_rows.append(t[1:4])
-            v_ln.append(numbers[i])
-            if len(t) < 4:
-                raise InputError(f"line {numbers[i]}: expected 'v x y z'", file=file)
-            n_v += 1
-        elif key == "vt":
-            if len(t) < 2:
-                raise InputError(f"line {numbers[i]}: expected 'vt u [v]'", file=file)
-            vt_rows.append(t[1:3])
-            vt_ln.append(numbers[i])
-            n_vt += 1
-        elif key == "f":
-            if len(t) < 4:
-                dropped += 1
-                continue
-            if cur_part < 0:
-                cur_part = start_part("obj-default", "default")
-            f_tokens.append(t[1:])
-            f_ln.append(numbers[i])
-            f_nv.append(n_v)
-            f_nvt.append(n_vt)
-            f_part.append(cur_part)
-            f_mat.append(cur_mat)
-        elif key in ("o", "g"):
-            name = " ".join(lines[i].split("#", 1)[0].split()[1:]) or "default"
-            cur_part = start_part("obj-object" if key == "o" else "obj-group", name)
-        elif key == "usemtl":
-            name = " ".join(lines[i].split("#", 1)[0].split()[1:])
-            if name:
-                cur_mat = materials.setdefault(name, len(materials))
-        elif key in ("vn", "vp", "s", "mtllib", "l", "p", "usemap", "maplib", "lod", "bevel"):
-            if key in ("l", "p"):
-                ignored.add(key)
-        else:
-            ignored.add(key)
+    og_at = np.flatnonzero((keys == "o") | (keys == "g"))
+    if len(f_at) and (not len(og_at) or f_at[0] < og_at[0]):
+        start_part("obj-default", "default")
+    og_part = np.array(
+        [
+            start_part(
+                "obj-object" if keys[i] == "o" else "obj-group",
+                " ".join(rests[i].split()) or "default",
+            )
+            for i in og_at
+        ],
+        dtype=np.int64,
+    )
+    k = np.searchsorted(og_at, f_at, side="right") - 1
+    face_part = np.where(k >= 0, og_part[np.maximum(k, 0)] if len(og_at) else 0, 0)
+    materials: dict[str, int] = {}
+    mt_at = np.flatnonzero(keys == "usemtl")
+    mt_names = [" ".join(rests[i].split()) for i in mt_at]
+    mt_id = np.array([materials.setdefault(n, len(materials)) if n else -1 for n in mt_names])
+    k = np.searchsorted(mt_at, f_at, side="right") - 1
+    face_mat = np.where(k >= 0, mt_id[np.maximum(k, 0)] if len(mt_at) else -1, -1)
 
-    if dropped:
-        diagnostics["faces-dropped"] = f"{dropped} faces with fewer than 3 corners ignored"
-    if ignored:
-        diagnostics["statements-ignored"] = "ignored statements: " + ", ".join(sorted(ignored))
-
-    points = _floats(v_rows, 3, v_ln, "v", file)
-    uvs = _floats(vt_rows, 2, vt_ln, "vt", file)
-
-    counts = np.array([len(c) for c in f_tokens], dtype=np.int64)
-    corners = [c for cs in f_tokens for c in cs]
-    split = [c.split("/") for c in corners]
-    corner_face = np.repeat(np.arange(len(f_tokens)), counts)
-    corner_line = np.asarray(f_ln, np.int64)[corner_face] if len(corners) else np.zeros(0, int)
-    if any(len(s) > 3 for s in split):
-        k = next(k for k, s in enumerate(split) if len(s) > 3)
-        raise InputError(
-            f"line {int(corner_line[k])}: expected v, v/vt, v//vn or v/vt/vn, got {corners[k]!r}",
-            file=file,
-        )
-    vi = _ints([s[0] for s in split], "vertex", corner_line, file)
-    if np.any(vi == 0) and any(not s[0] for s in split):
-        k = next(k for k, s in enumerate(split) if not s[0])
-        raise InputError(
-            f"line {int(corner_line[k])}: missing vertex index in {corners[k]!r}", file=file
-        )
-    ti = _ints([s[1] if len(s) > 1 else "" for s in split], "texture", corner_line, file)
-    defined_v = np.asarray(f_nv, np.int64)[corner_face] if len(corners) else np.zeros(0, int)
-    defined_t = np.asarray(f_nvt, np.int64)[corner_face] if len(corners) else np.zeros(0, int)
+    corners = [c for t in f_tok for c in t]
+    corner_face = np.repeat(np.arange(len(f_at)), counts)
+    corner_line = line_no[f_at][corner_face] if len(corners) else np.zeros(0, np.int64)
+    vi, ti = _corners(corners, corner_line, file)
+    defined_v = np.searchsorted(v_at, f_at)[corner_face] if len(corners) else np.zeros(0, int)
+    defined_t = np.searchsorted(vt_at, f_at)[corner_face] if len(corners) else np.zeros(0, int)
     vi = _resolve(vi, defined_v, n_v, "vertex", corner_line, file)
     has_t = ti != 0
     ti_res = np.full(ti.shape, -1, np.int64)
@@ -244,8 +277,6 @@ def parse(
             ti[has_t], defined_t[has_t], n_vt, "texture", corner_line[has_t], file
         )
 
-    face_part = np.asarray(f_part, np.int64)
-    face_mat = np.asarray(f_mat, np.int64)
     mat_names = list(materials)
     offsets = np.concatenate([[0], np.cumsum(counts)])
     nodes: list[_stage.Node] = []
