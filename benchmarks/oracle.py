@@ -27,12 +27,14 @@ def _resample(c: np.ndarray, n: int) -> np.ndarray:
 
 
 def oracle_rig(
-    hair, variant: str = "honest", *, bone: float = 0.03, layout: dict | None = None
+    hair, variant: str = "honest", *, bone: float | None = None, layout: dict | None = None
 ) -> tuple[list[np.ndarray], dict[str, tuple[np.ndarray, np.ndarray]]]:
     """Chains (``(j, 3)``, root first) and per-prim weights for :func:`rigio.write_rig`.
 
-    ``bone`` is the target bone length (metres of the synthetic hair's own units); ``layout``
-    maps prim path -> vertex range (default: the merged mesh ``/Hair/hair``).
+    ``bone``: None puts a joint on every station of the true centre line (the chain *is* the
+    centre line); a length resamples the centre line to about that bone length (curls keep
+    their stations). ``layout`` maps prim path -> vertex range (default: the merged mesh
+    ``/Hair/hair``).
     """
     if variant not in VARIANTS:
         raise ValueError(f"variant must be one of {VARIANTS}")
@@ -44,7 +46,7 @@ def oracle_rig(
     chains = []
     for i in ids:
         s = strands[i]
-        if s.curl > 0:  # follow the helix: its own stations
+        if bone is None or s.curl > 0:  # the stations (a curl keeps its helix)
             chains.append(np.asarray(s.centerline, float).copy())
         else:
             chains.append(_resample(s.centerline, max(2, int(round(s.length / bone)) + 1)))

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import argparse
 import time
+import traceback
 from pathlib import Path
 
 from benchmarks import metrics, oracle, peers, rigio
@@ -112,6 +113,7 @@ def run_case(name: str, kw: dict, split: bool, methods: list[str], work: Path) -
             entry["per_kind"] = scored["per_kind"]
         except Exception as exc:  # a failing method is a row, not a crash
             entry["error"] = f"{type(exc).__name__}: {exc}"[:300]
+            entry["trace"] = traceback.format_exc()[-3000:]
         out.append(entry)
     return out
 

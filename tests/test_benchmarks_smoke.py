@@ -22,14 +22,18 @@ ALL = tuple(k for k in KINDS if k != "cap")
 
 @pytest.fixture(scope="module")
 def dense(tmp_path_factory):
-    """100 strands close together, with the honest oracle rig scored once."""
+    """100 strands close together, with the honest oracle rig scored once.
+
+    Bones of about 5 cm (not a joint per station): with joints at every station each vertex
+    sits beside a joint of its own, and binding to the nearest joint could not go wrong.
+    """
     tmp = tmp_path_factory.mktemp("dense")
     hair = make_hair(ALL, 100, seed=0)
     src = write_stage(tmp / "hair.usda", hair)
     layout = metrics.synth_layout(hair)
 
     def score(variant: str) -> dict:
-        chains, w = oracle.oracle_rig(hair, variant, layout=layout)
+        chains, w = oracle.oracle_rig(hair, variant, layout=layout, bone=0.05)
         out = rigio.write_rig(src, tmp / f"{variant}.usda", chains, w, hair.head_center)
         return metrics.score_synthetic(metrics.read_rig(out), hair, layout)["summary"]
 
@@ -45,7 +49,7 @@ def test_honest_oracle_scores_perfectly(dense):
     assert s["follow_mean"] == pytest.approx(1.0, abs=1e-6)
     assert s["unweighted"] == 0 and s["unbound"] == 0
     assert s["weight_sum_error_max"] < 1e-6
-    assert s["axis_error_mean"] < 0.15  # joints on the axis; bones cut the curves a little
+    assert s["axis_error_mean"] < 0.3  # joints on the axis; 5 cm bones cut the curves a little
 
 
 def test_chains_on_the_skin_score_worse(dense):
@@ -77,6 +81,10 @@ def test_numpy_pose_matches_usdskel(tmp_path):
     out = rigio.write_rig(src, tmp_path / "rig.usda", chains, w, hair.head_center)
     reading = metrics.read_rig(out)
     assert len(reading.chains) == len(chains)
+    s = metrics.score_synthetic(reading, hair, layout)["summary"]
+    # chains that are the centre lines, one prim per strand, the cap on the hub
+    assert s["axis_error_mean"] < 1e-9 and s["covered_share"] == 1.0 and s["leak_max"] == 0.0
+    assert s["hub_main_share"] > 0.0
     for c in (0, 5):
         posed = metrics.posed_points_usd(out, reading, c, 40.0)
         pivot, axis = metrics.pose_of_chain(reading, c)
