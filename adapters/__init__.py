@@ -3,14 +3,24 @@
 Built-in formats are listed in ``_MANIFEST`` (module per format, each with ``SUFFIXES`` and
 ``load(path, options) -> Usd.Stage``); third-party adapters add themselves through the entry-point
 group ``hairrig_usd.adapters``, each entry point naming such a module (or any object with
-``SUFFIXES`` and ``load``). A plugin that fails to import is skipped with a logged warning.
+``SUFFIXES`` and ``load``). A plugin that fails to import is skipped with a logged warning;
+built-in suffixes win over plugins.
 
-Every stage has the same shape (see ``_stage``): a root Xform named after the file stem
-(defaultPrim), one Mesh per object, faces as in the file (never triangulated), ``st`` as an
-indexed faceVarying primvar, ``orientation = rightHanded``, ``upAxis``/``metersPerUnit`` on the
-layer, materials as ``UsdShade.Material`` prims under ``<root>/Materials`` bound per face
-(GeomSubsets) and, on every Mesh, ``customData["hairrig:source"]`` =
-``{"file", "object" (exact original name), "kind", "index", "materials" (original names)}``.
+Every stage has the same shape (see ``_stage``):
+
+* a root Xform named after the file stem (defaultPrim, ``displayName`` = the stem when the name
+  had to change), ``upAxis`` / ``metersPerUnit`` on the layer;
+* one Mesh per object (OBJ ``o``/``g`` part, MQO object or mirror half, glTF mesh node), faces as
+  in the file (never triangulated), ``orientation = rightHanded``, ``subdivisionScheme = none``,
+  ``st`` as an indexed faceVarying primvar;
+* ASCII-safe prim names (``前髪`` -> ``u524d_9aea``), the exact name as ``displayName`` and in
+  ``customData["hairrig:source"] = {"file", "object", "kind", "index", "materials", ...}``
+  (the key path ``hairrig:source`` is the nested dictionary ``hairrig`` / ``source``);
+* materials as ``UsdShade.Material`` prims under ``<root>/Materials`` (``displayName`` = the
+  original name) bound directly or per face by ``materialBind`` GeomSubsets, and per face as the
+  indexed uniform ``string[] primvars:hairrig:material`` (names to match hair by material);
+* on the root: ``customData["hairrig:diagnostics"]`` (code -> message) for non-fatal findings,
+  and, for a humanoid glTF/VRM, ``hairrig:headCenter`` (``Gf.Vec3d``) and ``hairrig:headBone``.
 """
 
 from __future__ import annotations

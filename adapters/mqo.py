@@ -8,7 +8,9 @@ authored); ``vertexattr { uid { } }`` kept for the MQX bone writer.
 
 Conventions of the stage (see also :mod:`hairrig_adapters`):
 
-* points are the file's coordinates unchanged (no axis swap, no scaling); default ``upAxis`` Y and
+* points are the file's coordinates unchanged (no axis swap, no scaling, and an object's
+  ``scale`` / ``rotation`` / ``translation`` lines are not applied: vertices are taken as stored,
+  which is where Metasequoia shows them); default ``upAxis`` Y and
   ``metersPerUnit`` 0.001 (1 unit = 1 mm: the format defines no unit, so this is a choice; pass
   ``meters_per_unit`` for models made in cm (0.01) or other scales);
 * every vertex of an object is a point of its prim, in file order, referenced or not, so prim

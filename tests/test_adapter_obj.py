@@ -91,6 +91,8 @@ def test_merge_groups_and_units(tmp_path: Path) -> None:
     assert UsdGeom.GetStageUpAxis(stage) == UsdGeom.Tokens.z
     assert UsdGeom.GetStageMetersPerUnit(stage) == pytest.approx(0.01)
     # two materials on one mesh: bound per face through subsets
+    per_face = UsdGeom.PrimvarsAPI(mesh).GetPrimvar("hairrig:material").ComputeFlattened()
+    assert list(per_face) == ["hair_mat", "hair_mat", "skin"]
     subsets = UsdShade.MaterialBindingAPI(mesh.GetPrim()).GetMaterialBindSubsets()
     faces = {s.GetPrim().GetName(): list(s.GetIndicesAttr().Get()) for s in subsets}
     assert faces == {"hair_mat": [0, 1], "skin": [2]}
