@@ -102,7 +102,7 @@ def main() -> None:
     build = {"cards": cards_mesh, "synth": synth_mesh}
     print(
         f"{'mesh':>6} {'quads':>8} {'seconds':>8} {'cpu s':>7} {'us/quad':>8} {'belts':>7} "
-        f"{'>=3 share':>9} {'sheets':>7} {'split':>6} {'rings':>6}"
+        f"{'>=3 share':>9} {'sheets':>7} {'split':>6} {'other':>6}"
     )
     for name in args.meshes:
         for n in args.sizes:
@@ -119,7 +119,7 @@ def main() -> None:
                 f"{1e6 * best / mesh.n_quads:>8.2f} "
                 f"{int(s['n_belts']):>7} {s['share_faces_in_belts_ge3']:>9.3f} "
                 f"{int(s['n_sheets']):>7} {int(s['faces_split_out']):>6} "
-                f"{int(s['rings_turned_lengthwise']):>6}"
+                f"{int(s['seeds_other_core']):>6}"
             )
 
 
