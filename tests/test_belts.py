@@ -10,6 +10,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from hairrig_usd.errors import GeometryError, HairRigError
 from hairrig_usd.geometry.quads import face_cores, quad_adjacency
 from hairrig_usd.params import BeltParams
 from hairrig_usd.stages.belts import find_belts
@@ -584,3 +585,57 @@ def test_real_hair_belts_are_a_partition_of_strips(name):
     assert s["share_faces_in_belts_ge3"] > 0.75
     for sheet in res.sheets:
         assert not any(res.belts[b].closed for b in sheet)
+
+
+# --- parameters ------------------------------------------------------------------------------
+
+
+def test_min_core_ratio_stops_at_a_quad_crossed_along_its_short_core():
+    # Five long quads, then one crossed along its short core (0.3 of its 1.0 width).
+    pts, quads = bent_sheet(5, 1, width=1.0, height=3.0)
+    pts = np.vstack([pts, [[-0.5, 15.3, 0.0], [0.5, 15.3, 0.0]]])
+    quads = np.vstack([quads, [[10, 11, 13, 12]]])
+    mesh = quad_mesh(pts, quads)
+    assert len(find_belts(mesh, P).belts) == 1
+    strict = find_belts(mesh, BeltParams(min_core_ratio=0.5))
+    check_invariants(mesh, strict)
+    assert belt_sets(strict) == {frozenset(range(5)), frozenset({5})}
+
+
+def test_one_quad_belts_split_others_only_when_asked():
+    # A bar of 7 quads (seeded first from its 10 long end quads) and one quad (3 x 4) under
+    # its middle, which ends on the middle quad's side.
+    xs = np.array([-7.0, 3, 6, 9, 12, 15, 18, 28])
+    bar_pts = np.array([[x, y, 0.0] for y in (0.0, 1.0) for x in xs])
+    pts = np.vstack([bar_pts, [[9.0, -4.0, 0.0], [12.0, -4.0, 0.0]]])
+    quads = np.vstack([grid_quads(1, 7), [[16, 17, 4, 3]]])
+    mesh = quad_mesh(pts, quads)
+    default = find_belts(mesh, P)
+    check_invariants(mesh, default)
+    assert belt_sets(default) == {frozenset(range(7)), frozenset({7})}
+    paper = find_belts(mesh, BeltParams(split_min_faces=1))
+    check_invariants(mesh, paper)
+    expect = {frozenset({0, 1, 2}), frozenset({3}), frozenset({4, 5, 6}), frozenset({7})}
+    assert belt_sets(paper) == expect
+
+
+@pytest.mark.parametrize(
+    "params",
+    [
+        BeltParams(max_turn_deg=-1),
+        BeltParams(max_fold_deg=200),
+        BeltParams(min_core_ratio=2),
+        BeltParams(other_core_ratio=-1),
+        BeltParams(split_min_faces=0),
+    ],
+)
+def test_bad_parameters_raise(params):
+    pts, quads = bent_sheet(2, 1)
+    with pytest.raises(HairRigError):
+        find_belts(quad_mesh(pts, quads), params)
+
+
+def test_bad_quads_raise():
+    pts, quads = bent_sheet(2, 1)
+    with pytest.raises(GeometryError):
+        find_belts(quad_mesh(pts, quads + 100), P)
