@@ -13,6 +13,7 @@ import pytest
 from pxr import Sdf
 
 import hairrig_usd
+from hairrig_usd.atomic import temp_path
 from hairrig_usd.errors import OutputError
 from hairrig_usd.testing.synth import make_hair, scaled_hair
 from hairrig_usd.testing.usdstage import write_stage
@@ -43,7 +44,7 @@ def test_stale_temp_of_a_dead_run_is_removed(asset):
     out = write.default_output(asset)
     dead = subprocess.Popen([sys.executable, "-c", "pass"])
     dead.wait()
-    stale = write._tmp_name(out, dead.pid)
+    stale = temp_path(out, dead.pid)
     stale.write_text("partial")
     hairrig_usd.rig(asset)
     assert not stale.exists()

@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 from pxr import Gf, Sdf, Usd, UsdGeom, UsdSkel, Vt
 
+from ..atomic import atomic_output
 from ..errors import InputError, OutputError
 from ..types import Rig
 from .read import HairPrim
@@ -169,34 +170,8 @@ def check_output(output: Path, inputs: Sequence[Path]) -> None:
         raise OutputError("folder is not writable", file=str(parent))
 
 
-def _tmp_name(output: Path, pid: int) -> Path:
-    return output.with_name(f".{output.name}.tmp{pid}{output.suffix}")
-
-
-def _remove_stale_temps(output: Path) -> None:
-    """Temp files of earlier runs that were killed before they could rename them."""
-    for tmp in output.parent.glob(f".{output.name}.tmp*{output.suffix}"):
-        pid = tmp.name[len(output.name) + 5 : -len(output.suffix) or None]
-        if not pid.isdigit():
-            continue
-        try:
-            os.kill(int(pid), 0)
-        except ProcessLookupError:
-            tmp.unlink(missing_ok=True)
-        except OSError:
-            pass  # alive but not ours to signal: leave it
-
-
 def export_atomically(layer: Sdf.Layer, output: Path) -> None:
-    """Write next to ``output`` and rename over it, so a killed run leaves the old file or none."""
-    _remove_stale_temps(output)
-    tmp = _tmp_name(output, os.getpid())
-    try:
+    """Write the layer so a killed run leaves the old file or none (see ``atomic``)."""
+    with atomic_output(output, "the layer") as tmp:
         if not layer.Export(str(tmp)):
             raise OutputError("USD could not write the layer", file=str(output))
-        os.replace(tmp, output)
-    except OSError as exc:
-        raise OutputError(f"cannot write: {exc.strerror or exc}", file=str(output)) from None
-    finally:
-        if tmp.exists():
-            tmp.unlink()
