@@ -109,6 +109,18 @@ def test_read_only_folder(asset, tmp_path, capsys):
         ro.chmod(0o700)
 
 
+def test_unwritable_folder_even_as_root(asset, capsys):
+    """Root ignores permission bits, but not a read-only file system such as sysfs."""
+    target = Path("/sys/hairrig_test.usda")
+    if not Path("/sys").is_dir():
+        pytest.skip("no read-only folder to try")
+    code = main([str(asset), "-o", str(target)])
+    assert code == 5
+    err = _err(capsys)
+    assert "/sys" in err and err.count("\n") == 0
+    assert not target.exists()
+
+
 def test_missing_output_folder(asset, tmp_path, capsys):
     assert main([str(asset), "-o", str(tmp_path / "no" / "x.usda")]) == 5
     assert "folder does not exist" in _err(capsys)

@@ -173,5 +173,19 @@ def check_output(output: Path, inputs: Sequence[Path]) -> None:
 def export_atomically(layer: Sdf.Layer, output: Path) -> None:
     """Write the layer so a killed run leaves the old file or none (see ``atomic``)."""
     with atomic_output(output, "the layer") as tmp:
-        if not layer.Export(str(tmp)):
+        try:
+            ok = layer.Export(str(tmp))
+        except Exception as exc:  # Tf.ErrorException: permission denied, disk full, ...
+            reason = _first_error(exc)
+            raise OutputError(f"cannot write the layer: {reason}", file=str(output)) from None
+        if not ok:
             raise OutputError("USD could not write the layer", file=str(output))
+
+
+def _first_error(exc: Exception) -> str:
+    try:
+        first = exc.args[0]
+        text = str(getattr(first, "commentary", first))
+    except Exception:
+        return "unknown error"
+    return " ".join(text.split())[:200]
