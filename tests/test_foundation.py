@@ -189,3 +189,38 @@ def test_points_read_in_world_space(tmp_path):
     view = open_rig(result.output)
     posed = pose(view, {})["/Hair/hair"]
     assert np.allclose(posed, view.rest_world["/Hair/hair"], atol=1e-5)
+
+
+def test_payload_hair_is_rigged_at_the_composed_path(tmp_path):
+    hair = make_hair(("ribbon",), n_strands=2, seed=6)
+    write_stage(tmp_path / "asset.usda", hair)
+    shot = Usd.Stage.CreateNew(str(tmp_path / "shot.usda"))
+    root = UsdGeom.Xform.Define(shot, "/World").GetPrim()
+    shot.SetDefaultPrim(root)
+    shot.DefinePrim("/World/char").GetPayloads().AddPayload("./asset.usda")
+    shot.GetRootLayer().Save()
+    result = hairrig_usd.rig(tmp_path / "shot.usda")
+    assert result.prims == ("/World/char/hair",)
+    stage = Usd.Stage.Open(str(result.output))
+    assert stage.GetPrimAtPath("/World/char").IsA(UsdSkel.Root)
+    assert validate(stage) == []
+
+
+def test_invisible_and_guide_prims_skipped_unless_named(tmp_path):
+    hair = make_hair(("ribbon",), n_strands=3, seed=8)
+    path = write_stage(tmp_path / "v.usda", hair, split=True, strand_name="hair_{:d}")
+    stage = Usd.Stage.Open(str(path))
+    UsdGeom.Imageable(stage.GetPrimAtPath("/Hair/hair_0")).MakeInvisible()
+    UsdGeom.Imageable(stage.GetPrimAtPath("/Hair/hair_1")).CreatePurposeAttr("guide")
+    stage.GetRootLayer().Save()
+    assert hairrig_usd.rig(path).prims == ("/Hair/hair_2",)
+    named = hairrig_usd.rig(path, prims=["/Hair/hair_0", "/Hair/hair_1"]).prims
+    assert named == ("/Hair/hair_0", "/Hair/hair_1")
+
+
+def test_prim_option_takes_the_meshes_below_an_xform(tmp_path):
+    hair = make_hair(("ribbon",), n_strands=2, seed=9)
+    path = write_stage(tmp_path / "x.usda", hair, split=True, root="/Char/Geo",
+                       strand_name="piece_{:d}")  # fmt: skip
+    result = hairrig_usd.rig(path, prims=["/Char/Geo"])
+    assert result.prims == ("/Char/Geo/piece_0", "/Char/Geo/piece_1")
