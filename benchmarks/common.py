@@ -41,7 +41,8 @@ def _child(args: Sequence[str]) -> dict:
             cwd=ROOT,
         )
         if not res.exists():
-            raise RuntimeError(f"child failed ({r.returncode}): {r.stderr[-3000:]}")
+            last = (r.stderr.strip().splitlines() or ["no output"])[-1]
+            raise RuntimeError(f"crashed ({r.returncode}): {last}")
         out = json.loads(res.read_text())
         out["stderr"] = r.stderr[-3000:]
         out["stdout"] = r.stdout[-3000:]
@@ -55,7 +56,8 @@ def run_rigger(src: Path, out: Path, report: Path, extra: Sequence[str] = ()) ->
     """
     res = _child(["rig", "--", str(src), "-o", str(out), "--report", str(report), "-q", *extra])
     if res["rc"] != 0 or not report.exists():
-        raise RuntimeError(f"usdrig exit {res['rc']}: {res['stderr'].strip()[-500:]}")
+        last = (res["stderr"].strip().splitlines() or ["no message"])[-1]
+        raise RuntimeError(f"usdrig exit {res['rc']}: {last}")
     rep = json.loads(report.read_text())
     rep["wall"] = res["wall"]
     rep["maxrss_kb"] = res["maxrss_kb"]

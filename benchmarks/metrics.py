@@ -448,7 +448,8 @@ def score_synthetic(
         mag = np.linalg.norm(disp, axis=1)
         i = row["strand"]
         own = vstrand == i if i >= 0 else np.zeros(n, bool)
-        ref_len = length[i] if i >= 0 else max(row["length"], 1e-9)
+        # a chain in no strand: against the mean strand length (its own may be tiny)
+        ref_len = length[i] if i >= 0 else float(np.mean(length[hair_ids]))
         row["leak"] = float(mag[~own].max(initial=0.0)) / ref_len
         if i >= 0:
             lo, hi = strands[i].vertices

@@ -148,7 +148,6 @@ def main(argv: list[str] | None = None) -> int:
         usda = obj_to_usda(obj, work / f"{name}.usda", up, mpu)
         meshes = stage_meshes(usda)
         pts = np.concatenate([m[1] for m in meshes])
-        head = None
         # data sanity: authored joints (hub roots shared by several chains left out) to the mesh
         from scipy.spatial import cKDTree
 
@@ -174,12 +173,13 @@ def main(argv: list[str] | None = None) -> int:
                         raise RuntimeError(why_rigger)
                     rep = run_rigger(usda, out, work / f"{name}.report.json", ["--all"])
                     entry["seconds"] = rep["seconds"]
-                    head = np.asarray(rep["head_center"], float)
+                    entry["head"] = rep["head_center"]
                 else:
                     if why_skel:
                         raise RuntimeError(why_skel)
-                    # skeletor gets the head the rigger found (or the box centre, raised)
-                    h = head if head is not None else _guess_head(pts, up)
+                    # a head guess of its own, so the peer does not inherit our estimate
+                    h = _guess_head(pts, up)
+                    entry["head"] = h.tolist()
                     counts = np.concatenate([m[2] for m in meshes])
                     offs = np.cumsum([0] + [len(m[1]) for m in meshes])
                     idx = np.concatenate([m[3] + o for m, o in zip(meshes, offs)])
@@ -247,6 +247,7 @@ def _common_parent(paths: list[str]) -> str:
 
 
 def _guess_head(pts: np.ndarray, up: str) -> np.ndarray:
+    """Middle of the hair's box, 35% of its height below the top (for the peers)."""
     c = 0.5 * (pts.min(axis=0) + pts.max(axis=0))
     k = 2 if up == "Z" else 1
     c[k] = pts[:, k].max() - 0.35 * np.ptp(pts[:, k])
