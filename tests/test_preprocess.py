@@ -12,6 +12,7 @@ from hypothesis import strategies as st
 from hairrig_usd.errors import GeometryError, InputError
 from hairrig_usd.geometry import topology
 from hairrig_usd.params import PreprocessParams
+from hairrig_usd.stages import preprocess as pre
 from hairrig_usd.stages.preprocess import (
     closest_points_on_triangles,
     hausdorff,
@@ -419,6 +420,48 @@ def test_reported_hausdorff_bounds_the_sampled_one():
     sampled = hausdorff(spts, (scounts, sidx), r.points, r.quads) / diag
     assert 0 < r.stats["hausdorff"] < p.weld_tolerance
     assert sampled <= r.stats["hausdorff"] + 1e-12
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_few_faces_against_a_big_surface_match_the_whole_surface_lookup(seed):
+    # few query faces take the local look-up (only triangles near them); it must give the
+    # distances the look-up over the whole surface gives, near the surface and far from it
+    rng = np.random.default_rng(seed)
+    parts, base = [], 0
+    pts_all = []
+    sizes = [(4, 60), (2, 15), (8, 200), (6, 150), (3, 40), (8, 200)]  # mixed triangle sizes
+    for s, (na, nl) in enumerate(sizes):
+        pts, quads = mg.grid_strip(na, nl, width=0.6, length=8.0, bend=1.0, twist=0.7)
+        pts_all.append(pts + [1.5 * s, 0.0, 0.0])
+        parts.append(quads + base)
+        base += len(pts)
+    # long triangles no small cell holds: one across everything, one with a corner in among
+    # the strips (its samples there are nearest to a query) and one off to the side
+    inside = pts_all[2][300] + [0.0, 0.0, 0.01]
+    pts_all.append(np.array([[-1.0, 0.5, -1.0], [5.0, 0.5, -1.0], [2.0, -9.0, 3.0]]))
+    pts_all.append(np.array([inside, inside + [0.0, 0.0, 1.0], inside + [1.0, 0.0, 1.0]]))
+    pts_all.append(np.array([[9.0, 0.0, 0.0], [10.0, 0.0, 0.0], [9.5, -0.8, 0.3]]))
+    pb = np.vstack(pts_all)
+    counts, idx, _ = mg.triangulate(np.vstack(parts), rng)
+    tb = np.vstack([topology.fan_triangles(counts, idx)[0], base + np.arange(9).reshape(3, 3)])
+    # query triangles: small ones on the surface, slightly off it, far away, and next to the
+    # long triangles' samples (corner, edge midpoints), where those are the nearest
+    centres = (
+        pb[rng.choice(base, 12)]
+        + rng.normal(size=(12, 3)) * np.repeat([1e-3, 0.05, 3.0], 4)[:, None]
+    )
+    lp = pb[base:].reshape(3, 3, 3)
+    centres = np.vstack([centres, lp[:, 0], 0.5 * (lp[:, 0] + lp[:, 1])])
+    pa = (centres[:, None, :] + rng.normal(scale=0.005, size=(len(centres), 3, 3))).reshape(-1, 3)
+    ta = np.arange(len(pa)).reshape(-1, 3)
+    assert 16 * len(ta) < len(tb)  # the local path
+    got = pre._one_sided_per_triangle(pa, ta, pb, tb, 4, 8)
+    sa, owner = pre._surface_samples(pa, ta, 4)
+    d, _ = pre._sample_distances(sa, pb, tb, 4, 8)
+    want = np.zeros(len(ta))
+    np.maximum.at(want, owner, d)
+    np.testing.assert_allclose(got, want, rtol=0, atol=1e-12)
+    assert want.max() > 1.0 and want.min() < 0.1  # both near and far queries
 
 
 # ----------------------------------------------------------------------------------------------

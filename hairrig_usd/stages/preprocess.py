@@ -655,6 +655,105 @@ def _surface_samples(
     return samples, owner
 
 
+def _sample_distances(
+    q: np.ndarray, pb: np.ndarray, tb: np.ndarray, level: int, k: int
+) -> tuple[np.ndarray, np.ndarray]:
+    """Distance of points ``q`` ``(n, 3)`` to the surface ``tb``: the exact distance to the
+    triangles owning the ``k`` nearest lattice samples of ``tb``; also the distance of the
+    ``k``-th nearest sample (``inf`` when ``tb`` has fewer than ``k`` samples)."""
+    sb, ob = _surface_samples(pb, tb, level)
+    tree = cKDTree(sb)
+    kk = min(k, len(sb))
+    d = np.empty(len(q))
+    dk = np.full(len(q), np.inf)
+    for lo in range(0, len(q), 65536):  # bound memory on big meshes
+        qq = q[lo : lo + 65536]
+        dist, idx = tree.query(qq, k=kk)
+        idx, dist = idx.reshape(len(qq), kk), dist.reshape(len(qq), kk)
+        cand = tb[ob[idx]]  # (n, k, 3)
+        cp = closest_points_on_triangles(
+            qq[:, None, :], pb[cand[..., 0]], pb[cand[..., 1]], pb[cand[..., 2]]
+        )
+        d[lo : lo + 65536] = np.sqrt(np.min(np.sum((cp - qq[:, None, :]) ** 2, axis=2), axis=1))
+        if kk == k:
+            dk[lo : lo + 65536] = dist[:, -1]
+    return d, dk
+
+
+def _near_triangles(
+    q: np.ndarray, pb: np.ndarray, tb: np.ndarray, diam: np.ndarray, radius: float
+) -> np.ndarray:
+    """Triangles ``(t,) bool`` of ``tb`` holding every point within ``radius`` of some point of
+    ``q`` (and a few more).
+
+    A triangle of diameter ``D`` with a point within ``radius`` of ``q`` has its corners within
+    ``radius + D``. Triangles are grouped by ``D <= radius * 2**j``; group ``j`` is searched on a
+    grid of cells of side ``radius * 2**(j + 1)``, where such a corner lies in ``q``'s cell or a
+    neighbour. The cells of every level are the finest cells shifted right, so each group costs
+    one vectorised look-up of its corners.
+    """
+    origin = np.minimum(pb.min(axis=0), q.min(axis=0))
+    vcell = np.floor((pb - origin) / radius).astype(np.int64)  # >= 0
+    qcell = np.floor((q - origin) / radius).astype(np.int64)
+    level = np.zeros(len(tb), dtype=np.int64)
+    big = diam > radius
+    level[big] = np.ceil(np.log2(diam[big] / radius)).astype(np.int64)
+    offs = np.stack(np.meshgrid(*[np.arange(-1, 2)] * 3, indexing="ij"), axis=-1).reshape(-1, 3)
+    near = np.zeros(len(tb), dtype=bool)
+    for j in np.unique(level):  # a few levels: the spread of triangle sizes
+        sel = np.flatnonzero(level == j)
+        shift = j + 1
+        used = np.zeros(len(pb), dtype=bool)
+        used[tb[sel]] = True
+        vi = np.flatnonzero(used)
+        # cells + 1 so the neighbours of cell 0 stay >= 0; nc bounds every packed coordinate
+        vc = (vcell[vi] >> shift) + 1
+        qc = ((qcell >> shift) + 1)[:, None, :] + offs[None]
+        nc = np.maximum(vc.max(axis=0), qc.reshape(-1, 3).max(axis=0)) + 1
+        qkeys = np.unique((qc[..., 0] * nc[1] + qc[..., 1]) * nc[2] + qc[..., 2])
+        vkeys = (vc[:, 0] * nc[1] + vc[:, 1]) * nc[2] + vc[:, 2]
+        at = np.minimum(np.searchsorted(qkeys, vkeys), len(qkeys) - 1)
+        vnear = np.zeros(len(pb), dtype=bool)
+        vnear[vi[qkeys[at] == vkeys]] = True
+        near[sel] = vnear[tb[sel]].any(axis=1)
+    return near
+
+
+def _local_sample_distances(
+    q: np.ndarray, pb: np.ndarray, tb: np.ndarray, level: int, k: int
+) -> np.ndarray:
+    """:func:`_sample_distances` for few points next to a large surface: the same candidates,
+    looked up among the triangles near the points only (:func:`_near_triangles`); a point
+    whose ``k``-th nearest sample there is farther than the covered radius is looked up again
+    with a wider radius, so the nearest samples (and the result) are those of the whole surface.
+    """
+    p = pb[tb]
+    diam = np.sqrt(np.max(np.sum((p - np.roll(p, 1, axis=1)) ** 2, axis=2), axis=1))
+    extent = float(
+        np.max(
+            np.maximum(pb.max(axis=0), q.max(axis=0)) - np.minimum(pb.min(axis=0), q.min(axis=0))
+        )
+    )
+    # the k nearest samples of a point on the surface are within a lattice step or two
+    radius = float(np.median(diam)) / (2 * level)
+    radius = max(radius, extent / 2**19, 1e-300)  # > 0, and the grid's cell keys fit in int64
+    d = np.empty(len(q))
+    todo = np.arange(len(q))
+    while len(todo):
+        near = _near_triangles(q[todo], pb, tb, diam, radius)
+        if 2 * near.sum() > len(tb):  # as good as the whole surface
+            d[todo] = _sample_distances(q[todo], pb, tb, level, k)[0]
+            break
+        ok = np.zeros(len(todo), dtype=bool)
+        if near.any():
+            dt, dk = _sample_distances(q[todo], pb, tb[near], level, k)
+            ok = dk <= 0.99 * radius  # margin for rounding in the cell indices
+            d[todo[ok]] = dt[ok]
+        todo = todo[~ok]
+        radius *= 4.0
+    return d
+
+
 def _one_sided_per_triangle(
     pa: np.ndarray, ta: np.ndarray, pb: np.ndarray, tb: np.ndarray, level: int, k: int
 ) -> np.ndarray:
@@ -665,19 +764,13 @@ def _one_sided_per_triangle(
     if len(tb) == 0:
         return np.full(len(ta), np.inf)
     sa, oa = _surface_samples(pa, ta, level)
-    sb, ob = _surface_samples(pb, tb, level)
-    tree = cKDTree(sb)
-    k = min(k, len(sb))
-    for lo in range(0, len(sa), 65536):  # bound memory on big meshes
-        q = sa[lo : lo + 65536]
-        _, idx = tree.query(q, k=k)
-        idx = idx.reshape(len(q), k)
-        cand = tb[ob[idx]]  # (n, k, 3)
-        cp = closest_points_on_triangles(
-            q[:, None, :], pb[cand[..., 0]], pb[cand[..., 1]], pb[cand[..., 2]]
-        )
-        d = np.sqrt(np.min(np.sum((cp - q[:, None, :]) ** 2, axis=2), axis=1))
-        np.maximum.at(out, oa[lo : lo + 65536], d)
+    if 16 * len(ta) < len(tb):
+        # a few faces (dropped ones, small parts) against a big mesh: sampling the whole
+        # mesh would cost far more than the answer, which only depends on the mesh near them
+        d = _local_sample_distances(sa, pb, tb, level, k)
+    else:
+        d = _sample_distances(sa, pb, tb, level, k)[0]
+    np.maximum.at(out, oa, d)
     return out
 
 
