@@ -1,9 +1,13 @@
 """Speed of the preprocessing phase on triangulated quad-grid strips (prints a table).
 
     /work/venv/bin/python benchmarks/bench_preprocess.py [--repeat 3] [--sizes 25000 100000 ...]
+    /work/venv/bin/python benchmarks/bench_preprocess.py --synth [--synth-sizes 250000 ...]
 
 Each mesh is a set of bent, twisted quad strips, triangulated with random diagonals and split at
-random seams (as real exports are), so welding and pairing both have work to do.
+random seams (as real exports are), so welding and pairing both have work to do. ``--synth``
+times the synthetic hair asset of benchmarks/million.py instead (ribbons, cards, tubes and tube
+tips with fans, triangulated; squatter quads, and at 1M faces a few tips weld shut, so dropped
+faces are measured against the result).
 """
 
 from __future__ import annotations
@@ -35,6 +39,16 @@ def strips_mesh(n_faces: int, seed: int = 0):
     return mg.hair_mesh(pts, counts, idx)
 
 
+def synth_mesh(n_faces: int):
+    """The asset of benchmarks/million.py at about ``n_faces`` faces."""
+    from hairrig_usd.testing.synth import scaled_hair
+    from hairrig_usd.types import HairMesh
+
+    hair = scaled_hair(n_faces, seed=1, n_strands=120, triangulate=True,
+                       kinds=("ribbon", "card", "tube", "tube_tip"))  # fmt: skip
+    return HairMesh("/Hair/hair", hair.points, hair.face_counts, hair.face_indices)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument(
@@ -42,11 +56,17 @@ def main() -> None:
     )
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--bumps", type=float, default=0.0, help="bump_tolerance to benchmark")
+    ap.add_argument("--synth", action="store_true", help="the synthetic hair asset instead")
+    ap.add_argument("--synth-sizes", type=int, nargs="*", default=[250_000, 500_000, 1_000_000])
     args = ap.parse_args()
     params = PreprocessParams(bump_tolerance=args.bumps)
-    print(f"{'faces':>8} {'seconds':>8} {'us/face':>8} {'quads':>8} {'paired':>7}")
-    for n in args.sizes:
-        mesh = strips_mesh(n)
+    make, sizes = (synth_mesh, args.synth_sizes) if args.synth else (strips_mesh, args.sizes)
+    print(
+        f"{'faces':>8} {'seconds':>8} {'us/face':>8} {'quads':>8} {'paired':>7} "
+        f"{'dropped':>7} {'hausdorff':>9}"
+    )
+    for n in sizes:
+        mesh = make(n)
         best = float("inf")
         for _ in range(args.repeat):
             t = time.perf_counter()
@@ -54,7 +74,8 @@ def main() -> None:
             best = min(best, time.perf_counter() - t)
         print(
             f"{mesh.n_faces:>8} {best:>8.3f} {1e6 * best / mesh.n_faces:>8.2f} "
-            f"{r.n_quads:>8} {r.stats['tri_pair_share']:>7.3f}"
+            f"{r.n_quads:>8} {r.stats['tri_pair_share']:>7.3f} "
+            f"{int(r.stats['degenerate_dropped']):>7} {r.stats['hausdorff']:>9.2e}"
         )
 
 

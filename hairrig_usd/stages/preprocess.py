@@ -417,6 +417,22 @@ def pair_scores(
     """
     q = np.asarray(quads, dtype=np.int64)
     cols = np.ascontiguousarray(np.asarray(points, dtype=np.float64).T)
+    if len(q) > _SCORE_BLOCK:  # blocks keep the many temporaries in cache on big meshes
+        parts = [
+            _pair_scores_block(cols, q[lo : lo + _SCORE_BLOCK], max_fold_deg)
+            for lo in range(0, len(q), _SCORE_BLOCK)
+        ]
+        return tuple(np.concatenate(x) for x in zip(*parts, strict=True))  # type: ignore[return-value]
+    return _pair_scores_block(cols, q, max_fold_deg)
+
+
+_SCORE_BLOCK = 65536
+
+
+def _pair_scores_block(
+    cols: np.ndarray, q: np.ndarray, max_fold_deg: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`pair_scores` of quads ``q`` ``(k, 4)`` over points held as ``(3, p)`` columns."""
     # structure of arrays: p[i] = (x, y, z) of corner i, each a contiguous (k,) array
     p = [tuple(cols[c][q[:, i]] for c in range(3)) for i in range(4)]
     e = [_sub(p[(i + 1) % 4], p[i]) for i in range(4)]  # e[i] leaves corner i
@@ -690,7 +706,8 @@ def _near_triangles(
     ``radius + D``. Triangles are grouped by ``D <= radius * 2**j``; group ``j`` is searched on a
     grid of cells of side ``radius * 2**(j + 1)``, where such a corner lies in ``q``'s cell or a
     neighbour. The cells of every level are the finest cells shifted right, so each group costs
-    one vectorised look-up of its corners.
+    one vectorised look-up of its corners; a look-up of the candidates' centroids among ``q``
+    then drops those whose centroid is farther than ``radius + D``.
     """
     origin = np.minimum(pb.min(axis=0), q.min(axis=0))
     vcell = np.floor((pb - origin) / radius).astype(np.int64)  # >= 0
@@ -716,6 +733,13 @@ def _near_triangles(
         vnear = np.zeros(len(pb), dtype=bool)
         vnear[vi[qkeys[at] == vkeys]] = True
         near[sel] = vnear[tb[sel]].any(axis=1)
+    # the cells over-cover (up to a few diameters around q): keep the triangles whose centroid
+    # is within radius + diameter of q, as any triangle with a point within radius is
+    cand = np.flatnonzero(near)
+    if len(cand):
+        cen = (pb[tb[cand, 0]] + pb[tb[cand, 1]] + pb[tb[cand, 2]]) / 3.0
+        dist, _ = cKDTree(q).query(cen, distance_upper_bound=radius + float(diam[cand].max()))
+        near[cand[dist > radius + diam[cand]]] = False
     return near
 
 
@@ -727,8 +751,11 @@ def _local_sample_distances(
     whose ``k``-th nearest sample there is farther than the covered radius is looked up again
     with a wider radius, so the nearest samples (and the result) are those of the whole surface.
     """
-    p = pb[tb]
-    diam = np.sqrt(np.max(np.sum((p - np.roll(p, 1, axis=1)) ** 2, axis=2), axis=1))
+    a, b, c = pb[tb[:, 0]], pb[tb[:, 1]], pb[tb[:, 2]]
+    diam = np.sqrt(
+        np.maximum(np.maximum(_dot(a - b, a - b), _dot(b - c, b - c)), _dot(c - a, c - a))
+    )
+    del a, b, c
     extent = float(
         np.max(
             np.maximum(pb.max(axis=0), q.max(axis=0)) - np.minimum(pb.min(axis=0), q.min(axis=0))
