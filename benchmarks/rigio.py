@@ -15,8 +15,6 @@ from pathlib import Path
 import numpy as np
 from pxr import Gf, Sdf, Usd, UsdGeom, UsdSkel, Vt
 
-from hairrig_usd.geometry.frames import chain_frames
-
 ROOT_JOINT = "hair_root"
 
 
@@ -27,6 +25,38 @@ def chain_starts(chains: Sequence[np.ndarray]) -> list[int]:
         starts.append(k)
         k += len(c)
     return starts
+
+
+def chain_frames(joints: np.ndarray) -> np.ndarray:
+    """Row-vector world matrices ``(j, 4, 4)``: +Y toward the child, always orthonormal.
+
+    A zero-length bone takes the previous bone's direction (or +Y); +X is the world axis least
+    aligned with +Y, made perpendicular. Only the positions matter to the metrics; the frames
+    just have to be valid transforms.
+    """
+    joints = np.asarray(joints, float)
+    y = np.zeros_like(joints)
+    if len(joints) > 1:
+        y[:-1] = np.diff(joints, axis=0)
+        y[-1] = y[-2]
+    last = np.array([0.0, 1.0, 0.0])
+    for i in range(len(y)):  # joints of one chain
+        n = np.linalg.norm(y[i])
+        if n > 1e-12:
+            y[i] /= n
+            last = y[i]
+        else:
+            y[i] = last
+    ref = np.eye(3)[np.argmin(np.abs(y), axis=1)]
+    x = ref - np.sum(ref * y, axis=1, keepdims=True) * y
+    x /= np.linalg.norm(x, axis=1, keepdims=True)
+    m = np.zeros((len(joints), 4, 4))
+    m[:, 0, :3] = x
+    m[:, 1, :3] = y
+    m[:, 2, :3] = np.cross(x, y)
+    m[:, 3, :3] = joints
+    m[:, 3, 3] = 1.0
+    return m
 
 
 def build_skeleton(

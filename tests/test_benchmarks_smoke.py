@@ -187,3 +187,15 @@ def test_peers_smoke(capsys):
     _run("peers")
     data = json.loads((ROOT / "benchmarks" / "out" / "peers_smoke.json").read_text())
     assert any(r[1] == "blender bone heat" and r[2] != "" for r in data["rows"])
+
+
+def test_rig_writer_survives_degenerate_chains(tmp_path):
+    hair = make_hair(("ribbon",), 2, seed=3)
+    src = write_stage(tmp_path / "h.usda", hair)
+    c = hair.strands[0].centerline
+    chains = [np.stack([c[0], c[0], c[5], c[5]]), c[:1].repeat(2, axis=0)]  # repeated joints
+    weights = {"/Hair/hair": rigio.rigid_weights(len(hair.points), 1)}
+    out = rigio.write_rig(src, tmp_path / "rig.usda", chains, weights, hair.head_center)
+    reading = metrics.read_rig(out)
+    assert np.allclose(reading.chain_points(0), chains[0])
+    assert np.allclose(np.linalg.det(reading.bind[:, :3, :3]), 1.0)
