@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -138,6 +138,13 @@ def rig(
     tc = Usd.TimeCode.Default() if time_code is None else Usd.TimeCode(time_code)
     selection = read.Selection(prims=tuple(prims), match=match, all_meshes=all_meshes)
     hair = read.read_hair(stage, selection, tc, name)
+
+    # What the stage knows about the head: its up axis, and a head joint if a Skeleton has one.
+    cp = params.chains
+    found = read.head_joint(stage) if cp.head_joint is None else None
+    if found is not None:
+        cp = replace(cp, head_joint=tuple(map(float, found[1])), head_joint_name=found[0])
+    params = replace(params, chains=replace(cp, up=cp.up or read.up_vector(stage)))
     seconds["read"] = time.perf_counter() - t0
 
     t0 = time.perf_counter()

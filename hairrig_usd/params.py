@@ -64,12 +64,19 @@ class ChainParams:
     smooth: int = 0  # Laplacian smoothing passes over joint positions
     sheet_max_aspect: float = 0.5  # a sheet narrower than this x its length gets one chain
     min_strand_length: float = 0.02  # fraction of diag; shorter strands ride on the root joint
+    # Filled by rig() from the stage, not by users: a head joint of a Skeleton already there
+    # (world position; used when neither head_center nor a rootHint is given) and the stage's
+    # up axis (a world vector; None = unknown, roots then follow distance alone).
+    head_joint: tuple[float, float, float] | None = None
+    head_joint_name: str | None = None
+    up: tuple[float, float, float] | None = None
 
 
 @dataclass(frozen=True)
 class WeightParams:
     max_influences: int = 4
-    blend: float = 0.5  # fraction of a bone over which it hands over to the next
+    blend: float = 1.0  # fraction of the child bone over which a joint hands over to it
+    min_blend_widths: float = 0.0  # ... but over at least this many strand widths
 
 
 @dataclass(frozen=True)

@@ -16,12 +16,12 @@ import numpy as np
 from .errors import GeometryError, NoHairError
 from .params import RigParams
 from .stages.belts import find_belts
-from .stages.chains import place_chains
+from .stages.chains import budget_chains, place_chains
 from .stages.pillars import find_pillars
 from .stages.preprocess import preprocess
-from .stages.roots import estimate_head_center
+from .stages.roots import locate_head, plan_roots
 from .stages.skeleton import build_skeleton
-from .stages.strands import find_strands
+from .stages.strands import absorb_bits, find_strands
 from .stages.weights import compute_weights
 from .types import Diagnostic, HairMesh, MeshRig, Rig
 
@@ -31,6 +31,13 @@ def _timed(seconds: dict[str, float], phase: str):
     t0 = time.perf_counter()
     yield
     seconds[phase] = seconds.get(phase, 0.0) + time.perf_counter() - t0
+
+
+def _share(seconds: list[dict[str, float]], phase: str, spent: float, meshes) -> None:
+    """Charge time spent on all meshes at once to each in proportion to its faces."""
+    faces = np.array([m.n_faces for m in meshes], dtype=float)
+    for sec, f in zip(seconds, faces / max(faces.sum(), 1.0)):
+        sec[phase] = sec.get(phase, 0.0) + spent * float(f)
 
 
 def check_mesh(mesh: HairMesh) -> None:
@@ -90,7 +97,8 @@ def run(meshes: Sequence[HairMesh], params: RigParams | None = None) -> Rig:
     all_pts = np.concatenate([m.points for m in usable])
     diag = float(np.linalg.norm(all_pts.max(axis=0) - all_pts.min(axis=0))) or 1.0
 
-    # Phases 1-3 per mesh, independent of where the head is.
+    # Phases 1-3 per mesh, independent of where the head is; then each mesh's strands.
+    cp = params.chains
     staged = []
     for mesh in usable:
         seconds: dict[str, float] = {}
@@ -102,39 +110,52 @@ def run(meshes: Sequence[HairMesh], params: RigParams | None = None) -> Rig:
             pillars = find_pillars(quads, belts, params.pillars)
         with _timed(seconds, "chains"):
             strands = find_strands(
-                quads, belts, pillars, sheet_max_aspect=params.chains.sheet_max_aspect
+                quads,
+                belts,
+                pillars,
+                sheet_max_aspect=cp.sheet_max_aspect,
+                min_length=cp.min_strand_length * diag,
             )
         staged.append((mesh, quads, belts, pillars, strands, seconds))
 
-    # The head: a user hint, a per-prim hint, or estimated from every strand's ends.
-    hints = [m.settings.root_hint for m in usable if m.settings.root_hint is not None]
-    if params.chains.head_center is not None:
-        head, method = np.asarray(params.chains.head_center, float), "head-center option"
-    elif hints:
-        head, method = np.mean(np.asarray(hints, float), axis=0), "HairRigAPI rootHint"
-    else:
-        ends = [
-            np.stack([s.centerline[0], s.centerline[-1]])
-            for *_, strands, _ in staged
-            for s in strands
-            if len(s.centerline) > 1
-        ]
-        head = estimate_head_center(np.asarray(ends).reshape(-1, 2, 3), all_pts)
-        method = "estimated from the hair"
+    # The head (the option, prims' root hints, a head joint in the stage, else estimated) and
+    # every strand's root end, scalp cap and split, over all meshes at once.
+    t0 = time.perf_counter()
+    all_quads = [q for _, q, *_ in staged]
+    all_strands = [s for *_, s, _ in staged]
+    hints = [m.settings.root_hint for m in usable]
+    head = locate_head(
+        all_quads, all_strands, cp.head_center, hints, cp.head_joint, cp.head_joint_name, cp.up
+    )
+    own_hints = None if cp.head_center is not None else hints  # a prim's hint is its own head
+    plan = plan_roots(all_quads, all_strands, head, diag, cp.min_strand_length * diag, own_hints)
+    _share([s[-1] for s in staged], "chains", time.perf_counter() - t0, usable)
 
     taken: set[str] = set()
     placed = []
     for i, (mesh, quads, belts, pillars, strands, seconds) in enumerate(staged):
         with _timed(seconds, "chains"):
-            cp = params.chains
+            mp = cp
             if mesh.settings.bone_length:
-                cp = replace(cp, bone_length=mesh.settings.bone_length)
-            chains = place_chains(i, quads, belts, strands, head, cp, diag, _label(mesh, taken))
-            chains = replace(chains, root_method=method)
-        placed.append((mesh, quads, belts, pillars, chains, seconds))
+                mp = replace(cp, bone_length=mesh.settings.bone_length)
+            # Short, stubby and closed pieces follow the strand they are welded to.
+            keep = np.array([not s.bit for s in strands], dtype=bool) & ~plan.caps[i]
+            follow = absorb_bits(quads, strands, keep, plan.caps[i])
+            label = _label(mesh, taken)
+            chains = place_chains(i, quads, belts, strands, plan.roots[i], follow, mp, diag, label)
+        placed.append([mesh, quads, belts, pillars, chains, seconds])
+
+    # The chain budgets: a prim's own hairRig:maxChains, then --max-chains over all prims.
+    t0 = time.perf_counter()
+    per_prim = [m.settings.max_chains for m in usable]
+    budgeted = budget_chains([p[4] for p in placed], all_quads, cp.max_chains, cp, diag, per_prim)
+    for p, chains in zip(placed, budgeted):
+        p[4] = chains
+    _share([p[-1] for p in placed], "chains", time.perf_counter() - t0, usable)
 
     all_chains = tuple(c for *_, chains, _ in placed for c in chains.chains)
-    skeleton, starts = build_skeleton(all_chains, head)
+    skeleton, starts = build_skeleton(all_chains, plan.head.center)
+    method = plan.head.method
 
     out: list[MeshRig] = []
     first = 0
@@ -148,4 +169,4 @@ def run(meshes: Sequence[HairMesh], params: RigParams | None = None) -> Rig:
         diags = quads.diagnostics + belts.diagnostics + pillars.diagnostics + chains.diagnostics
         diags = tuple(d if d.prim else replace(d, prim=mesh.name) for d in diags)
         out.append(MeshRig(mesh, quads, belts, pillars, chains, weights, seconds, diags))
-    return Rig(tuple(out), skeleton, head, method, tuple(diagnostics))
+    return Rig(tuple(out), skeleton, plan.head.center, method, tuple(diagnostics))

@@ -180,9 +180,16 @@ class Chain:
     belts: tuple[int, ...]  # the belts whose faces it owns
     joints: np.ndarray  # (j, 3) float64 world positions, root first, end joint last
     label: str  # readable stem for joint names, unique across the rig, e.g. "bangs_2"
+    # The strand's centre line the joints were placed on (root first) and each joint's
+    # arc-length position along it; skin weights measure positions along this line.
+    line: np.ndarray | None = None  # (s, 3) float64
+    joint_at: np.ndarray | None = None  # (j,) float64, 0 at the root, increasing
+    width: float = 0.0  # across the strand (tube diameter, card width)
+    root_method: str = ""  # how its root end was chosen
+    quads: np.ndarray | None = None  # (k,) int64 quads of its mesh it owns
 
     def __post_init__(self) -> None:
-        _freeze(self, "joints")
+        _freeze(self, "joints", "line", "joint_at", "quads")
 
     @property
     def n_joints(self) -> int:

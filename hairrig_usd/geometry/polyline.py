@@ -1,8 +1,15 @@
-"""Polyline kernels: arc length, simplification, resampling and projection of points."""
+"""Polyline kernels: arc length, projection of points, simplification and resampling.
+
+A polyline is an ``(s, 3) float`` array of points. Everything here works on one line at a time
+(a strand's centre line: tens to a few hundred points); the point sets projected onto a line are
+whole strands' vertices and are processed in bounded-memory blocks.
+"""
 
 from __future__ import annotations
 
 import numpy as np
+
+_BLOCK = 1 << 21  # largest (points x segments) block projected at once
 
 
 def arc_length(line: np.ndarray) -> np.ndarray:
@@ -31,68 +38,87 @@ def point_segment_distance(points: np.ndarray, line: np.ndarray) -> tuple[np.nda
     """Distance from each point to ``line`` and the arc-length position of its nearest point.
 
     points (n, 3) float, line (s, 3) float with s >= 1. Returns ((n,) distance, (n,) position).
-    Memory is (n, s - 1); callers project one strand's vertices onto its own chain.
+    Work is (n, s - 1) but memory stays bounded: the points go through in blocks.
     """
     points = np.asarray(points, dtype=float)
-    if len(line) == 1:
-        return np.linalg.norm(points - line[0], axis=1), np.zeros(len(points))
-    a, b = line[:-1], line[1:]
-    ab = b - a
+    line = np.asarray(line, dtype=float)
+    n = len(points)
+    if len(line) == 1 or n == 0:
+        return np.linalg.norm(points - line[0], axis=1), np.zeros(n)
+    a, ab = line[:-1], np.diff(line, axis=0)
     denom = np.einsum("ij,ij->i", ab, ab)
     denom = np.where(denom > 0, denom, 1.0)
-    ap = points[:, None, :] - a[None, :, :]
-    t = np.clip(np.einsum("nsj,sj->ns", ap, ab) / denom, 0.0, 1.0)
-    nearest = a[None] + t[..., None] * ab[None]
-    d2 = np.einsum("nsj,nsj->ns", points[:, None] - nearest, points[:, None] - nearest)
-    seg = np.argmin(d2, axis=1)
-    rows = np.arange(len(points))
     cum = arc_length(line)
     seg_len = np.diff(cum)
-    pos = cum[seg] + t[rows, seg] * seg_len[seg]
-    return np.sqrt(d2[rows, seg]), pos
+    dist = np.empty(n)
+    pos = np.empty(n)
+    step = max(1, _BLOCK // len(a))
+    for lo in range(0, n, step):  # blocks of points, not single points
+        p = points[lo : lo + step]
+        ap = p[:, None, :] - a[None, :, :]
+        t = np.clip(np.einsum("nsj,sj->ns", ap, ab) / denom, 0.0, 1.0)
+        diff = ap - t[..., None] * ab[None]
+        d2 = np.einsum("nsj,nsj->ns", diff, diff)
+        seg = np.argmin(d2, axis=1)
+        rows = np.arange(len(p))
+        dist[lo : lo + step] = np.sqrt(d2[rows, seg])
+        pos[lo : lo + step] = cum[seg] + t[rows, seg] * seg_len[seg]
+    return dist, pos
+
+
+def point_at(line: np.ndarray, at: np.ndarray) -> np.ndarray:
+    """Points at arc-length positions ``at`` ((k,) float) along ``line``: (k, 3) float."""
+    cum = arc_length(line)
+    at = np.asarray(at, dtype=float)
+    return np.stack([np.interp(at, cum, line[:, k]) for k in range(3)], axis=1)
+
+
+def at_fractions(line: np.ndarray, fractions: np.ndarray) -> np.ndarray:
+    """Points at fractions (0 = first point, 1 = last) of ``line``'s length: (k, 3) float."""
+    total = length(line)
+    if total <= 0:
+        return np.repeat(np.asarray(line[:1], dtype=float), len(fractions), axis=0)
+    return point_at(line, np.asarray(fractions, dtype=float) * total)
+
+
+def importance(line: np.ndarray) -> np.ndarray:
+    """Douglas-Peucker significance of every point: (s,) float, the ends ``inf``.
+
+    A point's significance is the deviation at which Douglas-Peucker first keeps it, capped by
+    its parent span's, so ``importance(line) > tol`` is exactly the set Douglas-Peucker keeps at
+    ``tol`` and shrinks as ``tol`` grows: the joint count is monotone in the tolerance.
+    """
+    n = len(line)
+    out = np.full(n, np.inf)
+    if n <= 2:
+        return out
+    stack = [(0, n - 1, np.inf)]
+    while stack:  # over spans of one line, not over mesh faces
+        i, j, cap = stack.pop()
+        if j <= i + 1:
+            continue
+        d, _ = point_segment_distance(line[i + 1 : j], line[[i, j]])
+        k = int(np.argmax(d))
+        m = i + 1 + k
+        out[m] = min(float(d[k]), cap)
+        stack.extend([(i, m, out[m]), (m, j, out[m])])
+    return out
 
 
 def simplify(line: np.ndarray, tolerance: float) -> np.ndarray:
     """Indices of the points Douglas-Peucker keeps so no dropped point is farther than
     ``tolerance`` from the simplified line (first and last always kept)."""
-    n = len(line)
-    if n <= 2:
-        return np.arange(n)
-    keep = np.zeros(n, dtype=bool)
-    keep[[0, n - 1]] = True
-    stack = [(0, n - 1)]
-    while stack:  # over spans of one chain (tens of points), not over mesh faces
-        i, j = stack.pop()
-        if j <= i + 1:
-            continue
-        d, _ = point_segment_distance(line[i + 1 : j], line[[i, j]])
-        k = int(np.argmax(d))
-        if d[k] > tolerance:
-            m = i + 1 + k
-            keep[m] = True
-            stack.extend([(i, m), (m, j)])
-    return np.flatnonzero(keep)
+    return np.flatnonzero(importance(line) > tolerance)
 
 
 def simplify_to_count(line: np.ndarray, count: int) -> np.ndarray:
-    """Indices of at most ``count`` points (>= 2) chosen greedily by largest deviation."""
+    """Indices of the ``count`` (>= 2) most significant points, in order along the line."""
     n = len(line)
     if n <= count:
         return np.arange(n)
-    keep = [0, n - 1]
-    while len(keep) < count:
-        ks = sorted(keep)
-        best, best_d = None, -1.0
-        for i, j in zip(ks[:-1], ks[1:]):
-            if j > i + 1:
-                d, _ = point_segment_distance(line[i + 1 : j], line[[i, j]])
-                k = int(np.argmax(d))
-                if d[k] > best_d:
-                    best, best_d = i + 1 + k, float(d[k])
-        if best is None:
-            break
-        keep.append(best)
-    return np.array(sorted(keep))
+    imp = importance(line)
+    keep = np.argsort(-imp, kind="stable")[: max(2, count)]
+    return np.sort(keep)
 
 
 def resample(line: np.ndarray, spacing: float) -> np.ndarray:
@@ -102,8 +128,7 @@ def resample(line: np.ndarray, spacing: float) -> np.ndarray:
     if total <= 0 or spacing <= 0:
         return line
     n = max(1, int(round(total / spacing)))
-    at = np.linspace(0.0, total, n + 1)
-    return np.stack([np.interp(at, cum, line[:, k]) for k in range(3)], axis=1)
+    return point_at(line, np.linspace(0.0, total, n + 1))
 
 
 def smooth(line: np.ndarray, passes: int) -> np.ndarray:
@@ -112,3 +137,32 @@ def smooth(line: np.ndarray, passes: int) -> np.ndarray:
     for _ in range(passes):
         out[1:-1] = 0.5 * out[1:-1] + 0.25 * (out[:-2] + out[2:])
     return out
+
+
+def deviation(line: np.ndarray, chain: np.ndarray, samples_per_segment: int = 4) -> np.ndarray:
+    """Distances from ``line`` (densified) to the polyline ``chain``: (k,) float.
+
+    Each segment of ``line`` is sampled ``samples_per_segment`` times, so the result bounds the
+    one-sided Hausdorff distance from the line to the chain closely.
+    """
+    line = np.asarray(line, dtype=float)
+    if len(line) > 1 and samples_per_segment > 1:
+        f = np.linspace(0.0, 1.0, samples_per_segment, endpoint=False)
+        seg = line[:-1, None] + f[None, :, None] * np.diff(line, axis=0)[:, None]
+        line = np.concatenate([seg.reshape(-1, 3), line[-1:]])
+    d, _ = point_segment_distance(line, np.asarray(chain, dtype=float))
+    return d
+
+
+def mean_line(lines: list[np.ndarray], weights: np.ndarray | None = None, samples: int = 0):
+    """Weighted mean of polylines sampled at the same fractions of their lengths: (k, 3) float.
+
+    ``samples`` defaults to the most points any of the lines has.
+    """
+    k = samples or max(len(x) for x in lines)
+    f = np.linspace(0.0, 1.0, max(k, 2))
+    w = np.ones(len(lines)) if weights is None else np.asarray(weights, dtype=float)
+    acc = np.zeros((len(f), 3))
+    for wi, line in zip(w, lines):
+        acc += wi * at_fractions(line, f)
+    return acc / max(float(w.sum()), 1e-300)

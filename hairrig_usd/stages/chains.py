@@ -1,37 +1,107 @@
 """Bone chains (paper §3.2 (4)): one unbranched chain per strand, root at the scalp end.
 
 Joints sit at node-edge centres (belts), node-face centroids (pillars) or the middle line of a
-card, root first, and end in an end joint at the tip. The level of detail answers the paper's
-future-work item: fewer joints where the hair is straight.
+card, root first, ending in an end joint at the tip. The level of detail answers the paper's
+future-work item ("make the number of bones adjustable to the required accuracy"):
+
+* ``tolerance``: the largest distance allowed between the chain and the strand's centre line.
+  Joints are dropped in Douglas-Peucker order of significance, so straight runs lose joints
+  first and a larger tolerance never gives more joints;
+* ``bone_length``: joints resampled evenly at about this spacing before the tolerance applies;
+* ``max_joints``: at most this many joints per chain (end joint included), most significant kept;
+* ``smooth``: Laplacian passes over the joints (the ends stay put).
+
+A global budget (``max_chains``, and a prim's own ``hairRig:maxChains``) is met greedily by the
+cheapest of two moves, costed as area times displacement (how far the faces concerned end up
+from the line that moves them): *merge* two neighbouring chains of one mesh into one along their
+mean line, owning both strands' faces; or *drop* one, its faces going to the nearest kept chain
+of the same mesh (or, if none is near, rigidly to the hair root joint, costed as the strand's
+whole length). Small scraps go first, then fragments of one lock, then neighbouring locks.
 """
 
 from __future__ import annotations
+
+import heapq
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from ..geometry import polyline
 from ..params import ChainParams, resolve_length
 from ..types import Belts, Chain, Chains, Diagnostic, QuadMesh
-from .roots import orient_root_first
+from .roots import StrandRoot
 from .strands import Strand
 
+_SAMPLES = 16  # points per chain when chains are compared for the budget
 
-def chain_joints(line: np.ndarray, params: ChainParams, diag: float) -> np.ndarray:
-    """Joint positions for one root-first centre line under the level-of-detail settings."""
+
+def chain_joints(
+    line: np.ndarray, params: ChainParams, diag: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Joints for one root-first centre line under the level-of-detail settings.
+
+    Returns joint positions (j, 3) float and their arc-length positions along ``line`` (j,).
+    """
     line = polyline.drop_repeats(np.asarray(line, dtype=float), 1e-9 * diag)
+    cum = polyline.arc_length(line)
+    total = float(cum[-1])
+    if len(line) < 2 or total <= 0:  # a one-station strand still needs a bone
+        p = line[:1]
+        return np.vstack([p, p + [0.0, -1e-3 * diag, 0.0]]), np.array([0.0, 1e-3 * diag])
     bone_length = resolve_length(params.bone_length, diag)
     tolerance = resolve_length(params.tolerance, diag)
+    pts, at = line, cum
     if bone_length:
-        line = polyline.resample(line, bone_length)
-    if tolerance is not None:
-        line = line[polyline.simplify(line, tolerance)]
-    if params.max_joints is not None:
-        line = line[polyline.simplify_to_count(line, max(2, params.max_joints))]
+        n = max(1, int(round(total / bone_length)))
+        at = np.linspace(0.0, total, n + 1)
+        pts = polyline.point_at(line, at)
+    keep = np.ones(len(pts), dtype=bool)
+    if tolerance is not None or params.max_joints is not None:
+        imp = polyline.importance(pts)
+        if tolerance is not None:
+            keep &= imp > tolerance
+        if params.max_joints is not None and keep.sum() > max(2, params.max_joints):
+            order = np.argsort(-np.where(keep, imp, -np.inf), kind="stable")
+            keep[:] = False
+            keep[order[: max(2, params.max_joints)]] = True
+    pts, at = pts[keep], at[keep]
     if params.smooth:
-        line = polyline.smooth(line, params.smooth)
-    if len(line) == 1:  # a one-station strand still needs a bone with a direction
-        line = np.vstack([line, line + [0.0, -1e-3 * diag, 0.0]])
-    return line
+        pts = polyline.smooth(pts, params.smooth)
+    return np.asarray(pts, dtype=float), np.asarray(at, dtype=float)
+
+
+def _make_chain(
+    mesh: int,
+    kind,
+    belts: tuple[int, ...],
+    line: np.ndarray,
+    params: ChainParams,
+    diag: float,
+    label: str,
+    width: float,
+    method: str,
+    quads: np.ndarray,
+) -> Chain:
+    line = polyline.drop_repeats(np.asarray(line, dtype=float), 1e-9 * diag)
+    joints, at = chain_joints(line, params, diag)
+    return Chain(
+        mesh=mesh,
+        kind=kind,
+        belts=tuple(belts),
+        joints=joints,
+        label=label,
+        line=line,
+        joint_at=at,
+        width=float(width),
+        root_method=method,
+        quads=np.asarray(quads, dtype=np.int64),
+    )
+
+
+def _quad_positions(quads: QuadMesh, q: np.ndarray, line: np.ndarray) -> np.ndarray:
+    """Arc-length position along ``line`` of the centre of each quad in ``q``."""
+    centres = quads.points[quads.quads[q]].mean(axis=1)
+    return polyline.point_segment_distance(centres, line)[1]
 
 
 def place_chains(
@@ -39,48 +109,317 @@ def place_chains(
     quads: QuadMesh,
     belts: Belts,
     strands: list[Strand],
-    head_center: np.ndarray,
+    roots: list[StrandRoot],
+    follow: np.ndarray,
     params: ChainParams,
     diag: float,
     label: str,
 ) -> Chains:
-    """Chains of one mesh and which chain owns each quad (-1: rigid on the hair root joint)."""
+    """Chains of one mesh and which chain owns each quad (-1: rigid on the hair root joint).
+
+    ``roots`` holds the root decision of each strand, ``follow`` (n_strands,) int the strand
+    whose chain each strand's quads go to (itself for a chained strand, -1 for rigid).
+    """
+    del belts  # ownership comes from the strands' quads
     chains: list[Chain] = []
-    belt_chain = np.full(len(belts.belts), -1, dtype=np.int64)
-    rigid = 0
-    for strand in strands:
-        line = np.asarray(strand.centerline, dtype=float)
-        closed = len(strand.belts) == 1 and belts.belts[strand.belts[0]].closed
-        if closed or polyline.length(line) < params.min_strand_length * diag:
-            rigid += 1
+    quad_chain = np.full(quads.n_quads, -1, dtype=np.int64)
+    owned: dict[int, list[np.ndarray]] = {}
+    for i, s in enumerate(strands):
+        f = int(follow[i])
+        if f >= 0 and s.quads is not None:
+            owned.setdefault(f, []).append(np.asarray(s.quads, dtype=np.int64))
+    methods: dict[str, int] = {}
+    for i, s in enumerate(strands):
+        if follow[i] != i:
             continue
-        line = orient_root_first(line, head_center)
-        joints = chain_joints(line, params, diag)
-        belt_chain[list(strand.belts)] = len(chains)
-        chains.append(
-            Chain(
-                mesh=mesh_index,
-                kind=strand.kind,
-                belts=strand.belts,
-                joints=joints,
-                label=f"{label}_{len(chains)}",
+        r = roots[i]
+        q = np.concatenate(owned.get(i, [np.zeros(0, np.int64)]))
+        line = np.asarray(s.centerline, dtype=float)
+        if r.split >= 0:
+            cum = polyline.arc_length(line)
+            pos = _quad_positions(quads, q, line)
+            pieces = [
+                (line[r.split :: -1], q[pos < cum[r.split]]),
+                (line[r.split :], q[pos >= cum[r.split]]),
+            ]
+        else:
+            pieces = [(line[::-1] if r.flip else line, q)]
+        for piece, pq in pieces:
+            c = len(chains)
+            chains.append(
+                _make_chain(
+                    mesh_index,
+                    s.kind,
+                    s.belts,
+                    piece,
+                    params,
+                    diag,
+                    f"{label}_{c}",
+                    s.width,
+                    r.method,
+                    pq,
+                )
+            )
+            quad_chain[pq] = c
+            methods[r.method] = methods.get(r.method, 0) + 1
+    rigid = int((follow < 0).sum())
+    caps = sum(1 for r in roots if r.cap)
+    diags: list[Diagnostic] = []
+    if caps:
+        diags.append(
+            Diagnostic(
+                "scalp-cap",
+                f"{caps} strand(s) lie along the scalp under other hair's roots; they ride "
+                "rigidly on the hair root joint",
+                "info",
+                count=caps,
             )
         )
-    quad_chain = belt_chain[belts.face_belt] if len(belts.face_belt) else belts.face_belt
-    diags: tuple[Diagnostic, ...] = ()
-    if rigid:
-        diags = (
+    loose = rigid - caps
+    if loose > 0:
+        diags.append(
             Diagnostic(
                 "rigid-strands",
-                f"{rigid} short or closed strand(s) ride rigidly on the hair root joint",
+                f"{loose} short, stubby or closed piece(s) touching no chained strand ride "
+                "rigidly on the hair root joint",
                 "info",
-                count=rigid,
-            ),
+                count=loose,
+            )
         )
+    stats = {
+        "chains": len(chains),
+        "strands": len(strands),
+        "rigid_strands": rigid,
+        "cap_strands": caps,
+        "absorbed_strands": int(((follow >= 0) & (follow != np.arange(len(follow)))).sum()),
+        "rigid_quads": int((quad_chain < 0).sum()),
+    }
+    stats.update({f"root: {k}": v for k, v in methods.items()})
     return Chains(
         chains=tuple(chains),
-        quad_chain=np.asarray(quad_chain, dtype=np.int64),
-        root_method="",
-        stats={"chains": len(chains), "rigid_strands": rigid},
-        diagnostics=diags,
+        quad_chain=quad_chain,
+        root_method=summarise_methods(methods),
+        stats=stats,
+        diagnostics=tuple(diags),
     )
+
+
+def summarise_methods(methods: dict[str, int]) -> str:
+    """ "head distance" or "head distance 12, split at the scalp 2" (most used first)."""
+    if not methods:
+        return ""
+    if len(methods) == 1:
+        return next(iter(methods))
+    return ", ".join(f"{k} {v}" for k, v in sorted(methods.items(), key=lambda kv: -kv[1]))
+
+
+# ----------------------------------------------------------------------------- the budget
+
+
+@dataclass
+class _Item:
+    mesh: int  # index into the list of Chains
+    chain: Chain
+    quads: np.ndarray
+    area: float
+    samples: np.ndarray  # (_SAMPLES, 3) at even fractions of the line, root first
+    alive: bool = True
+    version: int = 0
+
+
+def _quad_area(quads: QuadMesh, q: np.ndarray) -> float:
+    p = quads.points[quads.quads[q]]
+    a = np.cross(p[:, 2] - p[:, 0], p[:, 3] - p[:, 1])
+    return float(0.5 * np.linalg.norm(a, axis=1).sum())
+
+
+def _line_of(c: Chain) -> np.ndarray:
+    return np.asarray(c.line if c.line is not None else c.joints, dtype=float)
+
+
+def budget_chains(
+    chains: list[Chains],
+    quads: list[QuadMesh],
+    max_chains: int | None,
+    params: ChainParams,
+    diag: float,
+    per_mesh: list[int | None] | None = None,
+) -> list[Chains]:
+    """Meet the chain budgets (per mesh first, then ``max_chains`` over all) by merging and
+    dropping chains (see the module notes). Chains keep their meshes; labels are renumbered."""
+    items: list[_Item] = []
+    f = np.linspace(0.0, 1.0, _SAMPLES)
+    for m, cs in enumerate(chains):
+        for c in cs.chains:
+            q = np.asarray(c.quads if c.quads is not None else np.zeros(0), dtype=np.int64)
+            items.append(
+                _Item(
+                    m,
+                    c,
+                    q,
+                    max(_quad_area(quads[m], q), 1e-30),
+                    polyline.at_fractions(_line_of(c), f),
+                )
+            )
+    budgets = list(per_mesh or [None] * len(chains))
+    merged = dropped = to_rigid = 0
+    for m, limit in enumerate(budgets):
+        if limit is not None:
+            a, b, c = _reduce(items, [m], limit, quads, params, diag)
+            merged, dropped, to_rigid = merged + a, dropped + b, to_rigid + c
+    if max_chains is not None:
+        a, b, c = _reduce(items, list(range(len(chains))), max_chains, quads, params, diag)
+        merged, dropped, to_rigid = merged + a, dropped + b, to_rigid + c
+    if not (merged or dropped):
+        return chains
+    out = []
+    for m, cs in enumerate(chains):
+        mine = [it for it in items if it.alive and it.mesh == m]
+        quad_chain = np.full(quads[m].n_quads, -1, dtype=np.int64)
+        new = []
+        stem = _stem(cs)
+        for k, it in enumerate(mine):
+            new.append(replace(it.chain, label=f"{stem}_{k}", quads=it.quads))
+            quad_chain[it.quads] = k
+        stats = dict(cs.stats)
+        stats["chains"] = len(new)
+        stats["rigid_quads"] = int((quad_chain < 0).sum())
+        out.append(replace(cs, chains=tuple(new), quad_chain=quad_chain, stats=stats))
+    note = Diagnostic(
+        "chain-budget",
+        f"chain budget: {merged} merge(s) of neighbouring chains, {dropped} chain(s) dropped "
+        f"into a neighbour, {to_rigid} made rigid",
+        "info",
+        count=merged + dropped + to_rigid,
+    )
+    out[0] = replace(out[0], diagnostics=out[0].diagnostics + (note,))
+    return out
+
+
+def _stem(cs: Chains) -> str:
+    if not cs.chains:
+        return "hair"
+    return cs.chains[0].label.rsplit("_", 1)[0]
+
+
+def _mean_dist(a: np.ndarray, b: np.ndarray) -> float:
+    return float(np.linalg.norm(a - b, axis=1).mean())
+
+
+def _reduce(items, meshes, limit, quads, params, diag) -> tuple[int, int, int]:
+    """Greedy merges and drops over the live items of ``meshes`` until at most ``limit``."""
+    pool = [i for i, it in enumerate(items) if it.alive and it.mesh in meshes]
+    excess = len(pool) - max(int(limit), 0)
+    if excess <= 0:
+        return 0, 0, 0
+    heap: list[tuple[float, int, int, int, int, int]] = []
+    seq = 0
+
+    member = np.zeros(len(items), dtype=bool)
+    member[pool] = True
+    mesh_of = np.array([it.mesh for it in items])
+    desc = np.array([np.concatenate([it.samples[0], it.samples[_SAMPLES // 2]]) for it in items])
+
+    def neighbours(i: int, k: int = 12) -> list[int]:
+        """The live chains of i's mesh nearest it by root and by middle (vectorised)."""
+        ok = member & (mesh_of == mesh_of[i])
+        ok[i] = False
+        cand = np.flatnonzero(ok)
+        if len(cand) == 0:
+            return []
+        d = np.linalg.norm(desc[cand, :3] - desc[i, :3], axis=1) + np.linalg.norm(
+            desc[cand, 3:] - desc[i, 3:], axis=1
+        )
+        part = np.argpartition(d, min(k, len(d) - 1))[:k] if len(d) > k else np.arange(len(d))
+        return [int(c) for c in cand[part]]
+
+    def push(i: int) -> None:
+        nonlocal seq
+        it = items[i]
+        length = polyline.length(it.samples)
+        best_drop = (it.area * max(length, 1e-12), -1)  # rigid: the whole motion lost
+        for j in neighbours(i):
+            jt = items[j]
+            dev = _mean_dist(it.samples, jt.samples)
+            cost_merge = 2.0 * it.area * jt.area / (it.area + jt.area) * dev
+            heapq.heappush(heap, (cost_merge, seq, 0, i, j, it.version * 1_000_003 + jt.version))
+            seq += 1
+            d, _ = polyline.point_segment_distance(it.samples, jt.samples)
+            cost = it.area * float(d.mean())
+            if cost < best_drop[0]:
+                best_drop = (cost, j)
+        heapq.heappush(heap, (best_drop[0], seq, 1, i, best_drop[1], it.version * 1_000_003))
+        seq += 1
+
+    for i in pool:
+        push(i)
+    merges = drops = rigid = 0
+    while excess > 0 and heap:
+        _cost, _, kind, i, j, ver = heapq.heappop(heap)
+        it = items[i]
+        if not it.alive:
+            continue
+        if kind == 0:
+            jt = items[j]
+            if not jt.alive or ver != it.version * 1_000_003 + jt.version:
+                continue
+            _merge(items, i, j, quads, params, diag)
+            member[j] = False
+            desc[i] = np.concatenate([it.samples[0], it.samples[_SAMPLES // 2]])
+            merges += 1
+            excess -= 1
+            push(i)
+            for k in neighbours(i):
+                items[k].version += 1
+                push(k)
+        else:
+            if ver != it.version * 1_000_003:
+                continue
+            if j >= 0 and not items[j].alive:
+                it.version += 1
+                push(i)
+                continue
+            it.alive = False
+            member[i] = False
+            excess -= 1
+            if j >= 0:
+                jt = items[j]
+                jt.quads = np.concatenate([jt.quads, it.quads])
+                jt.area += it.area
+                jt.version += 1
+                drops += 1
+                push(j)
+                for k in neighbours(j):
+                    items[k].version += 1
+                    push(k)
+            else:
+                rigid += 1
+    return merges, drops, rigid
+
+
+def _merge(items, i: int, j: int, quads, params: ChainParams, diag: float) -> None:
+    """Item ``i`` becomes the merge of ``i`` and ``j`` (along their area-weighted mean line)."""
+    a, b = items[i], items[j]
+    la, lb = _line_of(a.chain), _line_of(b.chain)
+    line = polyline.mean_line([la, lb], np.array([a.area, b.area]))
+    big = a if a.area >= b.area else b
+    q = np.concatenate([a.quads, b.quads])
+    width = float(max(a.chain.width, b.chain.width))
+    chain = _make_chain(
+        big.chain.mesh,
+        big.chain.kind,
+        tuple(sorted(set(a.chain.belts) | set(b.chain.belts))),
+        line,
+        params,
+        diag,
+        big.chain.label,
+        width,
+        big.chain.root_method,
+        q,
+    )
+    a.chain = chain
+    a.quads = q
+    a.area = a.area + b.area
+    a.samples = polyline.at_fractions(line, np.linspace(0.0, 1.0, _SAMPLES))
+    a.version += 1
+    b.alive = False

@@ -1,7 +1,12 @@
 """Strands: the pieces of hair that each get one chain, with their centre lines.
 
-A strand is a pillar, a narrow sheet (a card several belts wide) or a lone belt; what is left
-(closed rings, scraps shorter than the length threshold) rides rigidly on the hair root joint.
+A strand is a pillar (its centre line joins node-face centroids), a sheet (a card several belts
+wide: one chain along its middle while it is narrow for its length, else a few evenly spaced
+chains, each along the middle of a band of neighbouring belts) or a lone belt (node-edge
+centres). Pieces no chain should follow are marked ``bit``: closed rings, strands shorter than
+the length threshold and stubby ones (not longer than they are wide). They get no chain of their
+own; :func:`absorb_bits` hands each to the strand it is welded to, the rest ride rigidly on the
+hair root joint.
 """
 
 from __future__ import annotations
@@ -9,7 +14,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from scipy import sparse
 
+from ..geometry import polyline
 from ..types import Belt, Belts, Pillars, QuadMesh, StrandKind
 
 
@@ -19,6 +26,14 @@ class Strand:
     belts: tuple[int, ...]
     centerline: np.ndarray  # (s, 3) float, in belt order (not yet root first)
     width: float  # across the strand (diameter of a tube, width of a card)
+    quads: np.ndarray | None = None  # (k,) int quads it owns; None = its belts' quads
+    end_widths: tuple[float, float] = (0.0, 0.0)  # across the strand at its first / last point
+    bit: bool = False  # no chain of its own (ring, short or stubby)
+    reason: str = ""  # why it is a bit
+
+    @property
+    def length(self) -> float:
+        return polyline.length(self.centerline)
 
 
 def belt_centerline(points: np.ndarray, belt: Belt) -> np.ndarray:
@@ -26,68 +41,256 @@ def belt_centerline(points: np.ndarray, belt: Belt) -> np.ndarray:
     return points[belt.node_edges].mean(axis=1)
 
 
-def _belt_width(points: np.ndarray, belt: Belt) -> float:
+def _edge_lengths(points: np.ndarray, belt: Belt) -> np.ndarray:
     e = points[belt.node_edges]
-    return float(np.median(np.linalg.norm(e[:, 0] - e[:, 1], axis=1)))
+    return np.linalg.norm(e[:, 0] - e[:, 1], axis=1)
+
+
+def _belt_width(points: np.ndarray, belt: Belt) -> float:
+    return float(np.median(_edge_lengths(points, belt)))
 
 
 def _sheet_lines(points: np.ndarray, belts: Belts, sheet: tuple[int, ...]) -> list[np.ndarray]:
-    lines = [belt_centerline(points, belts.belts[b]) for b in sheet]
-    # Neighbouring belts of one card may run opposite ways; align each with the first.
-    ref = lines[0]
-    for i in range(1, len(lines)):
-        if np.linalg.norm(lines[i][0] - ref[0]) > np.linalg.norm(lines[i][-1] - ref[0]):
-            lines[i] = lines[i][::-1]
-    return lines
+    # Neighbouring belts of one card may run opposite ways; align each with its neighbour.
+    return _aligned([belt_centerline(points, belts.belts[b]) for b in sheet])
 
 
-def _mean_line(lines: list[np.ndarray], samples: int) -> np.ndarray:
-    """Average of polylines resampled at the same fractions of their length."""
-    from ..geometry.polyline import arc_length
+def _bands(widths: np.ndarray, n: int) -> list[np.ndarray]:
+    """Split belts (widths in order across a card) into ``n`` contiguous bands of equal width."""
+    edges = np.concatenate([[0.0], np.cumsum(widths)])
+    mids = 0.5 * (edges[:-1] + edges[1:]) / max(edges[-1], 1e-300)
+    band = np.minimum((mids * n).astype(int), n - 1)
+    return [np.flatnonzero(band == k) for k in range(n) if (band == k).any()]
 
-    at = np.linspace(0.0, 1.0, samples)
-    acc = np.zeros((samples, 3))
-    for line in lines:
-        cum = arc_length(line)
-        u = cum / cum[-1] if cum[-1] > 0 else np.linspace(0, 1, len(line))
-        acc += np.stack([np.interp(at, u, line[:, k]) for k in range(3)], axis=1)
-    return acc / len(lines)
+
+def sheet_chain_count(width: float, length: float, max_aspect: float, belts: int) -> int:
+    """Chains for a card ``width`` wide and ``length`` long: one while width <= max_aspect x
+    length, else as many as keep each band that narrow (never more than it has belts)."""
+    if length <= 0 or max_aspect <= 0:
+        return 1
+    return int(min(belts, max(1, np.ceil(width / (max_aspect * length) - 1e-9))))
+
+
+def _pillar_strands(
+    quads: QuadMesh, belts: Belts, pillars: Pillars, max_aspect: float
+) -> list[Strand]:
+    """One strand per pillar, except that pillars side by side along one flat bundle (sharing a
+    row of vertices over at least half their stations) are treated like the belts of a card:
+    one strand along their middle while the bundle is narrow for its length, else evenly spaced
+    bands of neighbouring pillars."""
+    ps = pillars.pillars
+    if not ps:
+        return []
+    lines = [np.asarray(p.centers, dtype=float) for p in ps]
+    radii = [np.asarray(p.radii, dtype=float) for p in ps]
+    widths = np.array([2 * float(np.mean(r)) if len(r) else 0.0 for r in radii])
+    rows, cols = [], []
+    for i, p in enumerate(ps):
+        f = np.concatenate([belts.belts[b].faces for b in p.belts])
+        v = np.unique(quads.quads[f])
+        rows.append(np.full(len(v), i))
+        cols.append(v)
+    r, c = np.concatenate(rows), np.concatenate(cols)
+    inc = sparse.csr_matrix((np.ones(len(r)), (r, c)), shape=(len(ps), len(quads.points)))
+    shared = (inc @ inc.T).tocoo()
+    stations = np.array([len(x) for x in lines])
+    side = (shared.row < shared.col) & (
+        shared.data >= 0.5 * np.minimum(stations[shared.row], stations[shared.col])
+    )
+    adj = sparse.coo_matrix(
+        (np.ones(int(side.sum())), (shared.row[side], shared.col[side])), shape=(len(ps),) * 2
+    )
+    from scipy.sparse.csgraph import connected_components
+
+    _, group = connected_components(adj, directed=False)
+    adj = (adj + adj.T).tocsr()
+    out: list[Strand] = []
+    for g in np.unique(group):
+        members = np.flatnonzero(group == g)
+        order = _path_order(adj, members)
+        if len(members) > 1 and order is not None:
+            glines = _aligned([lines[i] for i in order])
+            gw = widths[order]
+            long = float(np.median([polyline.length(x) for x in glines]))
+            n = sheet_chain_count(float(gw.sum()), long, max_aspect, len(order))
+            for band in _bands(gw, n):
+                idx = [order[k] for k in band]
+                line = polyline.mean_line([glines[k] for k in band], gw[band])
+                ends = np.sum([2 * radii[i][[0, -1]] for i in idx], axis=0)
+                out.append(
+                    Strand("pillar", tuple(b for i in idx for b in ps[i].belts), line,
+                           float(gw[band].sum()), end_widths=(float(ends[0]), float(ends[1])))
+                )  # fmt: skip
+            continue
+        for i in members:
+            rr = radii[i]
+            out.append(
+                Strand(
+                    "pillar",
+                    tuple(ps[i].belts),
+                    lines[i],
+                    float(widths[i]),
+                    end_widths=(2 * float(rr[0]), 2 * float(rr[-1])) if len(rr) else (0.0, 0.0),
+                )
+            )
+    return out
+
+
+def _path_order(adj: sparse.csr_matrix, members: np.ndarray) -> list[int] | None:
+    """``members`` in order along the path their adjacency forms, or None if not a path."""
+    if len(members) == 1:
+        return [int(members[0])]
+    sub = adj[members][:, members]
+    deg = np.asarray(sub.sum(axis=1)).ravel()
+    if deg.max() > 2 or (deg == 1).sum() != 2:
+        return None
+    order = [int(np.flatnonzero(deg == 1)[0])]
+    prev = -1
+    while len(order) < len(members):  # members of one small group
+        nxt = [int(k) for k in sub[order[-1]].indices if k != prev]
+        if not nxt:
+            return None
+        prev = order[-1]
+        order.append(nxt[0])
+    return [int(members[k]) for k in order]
+
+
+def _aligned(lines: list[np.ndarray]) -> list[np.ndarray]:
+    """Lines side by side, each reversed where it runs against its neighbour."""
+    out = [lines[0]]
+    for line in lines[1:]:
+        ref = out[-1]
+        same = np.linalg.norm(line[0] - ref[0]) + np.linalg.norm(line[-1] - ref[-1])
+        flip = np.linalg.norm(line[-1] - ref[0]) + np.linalg.norm(line[0] - ref[-1])
+        out.append(line[::-1] if flip < same else line)
+    return out
 
 
 def find_strands(
-    quads: QuadMesh, belts: Belts, pillars: Pillars, *, sheet_max_aspect: float
+    quads: QuadMesh,
+    belts: Belts,
+    pillars: Pillars,
+    *,
+    sheet_max_aspect: float,
+    min_length: float = 0.0,
 ) -> list[Strand]:
-    """One strand per pillar, narrow sheet (or evenly spaced chains on a wide one), and belt."""
+    """One strand per pillar, band of a sheet and remaining belt; ``min_length`` in scene units."""
     pts = quads.points
     used = np.zeros(len(belts.belts), dtype=bool)
     out: list[Strand] = []
+    out.extend(_pillar_strands(quads, belts, pillars, sheet_max_aspect))
     for p in pillars.pillars:
         used[list(p.belts)] = True
-        out.append(Strand("pillar", p.belts, np.asarray(p.centers), 2 * float(np.mean(p.radii))))
     for sheet in belts.sheets:
         if used[list(sheet)].any():
             continue
         used[list(sheet)] = True
         lines = _sheet_lines(pts, belts, sheet)
-        samples = max(len(line) for line in lines)
-        width = sum(_belt_width(pts, belts.belts[b]) for b in sheet)
-        from ..geometry.polyline import length
-
-        long = float(np.median([length(line) for line in lines]))
-        n_chains = (
-            1
-            if width <= sheet_max_aspect * max(long, 1e-12)
-            else max(1, int(round(width / (sheet_max_aspect * long))))
-        )
-        n_chains = min(n_chains, len(sheet))
-        # Split the card's belts into n_chains contiguous groups, one chain along each middle.
-        groups = np.array_split(np.arange(len(sheet)), n_chains)
-        for g in groups:
+        widths = np.array([_belt_width(pts, belts.belts[b]) for b in sheet])
+        long = float(np.median([polyline.length(line) for line in lines]))
+        n_chains = sheet_chain_count(float(widths.sum()), long, sheet_max_aspect, len(sheet))
+        for g in _bands(widths, n_chains):
             member = tuple(sheet[i] for i in g)
-            line = _mean_line([lines[i] for i in g], samples)
-            w = sum(_belt_width(pts, belts.belts[b]) for b in member)
-            out.append(Strand("sheet" if len(member) > 1 else "belt", member, line, w))
+            line = polyline.mean_line([lines[i] for i in g], widths[g])
+            ends = [_edge_lengths(pts, belts.belts[b])[[0, -1]] for b in member]
+            ew = np.sum(ends, axis=0)
+            out.append(
+                Strand(
+                    "sheet" if len(member) > 1 else "belt",
+                    member,
+                    line,
+                    float(widths[g].sum()),
+                    end_widths=(float(ew[0]), float(ew[1])),
+                )
+            )
     for b, belt in enumerate(belts.belts):
         if not used[b]:
-            out.append(Strand("belt", (b,), belt_centerline(pts, belt), _belt_width(pts, belt)))
+            el = _edge_lengths(pts, belt)
+            out.append(
+                Strand(
+                    "belt",
+                    (b,),
+                    belt_centerline(pts, belt),
+                    float(np.median(el)),
+                    end_widths=(float(el[0]), float(el[-1])),
+                )
+            )
+    order = [np.concatenate([belts.belts[b].faces for b in s.belts]) for s in out]
+    result = []
+    for s, q in zip(out, order):
+        closed = len(s.belts) == 1 and belts.belts[s.belts[0]].closed
+        length = s.length
+        reason = (
+            "ring"
+            if closed
+            else "short"
+            if length < min_length
+            else "stubby"
+            if length <= s.width
+            else ""
+        )
+        result.append(
+            _with(s, quads=np.asarray(q, dtype=np.int64), bit=bool(reason), reason=reason)
+        )
+    return result
+
+
+def _with(s: Strand, **kw) -> Strand:
+    from dataclasses import replace
+
+    return replace(s, **kw)
+
+
+def strand_of_quad(n_quads: int, strands: list[Strand]) -> np.ndarray:
+    """(q,) int: the strand owning each quad (-1 for none)."""
+    out = np.full(n_quads, -1, dtype=np.int64)
+    for i, s in enumerate(strands):
+        if s.quads is not None and len(s.quads):
+            out[s.quads] = i
     return out
+
+
+def absorb_bits(
+    quads: QuadMesh,
+    strands: list[Strand],
+    keep: np.ndarray,
+    rigid: np.ndarray | None = None,
+    rounds: int = 4,
+) -> np.ndarray:
+    """Which strand each strand's quads follow: (n,) int, -1 = rigid on the hair root joint.
+
+    ``keep`` (n,) bool marks the strands that get a chain; ``rigid`` (n,) bool those that must
+    stay rigid (a scalp cap) and pass nothing on. Every other strand follows the kept strand it
+    shares the most welded vertices with, looking through chains of bits for up to ``rounds``
+    steps; a bit touching no kept strand stays rigid.
+    """
+    n = len(strands)
+    follow = np.where(keep, np.arange(n), -1)
+    rigid = np.zeros(n, dtype=bool) if rigid is None else np.asarray(rigid, dtype=bool)
+    if n == 0 or (keep | rigid).all():
+        return follow
+    sq = strand_of_quad(quads.n_quads, strands)
+    ok = sq >= 0
+    rows = np.repeat(sq[ok], 4)
+    cols = quads.quads[ok].ravel()
+    inc = sparse.csr_matrix((np.ones(len(rows)), (rows, cols)), shape=(n, len(quads.points)))
+    inc.data[:] = 1.0  # a vertex counts once per strand
+    shared = (inc @ inc.T).tocsr()
+    shared.setdiag(0)
+    shared.eliminate_zeros()
+    for _ in range(rounds):
+        todo = np.flatnonzero((follow < 0) & ~rigid)
+        if len(todo) == 0:
+            break
+        sub = shared[todo].tocoo()
+        target = follow[sub.col]
+        good = target >= 0
+        if not good.any():
+            break
+        r, t, w = sub.row[good], target[good], sub.data[good]
+        # Per bit, the followed strand with the most shared vertices (ties: lowest index).
+        order = np.lexsort((t, -w, r))
+        r, t = r[order], t[order]
+        first = np.concatenate([[True], r[1:] != r[:-1]])
+        follow[todo[r[first]]] = t[first]
+    return follow

@@ -215,3 +215,44 @@ def read_hair(
     if not prims:
         raise NoHairError(no_hair_message(stage, selection), file=source)
     return [read_mesh(p, time, source) for p in prims]
+
+
+# A head joint by its leaf name (after any "namespace:" prefix): "head", "Head", "J_Bip_C_Head",
+# "mixamorig:Head", "Bip001 Head", "頭"; not "HeadTop_End", "head_end", "Head_Nub" or hair joints.
+_HEAD_NAME = re.compile(r"(^|[^a-z])head$|^頭$", re.IGNORECASE)
+_NOT_HEAD = re.compile(r"hair|end|top|nub|髪", re.IGNORECASE)
+
+
+def head_joint(stage: Usd.Stage) -> tuple[str, np.ndarray] | None:
+    """The first head-like joint of any ``UsdSkel.Skeleton`` in ``stage`` (skipping skeletons
+    this tool wrote) and its world bind position: ``(joint path, (3,) float)`` or None."""
+    from pxr import UsdSkel
+
+    time = Usd.TimeCode.Default()
+    for prim in Usd.PrimRange.Stage(stage, Usd.TraverseInstanceProxies(Usd.PrimDefaultPredicate)):
+        if not prim.IsA(UsdSkel.Skeleton) or prim.GetCustomDataByKey("hairrig:generator"):
+            continue
+        skel = UsdSkel.Skeleton(prim)
+        joints = [str(j) for j in (skel.GetJointsAttr().Get() or [])]
+        names = list(skel.GetJointNamesAttr().Get() or []) or [j.rsplit("/", 1)[-1] for j in joints]
+        bind = skel.GetBindTransformsAttr().Get()
+        if not joints or bind is None or len(bind) != len(joints):
+            continue
+        s2w = np.asarray(UsdGeom.Xformable(prim).ComputeLocalToWorldTransform(time), dtype=float)
+        for k, name in enumerate(names):
+            leaf = str(name).rsplit(":", 1)[-1].rsplit("|", 1)[-1]
+            if _HEAD_NAME.search(leaf) and not _NOT_HEAD.search(leaf):
+                m = np.asarray(bind[k], dtype=float) @ s2w
+                return f"{prim.GetPath()}:{joints[k]}", m[3, :3].copy()
+    return None
+
+
+def find_head_joint(stage: Usd.Stage) -> np.ndarray | None:
+    """World bind position ((3,) float) of a head joint found by :func:`head_joint`, or None."""
+    found = head_joint(stage)
+    return None if found is None else found[1]
+
+
+def up_vector(stage: Usd.Stage) -> tuple[float, float, float]:
+    """The stage's up axis as a world vector."""
+    return (0.0, 0.0, 1.0) if UsdGeom.GetStageUpAxis(stage) == UsdGeom.Tokens.z else (0.0, 1.0, 0.0)
