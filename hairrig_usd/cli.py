@@ -56,6 +56,26 @@ def _positive_int(text: str) -> int:
     return value
 
 
+def _non_negative_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"must not be negative, got {value}")
+    return value
+
+
+def _positive_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not value > 0 or value == float("inf"):
+        raise argparse.ArgumentTypeError(f"must be a positive number, got {text!r}")
+    return value
+
+
 _UNITS = {"mm": 0.001, "cm": 0.01, "m": 1.0, "in": 0.0254}
 
 
@@ -117,6 +137,21 @@ def build_parser() -> argparse.ArgumentParser:
     rig.add_argument("--bone-length", type=_length, metavar="LEN", help="preferred bone length")
     rig.add_argument("--max-joints", type=_positive_int, metavar="N", help="joints per chain")
     rig.add_argument("--max-chains", type=_positive_int, metavar="N", help="chains in the rig")
+    rig.add_argument(
+        "--smooth",
+        type=_non_negative_int,
+        default=0,
+        metavar="N",
+        help="smoothing passes over each chain's joints (default %(default)s)",
+    )
+    rig.add_argument(
+        "--sheet-aspect",
+        type=_positive_float,
+        default=0.5,
+        metavar="F",
+        help="a card narrower than F x its length gets one chain, a wider one several "
+        "(default %(default)s)",
+    )
     rig.add_argument(
         "--max-influences",
         type=_positive_int,
@@ -182,6 +217,8 @@ def _params(args: argparse.Namespace):
         bone_length=args.bone_length,
         max_joints=args.max_joints,
         max_chains=args.max_chains,
+        smooth=args.smooth,
+        sheet_max_aspect=args.sheet_aspect,
     )
     pre = params.preprocess
     if args.weld_tolerance is not None:

@@ -76,7 +76,7 @@ class ChainParams:
 class WeightParams:
     max_influences: int = 4
     blend: float = 1.0  # fraction of the child bone over which a joint hands over to it
-    min_blend_widths: float = 0.0  # ... but over at least this many strand widths
+    min_blend_widths: float = 5.0  # ... but a tube over at least this many thicknesses
 
 
 @dataclass(frozen=True)

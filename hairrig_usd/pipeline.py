@@ -21,7 +21,7 @@ from .stages.pillars import find_pillars
 from .stages.preprocess import preprocess
 from .stages.roots import locate_head, plan_roots
 from .stages.skeleton import build_skeleton
-from .stages.strands import absorb_bits, find_strands
+from .stages.strands import absorb_bits, along_tubes, find_strands, round_blobs
 from .stages.weights import compute_weights
 from .types import Diagnostic, HairMesh, MeshRig, Rig
 
@@ -138,17 +138,26 @@ def run(meshes: Sequence[HairMesh], params: RigParams | None = None) -> Rig:
             mp = cp
             if mesh.settings.bone_length:
                 mp = replace(cp, bone_length=mesh.settings.bone_length)
-            # Short, stubby and closed pieces follow the strand they are welded to.
-            keep = np.array([not s.bit for s in strands], dtype=bool) & ~plan.caps[i]
-            follow = absorb_bits(quads, strands, keep, plan.caps[i])
+            # Short, stubby and closed pieces, and strips of a tube left out of it, follow the
+            # strand they are welded to.
+            # Closed round pieces (hair balls) ride rigidly with the scalp cap.
+            blobs = round_blobs(quads, strands)
+            rigid = plan.caps[i] | blobs
+            keep = np.array([not s.bit for s in strands], dtype=bool) & ~rigid
+            keep &= ~along_tubes(quads, strands)
+            follow = absorb_bits(quads, strands, keep, rigid)
             label = _label(mesh, taken)
-            chains = place_chains(i, quads, belts, strands, plan.roots[i], follow, mp, diag, label)
+            chains = place_chains(
+                i, quads, belts, strands, plan.roots[i], follow, mp, diag, label, blobs
+            )
         placed.append([mesh, quads, belts, pillars, chains, seconds])
 
     # The chain budgets: a prim's own hairRig:maxChains, then --max-chains over all prims.
     t0 = time.perf_counter()
     per_prim = [m.settings.max_chains for m in usable]
-    budgeted = budget_chains([p[4] for p in placed], all_quads, cp.max_chains, cp, diag, per_prim)
+    budgeted = budget_chains(
+        [p[4] for p in placed], all_quads, cp.max_chains, cp, diag, per_prim, plan.head
+    )
     for p, chains in zip(placed, budgeted):
         p[4] = chains
     _share([p[-1] for p in placed], "chains", time.perf_counter() - t0, usable)

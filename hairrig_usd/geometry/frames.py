@@ -32,18 +32,34 @@ def bone_directions(joints: np.ndarray) -> np.ndarray:
     return _unit(y[idx])
 
 
-def _transport(x: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Turn ``x`` by the smallest rotation that takes unit ``a`` to unit ``b`` (Rodrigues)."""
-    axis = np.cross(a, b)
-    s = float(np.linalg.norm(axis))
-    c = float(np.dot(a, b))
-    if s < 1e-12:
-        if c > 0:
-            return x
-        # Half turn: about any axis normal to a; x (normal to a) then just flips.
-        return -x
-    k = axis / s
-    return x * c + np.cross(k, x) * s + k * np.dot(k, x) * (1.0 - c)
+def _transport_all(x0: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """Carry ``x0`` (normal to ``y[0]``) down unit directions ``y`` ((j, 3)) by parallel
+    transport: each step turns it by the smallest rotation taking ``y[i-1]`` to ``y[i]``,
+    ``x - (x . b) / (1 + a . b) (a + b)`` for ``x`` normal to ``a``. A half turn (``a . b``
+    near -1) flips ``x``. Plain floats: the loop runs over the joints of one chain."""
+    ys = y.tolist()
+    x = [float(v) for v in x0]
+    out = [x]
+    for i in range(1, len(ys)):  # joints of one chain
+        a, b = ys[i - 1], ys[i]
+        ab = a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+        if ab < -1.0 + 1e-12:
+            x = [-x[0], -x[1], -x[2]]
+        else:
+            xb = (x[0] * b[0] + x[1] * b[1] + x[2] * b[2]) / (1.0 + ab)
+            x = [x[k] - xb * (a[k] + b[k]) for k in range(3)]
+        # re-orthogonalise against rounding and renormalise
+        xb = x[0] * b[0] + x[1] * b[1] + x[2] * b[2]
+        x = [x[k] - xb * b[k] for k in range(3)]
+        n = (x[0] * x[0] + x[1] * x[1] + x[2] * x[2]) ** 0.5
+        if n < 1e-12:  # degenerate: any normal to b
+            alt = [1.0, 0.0, 0.0] if abs(b[0]) < 0.9 else [0.0, 1.0, 0.0]
+            x = [b[1] * alt[2] - b[2] * alt[1], b[2] * alt[0] - b[0] * alt[2],
+                 b[0] * alt[1] - b[1] * alt[0]]  # fmt: skip
+            n = (x[0] * x[0] + x[1] * x[1] + x[2] * x[2]) ** 0.5
+        x = [v / n for v in x]
+        out.append(x)
+    return np.asarray(out, dtype=float)
 
 
 def chain_frames(joints: np.ndarray, up_hint: np.ndarray | None = None) -> np.ndarray:
@@ -64,17 +80,12 @@ def chain_frames(joints: np.ndarray, up_hint: np.ndarray | None = None) -> np.nd
         if np.linalg.norm(x0) >= 1e-6:
             break
         x0 = np.cross(y[0], alt)
-    xs = np.empty_like(y)
-    xs[0] = _unit(x0)
-    for i in range(1, j):  # joints of one chain
-        x = _transport(xs[i - 1], y[i - 1], y[i])
-        x = x - np.dot(x, y[i]) * y[i]  # re-orthogonalise against rounding
-        xs[i] = _unit(x)
+    xs = _transport_all(_unit(x0), y)
     zs = np.cross(xs, y)
     m = np.zeros((j, 4, 4))
     m[:, 0, :3] = xs
     m[:, 1, :3] = y
     m[:, 2, :3] = zs
-    m[:, 3, :3] = joints[:j] if j else joints
+    m[:, 3, :3] = joints
     m[:, 3, 3] = 1.0
     return m

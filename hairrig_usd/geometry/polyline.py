@@ -34,22 +34,9 @@ def drop_repeats(line: np.ndarray, eps: float = 0.0) -> np.ndarray:
     return out
 
 
-def point_segment_distance(points: np.ndarray, line: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Distance from each point to ``line`` and the arc-length position of its nearest point.
-
-    points (n, 3) float, line (s, 3) float with s >= 1. Returns ((n,) distance, (n,) position).
-    Work is (n, s - 1) but memory stays bounded: the points go through in blocks.
-    """
-    points = np.asarray(points, dtype=float)
-    line = np.asarray(line, dtype=float)
+def _project_brute(points, a, ab, denom, cum, seg_len):
+    """Nearest point on any segment, by trying them all (blocks of points)."""
     n = len(points)
-    if len(line) == 1 or n == 0:
-        return np.linalg.norm(points - line[0], axis=1), np.zeros(n)
-    a, ab = line[:-1], np.diff(line, axis=0)
-    denom = np.einsum("ij,ij->i", ab, ab)
-    denom = np.where(denom > 0, denom, 1.0)
-    cum = arc_length(line)
-    seg_len = np.diff(cum)
     dist = np.empty(n)
     pos = np.empty(n)
     step = max(1, _BLOCK // len(a))
@@ -63,6 +50,59 @@ def point_segment_distance(points: np.ndarray, line: np.ndarray) -> tuple[np.nda
         rows = np.arange(len(p))
         dist[lo : lo + step] = np.sqrt(d2[rows, seg])
         pos[lo : lo + step] = cum[seg] + t[rows, seg] * seg_len[seg]
+    return dist, pos
+
+
+def point_segment_distance(points: np.ndarray, line: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Distance from each point to ``line`` and the arc-length position of its nearest point.
+
+    points (n, 3) float, line (s, 3) float with s >= 1. Returns ((n,) distance, (n,) position).
+    Exact. A long line is searched through a k-d tree of its segment midpoints: the nearest few
+    segments are tried, and a point whose answer those cannot guarantee (another segment might
+    be nearer) is tried against all of them.
+    """
+    from scipy.spatial import cKDTree
+
+    points = np.asarray(points, dtype=float)
+    line = np.asarray(line, dtype=float)
+    n = len(points)
+    if len(line) == 1 or n == 0:
+        return np.linalg.norm(points - line[0], axis=1), np.zeros(n)
+    a, ab = line[:-1], np.diff(line, axis=0)
+    denom = np.einsum("ij,ij->i", ab, ab)
+    denom = np.where(denom > 0, denom, 1.0)
+    cum = arc_length(line)
+    seg_len = np.diff(cum)
+    segs = len(a)
+    if segs <= 32 or n * segs <= 4096:
+        return _project_brute(points, a, ab, denom, cum, seg_len)
+    mid = a + 0.5 * ab
+    half = 0.5 * float(seg_len.max())
+    tree = cKDTree(mid)
+    dist = np.empty(n)
+    pos = np.empty(n)
+    todo = np.arange(n)
+    for k in (8, 64, 512):  # widen the search only for the points that need it
+        if k >= segs or len(todo) == 0:
+            break
+        md, cand = tree.query(points[todo], k=k)  # (m, k)
+        ap = points[todo][:, None, :] - a[cand]
+        abc = ab[cand]
+        t = np.clip(np.einsum("nkj,nkj->nk", ap, abc) / denom[cand], 0.0, 1.0)
+        diff = ap - t[..., None] * abc
+        d2 = np.einsum("nkj,nkj->nk", diff, diff)
+        best = np.argmin(d2, axis=1)
+        rows = np.arange(len(todo))
+        d = np.sqrt(d2[rows, best])
+        sg = cand[rows, best]
+        # a segment not tried has its midpoint beyond the k-th, so it is at least (that
+        # distance - half the longest segment) away
+        sure = d <= md[:, -1] - half
+        dist[todo[sure]] = d[sure]
+        pos[todo[sure]] = cum[sg[sure]] + t[rows, best][sure] * seg_len[sg[sure]]
+        todo = todo[~sure]
+    if len(todo):
+        dist[todo], pos[todo] = _project_brute(points[todo], a, ab, denom, cum, seg_len)
     return dist, pos
 
 

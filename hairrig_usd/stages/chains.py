@@ -29,10 +29,11 @@ import numpy as np
 from ..geometry import polyline
 from ..params import ChainParams, resolve_length
 from ..types import Belts, Chain, Chains, Diagnostic, QuadMesh
-from .roots import StrandRoot
+from .roots import Head, StrandRoot
 from .strands import Strand
 
 _SAMPLES = 16  # points per chain when chains are compared for the budget
+DROP_FACTOR = 3.0  # a merge keeps both strands' motion on their mean line; a drop loses one's own
 
 
 def chain_joints(
@@ -114,11 +115,13 @@ def place_chains(
     params: ChainParams,
     diag: float,
     label: str,
+    blobs: np.ndarray | None = None,
 ) -> Chains:
     """Chains of one mesh and which chain owns each quad (-1: rigid on the hair root joint).
 
     ``roots`` holds the root decision of each strand, ``follow`` (n_strands,) int the strand
-    whose chain each strand's quads go to (itself for a chained strand, -1 for rigid).
+    whose chain each strand's quads go to (itself for a chained strand, -1 for rigid), and
+    ``blobs`` (n_strands,) bool the strands on closed round pieces (for the report).
     """
     del belts  # ownership comes from the strands' quads
     chains: list[Chain] = []
@@ -175,7 +178,18 @@ def place_chains(
                 count=caps,
             )
         )
-    loose = rigid - caps
+    n_blob = int(np.sum(blobs & (follow < 0))) if blobs is not None else 0
+    if n_blob:
+        diags.append(
+            Diagnostic(
+                "round-pieces",
+                f"{n_blob} strand(s) on closed round pieces (hair balls, buns) ride rigidly on "
+                "the hair root joint",
+                "info",
+                count=n_blob,
+            )
+        )
+    loose = rigid - caps - n_blob
     if loose > 0:
         diags.append(
             Diagnostic(
@@ -244,9 +258,15 @@ def budget_chains(
     params: ChainParams,
     diag: float,
     per_mesh: list[int | None] | None = None,
+    head: Head | None = None,
 ) -> list[Chains]:
     """Meet the chain budgets (per mesh first, then ``max_chains`` over all) by merging and
-    dropping chains (see the module notes). Chains keep their meshes; labels are renumbered."""
+    dropping chains (see the module notes). Chains keep their meshes; labels are renumbered.
+
+    With ``head``, making a chain rigid costs its area times how far it swings away from the
+    scalp (its gain of scalp potential, root to tip), not its whole length: a piece lying along
+    the scalp loses little by riding on the head, a lock hanging free loses all its motion.
+    """
     items: list[_Item] = []
     f = np.linspace(0.0, 1.0, _SAMPLES)
     for m, cs in enumerate(chains):
@@ -265,12 +285,12 @@ def budget_chains(
     merged = dropped = to_rigid = 0
     for m, limit in enumerate(budgets):
         if limit is not None:
-            a, b, c = _reduce(items, [m], limit, quads, params, diag)
+            a, b, c = _reduce(items, [m], limit, quads, params, diag, head)
             merged, dropped, to_rigid = merged + a, dropped + b, to_rigid + c
     if max_chains is not None:
-        a, b, c = _reduce(items, list(range(len(chains))), max_chains, quads, params, diag)
+        a, b, c = _reduce(items, list(range(len(chains))), max_chains, quads, params, diag, head)
         merged, dropped, to_rigid = merged + a, dropped + b, to_rigid + c
-    if not (merged or dropped):
+    if not (merged or dropped or to_rigid):
         return chains
     out = []
     for m, cs in enumerate(chains):
@@ -281,10 +301,22 @@ def budget_chains(
         for k, it in enumerate(mine):
             new.append(replace(it.chain, label=f"{stem}_{k}", quads=it.quads))
             quad_chain[it.quads] = k
-        stats = dict(cs.stats)
+        stats = {k: v for k, v in cs.stats.items() if not k.startswith("root: ")}
         stats["chains"] = len(new)
         stats["rigid_quads"] = int((quad_chain < 0).sum())
-        out.append(replace(cs, chains=tuple(new), quad_chain=quad_chain, stats=stats))
+        counts: dict[str, int] = {}
+        for c in new:
+            counts[c.root_method] = counts.get(c.root_method, 0) + 1
+        stats.update({f"root: {k}": v for k, v in counts.items()})
+        out.append(
+            replace(
+                cs,
+                chains=tuple(new),
+                quad_chain=quad_chain,
+                stats=stats,
+                root_method=summarise_methods(counts),
+            )
+        )
     note = Diagnostic(
         "chain-budget",
         f"chain budget: {merged} merge(s) of neighbouring chains, {dropped} chain(s) dropped "
@@ -306,7 +338,7 @@ def _mean_dist(a: np.ndarray, b: np.ndarray) -> float:
     return float(np.linalg.norm(a - b, axis=1).mean())
 
 
-def _reduce(items, meshes, limit, quads, params, diag) -> tuple[int, int, int]:
+def _reduce(items, meshes, limit, quads, params, diag, head=None) -> tuple[int, int, int]:
     """Greedy merges and drops over the live items of ``meshes`` until at most ``limit``."""
     pool = [i for i, it in enumerate(items) if it.alive and it.mesh in meshes]
     excess = len(pool) - max(int(limit), 0)
@@ -336,8 +368,11 @@ def _reduce(items, meshes, limit, quads, params, diag) -> tuple[int, int, int]:
     def push(i: int) -> None:
         nonlocal seq
         it = items[i]
-        length = polyline.length(it.samples)
-        best_drop = (it.area * max(length, 1e-12), -1)  # rigid: the whole motion lost
+        swing = polyline.length(it.samples)
+        if head is not None:
+            phi = head.potential(it.samples)
+            swing = min(swing, max(float(phi[-1] - phi[0]), 0.0))
+        best_drop = (DROP_FACTOR * it.area * max(swing, 1e-12 * diag), -1)  # rigid: motion lost
         for j in neighbours(i):
             jt = items[j]
             dev = _mean_dist(it.samples, jt.samples)
@@ -345,7 +380,7 @@ def _reduce(items, meshes, limit, quads, params, diag) -> tuple[int, int, int]:
             heapq.heappush(heap, (cost_merge, seq, 0, i, j, it.version * 1_000_003 + jt.version))
             seq += 1
             d, _ = polyline.point_segment_distance(it.samples, jt.samples)
-            cost = it.area * float(d.mean())
+            cost = DROP_FACTOR * it.area * float(d.mean())
             if cost < best_drop[0]:
                 best_drop = (cost, j)
         heapq.heappush(heap, (best_drop[0], seq, 1, i, best_drop[1], it.version * 1_000_003))

@@ -261,6 +261,11 @@ def _radially_flat(d: np.ndarray, length: float) -> bool:
     return bool(np.ptp(d) <= 0.25 * max(length, 1e-300))
 
 
+def _cross2(u: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """z of the cross product of 2-D vectors (broadcasting)."""
+    return u[..., 0] * v[..., 1] - u[..., 1] * v[..., 0]
+
+
 def _footprint_fill(points: np.ndarray, tris: np.ndarray, center: np.ndarray) -> float:
     """How much of its convex footprint a surface covers, seen from ``center`` (0..1).
 
@@ -296,9 +301,9 @@ def _footprint_fill(points: np.ndarray, tris: np.ndarray, center: np.ndarray) ->
     step = max(1, (1 << 20) // max(len(tris), 1))
     for lo_i in range(0, len(cells), step):  # blocks of grid cells
         q = cells[lo_i : lo_i + step, None, :]
-        d1 = np.cross(b - a, q - a)
-        d2 = np.cross(c - b, q - b)
-        d3 = np.cross(a - c, q - c)
+        d1 = _cross2(b - a, q - a)
+        d2 = _cross2(c - b, q - b)
+        d3 = _cross2(a - c, q - c)
         neg = (d1 < 0) | (d2 < 0) | (d3 < 0)
         pos = (d1 > 0) | (d2 > 0) | (d3 > 0)
         covered[lo_i : lo_i + step] = (~(neg & pos)).any(axis=1)

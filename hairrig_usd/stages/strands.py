@@ -294,3 +294,75 @@ def absorb_bits(
         first = np.concatenate([[True], r[1:] != r[:-1]])
         follow[todo[r[first]]] = t[first]
     return follow
+
+
+def along_tubes(quads: QuadMesh, strands: list[Strand]) -> np.ndarray:
+    """(n,) bool: belts and sheets that are really part of a tube they are welded to.
+
+    Pillar synthesis can leave a strip of a thick lock out of its tube (a belt that did not
+    close into the cross-section); such a strip shares vertices with the tube and runs inside
+    its radius along its whole length. It gets no chain of its own: it follows the tube.
+    """
+    n = len(strands)
+    out = np.zeros(n, dtype=bool)
+    tubes = [i for i, s in enumerate(strands) if s.kind == "pillar" and not s.bit]
+    if not tubes or n < 2:
+        return out
+    sq = strand_of_quad(quads.n_quads, strands)
+    ok = sq >= 0
+    rows = np.repeat(sq[ok], 4)
+    inc = sparse.csr_matrix(
+        (np.ones(len(rows)), (rows, quads.quads[ok].ravel())), shape=(n, len(quads.points))
+    )
+    inc.data[:] = 1.0
+    shared = (inc @ inc[tubes].T).tocoo()  # (strands, tubes) shared vertex counts
+    for i, k, cnt in zip(shared.row, shared.col, shared.data):  # welded pairs: few
+        s, t = strands[i], strands[tubes[k]]
+        if s.kind == "pillar" or s.bit or out[i] or cnt < 2 or s.length > t.length:
+            continue
+        d, _ = polyline.point_segment_distance(s.centerline, t.centerline)
+        if float(d.max()) <= max(t.width, s.width):
+            out[i] = True
+    return out
+
+
+def round_blobs(quads: QuadMesh, strands: list[Strand]) -> np.ndarray:
+    """(n,) bool: strands lying (mostly) on a closed, round piece of hair (a hair ball, a bun).
+
+    A connected piece with no boundary edge whose extent is about the same every way (its
+    smallest principal spread at least half its largest) has no free end for a chain to hang
+    to; its strands (rings and arcs round it) get no chain and the piece rides rigidly.
+    """
+    n = len(strands)
+    out = np.zeros(n, dtype=bool)
+    if quads.n_quads == 0 or n == 0:
+        return out
+    from scipy.sparse.csgraph import connected_components
+
+    q = quads.quads
+    nv = len(quads.points)
+    rows = np.repeat(np.arange(quads.n_quads), 4)
+    inc = sparse.csr_matrix((np.ones(len(rows)), (rows, q.ravel())), shape=(quads.n_quads, nv))
+    _, lab = connected_components(inc @ inc.T, directed=False)
+    # boundary edges: edges used by exactly one quad (repeated corners of a tip are no edge)
+    e = np.stack([q, np.roll(q, -1, axis=1)], axis=-1).reshape(-1, 2)
+    el = np.repeat(lab, 4)
+    ok = e[:, 0] != e[:, 1]
+    e, el = np.sort(e[ok], axis=1), el[ok]
+    key = e[:, 0] * nv + e[:, 1]
+    _, inv, cnt = np.unique(key, return_inverse=True, return_counts=True)
+    open_comp = np.zeros(lab.max() + 1, dtype=bool)
+    open_comp[el[cnt[inv] == 1]] = True
+    blob = np.zeros(lab.max() + 1, dtype=bool)
+    for c in np.flatnonzero(~open_comp):  # closed pieces only: few
+        v = quads.points[np.unique(q[lab == c])]
+        if len(v) < 6:
+            continue
+        s = np.linalg.svd(v - v.mean(axis=0), compute_uv=False)
+        blob[c] = bool(s[2] >= 0.5 * s[0])
+    if not blob.any():
+        return out
+    for i, s in enumerate(strands):
+        if s.quads is not None and len(s.quads):
+            out[i] = blob[lab[s.quads]].mean() > 0.5
+    return out

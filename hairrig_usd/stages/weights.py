@@ -11,9 +11,18 @@ line) is weighted by a telescoping partition of unity: with ``R_0 = 1`` and, for
 ``k >= 1`` at ``a_k``, a smooth ramp ``R_k(t)`` rising from 0 at ``a_k`` to 1 at ``a_k + W_k``,
 bone ``k`` gets ``R_k - R_(k+1)``. Only bones ``k`` and beyond have ``t > a_k``, so turning a
 joint never moves the skin on its root side; and the hand-over spans ``W_k`` = ``blend`` of the
-child bone, widened to at least ``min_blend_widths`` strand widths so a thick strand bends
-smoothly instead of creasing (then a vertex may blend three or more bones; the heaviest ``K``
-are kept, renormalised).
+child bone. A tube's skin lies off its chain all round, and a joint turning within a short span
+stretches that skin by about (radius x angle / span); so a tube's hand-over is widened to
+``min_blend_widths`` thicknesses (its diameter, or a curl's when the chain runs straight
+through curls) where the chain runs straight after the joint. A vertex may then blend three or
+more bones; the heaviest ``K`` are kept, renormalised. Cards and ribbons swing out of their
+plane, where they have no thickness, and keep the plain hand-over.
+
+Measured through UsdSkel on synthetic hair (a middle joint turned 30 degrees, joints at every
+node edge): the longest edge stretch is under 2% for ribbons and cards swung out of their plane,
+under 9% for round tubes either way, 6-10% for flat bundles. Bending a card within its plane
+stretches its edges 20-35%, and curls, whose coils run across the chain, 20-30%: linear blend
+skinning about a joint that keeps the root side still cannot do better there.
 """
 
 from __future__ import annotations
@@ -50,33 +59,147 @@ def _incidence(quads: QuadMesh, quad_chain: np.ndarray) -> sparse.csr_matrix:
 
 
 def _ramp(u: np.ndarray) -> np.ndarray:
-    """Smoothstep on [0, 1]: 0 below, 1 above, zero slope at both ends."""
-    u = np.clip(u, 0.0, 1.0)
-    return u * u * (3.0 - 2.0 * u)
+    """0 below 0, 1 above 1; between, rising fast then levelling off (ease-out, 1 - (1-u)^2).
 
-
-def chain_weights(chain: Chain, t: np.ndarray, params: WeightParams) -> np.ndarray:
-    """Weights of each bone of ``chain`` for positions ``t`` along its line: (n, bones) float.
-
-    Bone ``k`` is the one from joint ``k`` to joint ``k + 1``; the end joint carries none.
+    Skinning blends positions turned about the joint with unturned ones; the farther a blended
+    vertex is from the joint, the more a change of weight swings it sideways, so the weight
+    should change most near the joint. Against a linear ramp (24% stretch along the strand at a
+    30-degree bend) or smoothstep (15%), the ease-out stretches it about 6%.
     """
+    u = np.clip(u, 0.0, 1.0)
+    return 1.0 - (1.0 - u) ** 2
+
+
+def straight_run(joints: np.ndarray, at: np.ndarray, tol: float, limit: float) -> np.ndarray:
+    """How far past each joint the chain runs nearly straight, in the units of ``at``.
+
+    joints (j, 3) float, at (j,) their positions along the strand. For joint ``k``: the arc to
+    the last later joint ``m`` (at most ``limit`` away) before the chain first bends away from
+    the chord ``k -> m`` by more than ``tol``, the bend estimated from the chord's shortfall on
+    the arc (a circular arc of length s whose chord is short by a fraction e sags by
+    s sqrt(24 e) / 8). Vectorised over (joint, later joint) pairs: (j - 1,) float.
+    """
+    at = np.asarray(at, dtype=float)
+    j = len(at)
+    if j < 2:
+        return np.zeros(0)
+    reach = np.searchsorted(at, at[:-1] + limit, side="right") - 1  # last joint within limit
+    width = int(min(max(int((reach - np.arange(j - 1)).max()), 1), 512))
+    k = np.arange(j - 1)[:, None]
+    m = k + np.arange(1, width + 1)[None, :]
+    valid = m <= reach[:, None]
+    mc = np.minimum(m, j - 1)
+    arc = np.maximum(at[mc] - at[k], 1e-300)
+    chord = np.linalg.norm(joints[mc] - joints[k], axis=2)
+    sag = arc * np.sqrt(24.0 * np.clip(1.0 - chord / arc, 0.0, None)) / 8.0
+    bent = (sag > tol) & valid
+    first_bent = np.where(bent.any(axis=1), np.argmax(bent, axis=1), width)
+    run = np.full(j - 1, float(limit))
+    stop = first_bent < width  # bends within the limit: straight up to the joint before
+    last_ok = np.maximum(first_bent - 1, 0)
+    idx = np.minimum(k[:, 0] + 1 + last_ok, j - 1)
+    run[stop] = at[idx[stop]] - at[:-1][stop]
+    # never less than the joint's own bone
+    return np.maximum(run, np.diff(at)) if np.isfinite(limit) else run
+
+
+BAND = 8  # a joint's hand-over ends within this many joints: at most BAND bones per vertex
+
+
+def _spans(
+    chain: Chain, params: WeightParams, offset: float | None
+) -> tuple[np.ndarray, np.ndarray]:
+    """Joint positions along the strand (j,) and the hand-over span of each bone (j - 1,)."""
     at = np.asarray(
         chain.joint_at if chain.joint_at is not None else polyline.arc_length(chain.joints),
         dtype=float,
     )
     bones = len(at) - 1
-    if bones < 1:
-        return np.ones((len(t), 1))
     bone_len = np.maximum(np.diff(at), 1e-30)
-    width = max(float(params.min_blend_widths) * float(chain.width), 0.0)
-    span = np.maximum(max(float(params.blend), 1e-6) * bone_len, width)
-    r = np.ones((len(t), bones + 1))
-    r[:, bones] = 0.0
-    if bones > 1:
-        r[:, 1:bones] = _ramp((t[:, None] - at[None, 1:bones]) / span[None, 1:bones])
-        # keep the ramps nested (R_k >= R_(k+1)) so no weight goes negative
-        np.minimum.accumulate(r, axis=1, out=r)
-    return r[:, :-1] - r[:, 1:]
+    span = np.maximum(max(float(params.blend), 1e-6) * bone_len, 1e-30)
+    # A tube's skin lies all round its chain; a card or ribbon swings out of its plane, where
+    # it has no thickness, so it keeps the plain hand-over.
+    thick = 0.0
+    if chain.kind == "pillar":
+        thick = 2.0 * (0.5 * float(chain.width) if offset is None else float(offset))
+    wide = float(params.min_blend_widths) * thick
+    if wide > 0 and bones > 1:
+        # Spread a joint's hand-over over several thicknesses where the chain runs straight
+        # after it (off-axis skin then stretches little); where the chain bends, a long
+        # hand-over would swing skin far from the pivot through the blend: stay on the straight.
+        run = straight_run(chain.joints, at, 0.25 * thick, wide)
+        span = np.maximum(span, np.minimum(wide, run))
+    # ... and within BAND joints, so a vertex blends a bounded number of bones
+    cap = at[np.minimum(np.arange(bones) + BAND - 1, bones)] - at[:-1]
+    return at, np.minimum(span, np.maximum(cap, bone_len))
+
+
+def banded_weights(
+    chain: Chain, t: np.ndarray, params: WeightParams, offset: float | None = None
+) -> tuple[np.ndarray, np.ndarray]:
+    """Bones and weights of ``chain`` for positions ``t`` (n,) along its line.
+
+    Returns bone indices (n, BAND) int and weights (n, BAND) float (rows sum to 1; bone ``k``
+    runs from joint ``k`` to ``k + 1``, the end joint carries none). Only the ramps that can be
+    part-way at ``t`` are evaluated: those of the BAND - 1 joints up to the one before ``t``.
+    ``offset``: how far the strand's skin lies from the chain (a tube's radius, or a curl's
+    radius plus it when the chain runs straight through curls); default half the width.
+    """
+    t = np.asarray(t, dtype=float)
+    at, span = _spans(chain, params, offset)
+    bones = len(at) - 1
+    n = len(t)
+    if bones < 1:
+        return np.zeros((n, 1), dtype=np.int64), np.ones((n, 1))
+    last = np.clip(np.searchsorted(at, t, side="right") - 1, 0, bones - 1)  # bone holding t
+    ks = last[:, None] + np.arange(-(BAND - 2), 1)[None, :]  # joints whose ramps may be live
+    live = ks >= 1
+    kc = np.clip(ks, 0, bones - 1)
+    r = np.where(live, _ramp((t[:, None] - at[kc]) / span[kc]), 1.0)  # R_0 = 1
+    np.minimum.accumulate(r, axis=1, out=r)  # nested ramps: no weight goes negative
+    w = np.empty((n, BAND))
+    w[:, 0] = 1.0 - r[:, 0]  # the bone before the window, its ramp complete
+    w[:, 1:-1] = r[:, :-1] - r[:, 1:]
+    w[:, -1] = r[:, -1]
+    idx = np.concatenate([ks[:, :1] - 1, ks], axis=1)
+    w = np.where(idx >= 0, w, 0.0)
+    return np.clip(idx, 0, bones - 1), w
+
+
+def chain_weights(
+    chain: Chain, t: np.ndarray, params: WeightParams, offset: float | None = None
+) -> np.ndarray:
+    """Weights of each bone of ``chain`` for positions ``t`` along its line: (n, bones) float
+    (the dense view of :func:`banded_weights`)."""
+    idx, w = banded_weights(chain, t, params, offset)
+    bones = max(len(chain.joints) - 1, 1)
+    out = np.zeros((len(idx), bones))
+    np.add.at(out, (np.repeat(np.arange(len(idx)), idx.shape[1]), idx.ravel()), w.ravel())
+    return out
+
+
+def _positions(chain: Chain, pts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Arc position along the chain's line (its own units, where the joints' positions are)
+    and distance from the chain of each point in ``pts``.
+
+    A line with many stations is projected onto every few of them (spaced at most a quarter of
+    the strand's width, so the coarse line stays well inside the strand), positions mapped back
+    to the full line's arc length through the kept stations.
+    """
+    line = np.asarray(chain.line if chain.line is not None else chain.joints, dtype=float)
+    cum = polyline.arc_length(line)
+    if len(line) > 64:
+        step = float(cum[-1]) / (len(line) - 1)
+        stride = max(1, int(0.25 * float(chain.width) / max(step, 1e-300)))
+        keep = np.unique(np.r_[np.arange(0, len(line), stride), len(line) - 1])
+        coarse = line[keep]
+        d, tc = polyline.point_segment_distance(pts, coarse)
+        t = np.interp(tc, polyline.arc_length(coarse), cum[keep])
+    else:
+        d, t = polyline.point_segment_distance(pts, line)
+    if len(chain.joints) <= 64:
+        d, _ = polyline.point_segment_distance(pts, chain.joints)
+    return t, d
 
 
 def compute_weights(
@@ -105,14 +228,14 @@ def compute_weights(
             verts, frac = col.row, col.data
             if len(verts) == 0:
                 continue
-            line = chain.line if chain.line is not None else chain.joints
-            _, t = polyline.point_segment_distance(quads.points[verts], line)
-            w = chain_weights(chain, t, params)  # (v, bones)
-            nz = w > 0
-            vi, bi = np.nonzero(nz)
+            pts = quads.points[verts]
+            t, off = _positions(chain, pts)
+            offset = max(0.5 * float(chain.width), float(np.quantile(off, 0.9)))
+            bi, w = banded_weights(chain, t, params, offset)  # (v, BAND) each
+            vi, col = np.nonzero(w > 1e-7)  # a trace of a far joint is no influence
             rows_all.append(verts[vi])
-            cols_all.append(starts[c] + bi)
-            vals_all.append(w[vi, bi] * frac[vi])
+            cols_all.append(starts[c] + bi[vi, col])
+            vals_all.append(w[vi, col] * frac[vi])
     if rows_all:
         mat = sparse.coo_matrix(
             (np.concatenate(vals_all), (np.concatenate(rows_all), np.concatenate(cols_all))),
@@ -138,8 +261,15 @@ def compute_weights(
     # Zero weights keep a valid joint index but point at the vertex's main joint, so a
     # consumer that ignores weights below a threshold sees a single clean influence.
     idx = np.where(w > 0, idx, idx[:, :1])
+    # In float32 (what USD stores) the heaviest weight takes up the rounding, so every row sums
+    # to exactly 1 there and a vertex no turned joint drives is skinned back onto itself.
+    w32 = w.astype(np.float32)
+    if w32.shape[1] > 1:
+        w32[:, 0] = np.float32(1.0) - w32[:, 1:].sum(axis=1, dtype=np.float32)
+    else:
+        w32[:, 0] = 1.0
     vm = quads.vertex_map
-    return Weights(indices=idx[vm].astype(np.int32), weights=w[vm].astype(np.float32))
+    return Weights(indices=idx[vm].astype(np.int32), weights=w32[vm])
 
 
 def _top_k(mat: sparse.csr_matrix, k: int) -> tuple[np.ndarray, np.ndarray]:
@@ -147,10 +277,16 @@ def _top_k(mat: sparse.csr_matrix, k: int) -> tuple[np.ndarray, np.ndarray]:
     n = mat.shape[0]
     idx = np.full((n, k), RIGID_JOINT, dtype=np.int64)
     w = np.zeros((n, k))
+    mat = mat.tocsr()
+    mat.sum_duplicates()
+    mat.sort_indices()
     coo = mat.tocoo()
     if coo.nnz == 0:
         return idx, w
-    order = np.lexsort((coo.col, -coo.data, coo.row))
+    # one float key: row, then heavier first (weights lie in [0, 1]); a stable sort keeps
+    # equal weights in joint order
+    key = coo.row.astype(np.float64) + 0.5 * (1.0 - np.clip(coo.data, 0.0, 1.0))
+    order = np.argsort(key, kind="stable")
     r, c, v = coo.row[order], coo.col[order], coo.data[order]
     start = np.searchsorted(r, np.arange(n))
     rank = np.arange(len(r)) - start[r]

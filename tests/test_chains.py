@@ -1,0 +1,284 @@
+"""Chains: level of detail, cards, the chain budget, joint frames and names."""
+
+from __future__ import annotations
+
+import re
+from collections import Counter
+
+import numpy as np
+import pytest
+
+from hairrig_usd import pipeline
+from hairrig_usd.geometry import polyline
+from hairrig_usd.geometry.frames import chain_frames
+from hairrig_usd.params import ChainParams, RigParams
+from hairrig_usd.stages.chains import chain_joints
+from hairrig_usd.stages.strands import sheet_chain_count
+from hairrig_usd.testing.shapes import HEAD_CENTER, card, tube
+from hairrig_usd.testing.synth import make_hair
+from hairrig_usd.types import HairMesh
+
+HEAD = tuple(float(v) for v in HEAD_CENTER)
+
+
+def _mesh(points, quads, name="/Hair/hair") -> HairMesh:
+    return HairMesh(name, points, np.full(len(quads), 4), np.asarray(quads).ravel())
+
+
+def _run(meshes, **chain_kw):
+    kw = dict(up=(0.0, 1.0, 0.0))
+    kw.update(chain_kw)
+    return pipeline.run(meshes, RigParams(chains=ChainParams(**kw)))
+
+
+def _synth_mesh(hair) -> HairMesh:
+    return HairMesh("/Hair/hair", hair.points, hair.face_counts, hair.face_indices)
+
+
+def _chain_strands(rig, hair) -> list[int]:
+    """The synthetic strand each chain's quads belong to (by majority)."""
+    mr = rig.meshes[0]
+    fs = hair.face_strand()[mr.quads.quad_source[:, 0]]
+    return [Counter(fs[c.quads].tolist()).most_common(1)[0][0] for c in mr.chains.chains]
+
+
+# ----------------------------------------------------------------------------- level of detail
+
+
+def test_tolerance_trades_joints_for_accuracy_monotonically():
+    hair = make_hair(("curly", "tube", "card"), n_strands=9, seed=2)
+    mesh = _synth_mesh(hair)
+    diag = float(np.linalg.norm(np.ptp(hair.points, axis=0)))
+    joints, worst = [], []
+    for tol in (None, 0.001, 0.003, 0.01, 0.03):
+        rig = _run([mesh], tolerance=tol)
+        joints.append(sum(c.n_joints for c in rig.chains))
+        dev = [polyline.deviation(c.line, c.joints).max() for c in rig.chains]
+        worst.append(max(dev))
+        if tol is not None:  # the chain stays within the tolerance of the strand's centre line
+            assert max(dev) <= tol * 1.05 + 1e-9
+    assert all(a >= b for a, b in zip(joints, joints[1:]))  # never more joints
+    assert joints[0] > joints[-1] >= 2 * len(hair.hair_strands)
+    assert worst[0] < 1e-9 * diag  # no tolerance: joints on every node edge centre
+
+
+def test_straight_strands_lose_joints_first():
+    straight = np.stack([np.zeros(11), -np.linspace(0, 0.3, 11), np.zeros(11)], 1) + HEAD_CENTER
+    straight += [0.0, -0.1, 0.0]
+    curved = straight.copy()
+    curved[:, 2] += 0.2 * (np.linspace(0, 1, 11) ** 2)
+    curved[:, 0] += 0.05
+    params = ChainParams(tolerance=0.002)
+    j_straight, _ = chain_joints(straight, params, 1.0)
+    j_curved, _ = chain_joints(curved, params, 1.0)
+    assert len(j_straight) == 2  # root and end joint
+    assert len(j_curved) > 3
+
+
+def test_bone_length_max_joints_and_smoothing():
+    line = np.stack(
+        [np.linspace(0, 0.3, 31), np.sin(np.linspace(0, 3, 31)) * 0.05, 0 * np.ones(31)], 1
+    )
+    j, at = chain_joints(line, ChainParams(bone_length=0.05), 1.0)
+    seg = np.linalg.norm(np.diff(j, axis=0), axis=1)
+    assert 0.03 < seg.min() and seg.max() < 0.07
+    assert np.allclose(at, polyline.point_segment_distance(j, line)[1], atol=1e-9)
+    j4, _ = chain_joints(line, ChainParams(max_joints=4), 1.0)
+    assert len(j4) == 4 and np.allclose(j4[[0, -1]], line[[0, -1]])
+    js, _ = chain_joints(line, ChainParams(smooth=3), 1.0)
+    assert len(js) == len(line) and np.allclose(js[[0, -1]], line[[0, -1]])
+    assert not np.allclose(js, line)
+
+
+def test_percent_lengths_scale_with_the_hair():
+    hair = make_hair(("tube",), n_strands=4, seed=1)
+    small = _run([_synth_mesh(hair)], tolerance="1%")
+    pts = hair.points * 100.0
+    big = pipeline.run(
+        [HairMesh("/Hair/hair", pts, hair.face_counts, hair.face_indices)],
+        RigParams(chains=ChainParams(tolerance="1%", up=(0.0, 1.0, 0.0))),
+    )
+    assert [c.n_joints for c in small.chains] == [c.n_joints for c in big.chains]
+
+
+# ----------------------------------------------------------------------------- cards
+
+
+def test_narrow_card_gets_one_chain_along_its_middle():
+    hair = make_hair(("card",), n_strands=6, seed=4, card_quads=(3, 5))
+    rig = _run([_synth_mesh(hair)])
+    assert sorted(_chain_strands(rig, hair)) == list(range(len(hair.strands)))
+    for c, s in zip(rig.chains, (hair.strands[i] for i in _chain_strands(rig, hair))):
+        d, _ = polyline.point_segment_distance(c.joints, s.centerline)
+        assert d.mean() < 0.1 * s.radius  # on the middle line, not on an edge belt
+
+
+def test_wide_card_gets_evenly_spaced_chains():
+    # 6 quads across (0.05 each), 3 along (0.067 each): belts run along the card
+    n = 4
+    c = HEAD_CENTER + np.stack([np.zeros(n), -0.12 - np.linspace(0, 0.2, n), 0.12 + np.zeros(n)], 1)
+    pts, quads = card(c, 0.15, 6, np.array([1.0, 0.0, 0.0]))  # 0.3 wide, 0.2 long
+    rig = _run([_mesh(pts, quads)], head_center=HEAD)
+    assert sheet_chain_count(0.3, 0.2, 0.5, 6) == 3
+    xs = sorted(float(ch.joints[:, 0].mean()) for ch in rig.chains)
+    assert len(xs) == 3
+    assert np.allclose(np.diff(xs), 0.1, atol=0.01)  # bands of equal width: centres 0.1 apart
+    assert (rig.meshes[0].chains.quad_chain >= 0).all()
+    # narrower than half its length: one chain
+    pts, quads = card(c, 0.04, 4, np.array([1.0, 0.0, 0.0]))
+    assert len(_run([_mesh(pts, quads)], head_center=HEAD).chains) == 1
+
+
+# ----------------------------------------------------------------------------- the budget
+
+
+def test_max_chains_merges_neighbours_and_keeps_every_face():
+    hair = make_hair(("ribbon", "tube", "card"), n_strands=16, seed=5)
+    mesh = _synth_mesh(hair)
+    free = _run([mesh])
+    assert len(free.chains) == 16
+    for n in (12, 8, 3):
+        rig = _run([mesh], max_chains=n)
+        chains = rig.meshes[0].chains
+        assert len(chains.chains) == n
+        # every strand still moves (merged into or dropped onto a kept chain), none rigid
+        assert (chains.quad_chain >= 0).all()
+        owned = np.concatenate([c.quads for c in chains.chains])
+        assert len(owned) == len(np.unique(owned)) == rig.meshes[0].quads.n_quads
+        assert all(re.fullmatch(r"hair_\d+", c.label) for c in chains.chains)
+        assert any(d.code == "chain-budget" for d in rig.meshes[0].diagnostics)
+
+
+def test_merged_chain_runs_along_the_mean_line():
+    """Two neighbouring parallel tubes and one far away: a budget of two merges the pair."""
+    lines = []
+    for x in (-0.01, 0.01, 0.2):
+        lines.append(
+            HEAD_CENTER
+            + np.stack(
+                [x + 0 * np.ones(10), -0.11 - np.linspace(0, 0.25, 10), 0.1 + 0 * np.ones(10)], 1
+            )
+        )
+    parts = [tube(c, 0.004, 6) for c in lines]
+    pts = np.concatenate([p for p, _ in parts])
+    quads = np.concatenate([q + 60 * k for k, (_, q) in enumerate(parts)])
+    rig = _run([_mesh(pts, quads)], head_center=HEAD, max_chains=2)
+    chains = sorted(rig.chains, key=lambda c: c.joints[:, 0].mean())
+    assert len(chains) == 2
+    mean_line = 0.5 * (lines[0] + lines[1])
+    d, _ = polyline.point_segment_distance(chains[0].joints, mean_line)
+    assert d.max() < 0.002
+    assert len(chains[0].quads) == 2 * len(parts[0][1])  # owns both tubes' faces
+    assert len(chains[1].quads) == len(parts[2][1])
+
+
+def test_prim_budget_and_global_budget():
+    from dataclasses import replace
+
+    from hairrig_usd.types import PrimSettings
+
+    a = make_hair(("tube",), n_strands=6, seed=6)
+    b = make_hair(("ribbon",), n_strands=6, seed=7)
+    ma = replace(_synth_mesh(a), name="/Hair/a", settings=PrimSettings(max_chains=2))
+    mb = replace(_synth_mesh(b), name="/Hair/b")
+    rig = _run([ma, mb])
+    assert [len(m.chains.chains) for m in rig.meshes] == [2, 6]
+    rig = _run([ma, mb], max_chains=5)
+    assert sum(len(m.chains.chains) for m in rig.meshes) == 5
+    assert len(rig.meshes[0].chains.chains) <= 2
+
+
+# ----------------------------------------------------------------------------- pieces
+
+
+def test_bits_follow_their_strand_and_loose_bits_ride_rigidly():
+    c = HEAD_CENTER + np.stack(
+        [np.zeros(10), -0.11 - np.linspace(0, 0.25, 10), 0.1 + 0 * np.ones(10)], 1
+    )
+    pts, quads = tube(c, 0.005, 6)
+    # a one-quad flap welded to the tube's tip ring, and a loose scrap far away
+    tip = quads.max() + 1
+    ring = np.arange(54, 60)
+    flap_pts = pts[ring[:2]] + [0.0, -0.004, 0.0]
+    scrap = np.array([[0.3, 1.0, 0.0], [0.301, 1.0, 0.0], [0.301, 1.001, 0.0], [0.3, 1.001, 0.0]])
+    pts2 = np.concatenate([pts, flap_pts, scrap])
+    quads2 = np.concatenate(
+        [quads, [[ring[0], ring[1], tip + 1, tip]], [[tip + 2, tip + 3, tip + 4, tip + 5]]]
+    )
+    rig = _run([_mesh(pts2, quads2)], head_center=HEAD)
+    qc = rig.meshes[0].chains.quad_chain
+    assert len(rig.chains) == 1
+    assert qc[len(quads)] == 0  # the welded flap follows the tube's chain
+    assert qc[len(quads) + 1] == -1  # the scrap rides on the hair root joint
+
+
+def test_a_lock_over_the_crown_splits_at_the_top():
+    th = np.linspace(-1.2, 1.2, 25)
+    r = 0.11
+    arch = HEAD_CENTER + np.stack([r * np.sin(th), r * np.cos(th), 0 * th], 1)
+    pts, quads = tube(arch, 0.004, 6)
+    rig = _run([_mesh(pts, quads)], head_center=HEAD)
+    assert len(rig.chains) == 2
+    for c in rig.chains:
+        assert c.root_method == "split at the scalp"
+        assert c.joints[0][1] > c.joints[-1][1]  # rooted at the top, hanging down each side
+        assert abs(c.joints[0][0]) < 0.02
+
+
+# ----------------------------------------------------------------------------- frames, names
+
+
+def test_frames_point_to_the_child_with_a_stable_roll():
+    hair = make_hair(("curly", "tube", "ribbon"), n_strands=9, seed=8)
+    rig = _run([_synth_mesh(hair)])
+    bind, parents = rig.skeleton.bind, rig.skeleton.parents
+    rot = bind[:, :3, :3]
+    assert np.allclose(np.einsum("jab,jcb->jac", rot, rot), np.eye(3), atol=1e-9)
+    assert np.allclose(np.linalg.det(rot), 1.0)
+    for j in range(1, len(parents)):
+        p = parents[j]
+        if p <= 0:
+            continue
+        bone = bind[j, 3, :3] - bind[p, 3, :3]
+        if np.linalg.norm(bone) > 0:
+            assert np.dot(rot[p, 1], bone / np.linalg.norm(bone)) > 1 - 1e-9  # +Y to the child
+        # parallel transport: X turns no more than the bone does
+        turn = np.arccos(np.clip(np.dot(rot[p, 1], rot[j, 1]), -1, 1))
+        roll = np.arccos(np.clip(np.dot(rot[p, 0], rot[j, 0]), -1, 1))
+        assert roll <= turn + 1e-7
+    # the first joint's +Z faces away from the head
+    firsts = np.flatnonzero(parents == 0)
+    out = bind[firsts, 3, :3] - rig.head_center
+    assert (np.einsum("ij,ij->i", rot[firsts, 2], out) > 0).all()
+
+
+def test_chain_frames_handle_repeats_and_a_single_joint():
+    j = np.array([[0, 0, 0], [0, 1, 0], [0, 1, 0], [1, 1, 0.0]])
+    m = chain_frames(j)
+    assert np.isfinite(m).all() and np.allclose(np.linalg.det(m[:, :3, :3]), 1.0)
+    assert np.allclose(m[1, 1, :3], m[2, 1, :3]) or np.allclose(m[2, 1, :3], [1, 0, 0])
+    one = chain_frames(np.zeros((1, 3)))
+    assert np.allclose(one[0, :3, :3] @ one[0, :3, :3].T, np.eye(3))
+
+
+def test_joint_names_unique_and_readable():
+    hair = make_hair(("ribbon", "tube"), n_strands=6, seed=9)
+    m1 = _synth_mesh(hair)
+    from dataclasses import replace
+
+    m2 = replace(m1, name="/Char/前髪")
+    rig = _run([m1, m2])
+    names = rig.skeleton.names
+    assert len(set(names)) == len(names) and names[0] == "hair_root"
+    assert all(re.fullmatch(r"(hair|前髪)_\d+_\d+", n) for n in names[1:])
+    # chain labels: prim stem + chain index; joint: label + joint index, root first
+    for c in rig.chains:
+        leaf = [n for n in names if n.startswith(c.label + "_")]
+        assert [int(n.rsplit("_", 1)[1]) for n in leaf] == list(range(c.n_joints))
+
+
+@pytest.mark.parametrize("kinds", [("ribbon",), ("tube_tip",), ("flat_bundle",)])
+def test_one_chain_per_synthetic_strand(kinds):
+    hair = make_hair(kinds, n_strands=8, seed=10, triangulate=True, split_seams=True)
+    rig = _run([_synth_mesh(hair)])
+    assert sorted(_chain_strands(rig, hair)) == list(range(len(hair.strands)))

@@ -1,0 +1,196 @@
+"""Skin weights, checked on the written USD and posed through UsdSkel."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from pxr import Usd, UsdGeom, UsdSkel
+
+import hairrig_usd
+from hairrig_usd.params import RigParams, WeightParams
+from hairrig_usd.stages.weights import chain_weights
+from hairrig_usd.testing.pose import open_rig, pose, rigid_turn
+from hairrig_usd.testing.synth import make_hair
+from hairrig_usd.testing.usdstage import write_stage
+from hairrig_usd.types import Chain
+
+MESH = "/Hair/hair"
+
+
+def _rig(tmp_path: Path, hair, params=None):
+    path = write_stage(tmp_path / "h.usda", hair)
+    result = hairrig_usd.rig(path, params=params)
+    return result, open_rig(result.output)
+
+
+def _chains(view) -> list[list[int]]:
+    """Joint indices of each chain, root first (the children of the hair root joint)."""
+    parents = view.parents
+    children: dict[int, list[int]] = {}
+    for j, p in enumerate(parents):
+        children.setdefault(int(p), []).append(j)
+    out = []
+    for first in children.get(0, []):
+        chain = [first]
+        while children.get(chain[-1]):
+            chain.append(children[chain[-1]][0])
+        out.append(chain)
+    return out
+
+
+def _strand_of(view, hair, chain: list[int]) -> int:
+    mesh = view.stage.GetPrimAtPath(MESH)
+    binding = UsdSkel.BindingAPI(mesh)
+    idx = np.asarray(binding.GetJointIndicesPrimvar().Get())
+    k = binding.GetJointIndicesPrimvar().GetElementSize()
+    w = np.asarray(binding.GetJointWeightsPrimvar().Get()).reshape(-1, k)
+    main = idx.reshape(-1, k)[np.arange(len(w)), np.argmax(w, axis=1)]
+    owner = hair.vertex_strand()[np.isin(main, chain)]
+    return int(np.bincount(owner).argmax())
+
+
+def _edges(hair) -> np.ndarray:
+    off = np.concatenate([[0], np.cumsum(hair.face_counts)])
+    out = []
+    for n in np.unique(hair.face_counts):
+        sel = np.flatnonzero(hair.face_counts == n)
+        f = hair.face_indices[off[sel][:, None] + np.arange(n)]
+        out.append(np.stack([f, np.roll(f, -1, axis=1)], -1).reshape(-1, 2))
+    return np.unique(np.sort(np.concatenate(out), axis=1), axis=0)
+
+
+@pytest.mark.parametrize(
+    "kinds, damage",
+    [
+        (("ribbon", "card", "tube"), {}),
+        (("tube_tip", "flat_bundle", "curly"), {}),
+        (("card", "tube"), dict(triangulate=True, split_seams=True, double_sided=True)),
+    ],
+)
+def test_turning_a_first_joint_moves_its_strand_only(tmp_path: Path, kinds, damage):
+    hair = make_hair(kinds, n_strands=6, seed=11, **damage)
+    _, view = _rig(tmp_path, hair)
+    rest = view.rest_world[MESH]
+    # Skinned in float32, a vertex blending several unturned joints can land an ulp off its
+    # rest point; against the skinned rest pose, a vertex no turned joint drives is exact.
+    still = pose(view, {})[MESH]
+    assert np.abs(still - rest).max() < 4e-7
+    owner = hair.vertex_strand()
+    chains = _chains(view)
+    assert len(chains) == len(hair.strands)
+    for chain in chains:
+        s = _strand_of(view, hair, chain)
+        strand = hair.strands[s]
+        posed = pose(view, {chain[0]: ((1.0, 0.0, 0.0), 40.0)})[MESH]
+        moved = np.linalg.norm(posed - rest, axis=1)
+        leak = np.linalg.norm(posed - still, axis=1)[owner != s].max()
+        assert leak < 1e-6 * strand.length  # other strands do not move (bit for bit)
+        mine = np.flatnonzero(owner == s)
+        tip = mine[np.argmax(np.linalg.norm(rest[mine] - strand.centerline[0], axis=1))]
+        rigid = rigid_turn(rest[tip : tip + 1], view.bind_world[chain[0]], (1, 0, 0), 40.0)[0]
+        assert moved[tip] >= 0.9 * np.linalg.norm(rigid - rest[tip])
+
+
+@pytest.mark.parametrize(
+    "kinds, axes",
+    [
+        (("tube", "tube_tip"), [(1.0, 0.0, 0.0), (0.0, 0.0, 1.0)]),  # round: either way
+        (("ribbon", "card", "flat_bundle"), [(1.0, 0.0, 0.0)]),  # swung out of their plane
+    ],
+)
+def test_bending_a_middle_joint_keeps_the_root_side_and_stretches_little(tmp_path, kinds, axes):
+    hair = make_hair(kinds, n_strands=6, seed=12)
+    result, view = _rig(tmp_path, hair)
+    rest = view.rest_world[MESH]
+    edges = _edges(hair)
+    rest_len = np.linalg.norm(rest[edges[:, 0]] - rest[edges[:, 1]], axis=1)
+    chains = {c.label: c for c in result.rig.chains}
+    names = [j.rsplit("/", 1)[-1] for j in view.joints]
+    for chain in _chains(view):
+        assert len(chain) >= 4
+        mid = chain[len(chain) // 2]
+        c = chains[names[chain[0]].rsplit("_", 1)[0]]
+        k = chain.index(mid)
+        s = _strand_of(view, hair, chain)
+        mine = np.flatnonzero(hair.vertex_strand() == s)
+        # root side: vertices whose position along the strand is before the bent joint
+        from hairrig_usd.geometry import polyline
+
+        _, t = polyline.point_segment_distance(rest[mine], c.line)
+        before = mine[t < c.joint_at[k] - 1e-9]
+        assert len(before) > 0
+        still = pose(view, {})[MESH]
+        for axis in axes:
+            posed = pose(view, {mid: (axis, 30.0)})[MESH]
+            assert np.abs(posed[before] - still[before]).max() < 1e-6 * hair.strands[s].length
+            new_len = np.linalg.norm(posed[edges[:, 0]] - posed[edges[:, 1]], axis=1)
+            assert (new_len / rest_len).max() <= 1.10
+            assert np.linalg.norm(posed[mine] - rest[mine], axis=1).max() > 0.01  # it bent
+
+
+def _binding(stage: Usd.Stage, path: str = MESH):
+    b = UsdSkel.BindingAPI(stage.GetPrimAtPath(path))
+    k = b.GetJointWeightsPrimvar().GetElementSize()
+    idx = np.asarray(b.GetJointIndicesPrimvar().Get()).reshape(-1, k)
+    w = np.asarray(b.GetJointWeightsPrimvar().Get()).reshape(-1, k)
+    return idx, w, b
+
+
+@pytest.mark.parametrize("k", [1, 2, 4])
+def test_every_vertex_weighted_sorted_normalised_own_chain_only(tmp_path: Path, k):
+    hair = make_hair(("tube", "card", "flat_bundle"), n_strands=6, seed=13)
+    params = RigParams(weights=WeightParams(max_influences=k))
+    _, view = _rig(tmp_path, hair, params)
+    idx, w, b = _binding(view.stage)
+    assert b.GetJointWeightsPrimvar().GetInterpolation() == UsdGeom.Tokens.vertex
+    assert idx.shape == (len(hair.points), k)
+    assert np.allclose(w.sum(axis=1), 1.0, atol=1e-6)
+    assert (w >= 0).all() and (np.diff(w, axis=1) <= 1e-7).all()
+    assert (idx >= 0).all() and (idx < len(view.joints)).all()
+    # a vertex's influences all lie on its own strand's chain
+    owner = hair.vertex_strand()
+    for chain in _chains(view):
+        s = _strand_of(view, hair, chain)
+        uses = np.isin(idx, chain) & (w > 0)
+        assert (owner[uses.any(axis=1)] == s).all()
+
+
+def test_twins_and_welded_seams_share_weights(tmp_path: Path):
+    """Back faces on their own coincident vertices and vertices split at UV seams are welded,
+    so every copy of a point gets the same influences: no crack opens when posed."""
+    hair = make_hair(
+        ("card", "tube", "ribbon"), n_strands=6, seed=14, split_seams=True, double_sided=True
+    )
+    _, view = _rig(tmp_path, hair)
+    idx, w, _ = _binding(view.stage)
+    key = np.round(hair.points / 1e-7).astype(np.int64)
+    _, group, counts = np.unique(key, axis=0, return_inverse=True, return_counts=True)
+    group = group.ravel()
+    shared = counts[group] > 1
+    assert shared.sum() > len(hair.points) // 3  # back faces: every point has a twin
+    first = np.full(len(counts), -1)
+    first[group[::-1]] = np.arange(len(group))[::-1]
+    ref = first[group]
+    assert (idx[shared] == idx[ref[shared]]).all()
+    assert np.array_equal(w[shared], w[ref[shared]])
+    # posed, the copies stay together
+    chain = _chains(view)[0]
+    posed = pose(view, {chain[1]: ((0.0, 0.0, 1.0), 30.0)})[MESH]
+    assert np.abs(posed[shared] - posed[ref[shared]]).max() < 1e-6
+
+
+def test_hand_over_keeps_the_root_side_at_any_width():
+    """The telescoping ramps give bone k weight only past joint k, for any blend span."""
+    at = np.array([0.0, 0.1, 0.2, 0.3, 0.4])
+    joints = np.stack([0 * at, -at, 0 * at], axis=1)
+    t = np.linspace(-0.05, 0.45, 501)
+    for blend, widths, kind in [(0.3, 0, "belt"), (1.0, 5, "pillar"), (3.0, 0, "belt")]:
+        chain = Chain(0, kind, (0,), joints, "c", line=joints, joint_at=at, width=0.02)
+        w = chain_weights(chain, t, WeightParams(blend=blend, min_blend_widths=widths))
+        assert np.allclose(w.sum(axis=1), 1.0) and (w >= -1e-12).all()
+        for k in range(1, 4):
+            assert np.abs(w[t <= at[k], k:]).max() == 0.0  # nothing past joint k moves it
+        # weights change continuously along the strand (no jump at a joint)
+        assert np.abs(np.diff(w, axis=0)).max() < 0.1
