@@ -145,7 +145,7 @@ def test_every_vertex_weighted_sorted_normalised_own_chain_only(tmp_path: Path, 
     _, view = _rig(tmp_path, hair, params)
     idx, w, b = _binding(view.stage)
     assert b.GetJointWeightsPrimvar().GetInterpolation() == UsdGeom.Tokens.vertex
-    assert idx.shape == (len(hair.points), k)
+    assert idx.shape[0] == len(hair.points) and 1 <= idx.shape[1] <= k
     assert np.allclose(w.sum(axis=1), 1.0, atol=1e-6)
     assert (w >= 0).all() and (np.diff(w, axis=1) <= 1e-7).all()
     assert (idx >= 0).all() and (idx < len(view.joints)).all()

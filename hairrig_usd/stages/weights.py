@@ -258,6 +258,9 @@ def compute_weights(
             idx[unweighted], w[unweighted] = RIGID_JOINT, 0.0
             w[unweighted, 0] = 1.0
     w /= w.sum(axis=1, keepdims=True)
+    # As many influences per vertex as any vertex uses (at most K): no padding of zeros.
+    used = max(1, int((w > 0).sum(axis=1).max(initial=1)))
+    idx, w = idx[:, :used], w[:, :used]
     # Zero weights keep a valid joint index but point at the vertex's main joint, so a
     # consumer that ignores weights below a threshold sees a single clean influence.
     idx = np.where(w > 0, idx, idx[:, :1])
