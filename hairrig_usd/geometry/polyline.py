@@ -121,6 +121,16 @@ def at_fractions(line: np.ndarray, fractions: np.ndarray) -> np.ndarray:
     return point_at(line, np.asarray(fractions, dtype=float) * total)
 
 
+def _segment_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Distance from points ``p`` (n, 3) to the segment ``a``-``b``: (n,) float."""
+    ab = b - a
+    den = float(ab @ ab)
+    ap = p - a
+    t = np.clip(ap @ ab / den, 0.0, 1.0) if den > 0 else np.zeros(len(p))
+    diff = ap - t[:, None] * ab
+    return np.sqrt(np.einsum("ij,ij->i", diff, diff))
+
+
 def importance(line: np.ndarray) -> np.ndarray:
     """Douglas-Peucker significance of every point: (s,) float, the ends ``inf``.
 
@@ -137,7 +147,7 @@ def importance(line: np.ndarray) -> np.ndarray:
         i, j, cap = stack.pop()
         if j <= i + 1:
             continue
-        d, _ = point_segment_distance(line[i + 1 : j], line[[i, j]])
+        d = _segment_distance(line[i + 1 : j], line[i], line[j])
         k = int(np.argmax(d))
         m = i + 1 + k
         out[m] = min(float(d[k]), cap)

@@ -334,8 +334,15 @@ def _stem(cs: Chains) -> str:
     return cs.chains[0].label.rsplit("_", 1)[0]
 
 
-def _mean_dist(a: np.ndarray, b: np.ndarray) -> float:
-    return float(np.linalg.norm(a - b, axis=1).mean())
+def _to_polylines(p: np.ndarray, lines: np.ndarray) -> np.ndarray:
+    """Distance from points ``p`` (S, 3) to each of ``lines`` (k, L, 3): (k, S) float."""
+    a = lines[:, :-1]  # (k, L-1, 3)
+    ab = lines[:, 1:] - a
+    den = np.maximum(np.einsum("ksj,ksj->ks", ab, ab), 1e-300)
+    ap = p[None, :, None, :] - a[:, None]  # (k, S, L-1, 3)
+    t = np.clip(np.einsum("kpsj,ksj->kps", ap, ab) / den[:, None], 0.0, 1.0)
+    diff = ap - t[..., None] * ab[:, None]
+    return np.sqrt(np.einsum("kpsj,kpsj->kps", diff, diff).min(axis=2))
 
 
 def _reduce(items, meshes, limit, quads, params, diag, head=None) -> tuple[int, int, int]:
@@ -366,6 +373,7 @@ def _reduce(items, meshes, limit, quads, params, diag, head=None) -> tuple[int, 
         return [int(c) for c in cand[part]]
 
     def push(i: int) -> None:
+        """Queue the moves of item ``i``: a merge with each neighbour, and its best drop."""
         nonlocal seq
         it = items[i]
         swing = polyline.length(it.samples)
@@ -373,16 +381,20 @@ def _reduce(items, meshes, limit, quads, params, diag, head=None) -> tuple[int, 
             phi = head.potential(it.samples)
             swing = min(swing, max(float(phi[-1] - phi[0]), 0.0))
         best_drop = (DROP_FACTOR * it.area * max(swing, 1e-12 * diag), -1)  # rigid: motion lost
-        for j in neighbours(i):
-            jt = items[j]
-            dev = _mean_dist(it.samples, jt.samples)
-            cost_merge = 2.0 * it.area * jt.area / (it.area + jt.area) * dev
-            heapq.heappush(heap, (cost_merge, seq, 0, i, j, it.version * 1_000_003 + jt.version))
-            seq += 1
-            d, _ = polyline.point_segment_distance(it.samples, jt.samples)
-            cost = DROP_FACTOR * it.area * float(d.mean())
-            if cost < best_drop[0]:
-                best_drop = (cost, j)
+        nb = neighbours(i)
+        if nb:
+            other = np.stack([items[j].samples for j in nb])  # (k, S, 3)
+            areas = np.array([items[j].area for j in nb])
+            dev = np.linalg.norm(other - it.samples[None], axis=2).mean(axis=1)
+            merge = 2.0 * it.area * areas / (it.area + areas) * dev
+            drop = DROP_FACTOR * it.area * _to_polylines(it.samples, other).mean(axis=1)
+            for j, cm in zip(nb, merge):
+                ver = it.version * 1_000_003 + items[j].version
+                heapq.heappush(heap, (float(cm), seq, 0, i, j, ver))
+                seq += 1
+            b = int(np.argmin(drop))
+            if drop[b] < best_drop[0]:
+                best_drop = (float(drop[b]), nb[b])
         heapq.heappush(heap, (best_drop[0], seq, 1, i, best_drop[1], it.version * 1_000_003))
         seq += 1
 
@@ -403,10 +415,7 @@ def _reduce(items, meshes, limit, quads, params, diag, head=None) -> tuple[int, 
             desc[i] = np.concatenate([it.samples[0], it.samples[_SAMPLES // 2]])
             merges += 1
             excess -= 1
-            push(i)
-            for k in neighbours(i):
-                items[k].version += 1
-                push(k)
+            push(i)  # pairs with its neighbours are queued from its side (costs are symmetric)
         else:
             if ver != it.version * 1_000_003:
                 continue
@@ -424,9 +433,6 @@ def _reduce(items, meshes, limit, quads, params, diag, head=None) -> tuple[int, 
                 jt.version += 1
                 drops += 1
                 push(j)
-                for k in neighbours(j):
-                    items[k].version += 1
-                    push(k)
             else:
                 rigid += 1
     return merges, drops, rigid
