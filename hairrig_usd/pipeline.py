@@ -155,11 +155,13 @@ def run(meshes: Sequence[HairMesh], params: RigParams | None = None) -> Rig:
     # The chain budgets: a prim's own hairRig:maxChains, then --max-chains over all prims.
     t0 = time.perf_counter()
     per_prim = [m.settings.max_chains for m in usable]
-    budgeted = budget_chains(
+    budgeted, note = budget_chains(
         [p[4] for p in placed], all_quads, cp.max_chains, cp, diag, per_prim, plan.head
     )
     for p, chains in zip(placed, budgeted):
         p[4] = chains
+    if note is not None:
+        diagnostics.append(note)
     _share([p[-1] for p in placed], "chains", time.perf_counter() - t0, usable)
 
     all_chains = tuple(c for *_, chains, _ in placed for c in chains.chains)

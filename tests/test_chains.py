@@ -146,7 +146,7 @@ def test_max_chains_merges_neighbours_and_keeps_every_face():
         owned = np.concatenate([c.quads for c in chains.chains])
         assert len(owned) == len(np.unique(owned)) == rig.meshes[0].quads.n_quads
         assert all(re.fullmatch(r"hair_\d+", c.label) for c in chains.chains)
-        assert any(d.code == "chain-budget" for d in rig.meshes[0].diagnostics)
+        assert any(d.code == "chain-budget" for d in rig.diagnostics)
 
 
 def test_merged_chain_runs_along_the_mean_line():

@@ -259,9 +259,10 @@ def budget_chains(
     diag: float,
     per_mesh: list[int | None] | None = None,
     head: Head | None = None,
-) -> list[Chains]:
+) -> tuple[list[Chains], Diagnostic | None]:
     """Meet the chain budgets (per mesh first, then ``max_chains`` over all) by merging and
     dropping chains (see the module notes). Chains keep their meshes; labels are renumbered.
+    Also returns a note of what the budget did (None when it did nothing).
 
     With ``head``, making a chain rigid costs its area times how far it swings away from the
     scalp (its gain of scalp potential, root to tip), not its whole length: a piece lying along
@@ -291,7 +292,7 @@ def budget_chains(
         a, b, c = _reduce(items, list(range(len(chains))), max_chains, quads, params, diag, head)
         merged, dropped, to_rigid = merged + a, dropped + b, to_rigid + c
     if not (merged or dropped or to_rigid):
-        return chains
+        return chains, None
     out = []
     for m, cs in enumerate(chains):
         mine = [it for it in items if it.alive and it.mesh == m]
@@ -324,8 +325,7 @@ def budget_chains(
         "info",
         count=merged + dropped + to_rigid,
     )
-    out[0] = replace(out[0], diagnostics=out[0].diagnostics + (note,))
-    return out
+    return out, note
 
 
 def _stem(cs: Chains) -> str:
