@@ -1,11 +1,12 @@
 """Where the head is and which end of each strand is its root (paper §3.2 (4)).
 
 **The head.** Hints come first, in order: the ``--head-center`` option, the prims'
-``HairRigAPI`` root hints, a head joint of a Skeleton already in the stage (its position moved up
-to the middle of the hair above it: a head joint sits at the top of the neck). Otherwise the
-centre is estimated from the hair: with an up axis, from the top of the hair, as deep below it
-as the hair is wide there (the cap of hair over a head is about as deep as its radius); without
-one, from the strands' ends nearest each other. A scalp cap found later refines an estimate: the
+``HairRigAPI`` root hints (a prim's own hint is also that prim's head), a head joint of a
+Skeleton already in the stage (moved up from it halfway into the hair above: a head joint sits
+at the top of the neck). Otherwise the centre is estimated from the hair, the same whichever
+way is up: hair never passes through the head and grows from its surface, so the head is the
+large ball empty of hair, inside the hair's convex hull, on whose surface the strands' nearer
+ends lie (:func:`estimate_head_center`). A scalp cap found later refines an estimate: the
 centre of the sphere through the cap.
 
 **The root of a strand** is the end with the lower *scalp potential*
@@ -19,11 +20,13 @@ dips well below both of its ends in between (a lock over the crown, from one sid
 the other) is split there into two chains, both rooted at the dip.
 
 **The scalp cap** is a surface lying along the scalp, from which other strands grow: a connected
-piece of hair that covers a patch of directions around the head centre (a bowl, not a band), at
-a nearly constant distance from it, touched by the roots of at least three other strands; or a
-single strand along which three or more roots touch it, spread over half its length, at a nearly
-constant distance from the centre. Bangs hugging the forehead have the low radial gain but no
-roots growing from them, so they stay hair.
+piece of hair that fills the patch of directions it covers around the head centre (a bowl, not
+two locks meeting over the crown), at a nearly constant distance from it, from which three or
+more strands grow (a strand grows from a surface when it touches it with one end and its other
+end leaves both the surface and the scalp: layered locks lying on each other do not count); or
+a single strand, radially flat, along which three or more growing roots touch it, spread over
+half its length. Bangs hugging the forehead are radially flat too, but nothing grows from them,
+so they stay hair.
 """
 
 from __future__ import annotations

@@ -3,10 +3,15 @@
 A strand is a pillar (its centre line joins node-face centroids), a sheet (a card several belts
 wide: one chain along its middle while it is narrow for its length, else a few evenly spaced
 chains, each along the middle of a band of neighbouring belts) or a lone belt (node-edge
-centres). Pieces no chain should follow are marked ``bit``: closed rings, strands shorter than
-the length threshold and stubby ones (not longer than they are wide). They get no chain of their
-own; :func:`absorb_bits` hands each to the strand it is welded to, the rest ride rigidly on the
-hair root joint.
+centres). Pillars side by side along one flat bundle are treated like the belts of a card.
+
+Pieces no chain should follow are marked ``bit``: closed rings, strands shorter than the length
+threshold and stubby ones (not longer than they are wide); so are strips of a tube that pillar
+synthesis left out of it (:func:`along_tubes`). They get no chain of their own:
+:func:`absorb_bits` hands each to the strand it is welded to (so a flap on a tube's tip moves
+with the tube instead of tearing off it), the rest ride rigidly on the hair root joint, as do
+closed round pieces such as hair balls (:func:`round_blobs`) and the scalp cap
+(:mod:`.roots`).
 """
 
 from __future__ import annotations
