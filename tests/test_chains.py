@@ -282,3 +282,26 @@ def test_one_chain_per_synthetic_strand(kinds):
     hair = make_hair(kinds, n_strands=8, seed=10, triangulate=True, split_seams=True)
     rig = _run([_synth_mesh(hair)])
     assert sorted(_chain_strands(rig, hair)) == list(range(len(hair.strands)))
+
+
+def test_cli_chain_options(tmp_path):
+    import json
+
+    from hairrig_usd.cli import main
+    from hairrig_usd.testing.usdstage import write_stage
+
+    hair = make_hair(("card", "tube"), n_strands=6, seed=15, card_quads=(4, 5))
+    src = write_stage(tmp_path / "h.usda", hair)
+    report = tmp_path / "r.json"
+    args = [str(src), "-q", "--report", str(report), "--max-chains", "3", "--smooth", "2"]
+    assert main([*args, "--sheet-aspect", "0.01", "--tolerance", "0.5%"]) == 0
+    rep = json.loads(report.read_text())
+    assert rep["chains"] == 3
+    assert rep["root_method"] == "estimated from the hair"
+    # a very low aspect threshold splits every card into a chain per belt before the budget
+    free = tmp_path / "free.json"
+    assert main([str(src), "-q", "--report", str(free), "--sheet-aspect", "0.01"]) == 0
+    assert json.loads(free.read_text())["chains"] > len(hair.strands)
+    for bad in (["--smooth", "-1"], ["--sheet-aspect", "0"]):
+        with pytest.raises(SystemExit):
+            main([str(src), "-q", *bad])
