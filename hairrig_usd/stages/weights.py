@@ -21,8 +21,8 @@ plane, where they have no thickness, and keep the plain hand-over.
 Measured through UsdSkel on synthetic hair (a middle joint turned 30 degrees, joints at every
 node edge): the longest edge stretch is under 2% for ribbons and cards swung out of their plane,
 under 9% for round tubes either way, 6-10% for flat bundles. Bending a card within its plane
-stretches its edges 20-35%, and curls, whose coils run across the chain, 20-30%: linear blend
-skinning about a joint that keeps the root side still cannot do better there.
+stretches its edges 20-35%, and curls, whose coils run across the chain, 22-25%: linear blend
+skinning about a joint that keeps the root side still cannot do much better there.
 """
 
 from __future__ import annotations
@@ -128,7 +128,10 @@ def _spans(
         # after it (off-axis skin then stretches little); where the chain bends, a long
         # hand-over would swing skin far from the pivot through the blend: stay on the straight.
         run = straight_run(chain.joints, at, 0.25 * thick, wide)
-        span = np.maximum(span, np.minimum(wide, run))
+        # ... but never under three bones: on a chain that follows curls, a one-bone hand-over
+        # creases the coil (40% stretch at 30 degrees), three bones about halve that.
+        three = at[np.minimum(np.arange(bones) + 3, bones)] - at[:-1]
+        span = np.maximum(span, np.minimum(wide, np.maximum(run, three)))
     # ... and within BAND joints, so a vertex blends a bounded number of bones
     cap = at[np.minimum(np.arange(bones) + BAND - 1, bones)] - at[:-1]
     return at, np.minimum(span, np.maximum(cap, bone_len))
