@@ -19,10 +19,16 @@ def temp_path(output: Path, pid: int) -> Path:
 
 
 def remove_stale_temps(output: Path) -> None:
-    """Temp files of earlier runs that were killed before they could rename them."""
-    for tmp in output.parent.glob(f".{output.name}.tmp*{output.suffix}"):
-        pid = tmp.name[len(output.name) + 5 : len(tmp.name) - len(output.suffix)]
-        if not pid.isdigit():
+    """Temp files of earlier runs that were killed before they could rename them.
+
+    Ours are ``.<name>.tmp<pid><suffix>``; a writer may add its own temp beside it (USD's
+    safe-output file writes ``.<name>.tmp<pid>.XXXXXX`` first), so any ``.<name>.tmp<pid>*``
+    of a process that no longer runs goes.
+    """
+    prefix = f".{output.name}.tmp"
+    for tmp in output.parent.glob(f"{prefix}*"):
+        pid = tmp.name[len(prefix) :].split(".", 1)[0]
+        if not pid.isdigit() or int(pid) == os.getpid():
             continue
         try:
             os.kill(int(pid), 0)

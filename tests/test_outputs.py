@@ -46,8 +46,10 @@ def test_stale_temp_of_a_dead_run_is_removed(asset):
     dead.wait()
     stale = temp_path(out, dead.pid)
     stale.write_text("partial")
+    usd_temp = out.with_name(f".{out.name}.tmp{dead.pid}.Ab12Cd")  # USD's own safe-output temp
+    usd_temp.write_text("partial")
     hairrig_usd.rig(asset)
-    assert not stale.exists()
+    assert not stale.exists() and not usd_temp.exists()
 
 
 def test_killed_runs_leave_old_output_or_none(tmp_path):
