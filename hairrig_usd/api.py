@@ -90,6 +90,10 @@ def _report(rig: Rig, prims: Sequence[str], seconds: dict[str, float]) -> dict[s
         "chains": len(rig.chains),
         "joints": len(rig.skeleton.joints),
         "root_method": rig.root_method,
+        "warnings": [
+            {"code": d.code, "severity": d.severity, "message": d.message, "prim": d.prim}
+            for d in rig.diagnostics
+        ],
         "head_center": [float(v) for v in rig.head_center],
         "seconds": sum(seconds.values()),
         "phase_seconds": seconds,
@@ -142,6 +146,8 @@ def rig(
     # What the stage knows about the head: its up axis, and a head joint if a Skeleton has one.
     cp = params.chains
     found = read.head_joint(stage) if cp.head_joint is None else None
+    if found is None and cp.head_joint is None:
+        found = read.file_head_bone(stage)  # a glTF/VRM humanoid's head, kept by the adapter
     if found is not None:
         cp = replace(cp, head_joint=tuple(map(float, found[1])), head_joint_name=found[0])
     params = replace(params, chains=replace(cp, up=cp.up or read.up_vector(stage)))
@@ -154,6 +160,9 @@ def rig(
         exc.file = exc.file or name  # the phases know prims, not files
         raise
     seconds["pipeline"] = time.perf_counter() - t0
+    found_in_file = read.source_diagnostics(stage)
+    if found_in_file:
+        result = replace(result, diagnostics=result.diagnostics + found_in_file)
     kept = [h for h, m in zip(hair, [h.mesh for h in hair]) if m.n_faces and m.n_points]
     paths = tuple(h.path for h in kept)
 

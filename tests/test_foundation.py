@@ -224,3 +224,17 @@ def test_prim_option_takes_the_meshes_below_an_xform(tmp_path):
                        strand_name="piece_{:d}")  # fmt: skip
     result = hairrig_usd.rig(path, prims=["/Char/Geo"])
     assert result.prims == ("/Char/Geo/piece_0", "/Char/Geo/piece_1")
+
+
+def test_head_bone_and_notes_an_adapter_kept_are_used(tmp_path):
+    hair = make_hair(("ribbon",), n_strands=3, seed=12)
+    path = write_stage(tmp_path / "vrm_like.usda", hair)
+    stage = Usd.Stage.Open(str(path))
+    root = stage.GetDefaultPrim()
+    neck = hair.head_center - np.array([0.0, 0.08, 0.0])
+    root.SetCustomDataByKey("hairrig:headBone", {"name": "Head", "position": Gf.Vec3d(*neck)})
+    root.SetCustomDataByKey("hairrig:diagnostics", {"uv-partial": "some faces have no st"})
+    result = hairrig_usd.rig(stage)
+    assert "Head (from the file)" in result.rig.root_method
+    assert any(d.code == "uv-partial" for d in result.diagnostics)
+    assert result.report["warnings"][0]["code"] == "uv-partial"

@@ -10,7 +10,7 @@ import numpy as np
 from pxr import Sdf, Usd, UsdGeom
 
 from ..errors import InputError, NoHairError
-from ..types import HairMesh
+from ..types import Diagnostic, HairMesh
 from .schema import has_hairrig_api, read_settings, register
 
 # Matched against a prim's path, display name and source object name (adapters keep the
@@ -256,3 +256,28 @@ def find_head_joint(stage: Usd.Stage) -> np.ndarray | None:
 def up_vector(stage: Usd.Stage) -> tuple[float, float, float]:
     """The stage's up axis as a world vector."""
     return (0.0, 0.0, 1.0) if UsdGeom.GetStageUpAxis(stage) == UsdGeom.Tokens.z else (0.0, 1.0, 0.0)
+
+
+def _default_prim_data(stage: Usd.Stage, key: str):
+    prim = stage.GetDefaultPrim()
+    return prim.GetCustomDataByKey(key) if prim else None
+
+
+def file_head_bone(stage: Usd.Stage) -> tuple[str, np.ndarray] | None:
+    """The head bone an adapter found in the source file (a VRM humanoid's ``head``):
+    ``(name, (3,) world position)`` from the default prim's ``hairrig:headBone``, or None."""
+    bone = _default_prim_data(stage, "hairrig:headBone")
+    if not isinstance(bone, dict) or bone.get("position") is None:
+        return None
+    pos = np.asarray(bone["position"], dtype=float).reshape(-1)
+    if pos.shape != (3,) or not np.isfinite(pos).all():
+        return None
+    return f"{bone.get('name') or 'head'} (from the file)", pos
+
+
+def source_diagnostics(stage: Usd.Stage) -> tuple[Diagnostic, ...]:
+    """What an adapter noticed while reading the file (``hairrig:diagnostics``), as Diagnostics."""
+    data = _default_prim_data(stage, "hairrig:diagnostics")
+    if not isinstance(data, dict):
+        return ()
+    return tuple(Diagnostic(str(k), str(v), "warning") for k, v in sorted(data.items()))
