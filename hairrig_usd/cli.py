@@ -153,6 +153,13 @@ def build_parser() -> argparse.ArgumentParser:
         "(default %(default)s)",
     )
     rig.add_argument(
+        "--blobs",
+        choices=("bone", "rigid"),
+        default="bone",
+        help="closed round pieces (hair balls, buns): one bone each, or ride rigidly on the "
+        "hair root joint (default %(default)s)",
+    )
+    rig.add_argument(
         "--max-influences",
         type=_positive_int,
         default=4,
@@ -219,6 +226,7 @@ def _params(args: argparse.Namespace):
         max_chains=args.max_chains,
         smooth=args.smooth,
         sheet_max_aspect=args.sheet_aspect,
+        blobs=args.blobs,
     )
     pre = params.preprocess
     if args.weld_tolerance is not None:

@@ -64,6 +64,10 @@ class ChainParams:
     smooth: int = 0  # Laplacian smoothing passes over joint positions
     sheet_max_aspect: float = 0.5  # a sheet narrower than this x its length gets one chain
     min_strand_length: float = 0.02  # fraction of diag; shorter strands ride on the root joint
+    # Closed round pieces (hair balls, buns) at least min_strand_length across: "bone" gives
+    # each a single bone from where it attaches through its centre, "rigid" rides them on the
+    # hair root joint.
+    blobs: str = "bone"
     # Filled by rig() from the stage, not by users: a head joint of a Skeleton already there
     # (world position; used when neither head_center nor a rootHint is given) and the stage's
     # up axis (a world vector; None = unknown, roots then follow distance alone).

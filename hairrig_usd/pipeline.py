@@ -16,12 +16,12 @@ import numpy as np
 from .errors import GeometryError, NoHairError
 from .params import RigParams
 from .stages.belts import find_belts
-from .stages.chains import budget_chains, place_chains
+from .stages.chains import blob_bones, budget_chains, hair_surface, place_chains
 from .stages.pillars import find_pillars
 from .stages.preprocess import preprocess
 from .stages.roots import locate_head, plan_roots
 from .stages.skeleton import build_skeleton
-from .stages.strands import absorb_bits, along_tubes, find_strands, round_blobs
+from .stages.strands import absorb_bits, along_tubes, find_strands, round_pieces
 from .stages.weights import compute_weights
 from .types import Diagnostic, HairMesh, MeshRig, Rig
 
@@ -124,13 +124,26 @@ def run(meshes: Sequence[HairMesh], params: RigParams | None = None) -> Rig:
     all_quads = [q for _, q, *_ in staged]
     all_strands = [s for *_, s, _ in staged]
     hints = [m.settings.root_hint for m in usable]
+    # Closed round pieces (hair balls, buns) under half the hair across: the head is not in one
+    # (a closed shell round the whole head may hold it).
+    round_ = [round_pieces(q, s) for q, s in zip(all_quads, all_strands)]
+    solids = [
+        v
+        for q, (_, pieces) in zip(all_quads, round_)
+        for v in (q.points[np.unique(q.quads[pq])] for pq in pieces)
+        if float(np.ptp(v, axis=0).max()) < 0.5 * diag
+    ]
     head = locate_head(
-        all_quads, all_strands, cp.head_center, hints, cp.head_joint, cp.head_joint_name, cp.up
-    )
+        all_quads, all_strands, cp.head_center, hints, cp.head_joint, cp.head_joint_name, cp.up,
+        solids,
+    )  # fmt: skip
     own_hints = None if cp.head_center is not None else hints  # a prim's hint is its own head
     plan = plan_roots(all_quads, all_strands, head, diag, cp.min_strand_length * diag, own_hints)
     _share([s[-1] for s in staged], "chains", time.perf_counter() - t0, usable)
 
+    if cp.blobs not in ("bone", "rigid"):
+        raise ValueError(f"ChainParams.blobs must be 'bone' or 'rigid', got {cp.blobs!r}")
+    surface = hair_surface(all_quads) if cp.blobs == "bone" else None
     taken: set[str] = set()
     placed = []
     for i, (mesh, quads, belts, pillars, strands, seconds) in enumerate(staged):
@@ -139,16 +152,24 @@ def run(meshes: Sequence[HairMesh], params: RigParams | None = None) -> Rig:
             if mesh.settings.bone_length:
                 mp = replace(cp, bone_length=mesh.settings.bone_length)
             # Short, stubby and closed pieces, and strips of a tube left out of it, follow the
-            # strand they are welded to.
-            # Closed round pieces (hair balls) ride rigidly with the scalp cap.
-            blobs = round_blobs(quads, strands)
+            # strand they are welded to. Closed round pieces (hair balls, buns) get one bone
+            # each (or, with blobs="rigid", ride rigidly with the scalp cap); their strands
+            # get no chain along them.
+            piece_of, pieces = round_[i]
+            blobs = piece_of >= 0
+            bones = []
+            if surface is not None and pieces:
+                bones = blob_bones(
+                    i, quads, pieces, piece_of, plan.caps[i], plan.head.center, surface,
+                    cp.min_strand_length * diag, diag,
+                )  # fmt: skip
             rigid = plan.caps[i] | blobs
             keep = np.array([not s.bit for s in strands], dtype=bool) & ~rigid
             keep &= ~along_tubes(quads, strands)
             follow = absorb_bits(quads, strands, keep, rigid)
             label = _label(mesh, taken)
             chains = place_chains(
-                i, quads, belts, strands, plan.roots[i], follow, mp, diag, label, blobs
+                i, quads, belts, strands, plan.roots[i], follow, mp, diag, label, blobs, bones
             )
         placed.append([mesh, quads, belts, pillars, chains, seconds])
 

@@ -168,7 +168,7 @@ class Pillars:
         _freeze(self, "belt_pillar")
 
 
-StrandKind = Literal["belt", "sheet", "pillar"]
+StrandKind = Literal["belt", "sheet", "pillar", "blob"]  # blob: a hair ball's single bone
 
 
 @dataclass(frozen=True)

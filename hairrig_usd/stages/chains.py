@@ -17,6 +17,12 @@ from the line that moves them): *merge* two neighbouring chains of one mesh into
 mean line, owning both strands' faces; or *drop* one, its faces going to the nearest kept chain
 of the same mesh (or, if none is near, rigidly to the hair root joint, costed as the strand's
 whole length). Small scraps go first, then fragments of one lock, then neighbouring locks.
+
+A closed round piece (a hair ball, a bun) gets a chain of kind ``"blob"``: one bone (two joints)
+from where it attaches (the centre of the patch touching other hair, else its point nearest the
+head centre) through its centroid to its far side, owning all its quads, so the ball swings
+rigidly about its attachment. The budget never merges such a bone nor hands faces to or from
+it; it may only make it rigid.
 """
 
 from __future__ import annotations
@@ -27,6 +33,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from ..geometry import polyline
+from ..geometry.proximity import contacts, quad_triangles
 from ..params import ChainParams, resolve_length
 from ..types import Belts, Chain, Chains, Diagnostic, QuadMesh
 from .roots import Head, StrandRoot
@@ -105,6 +112,112 @@ def _quad_positions(quads: QuadMesh, q: np.ndarray, line: np.ndarray) -> np.ndar
     return polyline.point_segment_distance(centres, line)[1]
 
 
+@dataclass(frozen=True)
+class BlobBone:
+    """The single bone of a closed round piece (a hair ball, a bun): it swings rigidly."""
+
+    quads: np.ndarray  # (k,) int quads of the piece
+    joints: np.ndarray  # (2, 3) float: where it attaches, then its far side
+    width: float  # the piece's diameter
+    method: str  # how the attachment was found
+
+
+def blob_bone(
+    quads: QuadMesh,
+    piece: np.ndarray,
+    head_center: np.ndarray,
+    others: tuple[np.ndarray, np.ndarray] | None,
+    diag: float,
+) -> BlobBone:
+    """One bone for the closed round piece made of quads ``piece`` ((k,) int).
+
+    It starts where the piece attaches: the centre of the patch of its vertices touching other
+    hair (within 2% of its diameter of a triangle of ``others``: points (n, 3) float and
+    triangles (t, 3) int of the rest of the hair), else its vertex nearest the head centre; and
+    it runs through the piece's centroid to its far side (its farthest extent that way).
+    """
+    v = quads.points[np.unique(quads.quads[piece])]
+    centroid = v.mean(axis=0)
+    axes = np.linalg.svd(v - centroid, full_matrices=False)[2]
+    size = float(np.ptp((v - centroid) @ axes.T, axis=0).max())
+    attach, method = None, "head distance"
+    if others is not None and len(others[1]):
+        tol = np.full(len(v), max(0.02 * size, 1e-4 * diag))
+        pi, _, _ = contacts(v, tol, others[0], others[1])
+        if len(pi):
+            attach, method = v[np.unique(pi)].mean(axis=0), "attachment"
+    if attach is None:
+        attach = v[int(np.argmin(np.linalg.norm(v - head_center, axis=1)))]
+    d = centroid - attach
+    if np.linalg.norm(d) <= 1e-6 * max(size, 1e-300):  # attached at its centre: point outward
+        d = centroid - head_center
+    if np.linalg.norm(d) <= 1e-300:
+        d = axes[0]
+    d = d / np.linalg.norm(d)
+    far = centroid + d * max(float(((v - centroid) @ d).max()), 1e-6 * diag)
+    return BlobBone(np.asarray(piece, np.int64), np.stack([attach, far]), size, method)
+
+
+def blob_bones(
+    mesh_index: int,
+    quads: QuadMesh,
+    pieces: list[np.ndarray],
+    piece_of: np.ndarray,
+    caps: np.ndarray,
+    head_center: np.ndarray,
+    surface: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray],
+    min_size: float,
+    diag: float,
+) -> list[BlobBone]:
+    """The bones of one mesh's closed round pieces (``pieces``: each one's quads; ``piece_of``
+    (n_strands,) int the piece of each strand, -1 for none).
+
+    A piece gets none when it is under ``min_size`` across (a small bit rides on the hair root
+    joint), when a strand on it is part of the scalp cap (``caps`` (n_strands,) bool), or when
+    it encloses the head centre (a closed shell over the head is a scalp, not a bun).
+    ``surface``: :func:`hair_surface` of all meshes, what a piece may attach to.
+    """
+    from scipy.spatial import Delaunay, QhullError
+
+    pts, tris, tri_mesh, tri_quad = surface
+    head_center = np.asarray(head_center, dtype=float)
+    out = []
+    for p, pq in enumerate(pieces):  # closed round pieces: few
+        if np.any(caps[piece_of == p]):
+            continue
+        v = quads.points[np.unique(quads.quads[pq])]
+        try:
+            if Delaunay(v).find_simplex(head_center[None])[0] >= 0:
+                continue
+        except QhullError:  # flat: encloses nothing
+            pass
+        mine = np.zeros(quads.n_quads, dtype=bool)
+        mine[pq] = True
+        other = ~((tri_mesh == mesh_index) & mine[np.minimum(tri_quad, quads.n_quads - 1)])
+        bone = blob_bone(quads, pq, head_center, (pts, tris[other]), diag)
+        if bone.width >= min_size:
+            out.append(bone)
+    return out
+
+
+def hair_surface(quads: list[QuadMesh]) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """All meshes' triangles in one array: points (n, 3), triangles (t, 3) into them, and each
+    triangle's mesh and quad ((t,) int each)."""
+    pts, tris, mesh, quad = [], [], [], []
+    base = 0
+    for m, q in enumerate(quads):
+        t, src = quad_triangles(q.quads)
+        pts.append(q.points)
+        tris.append(t + base)
+        mesh.append(np.full(len(t), m, dtype=np.int64))
+        quad.append(src)
+        base += len(q.points)
+    if not pts:
+        z = np.zeros(0, np.int64)
+        return np.zeros((0, 3)), np.zeros((0, 3), np.int64), z, z
+    return np.concatenate(pts), np.concatenate(tris), np.concatenate(mesh), np.concatenate(quad)
+
+
 def place_chains(
     mesh_index: int,
     quads: QuadMesh,
@@ -116,12 +229,15 @@ def place_chains(
     diag: float,
     label: str,
     blobs: np.ndarray | None = None,
+    bones: list[BlobBone] | None = None,
 ) -> Chains:
     """Chains of one mesh and which chain owns each quad (-1: rigid on the hair root joint).
 
     ``roots`` holds the root decision of each strand, ``follow`` (n_strands,) int the strand
     whose chain each strand's quads go to (itself for a chained strand, -1 for rigid), and
-    ``blobs`` (n_strands,) bool the strands on closed round pieces (for the report).
+    ``blobs`` (n_strands,) bool the strands on closed round pieces (for the report) and
+    ``bones`` the single bones of those pieces that get one (chains of kind "blob", after the
+    strands' chains, each owning all its piece's quads).
     """
     del belts  # ownership comes from the strands' quads
     chains: list[Chain] = []
@@ -165,7 +281,22 @@ def place_chains(
             )
             quad_chain[pq] = c
             methods[r.method] = methods.get(r.method, 0) + 1
-    rigid = int((follow < 0).sum())
+    boned = np.zeros(quads.n_quads, dtype=bool)
+    for b in bones or []:
+        c = len(chains)
+        at = np.array([0.0, float(np.linalg.norm(b.joints[1] - b.joints[0]))])
+        chains.append(
+            Chain(mesh_index, "blob", (), b.joints, f"{label}_{c}", b.joints, at, b.width,
+                  b.method, b.quads)
+        )  # fmt: skip
+        quad_chain[b.quads] = c
+        boned[b.quads] = True
+        methods[b.method] = methods.get(b.method, 0) + 1
+    on_bone = np.zeros(len(strands), dtype=bool)
+    for i, s in enumerate(strands):
+        if s.quads is not None and len(s.quads):
+            on_bone[i] = boned[s.quads].mean() > 0.5
+    rigid = int(((follow < 0) & ~on_bone).sum())
     caps = sum(1 for r in roots if r.cap)
     diags: list[Diagnostic] = []
     if caps:
@@ -178,7 +309,17 @@ def place_chains(
                 count=caps,
             )
         )
-    n_blob = int(np.sum(blobs & (follow < 0))) if blobs is not None else 0
+    if bones:
+        diags.append(
+            Diagnostic(
+                "blob-bones",
+                f"{len(bones)} closed round piece(s) (hair balls, buns) got one bone each, "
+                "swinging rigidly about where it attaches",
+                "info",
+                count=len(bones),
+            )
+        )
+    n_blob = int(np.sum(blobs & (follow < 0) & ~on_bone)) if blobs is not None else 0
     if n_blob:
         diags.append(
             Diagnostic(
@@ -205,6 +346,7 @@ def place_chains(
         "strands": len(strands),
         "rigid_strands": rigid,
         "cap_strands": caps,
+        "blob_bones": len(bones or []),
         "absorbed_strands": int(((follow >= 0) & (follow != np.arange(len(follow)))).sum()),
         "rigid_quads": int((quad_chain < 0).sum()),
     }
@@ -358,10 +500,15 @@ def _reduce(items, meshes, limit, quads, params, diag, head=None) -> tuple[int, 
     member[pool] = True
     mesh_of = np.array([it.mesh for it in items])
     desc = np.array([np.concatenate([it.samples[0], it.samples[_SAMPLES // 2]]) for it in items])
+    # A hair ball's bone neither merges nor takes or gives faces: a mean line through a ball
+    # and a lock, or a lock skinned to a ball's bone, moves neither right. It only goes rigid.
+    ball = np.array([it.chain.kind == "blob" for it in items], dtype=bool)
 
     def neighbours(i: int, k: int = 12) -> list[int]:
         """The live chains of i's mesh nearest it by root and by middle (vectorised)."""
-        ok = member & (mesh_of == mesh_of[i])
+        if ball[i]:
+            return []
+        ok = member & (mesh_of == mesh_of[i]) & ~ball
         ok[i] = False
         cand = np.flatnonzero(ok)
         if len(cand) == 0:

@@ -103,6 +103,7 @@ def estimate_head_center(
     weights: np.ndarray | None = None,
     max_points: int = 20000,
     max_strands: int = 400,
+    solids: list[np.ndarray] | None = None,
 ) -> np.ndarray:
     """Estimate the head centre from the strands' two ends and the hair's points.
 
@@ -115,9 +116,10 @@ def estimate_head_center(
     the best cell. Seen from the centre of the space a curtain of long hair hangs around, the
     nearest ends are far off the ball, so the head wins over it. ``up`` and ``weights`` are not
     needed (the estimate does not depend on which way is up); they are accepted for callers that
-    have them.
+    have them. ``solids``: vertices ((k, 3) float each) of closed pieces of hair (hair balls):
+    the empty space inside one is not the head, so no candidate inside their hulls counts.
     """
-    from scipy.spatial import cKDTree
+    from scipy.spatial import ConvexHull, Delaunay, cKDTree
 
     del up, weights
     points = np.asarray(points, dtype=float)
@@ -132,11 +134,16 @@ def estimate_head_center(
         ends = ends[np.argsort(-span, kind="stable")[:max_strands]]
     tree = cKDTree(points)
     try:  # the head is inside the hair: candidates outside its convex hull score nothing
-        from scipy.spatial import ConvexHull, Delaunay
-
         hull = Delaunay(points[ConvexHull(points).vertices])
     except Exception:  # flat or degenerate hair (a single card): no hull to test against
         hull = None
+
+    inner = []
+    for v in solids or []:  # hair balls: few
+        try:
+            inner.append(Delaunay(np.asarray(v, dtype=float)))
+        except Exception:  # flat or too few points: encloses nothing
+            pass
 
     def score(c: np.ndarray) -> np.ndarray:
         r, _ = tree.query(c)
@@ -145,6 +152,8 @@ def estimate_head_center(
         out = r - 2.0 * gap
         if hull is not None:
             out = np.where(hull.find_simplex(c) >= 0, out, -np.inf)
+        for solid in inner:
+            out = np.where(solid.find_simplex(c) >= 0, -np.inf, out)
         return out
 
     size = np.maximum(hi - lo, 1e-12)
@@ -503,8 +512,10 @@ def locate_head(
     head_joint: tuple[float, float, float] | None = None,
     head_joint_name: str | None = None,
     up: tuple[float, float, float] | None = None,
+    solids: list[np.ndarray] | None = None,
 ) -> Head:
-    """The head centre by the hints in order (see the module notes), else estimated."""
+    """The head centre by the hints in order (see the module notes), else estimated
+    (``solids``: vertices of closed round pieces, see :func:`estimate_head_center`)."""
     u = None if up is None else _unit(np.asarray(up, dtype=float))
     pts = np.concatenate([q.points for q in quads])
     hints = [h for h in prim_hints if h is not None]
@@ -521,7 +532,7 @@ def locate_head(
     w = np.concatenate([_vertex_areas(q) for q in quads])
     if w.sum() <= 0:
         w = None
-    return Head(estimate_head_center(ends, pts, u, w), u, "estimated from the hair")
+    return Head(estimate_head_center(ends, pts, u, w, solids=solids), u, "estimated from the hair")
 
 
 def plan_roots(

@@ -9,9 +9,10 @@ Pieces no chain should follow are marked ``bit``: closed rings, strands shorter 
 threshold and stubby ones (not longer than they are wide); so are strips of a tube that pillar
 synthesis left out of it (:func:`along_tubes`). They get no chain of their own:
 :func:`absorb_bits` hands each to the strand it is welded to (so a flap on a tube's tip moves
-with the tube instead of tearing off it), the rest ride rigidly on the hair root joint, as do
-closed round pieces such as hair balls (:func:`round_blobs`) and the scalp cap
-(:mod:`.roots`).
+with the tube instead of tearing off it), the rest ride rigidly on the hair root joint, as does
+the scalp cap (:mod:`.roots`). Closed round pieces such as hair balls (:func:`round_pieces`) get
+no chain along their strands: each gets a single bone instead
+(:func:`~hairrig_usd.stages.chains.blob_bones`) or rides rigidly.
 """
 
 from __future__ import annotations
@@ -336,12 +337,22 @@ def round_blobs(quads: QuadMesh, strands: list[Strand]) -> np.ndarray:
 
     A connected piece with no boundary edge whose extent is about the same every way (its
     smallest principal spread at least half its largest) has no free end for a chain to hang
-    to; its strands (rings and arcs round it) get no chain and the piece rides rigidly.
+    to; its strands (rings and arcs round it) get no chain along them (see
+    :func:`round_pieces`).
+    """
+    return round_pieces(quads, strands)[0] >= 0
+
+
+def round_pieces(quads: QuadMesh, strands: list[Strand]) -> tuple[np.ndarray, list[np.ndarray]]:
+    """The closed round pieces of one mesh (see :func:`round_blobs`).
+
+    Returns the piece each strand lies (mostly) on, (n,) int (-1 for none), and each piece's
+    quads, a list of (k,) int arrays (a piece's quads: its whole connected component).
     """
     n = len(strands)
-    out = np.zeros(n, dtype=bool)
+    out = np.full(n, -1, dtype=np.int64)
     if quads.n_quads == 0 or n == 0:
-        return out
+        return out, []
     from scipy.sparse.csgraph import connected_components
 
     q = quads.quads
@@ -358,16 +369,22 @@ def round_blobs(quads: QuadMesh, strands: list[Strand]) -> np.ndarray:
     _, inv, cnt = np.unique(key, return_inverse=True, return_counts=True)
     open_comp = np.zeros(lab.max() + 1, dtype=bool)
     open_comp[el[cnt[inv] == 1]] = True
-    blob = np.zeros(lab.max() + 1, dtype=bool)
+    piece = np.full(lab.max() + 1, -1, dtype=np.int64)
+    pieces: list[np.ndarray] = []
     for c in np.flatnonzero(~open_comp):  # closed pieces only: few
-        v = quads.points[np.unique(q[lab == c])]
+        cq = np.flatnonzero(lab == c)
+        v = quads.points[np.unique(q[cq])]
         if len(v) < 6:
             continue
         s = np.linalg.svd(v - v.mean(axis=0), compute_uv=False)
-        blob[c] = bool(s[2] >= 0.5 * s[0])
-    if not blob.any():
-        return out
-    for i, s in enumerate(strands):
-        if s.quads is not None and len(s.quads):
-            out[i] = blob[lab[s.quads]].mean() > 0.5
-    return out
+        if s[2] >= 0.5 * s[0]:
+            piece[c] = len(pieces)
+            pieces.append(cq)
+    if not pieces:
+        return out, pieces
+    for i, st in enumerate(strands):
+        if st.quads is not None and len(st.quads):
+            pc = piece[lab[st.quads]]
+            if (pc >= 0).mean() > 0.5:
+                out[i] = np.bincount(pc[pc >= 0]).argmax()
+    return out, pieces
