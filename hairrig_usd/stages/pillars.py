@@ -518,6 +518,8 @@ def _link_loops(loops: _Loops, E, L, inst_belt, inst_station):
     b = a + 1
     same = (inst_belt[t[a]] == inst_belt[t[b]]) & (lp[a] != lp[b]) & (n[a] == n[b])
     a, b = a[same], b[same]
+    if len(a) == 0:  # loops that no belt runs between (degenerate or lone cross-sections)
+        return empty
     nn = n[a]
     sig = np.where(fwd[a] == fwd[b], 1, -1)
     tau = (posL[b] - sig * posL[a]) % nn
