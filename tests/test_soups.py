@@ -8,9 +8,10 @@ import pytest
 
 from hairrig_usd import pipeline
 from hairrig_usd.errors import HairRigError
+from hairrig_usd.geometry.triangulate import cdt, has_triangle
 from hairrig_usd.params import BeltParams, PillarParams, PreprocessParams
 from hairrig_usd.stages.belts import find_belts
-from hairrig_usd.stages.pillars import find_pillars
+from hairrig_usd.stages.pillars import find_pillars, partition_loop
 from hairrig_usd.stages.preprocess import preprocess
 from hairrig_usd.types import HairMesh, Pillars
 
@@ -78,3 +79,35 @@ def test_soup_rigs_or_raises_a_hair_rig_error(name):
     w = rig.meshes[0].weights
     assert w.indices.shape[0] == mesh.n_points
     assert np.allclose(w.weights.sum(axis=1), 1.0, atol=1e-5)
+
+
+# A node loop folded flat by its projection repeats points; Triangle segfaulted on this one
+# (partition_loop fuzzing, seed 17): repeated points and crossing edges.
+FOLDED_LOOP = np.array(
+    [
+        [0, -1], [-1, -2], [0, -1], [-1, 0], [0, -2], [1, -2],
+        [2, 1], [0, 1], [0, 1], [0, 1], [1, -1], [-1, 0],
+    ],
+    dtype=np.float64,
+)  # fmt: skip
+
+
+@pytest.mark.parametrize("engine", ["triangle", "earclip"])
+@pytest.mark.parametrize("scale", [1.0, 1e9])
+def test_folded_loop_is_refused_not_fatal(engine, scale):
+    if engine == "triangle" and not has_triangle():
+        pytest.skip("triangle not installed")
+    with pytest.raises(ValueError, match="repeated"):
+        partition_loop(FOLDED_LOOP * scale, engine=engine)
+
+
+@pytest.mark.parametrize("engine", ["triangle", "earclip"])
+def test_cdt_refuses_repeated_points(engine):
+    if engine == "triangle" and not has_triangle():
+        pytest.skip("triangle not installed")
+    square = np.array([[0, 0], [1, 0], [1, 1], [0, 1], [1, 0]], dtype=np.float64)
+    seg = np.array([[0, 1], [1, 2], [2, 3], [3, 0]])
+    if engine == "earclip":  # one closed loop through the repeated point
+        seg = np.array([[0, 1], [1, 2], [2, 4], [4, 3], [3, 0]])
+    with pytest.raises(ValueError, match="repeated"):
+        cdt(square, seg, engine=engine)

@@ -83,6 +83,12 @@ def _cdt_triangle(pts: np.ndarray, seg: np.ndarray) -> np.ndarray:
         raise ValueError("cdt engine 'triangle' needs the 'triangle' package")
     if len(seg) < 3:
         return np.zeros((0, 3), dtype=np.int64)
+    # Triangle can crash the process (segfault) on repeated points or zero-length segments, as
+    # a node loop folded flat by its projection gives: refuse them here.
+    if (seg[:, 0] == seg[:, 1]).any():
+        raise ValueError("a segment joins a point to itself")
+    if len(np.unique(pts, axis=0)) != len(pts):
+        raise ValueError("points2d has repeated points")
     # Q: quiet (Triangle writes to stdout otherwise).
     out = _triangle.triangulate({"vertices": pts, "segments": seg}, "pQ")
     if len(out["vertices"]) != len(pts):
