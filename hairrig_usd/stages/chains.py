@@ -36,7 +36,7 @@ from ..geometry import polyline
 from ..geometry.proximity import contacts, quad_triangles
 from ..params import ChainParams, resolve_length
 from ..types import Belts, Chain, Chains, Diagnostic, QuadMesh
-from .roots import Head, StrandRoot
+from .roots import Head, StrandRoot, inside_hull
 from .strands import Strand
 
 _SAMPLES = 16  # points per chain when chains are compared for the budget
@@ -177,8 +177,6 @@ def blob_bones(
     it encloses the head centre (a closed shell over the head is a scalp, not a bun).
     ``surface``: :func:`hair_surface` of all meshes, what a piece may attach to.
     """
-    from scipy.spatial import Delaunay, QhullError
-
     pts, tris, tri_mesh, tri_quad = surface
     head_center = np.asarray(head_center, dtype=float)
     out = []
@@ -186,11 +184,8 @@ def blob_bones(
         if np.any(caps[piece_of == p]):
             continue
         v = quads.points[np.unique(quads.quads[pq])]
-        try:
-            if Delaunay(v).find_simplex(head_center[None])[0] >= 0:
-                continue
-        except QhullError:  # flat: encloses nothing
-            pass
+        if inside_hull(v, head_center)[0]:
+            continue
         mine = np.zeros(quads.n_quads, dtype=bool)
         mine[pq] = True
         other = ~((tri_mesh == mesh_index) & mine[np.minimum(tri_quad, quads.n_quads - 1)])

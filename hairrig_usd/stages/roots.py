@@ -119,7 +119,7 @@ def estimate_head_center(
     have them. ``solids``: vertices ((k, 3) float each) of closed pieces of hair (hair balls):
     the empty space inside one is not the head, so no candidate inside their hulls counts.
     """
-    from scipy.spatial import ConvexHull, Delaunay, cKDTree
+    from scipy.spatial import cKDTree
 
     del up, weights
     points = np.asarray(points, dtype=float)
@@ -133,17 +133,11 @@ def estimate_head_center(
         span = np.linalg.norm(ends[:, 0] - ends[:, 1], axis=1)
         ends = ends[np.argsort(-span, kind="stable")[:max_strands]]
     tree = cKDTree(points)
-    try:  # the head is inside the hair: candidates outside its convex hull score nothing
-        hull = Delaunay(points[ConvexHull(points).vertices])
-    except Exception:  # flat or degenerate hair (a single card): no hull to test against
-        hull = None
+    # the head is inside the hair: candidates outside its convex hull score nothing (flat or
+    # degenerate hair, a single card: no hull to test against)
+    hull = hull_planes(points)
 
-    inner = []
-    for v in solids or []:  # hair balls: few
-        try:
-            inner.append(Delaunay(np.asarray(v, dtype=float)))
-        except Exception:  # flat or too few points: encloses nothing
-            pass
+    inner = [h for h in (hull_planes(v) for v in solids or [] if len(v) >= 4) if h is not None]
 
     def score(c: np.ndarray) -> np.ndarray:
         r, _ = tree.query(c)
@@ -151,9 +145,9 @@ def estimate_head_center(
         gap = np.median(np.abs(d - r[:, None]), axis=1)
         out = r - 2.0 * gap
         if hull is not None:
-            out = np.where(hull.find_simplex(c) >= 0, out, -np.inf)
-        for solid in inner:
-            out = np.where(solid.find_simplex(c) >= 0, -np.inf, out)
+            out = np.where(_inside(hull, c), out, -np.inf)
+        for solid in inner:  # hair balls: few
+            out = np.where(_inside(solid, c), -np.inf, out)
         return out
 
     size = np.maximum(hi - lo, 1e-12)
@@ -169,6 +163,34 @@ def estimate_head_center(
         half = half / (steps - 1) * 2.0
         centre = best
     return best
+
+
+def hull_planes(points: np.ndarray) -> tuple[np.ndarray, float] | None:
+    """The facet planes ((f, 4) float, outward normals) of the convex hull of ``points`` and a
+    tolerance; None when the points are flat or too few."""
+    from scipy.spatial import ConvexHull, QhullError
+
+    points = np.asarray(points, dtype=float)
+    try:
+        eq = ConvexHull(points).equations
+    except (QhullError, ValueError):
+        return None
+    return eq, 1e-9 * (float(np.ptp(points, axis=0).max()) or 1.0)
+
+
+def _inside(planes: tuple[np.ndarray, float], probes: np.ndarray) -> np.ndarray:
+    eq, tol = planes
+    return (np.asarray(probes, float).reshape(-1, 3) @ eq[:, :3].T + eq[:, 3] <= tol).all(axis=1)
+
+
+def inside_hull(points: np.ndarray, probes: np.ndarray) -> np.ndarray:
+    """(k,) bool: which ``probes`` ((k, 3) float) lie inside the convex hull of ``points``
+    ((n, 3) float); none when the points are flat. Facet planes, not a Delaunay
+    tetrahedralisation: points on a ball are cospherical, which Delaunay handles slowly."""
+    planes = hull_planes(points)
+    if planes is None:
+        return np.zeros(len(np.asarray(probes).reshape(-1, 3)), dtype=bool)
+    return _inside(planes, probes)
 
 
 def head_below_joint(joint: np.ndarray, points: np.ndarray, up: np.ndarray | None) -> np.ndarray:
