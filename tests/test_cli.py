@@ -152,7 +152,7 @@ def test_validate_flag_passes(asset):
 def test_bad_option_value_is_usage_error(asset, capsys):
     with pytest.raises(SystemExit) as e:
         main([str(asset), "--max-influences", "0"])
-    assert e.value.code == 2
+    assert e.value.code == 1  # usage; 2 is kept for bad input
 
 
 def test_module_entry_point_and_console_script(asset):
