@@ -62,6 +62,26 @@ def _matrix(m: np.ndarray) -> Gf.Matrix4d:
     return Gf.Matrix4d(*[float(v) for v in np.asarray(m).ravel()])
 
 
+def _rigid_inverse(m: np.ndarray) -> np.ndarray:
+    """Inverse of (k, 4, 4) row-vector rigid transforms: transpose the rotation, no LAPACK
+    (its last bits differ between numpy builds, and written layers must not)."""
+    out = np.zeros_like(m)
+    rot_t = np.swapaxes(m[:, :3, :3], 1, 2)
+    out[:, :3, :3] = rot_t
+    out[:, 3, :3] = -np.einsum("ki,kij->kj", m[:, 3, :3], rot_t)
+    out[:, 3, 3] = 1.0
+    return out
+
+
+def _mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    return np.einsum("kij,kjl->kil", a, b)
+
+
+def _clean(m: np.ndarray) -> np.ndarray:
+    """Round away float noise (|x| < 1e-12 becomes 0) so layers are stable across machines."""
+    return np.where(np.abs(m) < 1e-12, 0.0, m)
+
+
 def author_rig(stage: Usd.Stage, prims: Sequence[HairPrim], rig: Rig, source: str) -> Sdf.Path:
     """Author the SkelRoot, Skeleton and bindings into ``stage``'s current edit target."""
     for root in sorted({p.instance_root for p in prims if p.instance_root}):
@@ -82,11 +102,13 @@ def author_rig(stage: Usd.Stage, prims: Sequence[HairPrim], rig: Rig, source: st
         UsdGeom.Xformable(skel.GetPrim()).ComputeLocalToWorldTransform(Usd.TimeCode.Default())
     )
     world_to_skel = np.linalg.inv(skel_to_world)
-    bind = sk.bind @ world_to_skel  # row vectors: world -> skeleton space on the right
+    # Row vectors: world -> skeleton space on the right.
+    bind = _clean(np.einsum("kij,jl->kil", sk.bind, world_to_skel))
     parents = sk.parents
     rest = bind.copy()
     has_parent = parents >= 0
-    rest[has_parent] = bind[has_parent] @ np.linalg.inv(bind[parents[has_parent]])
+    rest[has_parent] = _mul(bind[has_parent], _rigid_inverse(bind[parents[has_parent]]))
+    rest = _clean(rest)
     skel.CreateJointsAttr(Vt.TokenArray(list(sk.joints)))
     skel.CreateJointNamesAttr(Vt.TokenArray(list(sk.names)))
     skel.CreateBindTransformsAttr(Vt.Matrix4dArray.FromNumpy(np.ascontiguousarray(bind)))
