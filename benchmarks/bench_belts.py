@@ -23,6 +23,7 @@ import numpy as np
 
 from hairrig_usd.params import BeltParams
 from hairrig_usd.stages.belts import find_belts
+from hairrig_usd.testing.meshgen import quad_mesh
 from hairrig_usd.types import HairMesh, QuadMesh
 
 
@@ -66,19 +67,7 @@ def cards_mesh(n_quads: int, seed: int = 0) -> QuadMesh:
         base += len(pts)
         total += len(quads)
         k += 1
-    return _as_quad_mesh(np.vstack(pts_all), np.vstack(quads_all))
-
-
-def _as_quad_mesh(points: np.ndarray, quads: np.ndarray) -> QuadMesh:
-    n = quads.shape[0]
-    return QuadMesh(
-        points=points,
-        quads=quads,
-        vertex_map=np.arange(points.shape[0]),
-        quad_source=np.stack([np.arange(n), np.full(n, -1)], axis=1),
-        face_quad=np.arange(n),
-        face_twin=np.full(n, -1),
-    )
+    return quad_mesh(np.vstack(pts_all), np.vstack(quads_all))
 
 
 def synth_mesh(n_quads: int, seed: int = 0) -> QuadMesh:

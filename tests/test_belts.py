@@ -15,24 +15,10 @@ from hairrig_usd.geometry.quads import face_cores, quad_adjacency
 from hairrig_usd.params import BeltParams
 from hairrig_usd.stages.belts import find_belts
 from hairrig_usd.stages.preprocess import preprocess
+from hairrig_usd.testing.meshgen import quad_mesh
 from hairrig_usd.types import Belts, HairMesh, QuadMesh
 
 # --- builders --------------------------------------------------------------------------------
-
-
-def quad_mesh(points: np.ndarray, quads: np.ndarray) -> QuadMesh:
-    """A QuadMesh straight from quads: every quad its own original face."""
-    points = np.asarray(points, dtype=np.float64)
-    quads = np.asarray(quads, dtype=np.int64)
-    n = quads.shape[0]
-    return QuadMesh(
-        points=points,
-        quads=quads,
-        vertex_map=np.arange(points.shape[0]),
-        quad_source=np.stack([np.arange(n), np.full(n, -1)], axis=1),
-        face_quad=np.arange(n),
-        face_twin=np.full(n, -1),
-    )
 
 
 def grid_quads(rows: int, cols: int, closed: bool = False, offset: int = 0) -> np.ndarray:

@@ -13,23 +13,11 @@ import numpy as np
 import pytest
 
 import hairrig_usd
+from benchmarks.metrics import authored_chains
 from hairrig_usd.geometry import polyline
 from hairrig_usd.params import ChainParams, RigParams
 
 pytestmark = [pytest.mark.real, pytest.mark.slow]
-
-
-def _authored(path) -> list[np.ndarray]:
-    out = []
-    for ch in json.loads(path.read_text())["hair_chains"]:
-        stack = [(ch["tree"], [])]
-        while stack:
-            node, trail = stack.pop()
-            trail = [*trail, node["head"]]
-            if not node["children"]:
-                out.append(np.asarray(trail, float))
-            stack.extend((k, trail) for k in node["children"])
-    return out
 
 
 def _recall(authored, chains, diag) -> float:
@@ -50,7 +38,7 @@ def test_seedsan_recall_unbudgeted_and_with_the_authored_count(real_data):
     stage = hairrig_adapters.load(
         real_data / "seedsan.hair.obj", hairrig_adapters.AdapterOptions(up_axis="Z")
     )
-    authored = _authored(real_data / "seedsan.hair_bones.json")
+    authored = authored_chains(json.loads((real_data / "seedsan.hair_bones.json").read_text()))
     for budget, target in ((None, 0.9), (len(authored), 0.75)):
         params = RigParams(chains=ChainParams(max_chains=budget))
         rig = hairrig_usd.rig(stage, params=params, all_meshes=True).rig

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..types import HairMesh
+from ..types import HairMesh, QuadMesh
 
 
 def grid_strip(
@@ -181,4 +181,19 @@ def read_obj_faces(path: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         np.asarray(pts, dtype=np.float64).reshape(-1, 3),
         np.asarray(counts, dtype=np.int64),
         np.asarray(idx, dtype=np.int64),
+    )
+
+
+def quad_mesh(points: np.ndarray, quads: np.ndarray) -> QuadMesh:
+    """A QuadMesh straight from quads, every quad its own original face (no preprocessing)."""
+    points = np.asarray(points, dtype=np.float64)
+    quads = np.asarray(quads, dtype=np.int64)
+    n = quads.shape[0]
+    return QuadMesh(
+        points=points,
+        quads=quads,
+        vertex_map=np.arange(points.shape[0]),
+        quad_source=np.stack([np.arange(n), np.full(n, -1)], axis=1),
+        face_quad=np.arange(n),
+        face_twin=np.full(n, -1),
     )
