@@ -13,15 +13,15 @@ from dataclasses import replace
 
 import numpy as np
 
-from .errors import GeometryError, NoHairError
+from .errors import GeometryError, HairRigError, NoHairError
 from .params import RigParams
 from .stages.belts import find_belts
-from .stages.chains import blob_bones, budget_chains, hair_surface, place_chains
+from .stages.chains import budget_chains, hair_surface, mesh_chains
 from .stages.pillars import find_pillars
 from .stages.preprocess import preprocess
 from .stages.roots import locate_head, plan_roots
 from .stages.skeleton import build_skeleton
-from .stages.strands import absorb_bits, along_tubes, find_strands, round_pieces
+from .stages.strands import find_strands, round_pieces
 from .stages.weights import compute_weights
 from .types import Diagnostic, HairMesh, MeshRig, Rig
 
@@ -142,35 +142,17 @@ def run(meshes: Sequence[HairMesh], params: RigParams | None = None) -> Rig:
     _share([s[-1] for s in staged], "chains", time.perf_counter() - t0, usable)
 
     if cp.blobs not in ("bone", "rigid"):
-        raise ValueError(f"ChainParams.blobs must be 'bone' or 'rigid', got {cp.blobs!r}")
+        raise HairRigError(f"ChainParams.blobs must be 'bone' or 'rigid', got {cp.blobs!r}")
     surface = hair_surface(all_quads) if cp.blobs == "bone" else None
     taken: set[str] = set()
     placed = []
     for i, (mesh, quads, belts, pillars, strands, seconds) in enumerate(staged):
         with _timed(seconds, "chains"):
-            mp = cp
-            if mesh.settings.bone_length:
-                mp = replace(cp, bone_length=mesh.settings.bone_length)
-            # Short, stubby and closed pieces, and strips of a tube left out of it, follow the
-            # strand they are welded to. Closed round pieces (hair balls, buns) get one bone
-            # each (or, with blobs="rigid", ride rigidly with the scalp cap); their strands
-            # get no chain along them.
-            piece_of, pieces = round_[i]
-            blobs = piece_of >= 0
-            bones = []
-            if surface is not None and pieces:
-                bones = blob_bones(
-                    i, quads, pieces, piece_of, plan.caps[i], plan.head.center, surface,
-                    cp.min_strand_length * diag, diag,
-                )  # fmt: skip
-            rigid = plan.caps[i] | blobs
-            keep = np.array([not s.bit for s in strands], dtype=bool) & ~rigid
-            keep &= ~along_tubes(quads, strands)
-            follow = absorb_bits(quads, strands, keep, rigid)
-            label = _label(mesh, taken)
-            chains = place_chains(
-                i, quads, belts, strands, plan.roots[i], follow, mp, diag, label, blobs, bones
-            )
+            mp = replace(cp, bone_length=mesh.settings.bone_length or cp.bone_length)
+            chains = mesh_chains(
+                i, quads, belts, strands, round_[i], plan.caps[i], plan.roots[i],
+                plan.head.center, surface, mp, diag, _label(mesh, taken),
+            )  # fmt: skip
         placed.append([mesh, quads, belts, pillars, chains, seconds])
 
     # The chain budgets: a prim's own hairRig:maxChains, then --max-chains over all prims.

@@ -120,7 +120,7 @@ def test_blobs_rigid_rides_the_root_joint(tmp_path: Path):
     assert (w.indices[lo:hi, 0] == 0).all() and (w.weights[lo:hi, 0] == 1.0).all()
     b = bone.meshes[0].weights
     assert (b.weights[lo:hi, 0] == 1.0).all() and len(np.unique(b.indices[lo:hi, 0])) == 1
-    with pytest.raises(ValueError):
+    with pytest.raises(hairrig_usd.HairRigError, match="blobs"):
         hairrig_usd.rig(path, params=_params("wobbly"), dry_run=True)
 
 

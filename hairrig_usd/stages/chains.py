@@ -37,7 +37,7 @@ from ..geometry.proximity import contacts, quad_triangles
 from ..params import ChainParams, resolve_length
 from ..types import Belts, Chain, Chains, Diagnostic, QuadMesh
 from .roots import Head, StrandRoot, inside_hull
-from .strands import Strand
+from .strands import Strand, absorb_bits, along_tubes
 
 _SAMPLES = 16  # points per chain when chains are compared for the budget
 DROP_FACTOR = 3.0  # a merge keeps both strands' motion on their mean line; a drop loses one's own
@@ -211,6 +211,44 @@ def hair_surface(quads: list[QuadMesh]) -> tuple[np.ndarray, np.ndarray, np.ndar
         z = np.zeros(0, np.int64)
         return np.zeros((0, 3)), np.zeros((0, 3), np.int64), z, z
     return np.concatenate(pts), np.concatenate(tris), np.concatenate(mesh), np.concatenate(quad)
+
+
+def mesh_chains(
+    mesh_index: int,
+    quads: QuadMesh,
+    belts: Belts,
+    strands: list[Strand],
+    round_piece: tuple[np.ndarray, list[np.ndarray]],
+    cap: np.ndarray,
+    roots: list[StrandRoot],
+    head_center: np.ndarray,
+    surface,
+    params: ChainParams,
+    diag: float,
+    label: str,
+) -> Chains:
+    """The chains of one mesh, from its strands and the roots chosen for them.
+
+    Short, stubby and closed pieces, and strips of a tube left out of it, follow the strand they
+    are welded to. Closed round pieces (``round_piece`` = (piece of each strand, quads of each
+    piece)) get one bone each when ``surface`` (the whole hair, for where a piece touches it)
+    is given, else they ride rigidly with the scalp cap (``cap``, (n_strands,) bool).
+    """
+    piece_of, pieces = round_piece
+    blobs = piece_of >= 0
+    bones = []
+    if surface is not None and pieces:
+        min_length = params.min_strand_length * diag
+        bones = blob_bones(
+            mesh_index, quads, pieces, piece_of, cap, head_center, surface, min_length, diag
+        )
+    rigid = cap | blobs
+    keep = np.array([not s.bit for s in strands], dtype=bool) & ~rigid
+    keep &= ~along_tubes(quads, strands)
+    follow = absorb_bits(quads, strands, keep, rigid)
+    return place_chains(
+        mesh_index, quads, belts, strands, roots, follow, params, diag, label, blobs, bones
+    )
 
 
 def place_chains(
