@@ -34,6 +34,7 @@ from __future__ import annotations
 import re
 import zipfile
 import zlib
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -128,6 +129,20 @@ class _Reader:
         nl = self.data.find(b"\n", end)
         self.pos = len(self.data) if nl < 0 else nl + 1
         return start, self.data[start:end]
+
+    def chunk_lines(self, opened_at: int, what: str) -> Iterator[tuple[int, bytes]]:
+        """The lines of a chunk whose opening line has been read, up to its closing ``}``.
+
+        A nested chunk's lines come through too: callers skip what they do not read. The
+        reader may be moved on between lines (binary vertex data).
+        """
+        while True:
+            ln = self.next_line()
+            if ln is None:
+                raise self.error(opened_at, f"{what} is not closed: expected '}}'")
+            if ln[1].startswith(b"}"):
+                return
+            yield ln
 
     def skip_chunk(self, opened_at: int, what: str) -> None:
         """Skip a chunk whose opening line has been read (nested chunks included)."""
@@ -382,13 +397,7 @@ def _faces(
 
 def _bvertex(r: _Reader, n: int, opened_at: int, obj: str) -> np.ndarray:
     points = None
-    while True:
-        ln = r.next_line()
-        if ln is None:
-            raise r.error(opened_at, f"object {obj}: BVertex chunk is not closed: expected '}}'")
-        off, s = ln
-        if s.startswith(b"}"):
-            break
+    for off, s in r.chunk_lines(opened_at, f"object {obj}: BVertex chunk"):
         if s.startswith(b"Vector"):
             m = re.match(rb"Vector\s+(\d+)\s*\[\s*(\d+)\s*\]", s)
             if not m:
@@ -420,16 +429,9 @@ def _object(r: _Reader, name_raw: bytes, opened_at: int, doc_enc: str, diag: dic
     obj.header_end = r.pos
     obj.name = _decode(name_raw, doc_enc, diag)
     n_faces_decl = 0
-    while True:
-        ln = r.next_line()
-        if ln is None:
-            raise r.error(opened_at, f"object {name_shown} is not closed: expected '}}'")
-        off, s = ln
+    for off, s in r.chunk_lines(opened_at, f"object {name_shown}"):
         if not s:
             continue
-        if s.startswith(b"}"):
-            obj.span = (opened_at, r.pos)
-            break
         toks = s.split()
         key = toks[0]
         arg = toks[1] if len(toks) > 1 else b""
@@ -464,13 +466,7 @@ def _object(r: _Reader, name_raw: bytes, opened_at: int, doc_enc: str, diag: dic
             obj.points = _bvertex(r, n, off, name_shown)
             obj.vertex_span = (off, r.pos)
         elif key == b"vertexattr" and s.endswith(b"{"):
-            while True:
-                sub = r.next_line()
-                if sub is None:
-                    raise r.error(off, "vertexattr chunk is not closed: expected '}'")
-                soff, ss = sub
-                if ss.startswith(b"}"):
-                    break
+            for soff, ss in r.chunk_lines(off, "vertexattr chunk"):
                 if ss.startswith(b"uid") and ss.endswith(b"{"):
                     bstart, block = r.block("uid", soff)
                     obj.vertex_uids = _numbers(r, bstart, block, int, "vertexattr uid")
@@ -484,6 +480,7 @@ def _object(r: _Reader, name_raw: bytes, opened_at: int, doc_enc: str, diag: dic
             obj.face_span = (off, r.pos)
         elif s.endswith(b"{"):
             r.skip_chunk(off, key.decode("ascii", "replace"))
+    obj.span = (opened_at, r.pos)
     if obj.face_span is not None:
         bstart, block, fopen = face_data
         obj.counts, obj.indices, obj.material, obj.uv, obj.has_uv = _faces(
@@ -504,13 +501,7 @@ _MAT_DIF = re.compile(rb"(?<![A-Za-z_])dif\(([^)]*)\)")
 
 def _materials(r: _Reader, opened_at: int, enc: str, diag: dict) -> list[_stage.MaterialInfo]:
     out: list[_stage.MaterialInfo] = []
-    while True:
-        ln = r.next_line()
-        if ln is None:
-            raise r.error(opened_at, "Material chunk is not closed: expected '}'")
-        off, s = ln
-        if s.startswith(b"}"):
-            return out
+    for off, s in r.chunk_lines(opened_at, "Material chunk"):
         if not s.startswith(b'"'):
             if s.endswith(b"{"):
                 r.skip_chunk(off, "Material")
@@ -530,6 +521,7 @@ def _materials(r: _Reader, opened_at: int, enc: str, diag: dict) -> list[_stage.
                 color = tuple(float(np.clip(v * dif, 0.0, 1.0)) for v in vals[:3])
                 opacity = vals[3] if len(vals) > 3 else None
         out.append(_stage.MaterialInfo(name, color, opacity))
+    return out
 
 
 def parse(data: bytes, file: str) -> MqoDocument:
