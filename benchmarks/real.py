@@ -37,57 +37,12 @@ MODELS = {
 }
 
 
-def _read_obj(path: Path) -> list[tuple[str, np.ndarray, np.ndarray, np.ndarray]]:
-    """Minimal OBJ reader (fallback): groups -> (name, points, face counts, face indices)."""
-    verts: list[list[float]] = []
-    groups: dict[str, list[list[int]]] = {}
-    cur = "hair"
-    for line in path.read_text(encoding="utf-8", errors="replace").splitlines():
-        parts = line.split()
-        if not parts:
-            continue
-        if parts[0] == "v":
-            verts.append([float(x) for x in parts[1:4]])
-        elif parts[0] in ("g", "o"):
-            cur = parts[1] if len(parts) > 1 else "hair"
-        elif parts[0] == "f":
-            idx = [int(p.split("/")[0]) for p in parts[1:]]
-            groups.setdefault(cur, []).append([i - 1 if i > 0 else len(verts) + i for i in idx])
-    pts = np.asarray(verts, float)
-    out = []
-    for name, faces in groups.items():
-        used = np.unique(np.concatenate(faces))
-        remap = np.full(len(pts), -1)
-        remap[used] = np.arange(len(used))
-        out.append(
-            (name, pts[used], np.array([len(f) for f in faces]), remap[np.concatenate(faces)])
-        )
-    return out
-
-
 def obj_to_usda(obj: Path, usda: Path, up: str, mpu: float) -> Path:
-    """Convert once; the adapter's stage when ``hairrig_adapters`` imports."""
-    try:
-        import hairrig_adapters
+    """Convert once, through the project's own OBJ adapter."""
+    import hairrig_adapters
 
-        stage = hairrig_adapters.load(obj, hairrig_adapters.AdapterOptions(up, mpu))
-        stage.GetRootLayer().Export(str(usda))
-        return usda
-    except ImportError:
-        pass
-    from pxr import Usd, UsdGeom, Vt
-
-    stage = Usd.Stage.CreateNew(str(usda))
-    UsdGeom.SetStageUpAxis(stage, up)
-    UsdGeom.SetStageMetersPerUnit(stage, mpu)
-    root = UsdGeom.Xform.Define(stage, "/" + obj.name.split(".")[0])
-    stage.SetDefaultPrim(root.GetPrim())
-    for name, pts, counts, idx in _read_obj(obj):
-        m = UsdGeom.Mesh.Define(stage, root.GetPath().AppendChild(name))
-        m.CreatePointsAttr(Vt.Vec3fArray.FromNumpy(pts.astype(np.float32)))
-        m.CreateFaceVertexCountsAttr(Vt.IntArray.FromNumpy(counts.astype(np.int32)))
-        m.CreateFaceVertexIndicesAttr(Vt.IntArray.FromNumpy(idx.astype(np.int32)))
-    stage.GetRootLayer().Save()
+    stage = hairrig_adapters.load(obj, hairrig_adapters.AdapterOptions(up, mpu))
+    stage.GetRootLayer().Export(str(usda))
     return usda
 
 

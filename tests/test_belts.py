@@ -15,7 +15,7 @@ from hairrig_usd.geometry.quads import face_cores, quad_adjacency
 from hairrig_usd.params import BeltParams
 from hairrig_usd.stages.belts import find_belts
 from hairrig_usd.stages.preprocess import preprocess
-from hairrig_usd.testing.meshgen import quad_mesh
+from hairrig_usd.testing.meshgen import hair_mesh, quad_mesh, read_obj_faces
 from hairrig_usd.types import Belts, HairMesh, QuadMesh
 
 # --- builders --------------------------------------------------------------------------------
@@ -541,19 +541,7 @@ REAL = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "real"
 
 def read_obj(path: Path) -> HairMesh:
     """Vertices and faces of an OBJ (all groups as one mesh), 0-based."""
-    verts, counts, idx = [], [], []
-    for line in path.read_text().splitlines():
-        t = line.split()
-        if not t:
-            continue
-        if t[0] == "v":
-            verts.append([float(x) for x in t[1:4]])
-        elif t[0] == "f":
-            corners = [int(c.split("/")[0]) for c in t[1:]]
-            n = len(verts)
-            idx += [c - 1 if c > 0 else n + c for c in corners]
-            counts.append(len(corners))
-    return HairMesh(path.name, np.array(verts), np.array(counts), np.array(idx))
+    return hair_mesh(*read_obj_faces(str(path)), name=path.name)
 
 
 @pytest.mark.real
