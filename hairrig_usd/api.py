@@ -163,7 +163,7 @@ def rig(
     found_in_file = read.source_diagnostics(stage)
     if found_in_file:
         result = replace(result, diagnostics=result.diagnostics + found_in_file)
-    kept = [h for h, m in zip(hair, [h.mesh for h in hair]) if m.n_faces and m.n_points]
+    kept = [h for h in hair if h.mesh.n_faces and h.mesh.n_points]  # as pipeline.run keeps
     paths = tuple(h.path for h in kept)
 
     t0 = time.perf_counter()
