@@ -34,6 +34,7 @@ made from the adapter's stage as is; it also undoes a scale to metres or an axis
 
 from __future__ import annotations
 
+import io
 import re
 import xml.etree.ElementTree as ET
 from collections.abc import Mapping
@@ -43,6 +44,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from hairrig_usd.atomic import atomic_output
 from hairrig_usd.errors import InputError, OutputError
 
 from . import mqo as _mqo
@@ -268,7 +270,28 @@ def write_mqx(
     prim_to_object: Mapping[str, str] | None = None,
     options: AdapterOptions | None = None,
 ) -> tuple[Path, Path]:
-    """Write ``<stem>_rig.mqo`` and ``<stem>_rig.mqx`` into ``out_dir``; returns both paths.
+    """Write ``<stem>_rig.mqo`` and ``<stem>_rig.mqx`` into ``out_dir`` (each atomically, after
+    both are made: a failure writes neither); returns both paths. See :func:`build_mqx`."""
+    files = build_mqx(mqo_path, rig, out_dir, prim_to_object=prim_to_object, options=options)
+    try:
+        Path(out_dir).mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise OutputError(f"cannot write: {e.strerror or e}", file=str(out_dir)) from None
+    for path, data in files:
+        with atomic_output(path, "the bone set") as tmp:
+            tmp.write_bytes(data)
+    return files[0][0], files[1][0]
+
+
+def build_mqx(
+    mqo_path: Path,
+    rig: Rig,
+    out_dir: Path,
+    *,
+    prim_to_object: Mapping[str, str] | None = None,
+    options: AdapterOptions | None = None,
+) -> list[tuple[Path, bytes]]:
+    """``[(<stem>_rig.mqo, bytes), (<stem>_rig.mqx, bytes)]`` for ``out_dir``; writes nothing.
 
     ``rig.meshes[i].mesh.name`` is the prim path the adapter made (compared below the root
     prim, so a renamed root is fine); a path it did not make is looked up in ``prim_to_object``
@@ -283,6 +306,17 @@ def write_mqx(
     out_mqo, out_mqx = out_dir / f"{stem}_rig.mqo", out_dir / f"{stem}_rig.mqx"
     if out_mqo.resolve() == mqo_path.resolve():
         raise OutputError("refusing to overwrite the input MQO", file=str(out_mqo))
+    # The file name goes into the MQO in the document's own encoding, between quotes.
+    try:
+        include = f'IncludeXml "{out_mqx.name}"'.encode(doc.encoding)
+    except UnicodeEncodeError:
+        include = b""
+    if not include or '"' in out_mqx.name:
+        raise OutputError(
+            f"the bone set's name {out_mqx.name!r} cannot be written into a {doc.encoding} MQO "
+            "(rename the input)",
+            file=str(mqo_path),
+        )
 
     # rig space -> MQO coordinates, fitted on the vertices themselves
     src, dst = [], []
@@ -347,7 +381,7 @@ def write_mqx(
     # IncludeXml: drop existing lines, add ours after the header
     for a, b in doc.include_spans:
         edits.append((a, b, b""))
-    edits.append((doc.body_start, doc.body_start, f'IncludeXml "{out_mqx.name}"'.encode() + nl))
+    edits.append((doc.body_start, doc.body_start, include + nl))
     data = doc.data
     for a, b, rep in sorted(edits, key=lambda e: (e[0], e[1]), reverse=True):
         data = data[:a] + rep + data[b:]
@@ -388,13 +422,9 @@ def write_mqx(
     for uid in sorted(weighted_objects):
         ET.SubElement(plugin, "Obj", id=str(uid))
     ET.indent(root, space="    ")
-    try:
-        out_dir.mkdir(parents=True, exist_ok=True)
-        out_mqo.write_bytes(data)
-        ET.ElementTree(root).write(out_mqx, encoding="utf-8", xml_declaration=True)
-    except OSError as e:
-        raise OutputError(f"cannot write: {e.strerror or e}", file=str(out_dir)) from None
-    return out_mqo, out_mqx
+    xml = io.BytesIO()
+    ET.ElementTree(root).write(xml, encoding="utf-8", xml_declaration=True)
+    return [(out_mqo, data), (out_mqx, xml.getvalue())]
 
 
 def _unique_names(names: tuple[str, ...]) -> list[str]:

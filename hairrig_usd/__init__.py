@@ -3,9 +3,18 @@
 Implements Watanabe & Shirai's belts-and-pillars method: the hair is cut into quad strips
 (belts) along its growth direction, strips ringing a bundle merge into tubes (pillars), and each
 gets one unbranched chain, root at the scalp.
+
+Importing the package is cheap: the parameter classes and errors are plain Python, and
+``rig`` / ``RigResult`` (which need ``pxr``) load on first use. The ``HairRigAPI`` schema is
+registered wherever this package opens or creates a stage; inside a DCC whose stages were opened
+before, call :func:`register_schema` first if USD's schema registry should know it (the rigger
+reads the schema's attributes either way).
 """
 
 from __future__ import annotations
+
+import importlib
+from typing import TYPE_CHECKING, Any
 
 from .errors import HairRigError
 from .params import (
@@ -16,14 +25,36 @@ from .params import (
     RigParams,
     WeightParams,
 )
-from .usd.schema import register as _register
+
+if TYPE_CHECKING:
+    from .api import RigResult, rig
 
 __version__ = "0.1.0"
 
-# The schema must be known before the first stage is opened in this process.
-_register()
+_LAZY = {"rig": ".api", "RigResult": ".api"}
+_SUBMODULES = ("api", "cli", "naming", "params", "pipeline", "stages", "types", "usd")
 
-from .api import RigResult, rig  # noqa: E402
+
+def register_schema() -> None:
+    """Register the ``HairRigAPI`` schema with USD now (idempotent)."""
+    from .usd.schema import register
+
+    register()
+
+
+def __getattr__(name: str) -> Any:
+    if name in _LAZY:
+        value = getattr(importlib.import_module(_LAZY[name], __name__), name)
+        globals()[name] = value
+        return value
+    if name in _SUBMODULES:
+        return importlib.import_module(f".{name}", __name__)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_LAZY))
+
 
 __all__ = [
     "BeltParams",
@@ -35,5 +66,6 @@ __all__ = [
     "RigResult",
     "WeightParams",
     "__version__",
+    "register_schema",
     "rig",
 ]

@@ -1,4 +1,9 @@
-"""``rig()``: the Python entry point, usable on a path or on a stage open in a DCC."""
+"""``rig()``: the Python entry point, usable on a path or on a stage open in a DCC.
+
+``rig()`` is :func:`prepare` (everything but writing, the layer checked when asked) followed by
+:func:`commit` (the writes); a caller with more files to write (the CLI's ``--mqx``) makes them
+between the two, so a failure anywhere leaves the previous outputs or none.
+"""
 
 from __future__ import annotations
 
@@ -11,7 +16,9 @@ from typing import Any
 from pxr import Sdf, Usd
 
 from . import pipeline
+from .atomic import atomic_output
 from .errors import HairRigError, InputError
+from .naming import DEFAULT_MATCH
 from .params import RigParams
 from .types import Diagnostic, Rig
 from .usd import read, write
@@ -24,9 +31,11 @@ class RigResult:
 
     rig: Rig
     layer: Sdf.Layer
-    output: Path | None  # None when nothing was written (a stage in, or a dry run)
+    output: Path | None  # None when nothing was written (a stage in, a dry run, a failed check)
     prims: tuple[str, ...]
     report: dict[str, Any] = field(default_factory=dict)
+    target: Path | None = None  # where the layer goes (None: a stage in without ``output``)
+    validation_errors: tuple[str, ...] = ()  # from ``validate=True``; non-empty: not written
 
     @property
     def diagnostics(self) -> tuple[Diagnostic, ...]:
@@ -106,11 +115,12 @@ def rig(
     *,
     params: RigParams | None = None,
     prims: Sequence[str] = (),
-    match: str = read.DEFAULT_MATCH,
+    match: str = DEFAULT_MATCH,
     all_meshes: bool = False,
     time_code: float | None = None,
     sublayer: bool = True,
     dry_run: bool = False,
+    validate: bool = False,
     adapter_options: Any | None = None,
 ) -> RigResult:
     """Rig the hair of ``source`` and write the override layer.
@@ -119,7 +129,44 @@ def rig(
     path the layer is written to ``output`` (default ``<stem>.hairrig.usda`` beside it) unless
     ``dry_run``; for a stage it is written only when ``output`` is given, and is always returned
     as ``result.layer`` (insert it into the stage's session layer to see the rig there).
+    ``validate`` checks the layer over its asset in memory first (UsdValidation and the UsdSkel
+    checks of :mod:`hairrig_usd.usd.validate`); any error lands in
+    ``result.validation_errors`` and nothing is written.
     """
+    result = prepare(
+        source,
+        output,
+        params=params,
+        prims=prims,
+        match=match,
+        all_meshes=all_meshes,
+        time_code=time_code,
+        sublayer=sublayer,
+        will_write=not dry_run,
+        validate=validate,
+        adapter_options=adapter_options,
+    )
+    if dry_run or result.validation_errors:
+        return result
+    return commit(result)
+
+
+def prepare(
+    source: str | Path | Usd.Stage,
+    output: str | Path | None = None,
+    *,
+    params: RigParams | None = None,
+    prims: Sequence[str] = (),
+    match: str = DEFAULT_MATCH,
+    all_meshes: bool = False,
+    time_code: float | None = None,
+    sublayer: bool = True,
+    will_write: bool = True,
+    validate: bool = False,
+    adapter_options: Any | None = None,
+) -> RigResult:
+    """Everything :func:`rig` does but the writing: ``result.target`` is where :func:`commit`
+    will write (checked to be writable first when ``will_write``)."""
     params = params or RigParams()
     seconds: dict[str, float] = {}
     t0 = time.perf_counter()
@@ -134,7 +181,7 @@ def rig(
         name = str(source)
         out_path = Path(output) if output is not None else write.default_output(in_path)
         inputs = [in_path]
-    if out_path is not None and not dry_run:
+    if out_path is not None and will_write:
         write.check_output(out_path, inputs)
     seconds["open"] = time.perf_counter() - t0
 
@@ -168,9 +215,32 @@ def rig(
 
     t0 = time.perf_counter()
     layer = write.build_layer(stage, kept, result, output=out_path, sublayer=sublayer, source=name)
-    written = None
-    if out_path is not None and not dry_run:
-        write.export_atomically(layer, out_path)
-        written = out_path
     seconds["write"] = time.perf_counter() - t0
-    return RigResult(result, layer, written, paths, _report(result, paths, seconds))
+    errors: tuple[str, ...] = ()
+    if validate:
+        t0 = time.perf_counter()
+        from .usd.validate import validate as check
+
+        errors = tuple(check(write.composed(layer, stage)))
+        seconds["validate"] = time.perf_counter() - t0
+    report = _report(result, paths, seconds)
+    return RigResult(result, layer, None, paths, report, out_path, errors)
+
+
+def commit(result: RigResult, extra: Sequence[tuple[Path, bytes]] = ()) -> RigResult:
+    """Write what :func:`prepare` made: the layer to ``result.target`` (if any), then each
+    ``(path, bytes)`` of ``extra``, every file atomically. Refuses a result whose validation
+    failed. Returns the result with ``output`` set."""
+    if result.validation_errors:
+        raise HairRigError("refusing to write a rig that failed validation")
+    t0 = time.perf_counter()
+    if result.target is not None:
+        write.export_atomically(result.layer, result.target)
+    for path, data in extra:
+        with atomic_output(Path(path), "the output") as tmp:
+            tmp.write_bytes(data)
+    spent = time.perf_counter() - t0
+    report = dict(result.report, seconds=result.report["seconds"] + spent)
+    report["phase_seconds"] = dict(report["phase_seconds"])
+    report["phase_seconds"]["write"] = report["phase_seconds"].get("write", 0.0) + spent
+    return replace(result, output=result.target, report=report)

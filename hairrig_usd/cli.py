@@ -5,12 +5,15 @@ from __future__ import annotations
 import argparse
 import json
 import logging
+import re
 import sys
+from collections.abc import Sequence
 from dataclasses import replace
 from pathlib import Path
 
 from .atomic import atomic_output
-from .errors import HairRigError, InputError, OutputError
+from .errors import HairRigError, OutputError, UsageError
+from .naming import DEFAULT_MATCH, USD_SUFFIXES, default_output, match_pattern
 
 EXAMPLES = """\
 examples:
@@ -63,6 +66,7 @@ def _checked(cast, expected: str, ok, requirement: str):
 
 _positive_int = _checked(int, "a whole number", lambda v: v >= 1, "must be at least 1")
 _non_negative_int = _checked(int, "a whole number", lambda v: v >= 0, "must not be negative")
+_chain_joints = _checked(int, "a whole number", lambda v: v >= 2, "must be at least 2")
 _positive_float = _checked(
     float, "a number", lambda v: 0 < v < float("inf"), "must be a positive number"
 )
@@ -85,6 +89,37 @@ def _units(text: str) -> float:
     return value
 
 
+# A value argparse would take for an option because of its leading minus: -1, -.5, -1e-3,
+# -1,2,-3, -inf, -nan.
+_NEGATIVE = re.compile(r"-(\d|\.\d|inf|nan)", re.IGNORECASE)
+
+
+def _attach_negative_values(parser: argparse.ArgumentParser, argv: Sequence[str]) -> list[str]:
+    """``--opt -1,2,-3`` -> ``--opt=-1,2,-3`` for every option taking a number (one with a
+    ``type``): argparse reads a value with a leading minus as an option ("expected one
+    argument") unless it looks like a plain negative number."""
+    numeric = {o for a in parser._actions if a.type is not None for o in a.option_strings}
+    longs = {o for a in parser._actions for o in a.option_strings if o.startswith("--")}
+    out: list[str] = []
+    k = 0
+    while k < len(argv):
+        tok = argv[k]
+        if tok == "--":
+            out.extend(argv[k:])
+            break
+        name = tok
+        if tok.startswith("--") and tok not in longs and "=" not in tok:
+            prefixed = [o for o in longs if o.startswith(tok)]  # argparse's abbreviations
+            name = prefixed[0] if len(prefixed) == 1 else tok
+        if name in numeric and k + 1 < len(argv) and _NEGATIVE.match(argv[k + 1]):
+            out.append(f"{tok}={argv[k + 1]}")
+            k += 2
+            continue
+        out.append(tok)
+        k += 1
+    return out
+
+
 class _Parser(argparse.ArgumentParser):
     """argparse, but a usage error exits 1: exit 2 means bad input here (see EXAMPLES)."""
 
@@ -94,8 +129,6 @@ class _Parser(argparse.ArgumentParser):
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from .usd.read import DEFAULT_MATCH
-
     p = _Parser(
         prog="usdrig",
         description="Place bone chains in polygon hair and write them, with skin weights, as a "
@@ -135,7 +168,9 @@ def build_parser() -> argparse.ArgumentParser:
         help="largest distance from chain to strand centre line (fewer joints)",
     )
     rig.add_argument("--bone-length", type=_length, metavar="LEN", help="preferred bone length")
-    rig.add_argument("--max-joints", type=_positive_int, metavar="N", help="joints per chain")
+    rig.add_argument(
+        "--max-joints", type=_chain_joints, metavar="N", help="joints per chain (at least 2)"
+    )
     rig.add_argument("--max-chains", type=_positive_int, metavar="N", help="chains in the rig")
     rig.add_argument(
         "--smooth",
@@ -190,7 +225,8 @@ def build_parser() -> argparse.ArgumentParser:
     out.add_argument(
         "--validate",
         action="store_true",
-        help="check the written layer with UsdValidation and UsdSkel; exit 6 on error",
+        help="check the layer over the input with UsdValidation and UsdSkel before writing it; "
+        "exit 6 (and write nothing) on error; with --dry-run, check it in memory",
     )
     fmt = p.add_argument_group("other formats")
     fmt.add_argument("--up-axis", choices=("Y", "Z"), help="up axis of an OBJ/MQO file")
@@ -258,36 +294,67 @@ def _write_json(path: Path, data: dict) -> None:
         tmp.write_text(json.dumps(data, indent=2, ensure_ascii=False) + "\n", encoding="utf-8")
 
 
+# Options that only mean something for some input formats (suffixes; None: any non-USD file).
+_FORMAT_ONLY: dict[str, tuple[str, tuple[str, ...] | None]] = {
+    "mqx": ("--mqx", (".mqo", ".mqoz")),
+    "include_hidden": ("--include-hidden", (".mqo", ".mqoz")),
+    "merge_groups": ("--merge-groups", (".obj",)),
+    "up_axis": ("--up-axis", None),
+    "units": ("--units", None),
+}
+
+
+def check_request(args: argparse.Namespace):
+    """Everything about the request that can be checked without reading the input: the
+    parameters (each ``*Params`` checks itself), the regex, options that do not apply to this
+    input's format, the report's path. Returns the RigParams; raises UsageError (exit 1)."""
+    suffix = Path(args.input).suffix.lower()
+    for key, (flag, suffixes) in _FORMAT_ONLY.items():
+        value = getattr(args, key)
+        if value in (None, False):
+            continue
+        applies = suffix not in USD_SUFFIXES if suffixes is None else suffix in suffixes
+        if not applies:
+            kinds = "MQO/OBJ/glTF" if suffixes is None else "/".join(suffixes)
+            raise UsageError(f"{flag} is for {kinds} inputs, not {suffix or 'this file'}",
+                             file=args.input)  # fmt: skip
+    match_pattern(args.match)
+    params = _params(args)
+    if args.report:
+        report = Path(args.report).resolve()
+        output = Path(args.output) if args.output else default_output(Path(args.input))
+        if report == Path(args.input).resolve():
+            raise OutputError("refusing to write the report over the input", file=args.report)
+        if report == output.resolve():
+            raise UsageError("--report names the output layer", file=args.report)
+    return params
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
-    args = parser.parse_args(argv)
+    argv = sys.argv[1:] if argv is None else argv
+    args = parser.parse_args(_attach_negative_values(parser, argv))
     logging.basicConfig(level=logging.WARNING, format="usdrig: %(message)s")
-    from . import api
-
     try:
-        if args.report and Path(args.report).resolve() == Path(args.input).resolve():
-            raise OutputError("refusing to write the report over the input", file=args.report)
-        result = api.rig(
+        params = check_request(args)
+        from . import api
+
+        result = api.prepare(
             args.input,
             args.output,
-            params=_params(args),
+            params=params,
             prims=args.prim,
             match=args.match,
             all_meshes=args.all,
             time_code=args.time,
             sublayer=not args.no_sublayer,
-            dry_run=args.dry_run,
+            will_write=not args.dry_run,
+            validate=args.validate,
             adapter_options=_adapter_options(args),
         )
-        if args.mqx:
-            _write_mqx(args, result)
-        errors: list[str] = []
-        if args.validate and result.output is not None:
-            from pxr import Usd
-
-            from .usd.validate import validate
-
-            errors = validate(Usd.Stage.Open(str(result.output)))
+        errors = list(result.validation_errors)
+        if not (args.dry_run or errors):
+            result = api.commit(result, _mqx_files(args, result) if args.mqx else ())
         if args.report:
             report = dict(
                 result.report,
@@ -302,28 +369,31 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("usdrig: interrupted; nothing written", file=sys.stderr)
         return 130
+    if errors:
+        for e in errors:
+            print(f"usdrig: validation: {e}", file=sys.stderr)
+        print("usdrig: validation failed; nothing written", file=sys.stderr)
+        return 6
     if not args.quiet:
         if args.verbose:
             for d in result.diagnostics:
                 print(f"usdrig: {d.severity}: {d.prim or ''}: {d.message}", file=sys.stderr)
-        print(("dry run: " if args.dry_run else "") + result.summary())
-    if errors:
-        for e in errors:
-            print(f"usdrig: validation: {e}", file=sys.stderr)
-        return 6
+        checked = " (validated)" if args.validate else ""
+        print(("dry run: " if args.dry_run else "") + result.summary() + checked)
     return 0
 
 
-def _write_mqx(args: argparse.Namespace, result) -> None:
-    src = Path(args.input)
-    if src.suffix.lower() not in (".mqo", ".mqoz"):
-        raise InputError("--mqx needs an .mqo or .mqoz input", file=args.input)
-    if args.dry_run:
-        return
+def _mqx_files(args: argparse.Namespace, result) -> list[tuple[Path, bytes]]:
+    """The MQO copy and bone set ``--mqx`` writes beside the layer, made before anything is
+    written."""
     from hairrig_adapters import mqx
 
-    out_dir = (result.output or src).parent
-    mqx.write_mqx(src, result.rig, out_dir, prim_to_object=_prim_objects(result))
+    src = Path(args.input)
+    out_dir = (result.target or src).parent
+    return mqx.build_mqx(
+        src, result.rig, out_dir, prim_to_object=_prim_objects(result),
+        options=_adapter_options(args),
+    )  # fmt: skip
 
 
 def _prim_objects(result) -> dict[str, str]:

@@ -23,6 +23,13 @@ class HairRigError(Exception):
         return f"{where}: {self.message}" if where else self.message
 
 
+class UsageError(HairRigError):
+    """An option or parameter that is out of range, of the wrong type, or does not apply to the
+    input; raised before anything is read or written."""
+
+    exit_code = 1
+
+
 class InputError(HairRigError):
     """The input file is missing, unreadable or malformed."""
 
@@ -45,3 +52,10 @@ class OutputError(HairRigError):
     """The output cannot be written where asked."""
 
     exit_code = 5
+
+
+class ValidationError(HairRigError):
+    """The rig fails the checks a DCC needs of it (joint paths, sizes, skinning); nothing is
+    written."""
+
+    exit_code = 6

@@ -1,9 +1,121 @@
 """Parameters of each phase, in one place; lengths relative to the hair's size are fractions of
-the bounding-box diagonal of all hair meshes together (``diag``)."""
+the bounding-box diagonal of all hair meshes together (``diag``).
+
+Every parameter class checks itself on construction (type, range, finiteness, a known engine
+that is installed) and raises :class:`~hairrig_usd.errors.UsageError` naming the field and its
+command-line option, so a bad setting fails before anything is read or written instead of being
+clamped, ignored or tripping a phase later. Standard library only (plus the triangulation module
+when an engine other than ``auto`` is asked for).
+"""
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
+from numbers import Integral, Real
+
+from .errors import UsageError
+
+# The command-line option of each field, named in messages.
+_OPTIONS = {
+    "PreprocessParams.weld_tolerance": "--weld-tolerance",
+    "PillarParams.enabled": "--no-pillars",
+    "PillarParams.engine": "--pillar-engine",
+    "ChainParams.head_center": "--head-center",
+    "ChainParams.tolerance": "--tolerance",
+    "ChainParams.bone_length": "--bone-length",
+    "ChainParams.max_joints": "--max-joints",
+    "ChainParams.max_chains": "--max-chains",
+    "ChainParams.smooth": "--smooth",
+    "ChainParams.sheet_max_aspect": "--sheet-aspect",
+    "ChainParams.blobs": "--blobs",
+    "WeightParams.max_influences": "--max-influences",
+}
+
+
+def _fail(obj: object, name: str, requirement: str, value: object) -> None:
+    key = f"{type(obj).__name__}.{name}"
+    option = _OPTIONS.get(key)
+    raise UsageError(f"{key}{f' ({option})' if option else ''} {requirement}, got {value!r}")
+
+
+def _is_int(v: object) -> bool:
+    return isinstance(v, Integral) and not isinstance(v, bool)
+
+
+def _is_real(v: object) -> bool:
+    return isinstance(v, Real) and not isinstance(v, bool) and math.isfinite(float(v))
+
+
+def _int(obj: object, name: str, low: int, *, optional: bool = False) -> None:
+    v = getattr(obj, name)
+    if v is None and optional:
+        return
+    if not _is_int(v) or v < low:
+        _fail(obj, name, f"must be a whole number of at least {low}", v)
+
+
+def _real(
+    obj: object,
+    name: str,
+    low: float = -math.inf,
+    high: float = math.inf,
+    *,
+    above: bool = False,
+) -> None:
+    """A finite number in [low, high] (in (low, high] when ``above``)."""
+    v = getattr(obj, name)
+    if not _is_real(v) or (v <= low if above else v < low) or v > high:
+        bounds = (
+            f"in {'(' if above else '['}{low:g}, {high:g}]"
+            if high < math.inf
+            else (f"above {low:g}" if above else f"at least {low:g}")
+        )
+        _fail(obj, name, f"must be a finite number {bounds}", v)
+
+
+def _bool(obj: object, name: str) -> None:
+    v = getattr(obj, name)
+    if not isinstance(v, bool):
+        _fail(obj, name, "must be True or False", v)
+
+
+def _choice(obj: object, name: str, choices: tuple[str, ...]) -> None:
+    v = getattr(obj, name)
+    if not isinstance(v, str) or v not in choices:
+        _fail(obj, name, f"must be one of {', '.join(map(repr, choices))}", v)
+
+
+def _length(obj: object, name: str) -> None:
+    """None, a positive finite length, or a string ``"N%"`` (or ``"N"``) with N positive."""
+    v = getattr(obj, name)
+    if v is None:
+        return
+    number: object = v
+    if isinstance(v, str):
+        text = v.strip()
+        try:
+            number = float(text[:-1] if text.endswith("%") else text)
+        except ValueError:
+            number = None
+    if not _is_real(number) or number <= 0:
+        _fail(obj, name, "must be a positive length or a string 'N%' of the hair's size", v)
+
+
+def _point(obj: object, name: str, *, nonzero: bool = False) -> None:
+    """None or three finite numbers, stored as a tuple of floats."""
+    v = getattr(obj, name)
+    if v is None:
+        return
+    try:
+        xyz = tuple(v)
+    except TypeError:
+        xyz = ()
+    if len(xyz) != 3 or not all(_is_real(c) for c in xyz):
+        _fail(obj, name, "must be three finite numbers (x, y, z)", v)
+    if nonzero and not any(float(c) for c in xyz):
+        _fail(obj, name, "must not be the zero vector", v)
+    object.__setattr__(obj, name, tuple(float(c) for c in xyz))
 
 
 def resolve_length(value: float | str | None, diag: float) -> float | None:
@@ -27,6 +139,13 @@ class PreprocessParams:
     pair_min_quality: float = 0.35  # lowest rectangularity (0..1) a tri pair may have
     pair_max_fold_deg: float = 40.0  # largest fold between two paired triangles
 
+    def __post_init__(self) -> None:
+        for name in ("weld_tolerance", "bump_tolerance", "max_hausdorff"):
+            _real(self, name, 0, 1)
+        _bool(self, "drop_duplicates")
+        _real(self, "pair_min_quality", 0, 1)
+        _real(self, "pair_max_fold_deg", 0, 180)
+
 
 @dataclass(frozen=True)
 class BeltParams:
@@ -41,6 +160,14 @@ class BeltParams:
     # longer than along its face core (dense ribbons, tubes of short quads); 0 = paper's rule.
     other_core_ratio: float = 3.0
 
+    def __post_init__(self) -> None:
+        _real(self, "max_turn_deg", 0, 180)
+        _real(self, "max_fold_deg", 0, 180)
+        _bool(self, "split_rule")
+        _real(self, "min_core_ratio", 0, 1)
+        _int(self, "split_min_faces", 1)
+        _real(self, "other_core_ratio", 0)
+
 
 @dataclass(frozen=True)
 class PillarParams:
@@ -51,6 +178,18 @@ class PillarParams:
     # only strictly rounder unions: jittered round loops then stay split; 0.9 splits a 3:1
     # cross-section in 2-3, 5:1 in 3-5).
     merge_ratio: float = 0.9
+
+    def __post_init__(self) -> None:
+        _bool(self, "enabled")
+        if self.engine != "auto":  # only then is the triangulation module needed
+            from .geometry.triangulate import ENGINES, has_triangle
+
+            _choice(self, "engine", ENGINES)
+            if self.engine == "triangle" and not has_triangle():
+                _fail(self, "engine", "is not installed (pip install triangle; or use 'earclip')",
+                      self.engine)  # fmt: skip
+        _real(self, "min_roundness", 0, 1)
+        _real(self, "merge_ratio", 0, 1)
 
 
 @dataclass(frozen=True)
@@ -75,12 +214,32 @@ class ChainParams:
     head_joint_name: str | None = None
     up: tuple[float, float, float] | None = None
 
+    def __post_init__(self) -> None:
+        _point(self, "head_center")
+        _length(self, "tolerance")
+        _length(self, "bone_length")
+        _int(self, "max_joints", 2, optional=True)  # a chain is at least a root and an end
+        _int(self, "max_chains", 1, optional=True)
+        _int(self, "smooth", 0)
+        _real(self, "sheet_max_aspect", 0, above=True)
+        _real(self, "min_strand_length", 0, 1)
+        _choice(self, "blobs", ("bone", "rigid"))
+        _point(self, "head_joint")
+        if self.head_joint_name is not None and not isinstance(self.head_joint_name, str):
+            _fail(self, "head_joint_name", "must be a string", self.head_joint_name)
+        _point(self, "up", nonzero=True)
+
 
 @dataclass(frozen=True)
 class WeightParams:
     max_influences: int = 4
     blend: float = 1.0  # fraction of the child bone over which a joint hands over to it
     min_blend_widths: float = 5.0  # ... but a tube over at least this many thicknesses
+
+    def __post_init__(self) -> None:
+        _int(self, "max_influences", 1)
+        _real(self, "blend", 0, above=True)
+        _real(self, "min_blend_widths", 0)
 
 
 @dataclass(frozen=True)
@@ -90,3 +249,14 @@ class RigParams:
     pillars: PillarParams = field(default_factory=PillarParams)
     chains: ChainParams = field(default_factory=ChainParams)
     weights: WeightParams = field(default_factory=WeightParams)
+
+    def __post_init__(self) -> None:
+        for name, cls in (
+            ("preprocess", PreprocessParams),
+            ("belts", BeltParams),
+            ("pillars", PillarParams),
+            ("chains", ChainParams),
+            ("weights", WeightParams),
+        ):
+            if not isinstance(getattr(self, name), cls):
+                _fail(self, name, f"must be a {cls.__name__}", getattr(self, name))

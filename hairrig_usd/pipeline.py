@@ -13,12 +13,13 @@ from dataclasses import replace
 
 import numpy as np
 
-from .errors import GeometryError, HairRigError, NoHairError
+from .errors import GeometryError, NoHairError
+from .naming import joint_label
 from .params import RigParams
 from .stages.belts import find_belts
 from .stages.chains import budget_chains, hair_surface, mesh_chains
 from .stages.pillars import find_pillars
-from .stages.preprocess import preprocess
+from .stages.preprocess import check_mesh, preprocess
 from .stages.roots import locate_head, plan_roots
 from .stages.skeleton import build_skeleton
 from .stages.strands import find_strands, round_pieces
@@ -40,37 +41,11 @@ def _share(seconds: list[dict[str, float]], phase: str, spent: float, meshes) ->
         sec[phase] = sec.get(phase, 0.0) + spent * float(f)
 
 
-def check_mesh(mesh: HairMesh) -> None:
-    """Reject geometry no phase can work with, naming the prim."""
-    pts = mesh.points
-    if pts.ndim != 2 or pts.shape[1] != 3:
-        raise GeometryError(f"points must be (n, 3), got {pts.shape}", prim=mesh.name)
-    bad = ~np.isfinite(pts).all(axis=1)
-    if bad.any():
-        raise GeometryError(
-            f"{int(bad.sum())} point(s) are NaN or infinite (first: {int(np.argmax(bad))})",
-            prim=mesh.name,
-        )
-    if int(mesh.face_counts.sum()) != len(mesh.face_indices):
-        raise GeometryError(
-            f"faceVertexCounts sum to {int(mesh.face_counts.sum())} but there are "
-            f"{len(mesh.face_indices)} faceVertexIndices",
-            prim=mesh.name,
-        )
-    if (mesh.face_counts < 0).any():
-        raise GeometryError("faceVertexCounts has a negative count", prim=mesh.name)
-    if len(mesh.face_indices) and (
-        mesh.face_indices.min() < 0 or mesh.face_indices.max() >= mesh.n_points
-    ):
-        raise GeometryError(
-            f"faceVertexIndices reach outside the {mesh.n_points} points", prim=mesh.name
-        )
-
-
 def _label(mesh: HairMesh, taken: set[str]) -> str:
-    """A readable joint-name stem from the prim name, unique across the rig."""
-    leaf = mesh.name.rstrip("/").rsplit("/", 1)[-1] or "hair"
-    stem = "".join(ch if ch.isalnum() else "_" for ch in leaf).strip("_") or "hair"
+    """The stem of the mesh's joint names, from its display name (the original, perhaps Japanese,
+    object name adapters keep) or its prim name, valid and unique across the rig."""
+    leaf = mesh.name.rstrip("/").rsplit("/", 1)[-1]
+    stem = joint_label(mesh.display_name or leaf)
     label, k = stem, 1
     while label in taken:
         k += 1
@@ -141,8 +116,6 @@ def run(meshes: Sequence[HairMesh], params: RigParams | None = None) -> Rig:
     plan = plan_roots(all_quads, all_strands, head, diag, cp.min_strand_length * diag, own_hints)
     _share([s[-1] for s in staged], "chains", time.perf_counter() - t0, usable)
 
-    if cp.blobs not in ("bone", "rigid"):
-        raise HairRigError(f"ChainParams.blobs must be 'bone' or 'rigid', got {cp.blobs!r}")
     surface = hair_surface(all_quads) if cp.blobs == "bone" else None
     taken: set[str] = set()
     placed = []

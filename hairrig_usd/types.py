@@ -66,6 +66,7 @@ class HairMesh:
     face_counts: np.ndarray  # (m,) int64
     face_indices: np.ndarray  # (sum(face_counts),) int64
     settings: PrimSettings = field(default_factory=PrimSettings)
+    display_name: str | None = None  # the prim's displayName: joint names are made from it
 
     def __post_init__(self) -> None:
         _freeze(self, "points", "face_counts", "face_indices")

@@ -4,14 +4,36 @@ from pathlib import Path
 
 import pytest
 
-REAL = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "real"
+import hairrig_usd
+from hairrig_usd.testing import data
+
+REAL = data.REAL
+CHARACTERS = data.CHARACTERS
+
+# Like a DCC start-up script: this process creates stages before any hairrig_usd code opens
+# one, and USD's schema registry only learns plug-ins registered before its first stage.
+hairrig_usd.register_schema()
 
 
 @pytest.fixture
 def real_data() -> Path:
-    if not REAL.is_dir():
-        pytest.skip(f"real data folder absent: {REAL}")
-    return REAL
+    return data.need(REAL)
+
+
+@pytest.fixture
+def characters() -> Path:
+    return data.need(CHARACTERS)
+
+
+@pytest.hookimpl(hookwrapper=True)
+def pytest_runtest_makereport(item, call):
+    """Under HAIRRIG_REQUIRE_DATA a real-data test that skips, for whatever reason, fails."""
+    outcome = yield
+    rep = outcome.get_result()
+    if rep.skipped and data.required() and item.get_closest_marker("real") is not None:
+        rep.outcome = "failed"
+        reason = rep.longrepr[2] if isinstance(rep.longrepr, tuple) else rep.longrepr
+        rep.longrepr = f"real-data test skipped while {data.REQUIRE_ENV} is set: {reason}"
 
 
 def pytest_terminal_summary(terminalreporter):

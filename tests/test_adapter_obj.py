@@ -10,8 +10,7 @@ import pytest
 from pxr import Usd, UsdGeom, UsdShade
 
 from hairrig_usd.errors import InputError
-
-REAL = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "real"
+from hairrig_usd.testing.data import need
 
 QUADS = """\
 # two groups: a quad strip and a pentagon, mixed corner forms
@@ -131,10 +130,9 @@ def test_malformed_names_line(tmp_path: Path, text: str, line: int, what: str) -
 
 
 @pytest.mark.real
-@pytest.mark.skipif(not REAL.is_dir(), reason="real data absent")
 @pytest.mark.parametrize(("stem", "groups"), [("godette", 1), ("seedsan", 2)])
-def test_real_objs_load(stem: str, groups: int) -> None:
-    path = REAL / f"{stem}.hair.obj"
+def test_real_objs_load(stem: str, groups: int, real_data: Path) -> None:
+    path = need(real_data / f"{stem}.hair.obj")
     text = path.read_text()
     stage = ha.load(path)
     meshes = _meshes(stage)

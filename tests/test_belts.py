@@ -10,11 +10,12 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from hairrig_usd.errors import GeometryError, HairRigError
+from hairrig_usd.errors import GeometryError, UsageError
 from hairrig_usd.geometry.quads import face_cores, quad_adjacency
 from hairrig_usd.params import BeltParams
 from hairrig_usd.stages.belts import find_belts
 from hairrig_usd.stages.preprocess import preprocess
+from hairrig_usd.testing.data import need
 from hairrig_usd.testing.meshgen import hair_mesh, quad_mesh, read_obj_faces
 from hairrig_usd.types import Belts, HairMesh, QuadMesh
 
@@ -536,9 +537,6 @@ def test_triangle_tip_through_preprocessing_ends_in_a_trapezoid():
     assert [apex, apex] in ends
 
 
-REAL = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "real"
-
-
 def read_obj(path: Path) -> HairMesh:
     """Vertices and faces of an OBJ (all groups as one mesh), 0-based."""
     return hair_mesh(*read_obj_faces(str(path)), name=path.name)
@@ -546,10 +544,8 @@ def read_obj(path: Path) -> HairMesh:
 
 @pytest.mark.real
 @pytest.mark.parametrize("name", ["godette", "seedsan"])
-def test_real_hair_belts_are_a_partition_of_strips(name):
-    path = REAL / f"{name}.hair.obj"
-    if not path.exists():
-        pytest.skip("real data not present")
+def test_real_hair_belts_are_a_partition_of_strips(name, real_data):
+    path = need(real_data / f"{name}.hair.obj")
     mesh = preprocess(read_obj(path))
     res = find_belts(mesh, P)
     check_invariants(mesh, res)
@@ -594,19 +590,20 @@ def test_one_quad_belts_split_others_only_when_asked():
 
 
 @pytest.mark.parametrize(
-    "params",
+    "kw",
     [
-        BeltParams(max_turn_deg=-1),
-        BeltParams(max_fold_deg=200),
-        BeltParams(min_core_ratio=2),
-        BeltParams(other_core_ratio=-1),
-        BeltParams(split_min_faces=0),
+        {"max_turn_deg": -1},
+        {"max_fold_deg": 200},
+        {"min_core_ratio": 2},
+        {"other_core_ratio": -1},
+        {"split_min_faces": 0},
+        {"split_rule": "yes"},
     ],
 )
-def test_bad_parameters_raise(params):
-    pts, quads = bent_sheet(2, 1)
-    with pytest.raises(HairRigError):
-        find_belts(quad_mesh(pts, quads), params)
+def test_bad_parameters_raise(kw):
+    """Refused when made, naming the field: no BeltParams reaches find_belts out of range."""
+    with pytest.raises(UsageError, match=f"BeltParams.{next(iter(kw))}"):
+        BeltParams(**kw)
 
 
 def test_bad_quads_raise():

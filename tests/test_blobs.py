@@ -10,6 +10,7 @@ import pytest
 
 import hairrig_usd
 from hairrig_usd.params import ChainParams, RigParams
+from hairrig_usd.testing.data import need
 from hairrig_usd.testing.pose import open_rig, pose, rigid_turn
 from hairrig_usd.testing.shapes import HEAD_CENTER, Hair, Piece, head_of_hair, write_usd
 
@@ -139,14 +140,12 @@ def test_a_small_bead_still_rides_rigidly(tmp_path: Path):
     assert not [c for c in rig.chains if c.kind == "blob"]
 
 
-REAL = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "real"
+@pytest.mark.real
+def test_godette_three_balls_three_bones(real_data):
+    import hairrig_adapters
 
-
-@pytest.mark.skipif(not (REAL / "godette.hair.obj").exists(), reason="no real data")
-def test_godette_three_balls_three_bones():
-    hairrig_adapters = pytest.importorskip("hairrig_adapters")
     stage = hairrig_adapters.load(
-        REAL / "godette.hair.obj", hairrig_adapters.AdapterOptions(up_axis="Y")
+        need(real_data / "godette.hair.obj"), hairrig_adapters.AdapterOptions(up_axis="Y")
     )
     rig = hairrig_usd.rig(stage, all_meshes=True, dry_run=True).rig
     chains = rig.chains

@@ -129,7 +129,7 @@ def test_missing_output_folder(asset, tmp_path, capsys):
 def test_bad_prim_and_bad_regex(asset, capsys):
     assert main([str(asset), "--prim", "/Nope"]) == 2
     assert "/Nope" in _err(capsys)
-    assert main([str(asset), "--match", "("]) == 2
+    assert main([str(asset), "--match", "("]) == 1  # a usage error, found before reading
     assert "regular expression" in _err(capsys)
 
 

@@ -2,14 +2,12 @@
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from hairrig_usd.errors import GeometryError, InputError
+from hairrig_usd.errors import GeometryError
 from hairrig_usd.geometry import topology
 from hairrig_usd.params import PreprocessParams
 from hairrig_usd.stages import preprocess as pre
@@ -22,8 +20,7 @@ from hairrig_usd.stages.preprocess import (
     weld,
 )
 from hairrig_usd.testing import meshgen as mg
-
-REAL = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "real"
+from hairrig_usd.testing.data import need
 
 
 def quad_set(quads: np.ndarray) -> set[tuple[int, ...]]:
@@ -239,9 +236,9 @@ def test_every_kept_face_is_accounted_for():
 
 
 def test_bad_input_raises():
-    with pytest.raises(InputError):
+    with pytest.raises(GeometryError):
         preprocess(mg.hair_mesh(np.zeros((3, 3)), [3], [0, 1, 5]))
-    with pytest.raises(InputError):
+    with pytest.raises(GeometryError):
         preprocess(mg.hair_mesh(np.zeros((3, 3)), [4], [0, 1, 2]))
     with pytest.raises(GeometryError):
         preprocess(mg.hair_mesh(np.full((3, 3), np.nan), [3], [0, 1, 2]))
@@ -533,10 +530,8 @@ def test_welding_and_pairing_recover_the_quads(kind, seed, double):
 
 @pytest.mark.real
 @pytest.mark.parametrize("name,min_share", [("seedsan", 0.9), ("godette", 0.9)])
-def test_real_models(name, min_share):
-    path = REAL / f"{name}.hair.obj"
-    if not path.exists():
-        pytest.skip(f"{path} absent")
+def test_real_models(name, min_share, real_data):
+    path = need(real_data / f"{name}.hair.obj")
     pts, counts, idx = mg.read_obj_faces(str(path))
     r = preprocess(mg.hair_mesh(pts, counts, idx, name=name))
     s = r.stats

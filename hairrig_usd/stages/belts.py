@@ -62,7 +62,7 @@ import numpy as np
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
-from ..errors import GeometryError, HairRigError
+from ..errors import GeometryError
 from ..geometry.quads import (
     BOUNDARY,
     NON_MANIFOLD,
@@ -93,7 +93,6 @@ def find_belts(quads: QuadMesh, params: BeltParams) -> Belts:
     -------
     Belts with ``face_belt`` ``(q,) int64``; see the module docstring for the rules.
     """
-    _check_params(params)
     qd = np.asarray(quads.quads, dtype=np.int64)
     pts = np.asarray(quads.points, dtype=np.float64)
     if qd.ndim != 2 or qd.shape[1] != 4 or pts.ndim != 2 or pts.shape[1] != 3:
@@ -146,18 +145,6 @@ def find_belts(quads: QuadMesh, params: BeltParams) -> Belts:
     )
     stats = _stats(lens.tolist(), len(sheets), n_split, n_other, n_turned, int(closed.sum()))
     return Belts(belts, face_belt, sheets, stats, _diagnostics(stats, adj))
-
-
-def _check_params(params: BeltParams) -> None:
-    for name in ("max_turn_deg", "max_fold_deg"):
-        if not 0 <= getattr(params, name) <= 180:
-            raise HairRigError(f"BeltParams.{name} must be in [0, 180]")
-    if not 0 <= params.min_core_ratio <= 1:
-        raise HairRigError("BeltParams.min_core_ratio must be in [0, 1]")
-    if not params.other_core_ratio >= 0:
-        raise HairRigError("BeltParams.other_core_ratio must be >= 0")
-    if not params.split_min_faces >= 1:
-        raise HairRigError("BeltParams.split_min_faces must be >= 1")
 
 
 # --- transitions -----------------------------------------------------------------------------

@@ -25,7 +25,7 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
-from ..errors import GeometryError, HairRigError, InputError
+from ..errors import GeometryError
 from ..geometry import topology
 from ..params import PreprocessParams
 from ..types import Diagnostic, HairMesh, QuadMesh
@@ -849,36 +849,36 @@ def hausdorff(
 # the phase
 
 
-def _validate(mesh: HairMesh) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def check_mesh(mesh: HairMesh) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The one check of a mesh's arrays, naming the prim: (n, 3) finite points, face counts that
+    add up to the indices, indices inside the points. Returns points, counts and indices as
+    float64 / int64; raises GeometryError (a mesh no phase can work with) on any fault."""
     points = np.asarray(mesh.points, dtype=np.float64)
     counts = np.asarray(mesh.face_counts, dtype=np.int64)
     indices = np.asarray(mesh.face_indices, dtype=np.int64)
     if points.ndim != 2 or points.shape[1] != 3:
-        raise InputError(f"points must be (n, 3), got {points.shape}", prim=mesh.name)
+        raise GeometryError(f"points must be (n, 3), got {points.shape}", prim=mesh.name)
     if counts.ndim != 1 or indices.ndim != 1:
-        raise InputError("face_counts and face_indices must be 1-d", prim=mesh.name)
-    if np.any(counts < 0) or int(counts.sum()) != len(indices):
-        raise InputError(
-            f"face_counts sum to {int(counts.sum())} but there are {len(indices)} face_indices",
+        raise GeometryError("faceVertexCounts and faceVertexIndices must be 1-d", prim=mesh.name)
+    if np.any(counts < 0):
+        raise GeometryError("faceVertexCounts has a negative count", prim=mesh.name)
+    if int(counts.sum()) != len(indices):
+        raise GeometryError(
+            f"faceVertexCounts sum to {int(counts.sum())} but there are {len(indices)} "
+            "faceVertexIndices",
             prim=mesh.name,
         )
     if len(indices) and (indices.min() < 0 or indices.max() >= len(points)):
-        raise InputError(f"face_indices out of range 0..{len(points) - 1}", prim=mesh.name)
-    if not np.all(np.isfinite(points)):
-        raise GeometryError("points contain NaN or infinity", prim=mesh.name)
-    if len(counts) == 0:
-        raise GeometryError("mesh has no faces", prim=mesh.name)
+        raise GeometryError(
+            f"faceVertexIndices reach outside the {len(points)} points", prim=mesh.name
+        )
+    bad = ~np.isfinite(points).all(axis=1)
+    if bad.any():
+        raise GeometryError(
+            f"{int(bad.sum())} point(s) are NaN or infinite (first: {int(np.argmax(bad))})",
+            prim=mesh.name,
+        )
     return points, counts, indices
-
-
-def _check_params(params: PreprocessParams) -> None:
-    for name in ("weld_tolerance", "bump_tolerance", "max_hausdorff"):
-        if not getattr(params, name) >= 0:
-            raise HairRigError(f"PreprocessParams.{name} must be >= 0")
-    if not 0 <= params.pair_min_quality <= 1:
-        raise HairRigError("PreprocessParams.pair_min_quality must be in [0, 1]")
-    if not 0 <= params.pair_max_fold_deg <= 180:
-        raise HairRigError("PreprocessParams.pair_max_fold_deg must be in [0, 180]")
 
 
 def preprocess(
@@ -899,8 +899,9 @@ def preprocess(
     paired into quads) and ``hausdorff`` (deviation from the input, fraction of ``diag``).
     """
     params = params or PreprocessParams()
-    _check_params(params)
-    points_in, counts, indices = _validate(mesh)
+    points_in, counts, indices = check_mesh(mesh)
+    if len(counts) == 0:
+        raise GeometryError("mesh has no faces", prim=mesh.name)
     if diag is None:
         diag = bbox_diagonal(points_in)
     diag = float(diag) if diag and np.isfinite(diag) and diag > 0 else 1.0

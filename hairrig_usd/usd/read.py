@@ -10,15 +10,9 @@ import numpy as np
 from pxr import Sdf, Usd, UsdGeom
 
 from ..errors import InputError, NoHairError
+from ..naming import DEFAULT_MATCH, USD_SUFFIXES, match_pattern
 from ..types import Diagnostic, HairMesh
 from .schema import has_hairrig_api, read_settings, register
-
-# Matched against a prim's path, display name and source object name (adapters keep the
-# original, perhaps Japanese, name in customData), case-insensitively.
-DEFAULT_MATCH = (
-    r"hair|髪|bangs?|fringe|pony_?tail|twin_?tails?|braids?|ahoge|前髪|後髪|横髪|アホ毛|もみあげ"
-)
-USD_SUFFIXES = (".usd", ".usda", ".usdc", ".usdz")
 
 
 @dataclass(frozen=True)
@@ -141,10 +135,7 @@ def select_hair(
                 raise InputError("is neither a Mesh nor above one", file=source, prim=path)
             out.extend(found)
         return list(dict.fromkeys(out))
-    try:
-        pattern = re.compile(selection.match, re.IGNORECASE)
-    except re.error as exc:
-        raise InputError(f"--match is not a valid regular expression: {exc}") from None
+    pattern = match_pattern(selection.match)
     chosen = []
     for prim in mesh_prims(stage):
         settings = read_settings(prim)
@@ -200,9 +191,12 @@ def read_mesh(prim: Usd.Prim, time: Usd.TimeCode, source: str) -> HairPrim:
     xf = np.asarray(UsdGeom.Xformable(prim).ComputeLocalToWorldTransform(time), dtype=np.float64)
     with np.errstate(all="ignore"):  # non-finite points are reported by the pipeline's check
         world = pts @ xf[:3, :3] + xf[3, :3]
+    display = prim.GetMetadata("displayName")
     return HairPrim(
         path=path,
-        mesh=HairMesh(path, world, counts, indices, read_settings(prim)),
+        mesh=HairMesh(
+            path, world, counts, indices, read_settings(prim), str(display) if display else None
+        ),
         local_to_world=xf,
         instance_root=_instance_root(prim),
     )

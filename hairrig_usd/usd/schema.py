@@ -21,8 +21,10 @@ def schema_dir() -> Path:
 
 
 def register() -> None:
-    """Register the schema plug-in; must run before the first stage is opened, or the schema
-    stays silently unknown for the life of the process."""
+    """Register the schema plug-in (idempotent). Called wherever this package opens or creates a
+    stage; it must run before the first stage of the process is opened, or the schema stays
+    unknown to USD's registry for the life of the process (:func:`has_hairrig_api` and
+    :func:`read_settings` still read it then)."""
     global _registered
     if not _registered:
         Plug.Registry().RegisterPlugins(str(schema_dir()))
@@ -30,7 +32,12 @@ def register() -> None:
 
 
 def has_hairrig_api(prim: Usd.Prim) -> bool:
-    return SCHEMA_NAME in prim.GetAppliedSchemas()
+    """Whether ``HairRigAPI`` is applied, also on a stage opened before :func:`register` ran (a
+    DCC's stage): the schema registry then does not know it, but the composed list does."""
+    if SCHEMA_NAME in prim.GetAppliedSchemas():
+        return True
+    listed = prim.GetMetadata("apiSchemas")
+    return bool(listed) and SCHEMA_NAME in listed.ApplyOperations([])
 
 
 def read_settings(prim: Usd.Prim) -> PrimSettings:

@@ -1,9 +1,17 @@
-"""Checks of a written rig: USD's own validators plus the UsdSkel rules they do not cover."""
+"""Checks of a rig: USD's own validators plus what a DCC needs of a skeleton that they miss.
+
+USD reads an ill-formed joint token (``hair_root/1_mat1_0``) as an empty path with a warning, so
+``UsdSkel.Topology`` over the parsed paths can pass while Blender imports an armature with no
+bones; :func:`joint_errors` therefore checks the tokens as written, and the writer runs it
+before anything is authored.
+"""
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
-from pxr import Usd, UsdSkel, UsdValidation
+from pxr import Sdf, Usd, UsdSkel, UsdValidation
 
 # Validators that judge packaging of .usdz files, not rigs.
 _SKIP = ("usdUtilsValidators:UsdzPackageValidator", "usdUtilsValidators:RootPackageValidator")
@@ -21,9 +29,70 @@ def usd_errors(stage: Usd.Stage) -> list[str]:
     ]
 
 
+def joint_errors(joints: Sequence[str]) -> list[str]:
+    """What is wrong with a Skeleton's ``joints`` tokens (empty list: nothing).
+
+    Every token must parse as a relative prim path whose elements are identifiers (no ``.``,
+    ``..``, properties or variants), in canonical spelling; its parent (the token less its last
+    element) must be a joint that comes earlier; tokens and leaf names must be unique (Blender
+    names bones and vertex groups by the leaf); and ``UsdSkel.Topology`` must validate.
+    """
+    out: list[str] = []
+    seen: dict[str, int] = {}
+    leaves: dict[str, int] = {}
+    for i, token in enumerate(map(str, joints)):
+        ok, why = Sdf.Path.IsValidPathString(token) if token else (False, "empty token")
+        parts = token.split("/")
+        if not ok or not all(Sdf.Path.IsValidIdentifier(e) for e in parts):
+            why = why or "an element is not an identifier"
+            out.append(f"joint {i} {token!r} is not a valid relative prim path: {why}")
+            continue
+        path = Sdf.Path(token)
+        if path.IsAbsolutePath() or not path.IsPrimPath() or str(path) != token:
+            out.append(f"joint {i} {token!r} is not a relative prim path in canonical form")
+            continue
+        if token in seen:
+            out.append(f"joint {i} {token!r} repeats joint {seen[token]}")
+            continue
+        parent = "/".join(parts[:-1])
+        if parent and seen.get(parent) is None:
+            out.append(f"joint {i} {token!r}: its parent {parent!r} is not an earlier joint")
+        if parts[-1] in leaves:
+            out.append(f"joint {i} {token!r}: leaf name {parts[-1]!r} repeats joint "
+                       f"{leaves[parts[-1]]} (DCCs name bones by the leaf)")  # fmt: skip
+        seen[token] = i
+        leaves.setdefault(parts[-1], i)
+    if not out:
+        ok, why = UsdSkel.Topology([Sdf.Path(t) for t in map(str, joints)]).Validate()
+        if not ok:
+            out.append(f"UsdSkel.Topology: {why}")
+    return out
+
+
+def skeleton_errors(stage: Usd.Stage) -> list[str]:
+    """Every Skeleton's joint tokens (:func:`joint_errors`) and array sizes: ``bindTransforms``,
+    ``restTransforms`` and ``jointNames`` as long as ``joints`` when authored."""
+    out: list[str] = []
+    pred = Usd.TraverseInstanceProxies(Usd.PrimDefaultPredicate)
+    for prim in Usd.PrimRange.Stage(stage, pred):
+        if not prim.IsA(UsdSkel.Skeleton):
+            continue
+        skel = UsdSkel.Skeleton(prim)
+        where = str(prim.GetPath())
+        joints = list(skel.GetJointsAttr().Get() or [])
+        out.extend(f"{where}: {e}" for e in joint_errors(joints))
+        for attr in (skel.GetBindTransformsAttr(), skel.GetRestTransformsAttr(),
+                     skel.GetJointNamesAttr()):  # fmt: skip
+            value = attr.Get() if attr.HasAuthoredValue() else None
+            if value is not None and len(value) != len(joints):
+                out.append(f"{where}: {attr.GetName()} has {len(value)} entries for "
+                           f"{len(joints)} joints")  # fmt: skip
+    return out
+
+
 def skel_errors(stage: Usd.Stage) -> list[str]:
     """Joint order, array sizes, index ranges, weight sums and skinning of every bound mesh."""
-    out: list[str] = []
+    out: list[str] = skeleton_errors(stage)
     cache = UsdSkel.Cache()
     for prim in stage.Traverse():
         if not prim.IsA(UsdSkel.Root):
@@ -36,19 +105,18 @@ def skel_errors(stage: Usd.Stage) -> list[str]:
             if not query:
                 out.append(f"{where}: skeleton query is invalid (joint order?)")
                 continue
-            joints = list(query.GetJointOrder())
-            topo = UsdSkel.Topology(joints)
-            ok, why = topo.Validate()
-            if not ok:
-                out.append(f"{where}: {why}")
-            leaves = [j.rsplit("/", 1)[-1] for j in joints]
-            if len(set(leaves)) != len(leaves):
-                out.append(f"{where}: joint leaf names are not unique")
-            n = len(joints)
+            order = [str(j) for j in query.GetJointOrder()]
             xforms = query.ComputeSkinningTransforms(Usd.TimeCode.Default())
             for target in binding.GetSkinningTargets():
                 mesh = target.GetPrim()
                 mp = str(mesh.GetPath())
+                n = len(order)
+                local = [str(j) for j in target.GetJointOrder() or ()]
+                if local:  # skel:joints: the mesh's indices address this subset
+                    missing = sorted(set(local) - set(order))
+                    if missing:
+                        out.append(f"{mp}: skel:joints names joints {where} lacks: {missing[:3]}")
+                    n = len(local)
                 idx = np.asarray(target.GetJointIndicesPrimvar().Get(), dtype=np.int64)
                 w = np.asarray(target.GetJointWeightsPrimvar().Get(), dtype=np.float64)
                 k = target.GetNumInfluencesPerComponent()
@@ -68,4 +136,5 @@ def skel_errors(stage: Usd.Stage) -> list[str]:
 
 
 def validate(stage: Usd.Stage) -> list[str]:
+    """Every error USD's validators and the UsdSkel checks above find on ``stage``."""
     return usd_errors(stage) + skel_errors(stage)

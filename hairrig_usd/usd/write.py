@@ -10,11 +10,19 @@ import numpy as np
 from pxr import Gf, Sdf, Usd, UsdGeom, UsdSkel, Vt
 
 from ..atomic import atomic_output
-from ..errors import InputError, OutputError
+from ..errors import InputError, OutputError, ValidationError
+from ..naming import default_output as default_output  # re-exported: callers use it here
 from ..types import Rig
 from .read import HairPrim
+from .schema import register
+from .validate import joint_errors
 
 SKELETON_NAME = "HairSkeleton"
+
+# The clock of a stage is read from its root layer only: a rig layer that becomes the root layer
+# (sublayering the asset) must carry the asset's, or USD rescales the asset's time samples by the
+# ratio of the two timeCodesPerSecond and the fallback range replaces the shot's.
+_CLOCK = ("timeCodesPerSecond", "framesPerSecond", "startTimeCode", "endTimeCode")
 
 
 def _common_ancestor(paths: Sequence[str]) -> Sdf.Path:
@@ -83,7 +91,18 @@ def _clean(m: np.ndarray) -> np.ndarray:
 
 
 def author_rig(stage: Usd.Stage, prims: Sequence[HairPrim], rig: Rig, source: str) -> Sdf.Path:
-    """Author the SkelRoot, Skeleton and bindings into ``stage``'s current edit target."""
+    """Author the SkelRoot, Skeleton and bindings into ``stage``'s current edit target.
+
+    The joint tokens are checked first (:func:`~hairrig_usd.usd.validate.joint_errors`): a rig
+    whose joints would not parse as paths is refused before anything is authored.
+    """
+    bad = joint_errors(rig.skeleton.joints)
+    if bad:
+        raise ValidationError(
+            f"refusing to write a skeleton DCCs cannot read: {bad[0]}"
+            + (f" (and {len(bad) - 1} more)" if len(bad) > 1 else ""),
+            file=source,
+        )
     for root in sorted({p.instance_root for p in prims if p.instance_root}):
         # Instance proxies cannot take opinions; de-instancing at the composed path can.
         stage.OverridePrim(root).SetInstanceable(False)
@@ -155,10 +174,12 @@ def build_layer(
         layer.subLayerPaths.append(src_layer.identifier)
     else:
         layer.TransferContent(src_layer)
+    register()
     work = Usd.Stage.Open(layer)
     work.SetEditTarget(Usd.EditTarget(layer))
     UsdGeom.SetStageUpAxis(work, UsdGeom.GetStageUpAxis(source_stage))
     UsdGeom.SetStageMetersPerUnit(work, UsdGeom.GetStageMetersPerUnit(source_stage))
+    copy_clock(src_layer, layer)
     if src_layer.HasDefaultPrim():
         layer.defaultPrim = src_layer.defaultPrim
     author_rig(work, prims, rig, source)
@@ -172,10 +193,24 @@ def build_layer(
     return layer
 
 
-def default_output(input_path: Path) -> Path:
-    name = input_path.name
-    stem = name[: -len(input_path.suffix)] if input_path.suffix else name
-    return input_path.with_name(f"{stem}.hairrig.usda")
+def composed(layer: Sdf.Layer, source_stage: Usd.Stage) -> Usd.Stage:
+    """A stage of ``layer`` over the asset it was built on, in memory: what a shot sees once
+    the layer is written (also for ``sublayer=False``, whose layer alone holds only overs)."""
+    src = source_stage.GetRootLayer()
+    check = Sdf.Layer.CreateAnonymous(".usda")
+    check.TransferContent(layer)
+    if not src.anonymous and src.realPath:
+        check.subLayerPaths = [src.identifier]
+    register()
+    return Usd.Stage.Open(check)
+
+
+def copy_clock(src: Sdf.Layer, dst: Sdf.Layer) -> None:
+    """Copy the time metadata ``src`` authors (timeCodesPerSecond, framesPerSecond, start and
+    end time code) onto ``dst``; what ``src`` leaves to the fallback stays unauthored."""
+    for key in _CLOCK:
+        if getattr(src, f"Has{key[0].upper()}{key[1:]}")():
+            setattr(dst, key, getattr(src, key))
 
 
 def check_output(output: Path, inputs: Sequence[Path]) -> None:
