@@ -17,7 +17,6 @@ prim's ``displayName``.
 
 from __future__ import annotations
 
-import re
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -26,48 +25,27 @@ import numpy as np
 from pxr import Gf, Sdf, Usd, UsdGeom, UsdShade, Vt
 
 from hairrig_usd.errors import InputError
+from hairrig_usd.naming import identifier
+from hairrig_usd.usd.schema import register
 
 SOURCE_KEY = "hairrig:source"
 DIAGNOSTICS_KEY = "hairrig:diagnostics"
 HEAD_CENTER_KEY = "hairrig:headCenter"
 MATERIALS_SCOPE = "Materials"
 
-_ASCII_OK = re.compile(r"[A-Za-z0-9_]")
-
 
 def ascii_name(name: str, fallback: str = "obj") -> str:
     """A valid, ASCII-only prim name that stays readable and is stable under reordering.
 
-    ASCII letters, digits and ``_`` are kept, other ASCII characters become ``_`` and each run of
+    The project's one naming rule (:func:`hairrig_usd.naming.identifier`) with ``ascii_only``:
+    letters, digits and ``_`` are kept, other ASCII characters become ``_`` and each run of
     non-ASCII characters becomes ``u`` followed by their code points in hex joined by ``_``
-    (``前髪_L`` -> ``u524d_9aea_L``). The name depends only on the original name, so an override
-    layer written against it survives objects being added or reordered in the source file.
-    ``Tf.MakeValidIdentifier`` is not used: it turns Japanese names into underscores only.
+    (``前髪_L`` -> ``u524d_9aea_L``); a digit first gets a leading ``_``. The name depends only on
+    the original name, so an override layer written against it survives objects being added or
+    reordered in the source file. The original name is kept as ``displayName`` (joint names are
+    made from it, in UTF-8).
     """
-    out: list[str] = []
-    run: list[str] = []
-
-    def flush() -> None:
-        if run:
-            if out and out[-1] != "_":
-                out.append("_")
-            out.append("u" + "_".join(f"{ord(c):x}" for c in run))
-            out.append("_")
-            run.clear()
-
-    for ch in name:
-        if ord(ch) < 128:
-            flush()
-            out.append(ch if _ASCII_OK.match(ch) else "_")
-        else:
-            run.append(ch)
-    flush()
-    s = re.sub(r"_+", "_", "".join(out)).strip("_")
-    if not s:
-        s = fallback
-    if s[0].isdigit():
-        s = "_" + s
-    return s
+    return identifier(name, fallback=fallback, ascii_only=True)
 
 
 def unique_name(base: str, taken: set[str]) -> str:
@@ -139,6 +117,7 @@ def new_stage(
     meters_per_unit: float,
 ) -> tuple[Usd.Stage, Usd.Prim]:
     """An in-memory stage with the root Xform (defaultPrim) named after the file stem."""
+    register()  # before the first stage of the process, or USD never learns HairRigAPI
     stage = Usd.Stage.CreateInMemory(f"{ascii_name(path.stem, 'model')}.usda")
     UsdGeom.SetStageUpAxis(stage, UsdGeom.Tokens.z if up_axis == "Z" else UsdGeom.Tokens.y)
     UsdGeom.SetStageMetersPerUnit(stage, float(meters_per_unit))

@@ -9,13 +9,47 @@ import platform
 import subprocess
 import sys
 import tempfile
-from collections.abc import Sequence
+from collections.abc import Collection, Mapping, Sequence
 from pathlib import Path
+
+# The data paths are defined once, in hairrig_usd.testing.data; re-exported for the benchmarks.
+from hairrig_usd.testing.data import CHARACTERS as CHARACTERS
+from hairrig_usd.testing.data import REAL as REAL
+from hairrig_usd.testing.data import REQUIRE_ENV, required
 
 ROOT = Path(__file__).resolve().parents[1]
 OUT = ROOT / "benchmarks" / "out"
-REAL = ROOT.parent / "shared" / "data" / "real"
 CHILD = Path(__file__).resolve().parent / "_child.py"
+
+
+def exit_status(name: str, failures: Sequence[str]) -> int:
+    """What every benchmark's ``main`` returns: 0 when each row ran, else 1, with one line per
+    failed row on stderr, so no figure in the README rests on a row that quietly failed."""
+    for f in failures:
+        print(f"{name}: FAILED: {f}", file=sys.stderr)
+    return 1 if failures else 0
+
+
+def finish(name: str, results: Sequence[Mapping], *, unavailable: Collection[str] = ()) -> int:
+    """:func:`exit_status` over result rows: a row with an ``"error"`` failed, unless its
+    ``"method"`` is in ``unavailable`` (an optional peer not installed here: not run)."""
+    failures = []
+    for r in results:
+        if "error" in r and r.get("method") not in unavailable:
+            label = " ".join(str(r[k]) for k in ("model", "case", "method", "budget") if k in r)
+            failures.append(f"{label or 'row'}: {r['error']}")
+    return exit_status(name, failures)
+
+
+def data_absent(name: str, folder: Path) -> int | None:
+    """None when ``folder`` exists; else say so and return the exit status: 0 (skipped) on a
+    developer's machine, 1 when real data is required (``HAIRRIG_REQUIRE_DATA``, as in CI)."""
+    if Path(folder).is_dir():
+        return None
+    if required():
+        return exit_status(name, [f"real data folder absent ({folder}) and {REQUIRE_ENV} is set"])
+    print(f"real data folder absent ({folder}): skipped")
+    return 0
 
 
 def rigger_available() -> str | None:

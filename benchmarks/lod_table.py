@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from benchmarks import metrics
-from benchmarks.common import OUT, fmt_table, write_json
+from benchmarks.common import OUT, exit_status, fmt_table, write_json
 
 TOLERANCES = (None, "0.1%", "0.25%", "0.5%", "1%", "2%", "4%")
 
@@ -115,7 +115,7 @@ def main(argv: list[str] | None = None) -> int:
     print(f"joints never increase with the tolerance: {monotone}")
     name = "lod_table_smoke.json" if args.smoke else "lod_table.json"
     write_json(OUT / name, {"kinds": kinds, "strands": strands, "rows": rows, "table": table})
-    return 0 if monotone else 1
+    return exit_status("lod_table", [] if monotone else ["joints increase with the tolerance"])
 
 
 if __name__ == "__main__":

@@ -18,6 +18,10 @@ import tempfile
 import time
 from pathlib import Path
 
+if __package__ in (None, ""):  # run as a script: python benchmarks/million.py
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+from benchmarks.common import exit_status
+
 OUT = Path(__file__).with_name("out")
 
 
@@ -45,7 +49,7 @@ def main() -> int:
         peak_mb = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024.0
         if run.returncode != 0:
             print(run.stderr, file=sys.stderr)
-            return 1
+            return exit_status("million", [f"usdrig exit {run.returncode}"])
         rep = json.loads(report.read_text())
     phases = rep["prims"][0]["seconds"]
     row = {

@@ -324,7 +324,7 @@ def _rig_ours(src: Path, out: Path, report: Path) -> dict | None:
 
 
 def main(argv: list[str] | None = None) -> int:
-    from benchmarks.common import fmt_table, rigger_available, write_json
+    from benchmarks.common import exit_status, fmt_table, rigger_available, write_json
     from hairrig_usd.testing.synth import make_hair
     from hairrig_usd.testing.usdstage import write_stage
 
@@ -346,6 +346,9 @@ def main(argv: list[str] | None = None) -> int:
         )
     ]
     rows, results = [], []
+    # Blender is an optional peer (not run without bpy); the rigger not running is a failure:
+    # the oracle's chains would stand in for ours.
+    failures = [f"hairrig not run (oracle chains used): {why_rigger}"] if why_rigger else []
     for name, kw in cases:
         hair = make_hair(**kw)
         work = OUT / "peers"
@@ -388,6 +391,7 @@ def main(argv: list[str] | None = None) -> int:
                 )
             except Exception as exc:
                 rows.append([name, "blender bone heat", *[""] * 6, f"failed: {exc}"[:80]])
+                failures.append(f"{name} blender bone heat: {exc}")
                 continue
             idx, w = heat_weights_to_skeleton(triples, chains)
             raw = raw_influence_counts(triples)
@@ -432,7 +436,7 @@ def main(argv: list[str] | None = None) -> int:
             "blender": why_blender or "ok",
         },
     )
-    return 0
+    return exit_status("peers", failures)
 
 
 if __name__ == "__main__":

@@ -18,6 +18,7 @@ from hairrig_usd.testing.synth import make_hair
 from hairrig_usd.testing.usdstage import write_stage
 
 from . import metrics
+from .common import exit_status
 
 CASES = {
     "tube": dict(kinds=("tube",)),
@@ -30,6 +31,7 @@ CASES = {
 
 def main() -> int:
     rows = []
+    failures: list[str] = []
     with tempfile.TemporaryDirectory() as tmp:
         for name, kw in CASES.items():
             hair = make_hair(n_strands=12, seed=5, **kw)
@@ -39,9 +41,14 @@ def main() -> int:
                 base = hairrig_usd.RigParams()
                 params = replace(base, pillars=replace(base.pillars, enabled=pillars))
                 out = Path(tmp) / f"{src.stem}.{pillars}.usda"
-                hairrig_usd.rig(src, out, params=params)
-                s = metrics.score_synthetic(metrics.read_rig(out), hair, layout)["summary"]
-                rows.append((name, "pillars" if pillars else "belts only", s))
+                rig = "pillars" if pillars else "belts only"
+                try:
+                    hairrig_usd.rig(src, out, params=params)
+                    s = metrics.score_synthetic(metrics.read_rig(out), hair, layout)["summary"]
+                except Exception as exc:  # a failing case is a row, and a non-zero exit
+                    failures.append(f"{name} {rig}: {type(exc).__name__}: {exc}")
+                    s = {}
+                rows.append((name, rig, s))
     keys = [
         ("covered", "covered_share"),
         ("ch/strand", "chains_per_strand"),
@@ -56,7 +63,7 @@ def main() -> int:
     for name, rig, s in rows:
         vals = [f"{s.get(k, float('nan')):.3g}" for _, k in keys]
         print(f"| {name} | {rig} | " + " | ".join(vals) + " |")
-    return 0
+    return exit_status("pillars_effect", failures)
 
 
 if __name__ == "__main__":

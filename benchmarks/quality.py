@@ -19,7 +19,7 @@ import traceback
 from pathlib import Path
 
 from benchmarks import metrics, oracle, peers, rigio
-from benchmarks.common import OUT, fmt_table, rigger_available, run_rigger, write_json
+from benchmarks.common import OUT, finish, fmt_table, rigger_available, run_rigger, write_json
 from hairrig_usd.testing.synth import make_hair
 from hairrig_usd.testing.usdstage import write_stage
 
@@ -192,7 +192,10 @@ def main(argv: list[str] | None = None) -> int:
         OUT / f"{stem}.json",
         {"results": results, "table": text, "notes": notes, "plot": str(png) if png else None},
     )
-    return 0
+    # skeletor is an optional peer (the bench extra); the rigger not importing is a failure
+    missing = [m for m in methods if m.startswith("skeletor")] if peers.skeletor_available() else []
+    not_run = [{"method": "hairrig", "error": notes["hairrig"]}] if "hairrig" in notes else []
+    return finish("quality", results + not_run, unavailable=missing)
 
 
 if __name__ == "__main__":

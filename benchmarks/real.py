@@ -28,7 +28,16 @@ from pathlib import Path
 import numpy as np
 
 from benchmarks import metrics, peers
-from benchmarks.common import OUT, REAL, fmt_table, rigger_available, run_rigger, write_json
+from benchmarks.common import (
+    OUT,
+    REAL,
+    data_absent,
+    finish,
+    fmt_table,
+    rigger_available,
+    run_rigger,
+    write_json,
+)
 
 MODELS = {
     # name: (up axis, metres per unit)
@@ -85,9 +94,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--smoke", action="store_true", help="the small model only")
     ap.add_argument("--data", type=Path, default=REAL)
     args = ap.parse_args(argv)
-    if not args.data.is_dir():
-        print(f"real data folder absent ({args.data}): skipped")
-        return 0
+    if (absent := data_absent("real", args.data)) is not None:
+        return absent
     work = OUT / ("real_smoke" if args.smoke else "real")
     work.mkdir(parents=True, exist_ok=True)
     why_rigger = rigger_available()
@@ -189,7 +197,9 @@ def main(argv: list[str] | None = None) -> int:
         OUT / ("real_smoke.json" if args.smoke else "real.json"),
         {"results": results, "table": text},
     )
-    return 0
+    return finish(
+        "real", results, unavailable=("skeletor-wavefront", "skeletor-teasar") if why_skel else ()
+    )
 
 
 def _common_parent(paths: list[str]) -> str:

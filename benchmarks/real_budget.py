@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from benchmarks import metrics
-from benchmarks.common import OUT, REAL, fmt_table, run_rigger, write_json
+from benchmarks.common import OUT, REAL, data_absent, finish, fmt_table, run_rigger, write_json
 from benchmarks.real import MODELS, obj_to_usda, score, stage_meshes
 
 
@@ -27,9 +27,8 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description="authored-chain recall under a chain budget")
     ap.add_argument("--data", type=Path, default=REAL)
     args = ap.parse_args(argv)
-    if not args.data.is_dir():
-        print(f"real data folder absent ({args.data}): skipped")
-        return 0
+    if (absent := data_absent("real_budget", args.data)) is not None:
+        return absent
     work = OUT / "real_budget"
     work.mkdir(parents=True, exist_ok=True)
     rows, results = [], []
@@ -75,7 +74,7 @@ def main(argv: list[str] | None = None) -> int:
     text = fmt_table(head, rows)
     print(text)
     write_json(OUT / "real_budget.json", {"results": results, "table": text})
-    return 0
+    return finish("real_budget", results)
 
 
 if __name__ == "__main__":

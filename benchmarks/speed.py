@@ -21,7 +21,15 @@ from pathlib import Path
 
 import numpy as np
 
-from benchmarks.common import OUT, fmt_table, rigger_available, run_floor, run_rigger, write_json
+from benchmarks.common import (
+    OUT,
+    exit_status,
+    fmt_table,
+    rigger_available,
+    run_floor,
+    run_rigger,
+    write_json,
+)
 from hairrig_usd.testing.synth import scaled_hair
 from hairrig_usd.testing.usdstage import write_stage
 
@@ -113,7 +121,7 @@ def main(argv: list[str] | None = None) -> int:
     if why:
         print(f"speed: not run: {why}")
         write_json(OUT / ("speed_smoke.json" if args.smoke else "speed.json"), {"error": why})
-        return 0
+        return exit_status("speed", [why])
     sizes = [1000, 2000] if args.smoke else [int(s) for s in args.sizes.split(",") if s]
     runs = 1 if args.smoke else args.runs
     work = OUT / ("speed_smoke" if args.smoke else "speed")
@@ -165,7 +173,9 @@ def main(argv: list[str] | None = None) -> int:
             "plot": str(png) if png else None,
         },
     )
-    return 0
+    return exit_status(
+        "speed", [f"{r['target']} faces: {r['error']}" for r in rows if "error" in r]
+    )
 
 
 if __name__ == "__main__":

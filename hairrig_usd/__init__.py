@@ -4,8 +4,8 @@ Implements Watanabe & Shirai's belts-and-pillars method: the hair is cut into qu
 (belts) along its growth direction, strips ringing a bundle merge into tubes (pillars), and each
 gets one unbranched chain, root at the scalp.
 
-Importing the package is cheap: the parameter classes and errors are plain Python, and
-``rig`` / ``RigResult`` (which need ``pxr``) load on first use. The ``HairRigAPI`` schema is
+Importing the package is cheap: every name below loads on first use (``rig`` and ``RigResult``
+bring ``pxr``; the parameter classes are plain Python). The ``HairRigAPI`` schema is
 registered wherever this package opens or creates a stage; inside a DCC whose stages were opened
 before, call :func:`register_schema` first if USD's schema registry should know it (the rigger
 reads the schema's attributes either way).
@@ -17,21 +17,23 @@ import importlib
 from typing import TYPE_CHECKING, Any
 
 from .errors import HairRigError
-from .params import (
-    BeltParams,
-    ChainParams,
-    PillarParams,
-    PreprocessParams,
-    RigParams,
-    WeightParams,
-)
 
 if TYPE_CHECKING:
     from .api import RigResult, rig
+    from .params import (
+        BeltParams,
+        ChainParams,
+        PillarParams,
+        PreprocessParams,
+        RigParams,
+        WeightParams,
+    )
 
 __version__ = "0.1.0"
 
-_LAZY = {"rig": ".api", "RigResult": ".api"}
+_PARAMS = ("BeltParams", "ChainParams", "PillarParams", "PreprocessParams", "RigParams",
+           "WeightParams")  # fmt: skip
+_LAZY = {"rig": ".api", "RigResult": ".api", **dict.fromkeys(_PARAMS, ".params")}
 _SUBMODULES = ("api", "cli", "naming", "params", "pipeline", "stages", "types", "usd")
 
 

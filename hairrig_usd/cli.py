@@ -3,17 +3,19 @@
 from __future__ import annotations
 
 import argparse
-import json
-import logging
 import re
 import sys
-from collections.abc import Sequence
-from dataclasses import replace
-from pathlib import Path
+from typing import TYPE_CHECKING
 
-from .atomic import atomic_output
 from .errors import HairRigError, OutputError, UsageError
 from .naming import DEFAULT_MATCH, USD_SUFFIXES, default_output, match_pattern
+
+if TYPE_CHECKING:
+    from collections.abc import Sequence
+    from pathlib import Path
+
+# Only argparse and the two small modules above load before the arguments are parsed, so
+# ``usdrig --help`` and usage errors stay fast; the rest is imported where it is used.
 
 EXAMPLES = """\
 examples:
@@ -250,6 +252,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _params(args: argparse.Namespace):
+    from dataclasses import replace
+
     from .params import RigParams
 
     params = RigParams()
@@ -290,6 +294,10 @@ def _adapter_options(args: argparse.Namespace):
 
 
 def _write_json(path: Path, data: dict) -> None:
+    import json
+
+    from .atomic import atomic_output
+
     with atomic_output(path, "the report") as tmp:
         tmp.write_text(json.dumps(data, indent=2, ensure_ascii=False) + "\n", encoding="utf-8")
 
@@ -308,6 +316,8 @@ def check_request(args: argparse.Namespace):
     """Everything about the request that can be checked without reading the input: the
     parameters (each ``*Params`` checks itself), the regex, options that do not apply to this
     input's format, the report's path. Returns the RigParams; raises UsageError (exit 1)."""
+    from pathlib import Path
+
     suffix = Path(args.input).suffix.lower()
     for key, (flag, suffixes) in _FORMAT_ONLY.items():
         value = getattr(args, key)
@@ -334,6 +344,9 @@ def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     argv = sys.argv[1:] if argv is None else argv
     args = parser.parse_args(_attach_negative_values(parser, argv))
+    import logging
+    from pathlib import Path
+
     logging.basicConfig(level=logging.WARNING, format="usdrig: %(message)s")
     try:
         params = check_request(args)
@@ -386,6 +399,8 @@ def main(argv: list[str] | None = None) -> int:
 def _mqx_files(args: argparse.Namespace, result) -> list[tuple[Path, bytes]]:
     """The MQO copy and bone set ``--mqx`` writes beside the layer, made before anything is
     written."""
+    from pathlib import Path
+
     from hairrig_adapters import mqx
 
     src = Path(args.input)

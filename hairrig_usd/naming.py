@@ -10,7 +10,8 @@ The rule for a USD name (OpenUSD 24.03+ accepts UTF-8 identifiers: the first cha
 
 * the text is NFC-normalised (a name typed on macOS and on Windows gives the same bytes);
 * characters that cannot appear in an identifier (spaces, dots, dashes, brackets, emoji, the
-  katakana middle dot) become ``_``; with ``ascii_only`` each run of non-ASCII characters becomes
+  katakana middle dot) become ``_``, and marks (accents, variation selectors) whose base character
+  went go with it; with ``ascii_only`` each run of non-ASCII characters becomes
   ``u`` and their code points in hex (``前髪`` -> ``u524d_9aea``); Japanese and other letters are
   kept otherwise (``Tf.MakeValidIdentifier`` is not used: it turns them into underscores);
 * runs of ``_`` collapse to one and leading / trailing ``_`` go; an empty result is the fallback;
@@ -29,7 +30,10 @@ from __future__ import annotations
 
 import re
 import unicodedata
-from pathlib import Path
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from pathlib import Path
 
 # Matched against a prim's path, display name and source object name (adapters keep the
 # original, perhaps Japanese, name in customData), case-insensitively.
@@ -93,7 +97,12 @@ def identifier(
         if run:
             out.append("_u" + "_".join(run) + "_")
             run.clear()
-        out.append(ch if _continues(ch) else "_")
+        if not _continues(ch):
+            out.append("_")
+        elif unicodedata.category(ch)[0] == "M" and (not out or out[-1] == "_"):
+            continue  # a mark (accent, variation selector) whose base character went
+        else:
+            out.append(ch)
     if run:
         out.append("_u" + "_".join(run))
     name = _UNDERSCORES.sub("_", "".join(out)).strip("_") or fallback
@@ -133,6 +142,8 @@ def match_pattern(text: str, option: str = "--match") -> re.Pattern[str]:
 
 def default_output(input_path: Path) -> Path:
     """``<input stem>.hairrig.usda`` beside the input (``char.usd`` -> ``char.hairrig.usda``)."""
+    from pathlib import Path  # not at the top: the CLI's start-up does without it
+
     input_path = Path(input_path)
     name = input_path.name
     stem = name[: -len(input_path.suffix)] if input_path.suffix else name

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from hairrig_usd.geometry.triangulate import has_triangle
 from hairrig_usd.params import PillarParams
 from hairrig_usd.stages.pillars import find_pillars, partition_loop, polygon_centroids, roundness
 from hairrig_usd.types import Belt, Belts, QuadMesh
@@ -273,6 +274,8 @@ def test_disabled_gives_no_pillars():
 
 @pytest.mark.parametrize("engine", ["triangle", "earclip"])
 def test_both_engines_give_the_same_pillars(engine):
+    if not has_triangle():
+        pytest.skip("compares with Triangle, which is not installed (the earclip-only CI run)")
     qm, belts = assemble([tube_part(20, 6, ratio=3.5)])
     ref = find_pillars(qm, belts, PillarParams(engine="triangle"))
     res = find_pillars(qm, belts, PillarParams(engine=engine))

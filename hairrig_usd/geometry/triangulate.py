@@ -21,19 +21,31 @@ For points in general position both engines give the same triangles (the CDT is 
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
-try:  # optional at runtime: the licence-free engine needs nothing but numpy
-    import triangle as _triangle
-except ImportError:  # pragma: no cover - exercised only where triangle is absent
-    _triangle = None
-
 ENGINES = ("auto", "triangle", "earclip", "scipy")
+
+_triangle: Any = None  # the module, once imported; False when it does not import
+
+
+def _load_triangle() -> Any:
+    """``triangle`` imported on first use (optional at runtime: the licence-free engine needs
+    nothing but numpy), or None."""
+    global _triangle
+    if _triangle is None:
+        try:
+            import triangle
+        except ImportError:  # exercised by the CI run without triangle
+            triangle = False
+        _triangle = triangle
+    return _triangle or None
 
 
 def has_triangle() -> bool:
     """Whether the ``triangle`` engine is available."""
-    return _triangle is not None
+    return _load_triangle() is not None
 
 
 def cdt(points2d: np.ndarray, segments: np.ndarray, engine: str = "auto") -> np.ndarray:
@@ -72,14 +84,15 @@ def cdt(points2d: np.ndarray, segments: np.ndarray, engine: str = "auto") -> np.
     if engine not in ENGINES:
         raise ValueError(f"unknown cdt engine {engine!r}; expected one of {ENGINES}")
     if engine == "auto":
-        engine = "triangle" if _triangle is not None else "earclip"
+        engine = "triangle" if has_triangle() else "earclip"
     if engine == "triangle":
         return _cdt_triangle(pts, seg)
     return _cdt_earclip(pts, seg)
 
 
 def _cdt_triangle(pts: np.ndarray, seg: np.ndarray) -> np.ndarray:
-    if _triangle is None:
+    tr = _load_triangle()
+    if tr is None:
         raise ValueError("cdt engine 'triangle' needs the 'triangle' package")
     if len(seg) < 3:
         return np.zeros((0, 3), dtype=np.int64)
@@ -90,7 +103,7 @@ def _cdt_triangle(pts: np.ndarray, seg: np.ndarray) -> np.ndarray:
     if len(np.unique(pts, axis=0)) != len(pts):
         raise ValueError("points2d has repeated points")
     # Q: quiet (Triangle writes to stdout otherwise).
-    out = _triangle.triangulate({"vertices": pts, "segments": seg}, "pQ")
+    out = tr.triangulate({"vertices": pts, "segments": seg}, "pQ")
     if len(out["vertices"]) != len(pts):
         raise ValueError("triangle added Steiner points: the segments cross or touch")
     tri = np.asarray(out.get("triangles", np.zeros((0, 3))), dtype=np.int64).reshape(-1, 3)
