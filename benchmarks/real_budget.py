@@ -7,7 +7,8 @@ how well the budget keeps the chains an artist would keep.
 
     python -m benchmarks.real_budget
 
-Skips (exit 0) when ``../shared/data/real`` is absent. Writes ``benchmarks/out/real_budget.json``.
+Skips (exit 0) when ``../shared/data/real`` is absent (exit 1 under ``HAIRRIG_REQUIRE_DATA=1``).
+Writes ``benchmarks/out/real_budget.json``.
 """
 
 from __future__ import annotations

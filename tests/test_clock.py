@@ -48,9 +48,7 @@ def _animated_asset(path: Path) -> Path:
         q = Gf.Rotation(Gf.Vec3d(0, 0, 1), 4.0 * f).GetQuat()
         rot.Set(Vt.QuatfArray([Gf.Quatf(1), Gf.Quatf(q)]), f)
         sc.Set(Vt.Vec3hArray([Gf.Vec3h(1, 1, 1)] * 2), f)
-    UsdSkel.BindingAPI.Apply(skel.GetPrim()).CreateAnimationSourceRel().SetTargets(
-        [anim.GetPath()]
-    )
+    UsdSkel.BindingAPI.Apply(skel.GetPrim()).CreateAnimationSourceRel().SetTargets([anim.GetPath()])
 
     # A body column from y = 0 to 2: its top half follows the spine.
     ys = np.linspace(0.0, 2.0, 9)

@@ -39,6 +39,7 @@ def _dcc_errors(tokens: list[str]) -> list[str]:
         leaves.add(leaf)
     return out
 
+
 # (original name, joint label): the table of the closing note.
 NAMES = [
     ("1_mat1", "_1_mat1"),  # MMD/PMX numbered material group

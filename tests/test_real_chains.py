@@ -1,8 +1,9 @@
 """Authored hair bones of real models: recall of their chains, root to tip the right way.
 
-Skipped when ``../shared/data/real`` is absent. A generated chain covers an authored one when the
-authored joints lie on average within 5% of the hair's bounding-box diagonal of it and it runs
-the same way (the metric of ``benchmarks/real.py``, computed here on the rig in memory).
+Skipped when ``../shared/data/real`` is absent (an error under ``HAIRRIG_REQUIRE_DATA=1``). A
+generated chain covers an authored one when the authored joints lie on average within 5% of the
+hair's bounding-box diagonal of it and it runs the same way (the metric of
+``benchmarks/real.py``, computed here on the rig in memory).
 """
 
 from __future__ import annotations

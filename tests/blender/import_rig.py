@@ -1,5 +1,5 @@
-"""Run inside Blender's Python (``python import_rig.py LAYER BONE OUT.json``): import a rig layer
-with Blender's own USD importer, pose one bone, and report what Blender made of it."""
+"""Run inside Blender's Python (``python import_rig.py LAYER BONE[,BONE...] OUT.json``): import a
+rig layer with Blender's own USD importer, pose the bones, and report what Blender made of it."""
 
 import json
 import math
@@ -35,10 +35,13 @@ def main(layer: str, bone_name: str, out: str) -> None:
             "armature_modifiers": [m.name for m in ob.modifiers if m.type == "ARMATURE"],
             "rest": world_points(ob),
         }
-    if arms and bone_name in arms[0].pose.bones:
-        pb = arms[0].pose.bones[bone_name]
-        pb.rotation_mode = "XYZ"
-        pb.rotation_euler = (math.radians(40.0), 0.0, 0.0)
+    posed = [b for b in bone_name.split(",") if arms and b in arms[0].pose.bones]
+    report["posed_bones"] = posed
+    if posed:
+        for name in posed:
+            pb = arms[0].pose.bones[name]
+            pb.rotation_mode = "XYZ"
+            pb.rotation_euler = (math.radians(40.0), 0.0, 0.0)
         bpy.context.view_layer.update()
         dg = bpy.context.evaluated_depsgraph_get()
         for ob in meshes:
