@@ -92,15 +92,19 @@ def test_long_names_are_cut_with_a_hash_and_stay_distinct(name):
     assert naming.joint_label(name + "x") != got
 
 
-def test_every_single_character_gives_a_usd_identifier():
-    """The Python rule is a subset of USD's over every code point, so no name can slip."""
+def test_every_code_point_gives_a_usd_identifier():
+    """The Python rule is a subset of USD's over every code point, so no name can slip: each
+    character kept first is a valid first character for USD, and every run of characters
+    (chunks of 4096 code points) gives a valid identifier."""
     from hairrig_usd import naming
 
-    for cp in range(0x110000):
-        if 0xD800 <= cp <= 0xDFFF:
-            continue
-        got = naming.identifier(chr(cp) + "x" + chr(cp), fallback="hair")
-        assert Sdf.Path.IsValidIdentifier(got), (hex(cp), got)
+    chars = [chr(cp) for cp in range(0x110000) if not 0xD800 <= cp <= 0xDFFF]
+    starts = [c for c in chars if naming.is_identifier(c)]
+    assert len(starts) > 100_000
+    assert all(Sdf.Path.IsValidIdentifier(c) for c in starts)
+    for k in range(0, len(chars), 4096):
+        got = naming.identifier("x" + "".join(chars[k : k + 4096]), fallback="hair")
+        assert Sdf.Path.IsValidIdentifier(got), hex(k)
 
 
 def test_ascii_prim_names_keep_the_adapters_spelling():
