@@ -190,3 +190,32 @@ def test_read_mqx_malformed(tmp_path: Path) -> None:
     )
     with pytest.raises(InputError, match="pos"):
         mqx.read_mqx(p)
+
+
+# ---------------------------------------------------------- file names written into the MQO
+
+
+def test_include_line_is_in_the_documents_encoding(tmp_path: Path) -> None:
+    """The bone set's file name goes into the MQO as CP932 when the document is CP932: a UTF-8
+    name there is one Metasequoia cannot find."""
+    src = _model(tmp_path).rename(tmp_path / "髪モデル.mqo")
+    stage, halves = mqo.load_with_halves(src, AdapterOptions())
+    rig = _rig(stage, sorted(p for p in halves if "skin" not in p))
+    copy, bones = mqx.write_mqx(src, rig, tmp_path / "out")
+    assert bones.name == "髪モデル_rig.mqx"
+    assert b'IncludeXml "' + bones.name.encode("cp932") + b'"' in copy.read_bytes()
+
+
+def test_a_name_the_document_cannot_spell_writes_nothing(tmp_path: Path, capsys) -> None:
+    from hairrig_usd.cli import main
+
+    src = _model(tmp_path).rename(tmp_path / "hair💇.mqo")
+    stage, halves = mqo.load_with_halves(src, AdapterOptions())
+    rig = _rig(stage, sorted(p for p in halves if "skin" not in p))
+    with pytest.raises(OutputError, match="cannot be written into a cp932 MQO"):
+        mqx.write_mqx(src, rig, tmp_path / "out")
+    assert not (tmp_path / "out").exists() or not list((tmp_path / "out").iterdir())
+    # through the CLI: the MQX files are made before anything is written, so the layer is not
+    assert main([str(src), "--mqx", "-q"]) == 5
+    assert "cp932" in capsys.readouterr().err
+    assert sorted(p.name for p in tmp_path.iterdir() if p.is_file()) == ["hair💇.mqo"]
