@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
+from numbers import Real
 
-from hairrig_usd.errors import HairRigError
+from hairrig_usd.errors import UsageError
 
 
 @dataclass(frozen=True)
@@ -24,7 +26,18 @@ class AdapterOptions:
     merge_groups: bool = False
 
     def __post_init__(self) -> None:
-        if self.up_axis is not None and self.up_axis.upper() not in ("Y", "Z"):
-            raise HairRigError(f"up_axis must be 'Y' or 'Z', not {self.up_axis!r}")
-        if self.meters_per_unit is not None and not self.meters_per_unit > 0:
-            raise HairRigError(f"meters_per_unit must be > 0, not {self.meters_per_unit!r}")
+        if self.up_axis is not None and (
+            not isinstance(self.up_axis, str) or self.up_axis.upper() not in ("Y", "Z")
+        ):
+            raise UsageError(f"AdapterOptions.up_axis (--up-axis) must be 'Y' or 'Z', not "
+                             f"{self.up_axis!r}")  # fmt: skip
+        mpu = self.meters_per_unit
+        if mpu is not None and (
+            isinstance(mpu, bool) or not isinstance(mpu, Real) or not 0 < mpu < math.inf
+        ):
+            raise UsageError(f"AdapterOptions.meters_per_unit (--units) must be a positive "
+                             f"number, not {mpu!r}")  # fmt: skip
+        for name in ("include_hidden", "merge_groups"):
+            if not isinstance(getattr(self, name), bool):
+                raise UsageError(f"AdapterOptions.{name} must be True or False, not "
+                                 f"{getattr(self, name)!r}")  # fmt: skip

@@ -237,7 +237,8 @@ def head_joint(stage: Usd.Stage) -> tuple[str, np.ndarray] | None:
             leaf = str(name).rsplit(":", 1)[-1].rsplit("|", 1)[-1]
             if _HEAD_NAME.search(leaf) and not _NOT_HEAD.search(leaf):
                 m = np.asarray(bind[k], dtype=float) @ s2w
-                return f"{prim.GetPath()}:{joints[k]}", m[3, :3].copy()
+                if np.isfinite(m[3, :3]).all():  # a broken bind matrix is no head to use
+                    return f"{prim.GetPath()}:{joints[k]}", m[3, :3].copy()
     return None
 
 
