@@ -34,6 +34,7 @@ from types import ModuleType
 from typing import Any
 
 from hairrig_usd.errors import InputError
+from hairrig_usd.limits import check_file_size
 
 from ._options import AdapterOptions
 from ._stage import DIAGNOSTICS_KEY, HEAD_CENTER_KEY, SOURCE_KEY, ascii_name
@@ -106,6 +107,8 @@ def load(path: Path | str, options: AdapterOptions = _DEFAULT):  # -> Usd.Stage
     ------
     InputError
         The file is missing, of an unknown type, or malformed (message names the line or byte).
+    LimitError
+        The file (or what it inflates or declares) is over ``options.max_input_bytes``.
     """
     path = Path(path)
     loader = adapters().get(path.suffix.lower())
@@ -117,4 +120,5 @@ def load(path: Path | str, options: AdapterOptions = _DEFAULT):  # -> Usd.Stage
         )
     if not path.is_file():
         raise InputError("no such file", file=str(path))
+    check_file_size(path, options.max_input_bytes)
     return loader(path, options)

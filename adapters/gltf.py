@@ -30,6 +30,7 @@ from typing import Any
 import numpy as np
 
 from hairrig_usd.errors import InputError
+from hairrig_usd.limits import DEFAULT_MAX_INPUT_BYTES, too_big
 
 from . import _stage
 from ._options import AdapterOptions
@@ -103,11 +104,34 @@ def _json(raw: bytes, offset: int = 0) -> dict:
 
 
 class _Gltf:
-    def __init__(self, doc: dict, binary: bytes | None, base: Path):
+    """Buffers and accessors of one document, decoded under ``limit`` bytes in all.
+
+    ``decoded`` counts the bytes every accessor read declares (count x element size, at the
+    file's own component size), so elements that no bytes hold (an accessor without a buffer
+    view, a mesh instanced by many nodes) cannot cost more than the limit either.
+    """
+
+    def __init__(
+        self,
+        doc: dict,
+        binary: bytes | None,
+        base: Path,
+        limit: int = DEFAULT_MAX_INPUT_BYTES,
+        file: str = "",
+    ):
         self.doc = doc
         self.binary = binary
         self.base = base
+        self.limit = limit
+        self.file = file
+        self.decoded = 0
         self._buffers: dict[int, bytes] = {}
+
+    def _spend(self, nbytes: int, where: str) -> None:
+        self.decoded += nbytes
+        if self.decoded > self.limit:
+            what = f"{where}: the arrays decoded so far"
+            raise too_big(what, self.decoded, self.limit, self.file)
 
     def buffer(self, i: int) -> bytes:
         if i in self._buffers:
@@ -130,6 +154,9 @@ class _Gltf:
 
             p = self.base / unquote(uri)
             try:
+                size = p.stat().st_size
+                if size > self.limit:
+                    raise too_big(f"buffers[{i}] ({p.name})", size, self.limit, self.file)
                 data = p.read_bytes()
             except OSError as e:
                 raise _Bad(f"buffers[{i}]: cannot read {p}: {e.strerror or e}") from None
@@ -154,11 +181,18 @@ class _Gltf:
             raise _Bad(f"{where}: count must be a non-negative integer")
         width = _WIDTH[kind]
         dt = np.dtype(_COMPONENTS[ctype])
+        self._spend(count * width * dt.itemsize, where)
         if "bufferView" in acc:
             bv = _idx(self.doc.get("bufferViews"), acc["bufferView"], f"{where}.bufferView")
             data = self.buffer(_obj(bv, "buffer", "bufferView"))
             start = int(bv.get("byteOffset", 0)) + int(acc.get("byteOffset", 0))
             stride = int(bv.get("byteStride", 0)) or dt.itemsize * width
+            if stride < dt.itemsize * width:
+                # overlapping elements would let a few bytes declare any number of them
+                raise _Bad(
+                    f"{where}: byteStride {stride} is smaller than its "
+                    f"{dt.itemsize * width}-byte elements"
+                )
             view_end = int(bv.get("byteOffset", 0)) + int(_obj(bv, "byteLength", "bufferView"))
             need = start + stride * (count - 1) + dt.itemsize * width if count else start
             if start < 0 or need > min(view_end, len(data)):
@@ -377,7 +411,7 @@ def read(path: Path, options: AdapterOptions) -> tuple[list[_stage.Node], list, 
     except OSError as e:
         raise InputError(f"cannot read: {e.strerror or e}", file=file) from None
     try:
-        return _read(data, path)
+        return _read(data, path, options.max_input_bytes)
     except _Bad as e:
         raise InputError(str(e), file=file) from None
     except (KeyError, IndexError, TypeError, ValueError, AttributeError, OverflowError) as e:
@@ -385,7 +419,9 @@ def read(path: Path, options: AdapterOptions) -> tuple[list[_stage.Node], list, 
         raise InputError(f"malformed glTF ({type(e).__name__}: {e})", file=file) from None
 
 
-def _read(data: bytes, path: Path) -> tuple[list[_stage.Node], list, Any]:
+def _read(
+    data: bytes, path: Path, limit: int = DEFAULT_MAX_INPUT_BYTES
+) -> tuple[list[_stage.Node], list, Any]:
     if data[:4] == b"glTF":
         doc, binary = _split_glb(data)
     else:
@@ -394,7 +430,7 @@ def _read(data: bytes, path: Path) -> tuple[list[_stage.Node], list, Any]:
     version = str(asset.get("version", "")) if isinstance(asset, dict) else ""
     if not version.startswith("2"):
         raise _Bad(f"asset.version: expected glTF 2.x, got {version or 'none'!r}")
-    g = _Gltf(doc, binary, path.parent)
+    g = _Gltf(doc, binary, path.parent, limit, str(path))
     world, order = _world(doc)
     infos = [_material(m, k) for k, m in enumerate(doc.get("materials") or [])]
     materials = [m.name for m in infos]

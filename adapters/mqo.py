@@ -41,6 +41,7 @@ from pathlib import Path
 import numpy as np
 
 from hairrig_usd.errors import InputError
+from hairrig_usd.limits import DEFAULT_MAX_INPUT_BYTES, check_file_size, read_member
 
 from . import _stage
 from ._options import AdapterOptions
@@ -598,10 +599,14 @@ def parse(data: bytes, file: str) -> MqoDocument:
     )
 
 
-def read_bytes(path: Path) -> bytes:
-    """The ``.mqo`` bytes of ``path`` (the first ``.mqo`` member of a ``.mqoz`` zip)."""
+def read_bytes(path: Path, max_input_bytes: int = DEFAULT_MAX_INPUT_BYTES) -> bytes:
+    """The ``.mqo`` bytes of ``path`` (the first ``.mqo`` member of a ``.mqoz`` zip).
+
+    A ``.mqoz`` member is inflated under the limits of :func:`hairrig_usd.limits.read_member`.
+    """
     file = str(path)
     try:
+        check_file_size(path, max_input_bytes)
         raw = path.read_bytes()
     except OSError as e:
         raise InputError(f"cannot read: {e.strerror or e}", file=file) from None
@@ -614,7 +619,7 @@ def read_bytes(path: Path) -> bytes:
             names = [n for n in z.namelist() if n.lower().endswith(".mqo")]
             if not names:
                 raise InputError("the .mqoz archive holds no .mqo file", file=file)
-            return z.read(names[0])
+            return read_member(z, z.getinfo(names[0]), max_input_bytes, file)
     except InputError:
         raise
     except (zipfile.BadZipFile, zipfile.LargeZipFile, zlib.error, EOFError, OSError) as e:
@@ -623,8 +628,8 @@ def read_bytes(path: Path) -> bytes:
         raise InputError(f"cannot extract the .mqo from the archive: {e}", file=file) from None
 
 
-def read_document(path: Path) -> MqoDocument:
-    return parse(read_bytes(path), str(path))
+def read_document(path: Path, max_input_bytes: int = DEFAULT_MAX_INPUT_BYTES) -> MqoDocument:
+    return parse(read_bytes(path, max_input_bytes), str(path))
 
 
 @dataclass(frozen=True)
@@ -792,7 +797,7 @@ def load(path: Path, options: AdapterOptions):  # -> Usd.Stage
 
 def load_with_halves(path: Path, options: AdapterOptions):
     """The stage and, by prim path, the object half each Mesh holds (for the MQX writer)."""
-    doc = read_document(path)
+    doc = read_document(path, options.max_input_bytes)
     ns, halves = nodes(doc, options)
     up = (options.up_axis or DEFAULT_UP).upper()
     mpu = options.meters_per_unit or DEFAULT_METERS_PER_UNIT

@@ -2,16 +2,20 @@
 
 from __future__ import annotations
 
+import hashlib
+import json
+import os
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass, field, replace
+from dataclasses import asdict, dataclass, field, is_dataclass, replace
 from pathlib import Path
 from typing import Any
 
-from pxr import Sdf, Usd
+from pxr import Ar, Sdf, Usd
 
 from . import pipeline
 from .errors import HairRigError, InputError
+from .limits import DEFAULT_MAX_INPUT_BYTES
 from .params import RigParams
 from .types import Diagnostic, Rig
 from .usd import read, write
@@ -41,10 +45,22 @@ class RigResult:
         )
 
 
-def _load(source: str | Path, adapter_options: Any | None) -> tuple[Usd.Stage, Path]:
+# Keys of the output layer's customLayerData that say what it was made from (``--resume``).
+VERSION_KEY = "hairrig:version"
+INPUT_KEY = "hairrig:inputSha256"
+DEPENDENCIES_KEY = "hairrig:dependenciesSha256"
+OPTIONS_KEY = "hairrig:optionsSha256"
+
+
+def uses_adapter(path: Path) -> bool:
+    """True when ``path`` is read by an adapter (not opened by USD itself)."""
+    return path.suffix.lower() not in read.USD_SUFFIXES and path.exists()
+
+
+def _load(source: str | Path, adapter_options: Any | None, limit: int) -> tuple[Usd.Stage, Path]:
     path = Path(source)
-    if path.suffix.lower() in read.USD_SUFFIXES or not path.exists():
-        return read.open_stage(path), path
+    if not uses_adapter(path):
+        return read.open_stage(path, max_input_bytes=limit), path
     try:
         import hairrig_adapters
     except ImportError:  # pragma: no cover - installed with the package
@@ -56,7 +72,95 @@ def _load(source: str | Path, adapter_options: Any | None) -> tuple[Usd.Stage, P
         )
     register()
     options = adapter_options or hairrig_adapters.AdapterOptions()
+    if options.max_input_bytes != limit:
+        options = replace(options, max_input_bytes=limit)
     return hairrig_adapters.load(path, options), path
+
+
+def _plain(value: Any) -> Any:
+    if is_dataclass(value) and not isinstance(value, type):
+        return _plain(asdict(value))
+    if isinstance(value, dict):
+        return {str(k): _plain(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_plain(v) for v in value]
+    return value
+
+
+def options_digest(
+    path: Path,
+    *,
+    params: RigParams,
+    prims: Sequence[str] = (),
+    match: str = read.DEFAULT_MATCH,
+    all_meshes: bool = False,
+    time_code: float | None = None,
+    sublayer: bool = True,
+    adapter_options: Any | None = None,
+) -> str:
+    """SHA-256 of every option that can change the layer rigged from ``path``.
+
+    Limits, reports and where the layer goes are left out (they change nothing inside it);
+    adapter options count only for files an adapter reads.
+    """
+    data: dict[str, Any] = {
+        "params": _plain(params),
+        "prims": list(prims),
+        "match": match,
+        "all_meshes": bool(all_meshes),
+        "time_code": time_code,
+        "sublayer": bool(sublayer),
+    }
+    if uses_adapter(path):
+        if adapter_options is None:
+            import hairrig_adapters
+
+            adapter_options = hairrig_adapters.AdapterOptions()
+        opts = _plain(adapter_options)
+        opts.pop("max_input_bytes", None)
+        data["adapter_options"] = opts
+    text = json.dumps(data, sort_keys=True, separators=(",", ":"), default=repr)
+    return hashlib.sha256(text.encode("utf-8")).hexdigest()
+
+
+def file_sha256(path: Path) -> str:
+    h = hashlib.sha256()
+    with Path(path).open("rb") as f:
+        for chunk in iter(lambda: f.read(1 << 20), b""):
+            h.update(chunk)
+    return h.hexdigest()
+
+
+def dependencies_digest(stage: Usd.Stage, in_path: Path) -> str | None:
+    """SHA-256 over the other files the stage composes (sublayers, references, payloads), by
+    path relative to the input and content; None when it composes none."""
+    here = in_path.resolve()
+    parts = []
+    for layer in stage.GetUsedLayers():
+        real = layer.realPath
+        if layer.anonymous or not real:
+            continue
+        outer = Path(Ar.SplitPackageRelativePathOuter(real)[0]).resolve()
+        if outer == here:
+            continue  # the input itself, or a layer inside its .usdz
+        rel = os.path.relpath(outer, here.parent).replace(os.sep, "/")
+        parts.append(f"{rel}\0{file_sha256(outer)}")
+    if not parts:
+        return None
+    text = "\n".join(sorted(set(parts)))
+    return hashlib.sha256(text.encode("utf-8")).hexdigest()
+
+
+def provenance(stage: Usd.Stage, in_path: Path, options_sha: str) -> dict[str, str]:
+    """The customLayerData keys a written layer carries (what ``--resume`` compares)."""
+    from . import __version__
+
+    out = {VERSION_KEY: __version__, INPUT_KEY: file_sha256(in_path)}
+    deps = dependencies_digest(stage, in_path)
+    if deps:
+        out[DEPENDENCIES_KEY] = deps
+    out[OPTIONS_KEY] = options_sha
+    return out
 
 
 def _report(rig: Rig, prims: Sequence[str], seconds: dict[str, float]) -> dict[str, Any]:
@@ -112,6 +216,7 @@ def rig(
     sublayer: bool = True,
     dry_run: bool = False,
     adapter_options: Any | None = None,
+    max_input_bytes: int | None = None,
 ) -> RigResult:
     """Rig the hair of ``source`` and write the override layer.
 
@@ -119,8 +224,17 @@ def rig(
     path the layer is written to ``output`` (default ``<stem>.hairrig.usda`` beside it) unless
     ``dry_run``; for a stage it is written only when ``output`` is given, and is always returned
     as ``result.layer`` (insert it into the stage's session layer to see the rig there).
+
+    ``max_input_bytes`` bounds what a file may cost once decompressed (default
+    ``adapter_options.max_input_bytes``, else 1 GiB; see :mod:`hairrig_usd.limits`): past it,
+    or when a file declares more than its bytes hold, a ``LimitError`` before the memory goes.
+    A layer rigged from a path records in its customLayerData the SHA-256 of the input's bytes
+    (and of the files it composes), of the options and the version (``hairrig:*`` keys).
     """
     params = params or RigParams()
+    if max_input_bytes is None:
+        max_input_bytes = getattr(adapter_options, "max_input_bytes", DEFAULT_MAX_INPUT_BYTES)
+    user_params = params
     seconds: dict[str, float] = {}
     t0 = time.perf_counter()
     if isinstance(source, Usd.Stage):
@@ -130,7 +244,7 @@ def rig(
         out_path = Path(output) if output is not None else None
         inputs = [Path(real)] if real else []
     else:
-        stage, in_path = _load(source, adapter_options)
+        stage, in_path = _load(source, adapter_options, max_input_bytes)
         name = str(source)
         out_path = Path(output) if output is not None else write.default_output(in_path)
         inputs = [in_path]
@@ -167,7 +281,22 @@ def rig(
     paths = tuple(h.path for h in kept)
 
     t0 = time.perf_counter()
-    layer = write.build_layer(stage, kept, result, output=out_path, sublayer=sublayer, source=name)
+    made_from = None
+    if in_path is not None:
+        digest = options_digest(
+            in_path,
+            params=user_params,
+            prims=prims,
+            match=match,
+            all_meshes=all_meshes,
+            time_code=time_code,
+            sublayer=sublayer,
+            adapter_options=adapter_options,
+        )
+        made_from = provenance(stage, in_path, digest)
+    layer = write.build_layer(
+        stage, kept, result, output=out_path, sublayer=sublayer, source=name, custom=made_from
+    )
     written = None
     if out_path is not None and not dry_run:
         write.export_atomically(layer, out_path)

@@ -21,6 +21,8 @@ examples:
   usdrig hair.obj --all --up-axis Z --units cm
   usdrig hair.mqo --mqx                      also write a Metasequoia 4 bone set (.mqx)
   usdrig character.usda --max-chains 40 --tolerance 0.5% --report rig.json
+  usdrig batch assets/ --out-dir rigs/ --report batch.json
+                                             a whole library (see usdrig batch --help)
 
 lengths (--tolerance, --bone-length) are scene units, or N% of the hair's bounding-box diagonal.
 exit codes: 0 ok, 1 usage, 2 bad input, 3 no hair found, 4 geometry, 5 output, 6 validation.
@@ -71,6 +73,15 @@ _positive_float = _checked(
 _UNITS = {"mm": 0.001, "cm": 0.01, "m": 1.0, "in": 0.0254}
 
 
+def _byte_size(text: str) -> int:
+    from .limits import parse_bytes
+
+    try:
+        return parse_bytes(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
 def _units(text: str) -> float:
     if text in _UNITS:
         return _UNITS[text]
@@ -94,8 +105,6 @@ class _Parser(argparse.ArgumentParser):
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from .usd.read import DEFAULT_MATCH
-
     p = _Parser(
         prog="usdrig",
         description="Place bone chains in polygon hair and write them, with skin weights, as a "
@@ -105,6 +114,19 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("input", help="USD stage (.usd/.usda/.usdc/.usdz), or .mqo/.mqoz/.obj/.glb/.vrm")
     p.add_argument("-o", "--output", help="output layer (default: <input stem>.hairrig.usda)")
+    add_rig_options(p)
+    p.add_argument("--report", metavar="FILE.json", help="write a JSON report")
+    talk = p.add_mutually_exclusive_group()
+    talk.add_argument("-v", "--verbose", action="count", default=0, help="print diagnostics")
+    talk.add_argument("-q", "--quiet", action="store_true", help="print nothing on success")
+    return p
+
+
+def add_rig_options(p: argparse.ArgumentParser) -> None:
+    """The options of one rig, shared by ``usdrig`` and ``usdrig batch``."""
+    from .limits import DEFAULT_MAX_INPUT_BYTES, format_bytes
+    from .usd.read import DEFAULT_MATCH
+
     sel = p.add_argument_group("choosing the hair")
     sel.add_argument(
         "--prim",
@@ -185,7 +207,6 @@ def build_parser() -> argparse.ArgumentParser:
         action="store_true",
         help="write a pure override layer (no sublayer of the input)",
     )
-    out.add_argument("--report", metavar="FILE.json", help="write a JSON report")
     out.add_argument("--dry-run", action="store_true", help="rig and report, write nothing")
     out.add_argument(
         "--validate",
@@ -207,10 +228,16 @@ def build_parser() -> argparse.ArgumentParser:
         action="store_true",
         help="MQO: also write a Metasequoia 4 bone set (.mqx) and an MQO naming it",
     )
-    talk = p.add_mutually_exclusive_group()
-    talk.add_argument("-v", "--verbose", action="count", default=0, help="print diagnostics")
-    talk.add_argument("-q", "--quiet", action="store_true", help="print nothing on success")
-    return p
+    lim = p.add_argument_group("limits (hostile or broken files)")
+    lim.add_argument(
+        "--max-input-bytes",
+        type=_byte_size,
+        default=DEFAULT_MAX_INPUT_BYTES,
+        metavar="SIZE",
+        help="largest input after decompression: the file, an archive member, a buffer, the "
+        "arrays a file declares (e.g. 512MB, 2GiB; default "
+        f"{format_bytes(DEFAULT_MAX_INPUT_BYTES)})",
+    )
 
 
 def _params(args: argparse.Namespace):
@@ -250,6 +277,22 @@ def _adapter_options(args: argparse.Namespace):
         meters_per_unit=args.units,
         include_hidden=args.include_hidden,
         merge_groups=args.merge_groups,
+        max_input_bytes=args.max_input_bytes,
+    )
+
+
+def rig_kwargs(args: argparse.Namespace) -> dict:
+    """``api.rig`` keyword arguments from parsed rig options (see :func:`add_rig_options`)."""
+    return dict(
+        params=_params(args),
+        prims=args.prim,
+        match=args.match,
+        all_meshes=args.all,
+        time_code=args.time,
+        sublayer=not args.no_sublayer,
+        dry_run=args.dry_run,
+        adapter_options=_adapter_options(args),
+        max_input_bytes=args.max_input_bytes,
     )
 
 
@@ -259,6 +302,11 @@ def _write_json(path: Path, data: dict) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else list(argv)
+    if argv[:1] == ["batch"]:
+        from .batch_cli import main as batch_main
+
+        return batch_main(argv[1:])
     parser = build_parser()
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.WARNING, format="usdrig: %(message)s")
@@ -267,18 +315,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         if args.report and Path(args.report).resolve() == Path(args.input).resolve():
             raise OutputError("refusing to write the report over the input", file=args.report)
-        result = api.rig(
-            args.input,
-            args.output,
-            params=_params(args),
-            prims=args.prim,
-            match=args.match,
-            all_meshes=args.all,
-            time_code=args.time,
-            sublayer=not args.no_sublayer,
-            dry_run=args.dry_run,
-            adapter_options=_adapter_options(args),
-        )
+        result = api.rig(args.input, args.output, **rig_kwargs(args))
         if args.mqx:
             _write_mqx(args, result)
         errors: list[str] = []

@@ -29,6 +29,14 @@ class InputError(HairRigError):
     exit_code = 2
 
 
+class LimitError(InputError):
+    """The input would cost more than a limit allows (a decompression bomb, a lying size).
+
+    Refused before the memory is spent; the message names the limit (``--max-input-bytes``,
+    ...) so a TD can tell a hostile or oversized file from a broken one.
+    """
+
+
 class NoHairError(HairRigError):
     """The selection rules matched no mesh prim."""
 

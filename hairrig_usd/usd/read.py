@@ -10,7 +10,9 @@ import numpy as np
 from pxr import Sdf, Usd, UsdGeom
 
 from ..errors import InputError, NoHairError
+from ..limits import DEFAULT_MAX_INPUT_BYTES
 from ..types import Diagnostic, HairMesh
+from . import guard
 from .schema import has_hairrig_api, read_settings, register
 
 # Matched against a prim's path, display name and source object name (adapters keep the
@@ -38,8 +40,11 @@ class HairPrim:
     instance_root: str | None  # the instanceable ancestor to make editable, if any
 
 
-def open_stage(path: str | Path) -> Usd.Stage:
-    """Open a USD file, turning every failure into one clear line."""
+def open_stage(path: str | Path, max_input_bytes: int = DEFAULT_MAX_INPUT_BYTES) -> Usd.Stage:
+    """Open a USD file, turning every failure into one clear line.
+
+    Its declared sizes are checked first (:mod:`.guard`): a ``LimitError`` names the limit.
+    """
     register()
     p = Path(path)
     if not p.exists():
@@ -50,6 +55,10 @@ def open_stage(path: str | Path) -> Usd.Stage:
         raise InputError(
             f"not a USD file (expected one of {', '.join(USD_SUFFIXES)})", file=str(path)
         )
+    try:
+        guard.check_usd_file(p, max_input_bytes)
+    except OSError as exc:
+        raise InputError(f"cannot read: {exc.strerror or exc}", file=str(path)) from None
     try:
         stage = Usd.Stage.Open(str(p), Usd.Stage.LoadAll)
     except Exception as exc:  # pxr raises Tf.ErrorException carrying Tf.Error records

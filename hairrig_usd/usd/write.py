@@ -145,9 +145,11 @@ def build_layer(
     output: Path | None,
     sublayer: bool = True,
     source: str = "",
+    custom: dict[str, str] | None = None,
 ) -> Sdf.Layer:
     """The override layer, in memory: sublayers the input (relative to ``output``) unless
-    ``sublayer`` is false; an input with no file (an adapter's stage) is carried inside."""
+    ``sublayer`` is false; an input with no file (an adapter's stage) is carried inside.
+    ``custom`` goes into the layer's customLayerData (what the rig was made from)."""
     src_layer = source_stage.GetRootLayer()
     layer = Sdf.Layer.CreateAnonymous(".usda")
     in_file = not src_layer.anonymous and bool(src_layer.realPath)
@@ -164,6 +166,10 @@ def build_layer(
     author_rig(work, prims, rig, source)
     del work  # recomposing on the relative sublayer below would warn from an anonymous layer
     layer.documentation = "Hair rig written by hairrig_usd; layer it over the asset it names."
+    if custom:
+        data = dict(layer.customLayerData)  # an adapter's stage may have carried some in
+        data.update(custom)
+        layer.customLayerData = data
     if in_file:
         del layer.subLayerPaths[0]
         if sublayer:
