@@ -25,6 +25,15 @@ _register()
 
 from .api import RigResult, rig  # noqa: E402
 
+
+def rig_many(inputs, out_dir, client=None, **options):
+    """Rig every asset of ``inputs`` into ``out_dir``, one Dask task each (needs the ``batch``
+    extra); see :func:`hairrig_usd.batch.rig_many` for the options and the failure rules."""
+    from .batch import rig_many as run
+
+    return run(inputs, out_dir, client, **options)
+
+
 __all__ = [
     "BeltParams",
     "ChainParams",
@@ -36,4 +45,5 @@ __all__ = [
     "WeightParams",
     "__version__",
     "rig",
+    "rig_many",
 ]

@@ -11,7 +11,7 @@ from dataclasses import asdict, dataclass, field, is_dataclass, replace
 from pathlib import Path
 from typing import Any
 
-from pxr import Ar, Sdf, Usd
+from pxr import Ar, Sdf, Usd, Vt
 
 from . import pipeline
 from .errors import HairRigError, InputError
@@ -48,6 +48,7 @@ class RigResult:
 # Keys of the output layer's customLayerData that say what it was made from (``--resume``).
 VERSION_KEY = "hairrig:version"
 INPUT_KEY = "hairrig:inputSha256"
+DEPENDENCY_FILES_KEY = "hairrig:dependencies"
 DEPENDENCIES_KEY = "hairrig:dependenciesSha256"
 OPTIONS_KEY = "hairrig:optionsSha256"
 
@@ -131,34 +132,37 @@ def file_sha256(path: Path) -> str:
     return h.hexdigest()
 
 
-def dependencies_digest(stage: Usd.Stage, in_path: Path) -> str | None:
-    """SHA-256 over the other files the stage composes (sublayers, references, payloads), by
-    path relative to the input and content; None when it composes none."""
+def dependency_files(stage: Usd.Stage, in_path: Path) -> list[str]:
+    """The other files the stage composes (sublayers, references, payloads), as sorted paths
+    relative to the input's folder; layers inside the input's own ``.usdz`` are the input."""
     here = in_path.resolve()
-    parts = []
+    rels = set()
     for layer in stage.GetUsedLayers():
         real = layer.realPath
         if layer.anonymous or not real:
             continue
         outer = Path(Ar.SplitPackageRelativePathOuter(real)[0]).resolve()
-        if outer == here:
-            continue  # the input itself, or a layer inside its .usdz
-        rel = os.path.relpath(outer, here.parent).replace(os.sep, "/")
-        parts.append(f"{rel}\0{file_sha256(outer)}")
-    if not parts:
-        return None
-    text = "\n".join(sorted(set(parts)))
+        if outer != here:
+            rels.add(os.path.relpath(outer, here.parent).replace(os.sep, "/"))
+    return sorted(rels)
+
+
+def files_digest(in_path: Path, rels: Sequence[str]) -> str:
+    """SHA-256 over ``rels`` (paths relative to the input's folder) and their contents."""
+    base = Path(in_path).parent
+    text = "\n".join(f"{rel}\0{file_sha256(base / rel)}" for rel in rels)
     return hashlib.sha256(text.encode("utf-8")).hexdigest()
 
 
-def provenance(stage: Usd.Stage, in_path: Path, options_sha: str) -> dict[str, str]:
+def provenance(stage: Usd.Stage, in_path: Path, options_sha: str) -> dict[str, Any]:
     """The customLayerData keys a written layer carries (what ``--resume`` compares)."""
     from . import __version__
 
-    out = {VERSION_KEY: __version__, INPUT_KEY: file_sha256(in_path)}
-    deps = dependencies_digest(stage, in_path)
-    if deps:
-        out[DEPENDENCIES_KEY] = deps
+    out: dict[str, Any] = {VERSION_KEY: __version__, INPUT_KEY: file_sha256(in_path)}
+    rels = dependency_files(stage, in_path)
+    if rels:
+        out[DEPENDENCY_FILES_KEY] = Vt.StringArray(rels)
+        out[DEPENDENCIES_KEY] = files_digest(in_path, rels)
     out[OPTIONS_KEY] = options_sha
     return out
 

@@ -145,7 +145,7 @@ def build_layer(
     output: Path | None,
     sublayer: bool = True,
     source: str = "",
-    custom: dict[str, str] | None = None,
+    custom: dict | None = None,
 ) -> Sdf.Layer:
     """The override layer, in memory: sublayers the input (relative to ``output``) unless
     ``sublayer`` is false; an input with no file (an adapter's stage) is carried inside.
