@@ -130,7 +130,7 @@ class _Gltf:
     def _spend(self, nbytes: int, where: str) -> None:
         self.decoded += nbytes
         if self.decoded > self.limit:
-            what = f"{where}: the arrays decoded so far"
+            what = f"{where}: declared array data"
             raise too_big(what, self.decoded, self.limit, self.file)
 
     def buffer(self, i: int) -> bytes:

@@ -119,10 +119,7 @@ class _Crate:
             raise self.lie(what, count, csize)
         return pos + 8 + csize
 
-    def check(self) -> None:
-        if self.n < 88:
-            raise self.corrupt("shorter than its header")
-        version = tuple(self.buf[8:11])
+    def _sections(self) -> dict[str, tuple[int, int]]:
         toc = struct.unpack_from("<q", self.buf, 16)[0]
         nsec = self.u64(toc, "table of contents")
         if nsec > 64 or toc + 8 + 32 * nsec > self.n:
@@ -134,6 +131,13 @@ class _Crate:
             if start < 0 or size < 0 or start + size > self.n:
                 raise self.corrupt(f"section {name} past the end of the file")
             sections[name] = (start, start + size)
+        return sections
+
+    def check(self) -> None:
+        if self.n < 88:
+            raise self.corrupt("shorter than its header")
+        version = tuple(self.buf[8:11])
+        sections = self._sections()
         decoded = 0
         if version >= (0, 4, 0):
             decoded += self._structure(sections)
@@ -198,17 +202,22 @@ class _Crate:
             raise self.corrupt(f"FIELDS value reps: {exc}") from None
         reps = struct.unpack(f"<{len(raw) // 8}Q", raw[: len(raw) // 8 * 8])
         wide = version >= (0, 7, 0)  # array sizes are u64 from 0.7 on, u32 before
-        seen: set[int] = set()
         decoded = 0
-        for rep in reps:
-            if not rep >> 63 or (rep >> 62) & 1:  # not an array, or inlined
-                continue
-            kind, off = (rep >> 48) & 0xFF, rep & ((1 << 48) - 1)
-            if kind not in _ELEMENT or off == 0 or off in seen:
-                continue
-            seen.add(off)
-            decoded += self._array(off, kind, bool((rep >> 61) & 1), wide, version)
+        for off, kind, compressed in _arrays(reps):
+            decoded += self._array(off, kind, compressed, wide, version)
         return decoded
+
+    def array_sizes(self) -> list[tuple[int, int, bool]]:
+        """(file offset of its size, crate type, compressed) of every array value (tests)."""
+        start, end = self._sections()["FIELDS"]
+        nfields = self.u64(start, "FIELDS")
+        pos = self.ints(start + 8, end, nfields, "FIELDS")
+        rsize = self.u64(pos, "FIELDS value reps")
+        raw = _fast_decompress(bytes(self.buf[pos + 8 : pos + 8 + rsize]), 8 * nfields)
+        return list(_arrays(struct.unpack(f"<{len(raw) // 8}Q", raw)))
+
+    def section_starts(self) -> dict[str, tuple[int, int]]:
+        return self._sections()
 
     def _array(self, off: int, kind: int, compressed: bool, wide: bool, version) -> int:
         if wide:
@@ -236,6 +245,19 @@ class _Crate:
         elif not compressed and pos + nbytes > self.n:
             raise self.lie("array", count, self.n - pos)
         return nbytes
+
+
+def _arrays(reps) -> list[tuple[int, int, bool]]:
+    """(offset, type, compressed) of the distinct out-of-line array values among ``reps``."""
+    out, seen = [], set()
+    for rep in reps:
+        if not rep >> 63 or (rep >> 62) & 1:  # not an array, or inlined
+            continue
+        kind, off = (rep >> 48) & 0xFF, rep & ((1 << 48) - 1)
+        if kind in _ELEMENT and off and off not in seen:
+            seen.add(off)
+            out.append((off, kind, bool((rep >> 61) & 1)))
+    return out
 
 
 def _fast_decompress(src: bytes, out_size: int) -> bytes:
