@@ -5,7 +5,7 @@ share one set of limits and one way of saying which was hit:
 
 * ``max_input_bytes``: bytes of an input after decompression: the file itself, an archive
   member, a glTF buffer, the arrays a file declares. Default 1 GiB, far above real hair assets
-  (a 1M-face hair mesh is about 60 MB of ``.usda``).
+  (a 1M-face hair mesh is about 70 MB of ``.usda``, 13 MB of ``.usdc``).
 * ``MAX_INFLATE_RATIO``: a compressed archive member may not inflate more than this many times
   its compressed size (past the first ``RATIO_GRACE_BYTES``). Real ``.mqo`` text deflates 3-10x;
   a decompression bomb 500-1000x. Checked while inflating, so a bomb is refused after a few

@@ -25,9 +25,8 @@ def _deflate_repeated(chunk: bytes, times: int) -> tuple[bytes, int]:
     return b"".join(parts), crc
 
 
-def _zip_one(path: Path, name: str, data: bytes, crc: int, size: int, declared: int) -> Path:
-    """A one-member deflated zip whose headers say ``declared`` bytes inflated (``size`` real)."""
-    del size  # the real size is what the stream holds; the headers say `declared`
+def _zip_one(path: Path, name: str, data: bytes, crc: int, declared: int) -> Path:
+    """A one-member deflated zip whose headers say ``declared`` bytes inflated."""
     fname = name.encode()
     local = struct.pack(
         "<4sHHHHHIIIHH", b"PK\x03\x04", 20, 0, 8, 0, 0, crc, len(data), declared, len(fname), 0
@@ -55,7 +54,7 @@ def mqoz_bomb(path: Path, inflated_mb: int = 200, lie: bool = False) -> Path:
     first = head.compress(chunk) + head.flush(zlib.Z_SYNC_FLUSH)
     crc = zlib.crc32(b" " * (1 << 20) * (inflated_mb - 1), zlib.crc32(chunk))
     size = inflated_mb << 20
-    return _zip_one(path, "bomb.mqo", first + data, crc, size, (1 << 20) if lie else size)
+    return _zip_one(path, "bomb.mqo", first + data, crc, (1 << 20) if lie else size)
 
 
 def _crate_with(path: Path) -> bytes:
