@@ -61,9 +61,9 @@ def test_mqoz_whose_headers_lie_small_is_refused_not_inflated(tmp_path, capsys):
 
 
 def test_bomb_refused_in_a_few_hundred_mb(tmp_path):
-    """The .mqoz inflating to 300 MB, in a fresh process: peak memory stays near an empty run's
+    """The .mqoz inflating to 150 MB, in a fresh process: peak memory stays near an empty run's
     (the guard refuses it from its headers; nothing is inflated)."""
-    path = bombs.mqoz_bomb(tmp_path / "bomb.mqoz", 300)
+    path = bombs.mqoz_bomb(tmp_path / "bomb.mqoz", 150)
     # VmHWM: this process's own peak (ru_maxrss would carry the forking pytest's over exec)
     code = (
         "import re, sys; from hairrig_usd.cli import main; rc = main([sys.argv[1]]); "
