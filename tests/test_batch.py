@@ -334,3 +334,28 @@ def test_timeout_fails_the_asset_alone_and_frees_its_worker(cluster, tmp_path):
         while any(client.processing().values()):
             assert time.monotonic() < deadline, client.processing()
             time.sleep(0.1)
+
+
+def test_a_task_that_kills_its_worker_twice_fails_alone_with_class_7(cluster, tmp_path):
+    """What a task over the workers' memory limit does (the nanny kills the worker): one retry,
+    then a failure of its own, not a retry loop."""
+    from hairrig_usd import rig_many
+
+    lib = tmp_path / "lib"
+    _asset(lib / "killer.usda", 2, n_strands=40)
+    others = [_asset(lib / f"a{i}.usda", i) for i in range(3)]
+    kills: list[int] = []
+
+    def kill_each_start(p) -> None:
+        if p.kind == "start" and p.job.rel == "killer.usda":
+            kills.append(p.pid)
+            os.kill(p.pid, signal.SIGKILL)
+
+    with distributed.Client(cluster, timeout="30s") as client:
+        result = rig_many([lib], tmp_path / "out", client=client, on_progress=kill_each_start)
+    rec = next(r for r in result.records if r.rel == "killer.usda")
+    assert len(kills) == 2
+    assert rec.status == "failed" and rec.exit_code == 7 and rec.error == "KilledWorker"
+    assert "died twice" in rec.message and not Path(rec.output).exists()
+    assert result.exit_code == 7 and result.count("rigged") == len(others)
+    _wait_workers(cluster)
