@@ -7,6 +7,7 @@ from dataclasses import dataclass
 from numbers import Real
 
 from hairrig_usd.errors import UsageError
+from hairrig_usd.limits import DEFAULT_MAX_INPUT_BYTES
 
 
 @dataclass(frozen=True)
@@ -18,12 +19,16 @@ class AdapterOptions:
     glTF 1.0).
     ``include_hidden``: also load objects the file marks hidden (MQO ``visible 0``).
     ``merge_groups``: OBJ ``o``/``g`` parts become one prim.
+    ``max_input_bytes``: the most bytes a file, an archive member, a buffer or the arrays a file
+    declares may take once decompressed (see :mod:`hairrig_usd.limits`); past it the file is
+    refused with a ``LimitError`` before the memory is spent.
     """
 
     up_axis: str | None = None
     meters_per_unit: float | None = None
     include_hidden: bool = False
     merge_groups: bool = False
+    max_input_bytes: int = DEFAULT_MAX_INPUT_BYTES
 
     def __post_init__(self) -> None:
         if self.up_axis is not None and (
@@ -41,3 +46,7 @@ class AdapterOptions:
             if not isinstance(getattr(self, name), bool):
                 raise UsageError(f"AdapterOptions.{name} must be True or False, not "
                                  f"{getattr(self, name)!r}")  # fmt: skip
+        mib = self.max_input_bytes
+        if isinstance(mib, bool) or not isinstance(mib, int) or mib < 1:
+            raise UsageError(f"AdapterOptions.max_input_bytes (--max-input-bytes) must be a "
+                             f"whole number of bytes of at least 1, not {mib!r}")  # fmt: skip

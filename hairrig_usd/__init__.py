@@ -34,7 +34,7 @@ __version__ = "0.1.0"
 _PARAMS = ("BeltParams", "ChainParams", "PillarParams", "PreprocessParams", "RigParams",
            "WeightParams")  # fmt: skip
 _LAZY = {"rig": ".api", "RigResult": ".api", **dict.fromkeys(_PARAMS, ".params")}
-_SUBMODULES = ("api", "cli", "naming", "params", "pipeline", "stages", "types", "usd")
+_SUBMODULES = ("api", "batch", "cli", "naming", "params", "pipeline", "stages", "types", "usd")
 
 
 def register_schema() -> None:
@@ -58,6 +58,14 @@ def __dir__() -> list[str]:
     return sorted(set(globals()) | set(_LAZY))
 
 
+def rig_many(inputs, out_dir, client=None, **options):
+    """Rig every asset of ``inputs`` into ``out_dir``, one Dask task each (needs the ``batch``
+    extra); see :func:`hairrig_usd.batch.rig_many` for the options and the failure rules."""
+    from .batch import rig_many as run
+
+    return run(inputs, out_dir, client, **options)
+
+
 __all__ = [
     "BeltParams",
     "ChainParams",
@@ -70,4 +78,5 @@ __all__ = [
     "__version__",
     "register_schema",
     "rig",
+    "rig_many",
 ]

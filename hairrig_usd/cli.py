@@ -26,6 +26,8 @@ examples:
   usdrig hair.obj --all --up-axis Z --units cm
   usdrig hair.mqo --mqx                      also write a Metasequoia 4 bone set (.mqx)
   usdrig character.usda --max-chains 40 --tolerance 0.5% --report rig.json
+  usdrig batch assets/ --out-dir rigs/ --report batch.json
+                                             a whole library (see usdrig batch --help)
 
 lengths (--tolerance, --bone-length) are scene units, or N% of the hair's bounding-box diagonal.
 exit codes: 0 ok, 1 usage, 2 bad input, 3 no hair found, 4 geometry, 5 output, 6 validation.
@@ -75,6 +77,15 @@ _positive_float = _checked(
 
 
 _UNITS = {"mm": 0.001, "cm": 0.01, "m": 1.0, "in": 0.0254}
+
+
+def _byte_size(text: str) -> int:
+    from .limits import parse_bytes
+
+    try:
+        return parse_bytes(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
 
 
 def _units(text: str) -> float:
@@ -140,6 +151,18 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("input", help="USD stage (.usd/.usda/.usdc/.usdz), or .mqo/.mqoz/.obj/.glb/.vrm")
     p.add_argument("-o", "--output", help="output layer (default: <input stem>.hairrig.usda)")
+    add_rig_options(p)
+    p.add_argument("--report", metavar="FILE.json", help="write a JSON report")
+    talk = p.add_mutually_exclusive_group()
+    talk.add_argument("-v", "--verbose", action="count", default=0, help="print diagnostics")
+    talk.add_argument("-q", "--quiet", action="store_true", help="print nothing on success")
+    return p
+
+
+def add_rig_options(p: argparse.ArgumentParser) -> None:
+    """The options of one rig, shared by ``usdrig`` and ``usdrig batch``."""
+    from .limits import DEFAULT_MAX_INPUT_BYTES, format_bytes
+
     sel = p.add_argument_group("choosing the hair")
     sel.add_argument(
         "--prim",
@@ -222,7 +245,6 @@ def build_parser() -> argparse.ArgumentParser:
         action="store_true",
         help="write a pure override layer (no sublayer of the input)",
     )
-    out.add_argument("--report", metavar="FILE.json", help="write a JSON report")
     out.add_argument("--dry-run", action="store_true", help="rig and report, write nothing")
     out.add_argument(
         "--validate",
@@ -245,10 +267,16 @@ def build_parser() -> argparse.ArgumentParser:
         action="store_true",
         help="MQO: also write a Metasequoia 4 bone set (.mqx) and an MQO naming it",
     )
-    talk = p.add_mutually_exclusive_group()
-    talk.add_argument("-v", "--verbose", action="count", default=0, help="print diagnostics")
-    talk.add_argument("-q", "--quiet", action="store_true", help="print nothing on success")
-    return p
+    lim = p.add_argument_group("limits (hostile or broken files)")
+    lim.add_argument(
+        "--max-input-bytes",
+        type=_byte_size,
+        default=DEFAULT_MAX_INPUT_BYTES,
+        metavar="SIZE",
+        help="largest input after decompression: the file, an archive member, a buffer, the "
+        "arrays a file declares (e.g. 512MB, 2GiB; default "
+        f"{format_bytes(DEFAULT_MAX_INPUT_BYTES)})",
+    )
 
 
 def _params(args: argparse.Namespace):
@@ -290,6 +318,23 @@ def _adapter_options(args: argparse.Namespace):
         meters_per_unit=args.units,
         include_hidden=args.include_hidden,
         merge_groups=args.merge_groups,
+        max_input_bytes=args.max_input_bytes,
+    )
+
+
+def rig_kwargs(args: argparse.Namespace, params=None) -> dict:
+    """``api.rig`` keyword arguments from parsed rig options (see :func:`add_rig_options`);
+    ``params``: the RigParams already made from them (by :func:`check_rig_options`)."""
+    return dict(
+        params=params if params is not None else _params(args),
+        prims=args.prim,
+        match=args.match,
+        all_meshes=args.all,
+        time_code=args.time,
+        sublayer=not args.no_sublayer,
+        dry_run=args.dry_run,
+        adapter_options=_adapter_options(args),
+        max_input_bytes=args.max_input_bytes,
     )
 
 
@@ -312,6 +357,14 @@ _FORMAT_ONLY: dict[str, tuple[str, tuple[str, ...] | None]] = {
 }
 
 
+def check_rig_options(args: argparse.Namespace):
+    """The checks of :func:`add_rig_options`' values that need no input (shared with ``usdrig
+    batch``): the regex and the parameters (each ``*Params`` checks itself). Returns the
+    RigParams; raises UsageError (exit 1)."""
+    match_pattern(args.match)
+    return _params(args)
+
+
 def check_request(args: argparse.Namespace):
     """Everything about the request that can be checked without reading the input: the
     parameters (each ``*Params`` checks itself), the regex, options that do not apply to this
@@ -328,8 +381,7 @@ def check_request(args: argparse.Namespace):
             kinds = "MQO/OBJ/glTF" if suffixes is None else "/".join(suffixes)
             raise UsageError(f"{flag} is for {kinds} inputs, not {suffix or 'this file'}",
                              file=args.input)  # fmt: skip
-    match_pattern(args.match)
-    params = _params(args)
+    params = check_rig_options(args)
     if args.report:
         report = Path(args.report).resolve()
         output = Path(args.output) if args.output else default_output(Path(args.input))
@@ -341,8 +393,12 @@ def check_request(args: argparse.Namespace):
 
 
 def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else list(argv)
+    if argv[:1] == ["batch"]:
+        from .batch_cli import main as batch_main
+
+        return batch_main(argv[1:])
     parser = build_parser()
-    argv = sys.argv[1:] if argv is None else argv
     args = parser.parse_args(_attach_negative_values(parser, argv))
     import logging
     from pathlib import Path
@@ -352,18 +408,10 @@ def main(argv: list[str] | None = None) -> int:
         params = check_request(args)
         from . import api
 
+        kwargs = rig_kwargs(args, params)
+        dry_run = kwargs.pop("dry_run")
         result = api.prepare(
-            args.input,
-            args.output,
-            params=params,
-            prims=args.prim,
-            match=args.match,
-            all_meshes=args.all,
-            time_code=args.time,
-            sublayer=not args.no_sublayer,
-            will_write=not args.dry_run,
-            validate=args.validate,
-            adapter_options=_adapter_options(args),
+            args.input, args.output, will_write=not dry_run, validate=args.validate, **kwargs
         )
         errors = list(result.validation_errors)
         if not (args.dry_run or errors):
@@ -397,18 +445,20 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _mqx_files(args: argparse.Namespace, result) -> list[tuple[Path, bytes]]:
-    """The MQO copy and bone set ``--mqx`` writes beside the layer, made before anything is
-    written."""
     from pathlib import Path
 
+    return mqx_files(Path(args.input), result, _adapter_options(args))
+
+
+def mqx_files(src: Path, result, adapter_options=None) -> list[tuple[Path, bytes]]:
+    """The MQO copy and bone set ``--mqx`` writes beside the layer, made before anything is
+    written (``usdrig`` and ``usdrig batch`` pass them to ``api.commit``)."""
     from hairrig_adapters import mqx
 
-    src = Path(args.input)
     out_dir = (result.target or src).parent
     return mqx.build_mqx(
-        src, result.rig, out_dir, prim_to_object=_prim_objects(result),
-        options=_adapter_options(args),
-    )  # fmt: skip
+        src, result.rig, out_dir, prim_to_object=_prim_objects(result), options=adapter_options
+    )
 
 
 def _prim_objects(result) -> dict[str, str]:

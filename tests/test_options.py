@@ -71,6 +71,7 @@ NEGATIVE = {
     "--max-influences": ("-3", "must be at least 1"),
     "--weld-tolerance": ("-1e-4", "PreprocessParams.weld_tolerance (--weld-tolerance)"),
     "--units": ("-1", "metres per unit must be positive"),
+    "--max-input-bytes": ("-1", "size must be positive"),
 }
 
 
