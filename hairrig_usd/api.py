@@ -150,7 +150,11 @@ def rig(
         found = read.file_head_bone(stage)  # a glTF/VRM humanoid's head, kept by the adapter
     if found is not None:
         cp = replace(cp, head_joint=tuple(map(float, found[1])), head_joint_name=found[0])
-    params = replace(params, chains=replace(cp, up=cp.up or read.up_vector(stage)))
+    params = replace(
+        params,
+        chains=replace(cp, up=cp.up or read.up_vector(stage)),
+        springs=replace(params.springs, meters_per_unit=read.meters_per_unit(stage)),
+    )
     seconds["read"] = time.perf_counter() - t0
 
     t0 = time.perf_counter()

@@ -5,6 +5,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+from .types import SpringOverrides
+
 
 def resolve_length(value: float | str | None, diag: float) -> float | None:
     """Scene units from a number, or from ``"N%"`` of ``diag``; None stays None."""
@@ -84,9 +86,20 @@ class WeightParams:
 
 
 @dataclass(frozen=True)
+class SpringParams:
+    # Settings for every chain (the command line's --stiffness ...); a prim's own HairRigAPI
+    # spring attributes win over these, and these over the defaults from each chain's shape.
+    overrides: SpringOverrides = field(default_factory=SpringOverrides)
+    # Filled by rig() from the stage, not by users: metres per scene unit (defaults are set by
+    # a chain's length in metres and gravity is 9.81 m/s²).
+    meters_per_unit: float = 1.0
+
+
+@dataclass(frozen=True)
 class RigParams:
     preprocess: PreprocessParams = field(default_factory=PreprocessParams)
     belts: BeltParams = field(default_factory=BeltParams)
     pillars: PillarParams = field(default_factory=PillarParams)
     chains: ChainParams = field(default_factory=ChainParams)
     weights: WeightParams = field(default_factory=WeightParams)
+    springs: SpringParams = field(default_factory=SpringParams)

@@ -21,6 +21,7 @@ from .stages.pillars import find_pillars
 from .stages.preprocess import preprocess
 from .stages.roots import locate_head, plan_roots
 from .stages.skeleton import build_skeleton
+from .stages.springs import rig_springs
 from .stages.strands import find_strands, round_pieces
 from .stages.weights import compute_weights
 from .types import Diagnostic, HairMesh, MeshRig, Rig
@@ -183,4 +184,9 @@ def run(meshes: Sequence[HairMesh], params: RigParams | None = None) -> Rig:
         diags = quads.diagnostics + belts.diagnostics + pillars.diagnostics + chains.diagnostics
         diags = tuple(d if d.prim else replace(d, prim=mesh.name) for d in diags)
         out.append(MeshRig(mesh, quads, belts, pillars, chains, weights, seconds, diags))
-    return Rig(tuple(out), skeleton, plan.head.center, method, tuple(diagnostics))
+    # Spring settings per chain for previews and game engines: defaults from each chain's shape,
+    # then the command line's, then each prim's own.
+    springs = rig_springs(
+        all_chains, [m.settings.springs for m in usable], plan.head.center, params.springs, cp.up
+    )
+    return Rig(tuple(out), skeleton, plan.head.center, method, tuple(diagnostics), springs)

@@ -11,7 +11,7 @@ numpy, made read-only on construction, and no ``pxr`` type appears here. Index c
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields, replace
 from typing import Literal
 
 import numpy as np
@@ -48,6 +48,25 @@ class Diagnostic:
 
 
 @dataclass(frozen=True)
+class SpringOverrides:
+    """Spring settings a user set (a prim's ``HairRigAPI`` attributes or the command line);
+    ``None`` leaves the chain's default. Units as in :class:`SpringSettings`."""
+
+    stiffness: float | None = None
+    damping: float | None = None
+    gravity: float | None = None
+    gravity_dir: tuple[float, float, float] | None = None
+    radius: float | None = None
+
+    def over(self, base: SpringOverrides | None) -> SpringOverrides:
+        """These settings where set, else ``base``'s."""
+        if base is None:
+            return self
+        mine = {f.name: getattr(self, f.name) for f in fields(self)}
+        return replace(base, **{k: v for k, v in mine.items() if v is not None})
+
+
+@dataclass(frozen=True)
 class PrimSettings:
     """Per-prim settings, from the ``HairRigAPI`` schema when present (``None`` = use the CLI's)."""
 
@@ -55,6 +74,8 @@ class PrimSettings:
     max_chains: int | None = None
     bone_length: float | None = None
     root_hint: tuple[float, float, float] | None = None  # world space
+    # Spring settings of every chain of the prim (``hairRig:stiffness`` ...); None = default.
+    springs: SpringOverrides | None = None
 
 
 @dataclass(frozen=True)
@@ -264,6 +285,7 @@ class Rig:
     head_center: np.ndarray  # (3,) float64
     root_method: str
     diagnostics: tuple[Diagnostic, ...] = ()
+    springs: Springs | None = None  # spring settings per chain (set by pipeline.run)
 
     def __post_init__(self) -> None:
         _freeze(self, "head_center")
@@ -271,3 +293,37 @@ class Rig:
     @property
     def chains(self) -> tuple[Chain, ...]:
         return tuple(c for m in self.meshes for c in m.chains.chains)
+
+
+@dataclass(frozen=True)
+class SpringSettings:
+    """Secondary-motion settings of one chain: a damped spring pulling each joint back to where
+    its rest pose puts it relative to its parent bone.
+
+    ``stiffness`` (1/s², the spring's acceleration per unit of displacement: natural frequency
+    ``sqrt(stiffness) / 2π`` Hz) at the chain's root, easing to half at its tip; ``damping``
+    (1/s) on each joint's velocity; ``gravity`` a factor of 9.81 m/s² along ``gravity_dir``
+    (a world unit vector; the rest pose is taken as already hanging under it, so gravity moves a
+    chain only when the head turns it away from its rest orientation); ``radius`` the collision
+    radius of its joints in scene units.
+    """
+
+    stiffness: float
+    damping: float
+    gravity: float
+    gravity_dir: tuple[float, float, float]
+    radius: float
+
+
+@dataclass(frozen=True)
+class Springs:
+    """Spring settings of every chain of a rig (``chains[i]`` for ``Rig.chains[i]``) and the
+    head collider: a sphere of ``collider_radius`` around ``collider_center`` (world)."""
+
+    chains: tuple[SpringSettings, ...]
+    collider_center: np.ndarray  # (3,) float64 world
+    collider_radius: float
+    kinds: tuple[str, ...] = ()  # chain kind of each entry, for reports
+
+    def __post_init__(self) -> None:
+        _freeze(self, "collider_center")

@@ -258,6 +258,11 @@ def up_vector(stage: Usd.Stage) -> tuple[float, float, float]:
     return (0.0, 0.0, 1.0) if UsdGeom.GetStageUpAxis(stage) == UsdGeom.Tokens.z else (0.0, 1.0, 0.0)
 
 
+def meters_per_unit(stage: Usd.Stage) -> float:
+    """The stage's metres per unit (USD's fallback, 0.01, when unauthored)."""
+    return float(UsdGeom.GetStageMetersPerUnit(stage))
+
+
 def _default_prim_data(stage: Usd.Stage, key: str):
     prim = stage.GetDefaultPrim()
     return prim.GetCustomDataByKey(key) if prim else None

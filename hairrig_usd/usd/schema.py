@@ -6,9 +6,10 @@ from pathlib import Path
 
 from pxr import Plug, Usd
 
-from ..types import PrimSettings
+from ..types import PrimSettings, SpringOverrides
 
 SCHEMA_NAME = "HairRigAPI"
+SKELETON_SCHEMA_NAME = "HairRigSkeletonAPI"
 _registered = False
 
 
@@ -46,9 +47,25 @@ def read_settings(prim: Usd.Prim) -> PrimSettings:
     max_chains = authored("maxChains")
     bone_length = authored("boneLength")
     hint = authored("rootHint")
+    spring_values = [authored(n) for n in _SPRING_ATTRS]
+    springs = None
+    if any(v is not None for v in spring_values):
+        stiff, damp, grav, gdir, radius = spring_values
+        springs = SpringOverrides(
+            stiffness=None if stiff is None else float(stiff),
+            damping=None if damp is None else float(damp),
+            gravity=None if grav is None else float(grav),
+            gravity_dir=None if gdir is None else tuple(float(v) for v in gdir),
+            radius=None if radius is None else float(radius),
+        )
     return PrimSettings(
         enabled=True if enabled is None else bool(enabled),
         max_chains=int(max_chains) if max_chains else None,
         bone_length=float(bone_length) if bone_length else None,
         root_hint=tuple(float(v) for v in hint) if hint is not None else None,
+        springs=springs,
     )
+
+
+# HairRigAPI's spring attributes, in SpringOverrides' field order.
+_SPRING_ATTRS = ("stiffness", "damping", "gravity", "gravityDir", "collisionRadius")

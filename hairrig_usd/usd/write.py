@@ -13,6 +13,7 @@ from ..atomic import atomic_output
 from ..errors import InputError, OutputError
 from ..types import Rig
 from .read import HairPrim
+from .schema import SKELETON_SCHEMA_NAME
 
 SKELETON_NAME = "HairSkeleton"
 
@@ -114,6 +115,8 @@ def author_rig(stage: Usd.Stage, prims: Sequence[HairPrim], rig: Rig, source: st
     skel.CreateBindTransformsAttr(Vt.Matrix4dArray.FromNumpy(np.ascontiguousarray(bind)))
     skel.CreateRestTransformsAttr(Vt.Matrix4dArray.FromNumpy(np.ascontiguousarray(rest)))
 
+    _author_contract(skel, rig, world_to_skel)
+
     for hp, mr in zip(prims, rig.meshes):
         prim = stage.OverridePrim(hp.path)
         binding = UsdSkel.BindingAPI.Apply(prim)
@@ -130,6 +133,51 @@ def author_rig(stage: Usd.Stage, prims: Sequence[HairPrim], rig: Rig, source: st
         )
         binding.CreateGeomBindTransformAttr(_matrix(hp.local_to_world @ world_to_skel))
     return skel_path
+
+
+def _author_contract(skel: UsdSkel.Skeleton, rig: Rig, world_to_skel: np.ndarray) -> None:
+    """Which joints are the rig's (customData ``hairrig:headJoint`` / ``hairrig:hairJointsStart``)
+    and the spring settings per chain with the head collider (``HairRigSkeletonAPI``), so a
+    preview or an exporter finds the hair by this contract, not by joint names."""
+    prim = skel.GetPrim()
+    # Our own skeleton: the hair root joint first (what the chains hang from), then the chains.
+    prim.SetCustomDataByKey("hairrig:headJoint", Vt.Token(rig.skeleton.joints[0]))
+    prim.SetCustomDataByKey("hairrig:hairJointsStart", 1)
+    springs = rig.springs
+    if springs is None:
+        return
+    prim.AddAppliedSchema(SKELETON_SCHEMA_NAME)
+    joints = rig.skeleton.joints
+    firsts, k = [], 1
+    for c in rig.chains:
+        firsts.append(joints[k])
+        k += c.n_joints
+    rot = world_to_skel[:3, :3]
+    settings = springs.chains
+    gdir = np.array([s.gravity_dir for s in settings], float).reshape(-1, 3) @ rot
+    gdir /= np.maximum(np.linalg.norm(gdir, axis=1, keepdims=True), 1e-12)
+    uniform = Sdf.VariabilityUniform
+    names = Sdf.ValueTypeNames
+
+    def attr(name: str, type_name, value) -> None:
+        prim.CreateAttribute(name, type_name, False, uniform).Set(value)
+
+    def floats(values) -> Vt.FloatArray:
+        return Vt.FloatArray.FromNumpy(np.asarray(values, dtype=np.float32))
+
+    attr("hairRig:springs:chains", names.TokenArray, Vt.TokenArray(firsts))
+    attr("hairRig:springs:stiffness", names.FloatArray, floats([s.stiffness for s in settings]))
+    attr("hairRig:springs:damping", names.FloatArray, floats([s.damping for s in settings]))
+    attr("hairRig:springs:gravity", names.FloatArray, floats([s.gravity for s in settings]))
+    attr(
+        "hairRig:springs:gravityDir",
+        names.Vector3fArray,
+        Vt.Vec3fArray.FromNumpy(np.ascontiguousarray(_clean(gdir), dtype=np.float32)),
+    )
+    attr("hairRig:springs:radius", names.FloatArray, floats([s.radius for s in settings]))
+    center = _clean(springs.collider_center @ rot + world_to_skel[3, :3])
+    attr("hairRig:collider:center", names.Point3f, Gf.Vec3f(*map(float, center)))
+    attr("hairRig:collider:radius", names.Float, float(springs.collider_radius))
 
 
 def _relative(target: Path, start_dir: Path) -> str:
