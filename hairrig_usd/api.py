@@ -178,3 +178,39 @@ def rig(
         written = out_path
     seconds["write"] = time.perf_counter() - t0
     return RigResult(result, layer, written, paths, _report(result, paths, seconds))
+
+
+def preview(
+    rig_layer: str | Path,
+    output: str | Path | None = None,
+    *,
+    motion: str = "auto",
+    fps: float | None = None,
+    frames: int | None = None,
+    substeps: int | None = None,
+    extra_sublayers: Sequence[str | Path] = (),
+    input_path: str | Path | None = None,
+) -> Path:
+    """Write a baked secondary-motion preview of the rig layer file ``rig_layer``.
+
+    The layer (default ``<stem>.hairrig.preview.usda`` beside the rig layer) sublayers the rig
+    and adds a ``SkelAnimation`` bound through ``skel:animationSource``: the head follows
+    ``motion`` (``turn``, ``nod``, ``walk``, ``shake``, ``still``; ``shot`` follows the shot's
+    own animation, ``auto`` does so when there is one, else ``turn``) and the hair a damped
+    spring simulation (see :mod:`hairrig_usd.preview.solver`). Returns the path written.
+    """
+    from .usd import preview as usd_preview
+
+    rig_path = Path(rig_layer)
+    out = (
+        Path(output)
+        if output is not None
+        else usd_preview.default_output(rig_path, Path(input_path) if input_path else None)
+    )
+    write.check_output(out, [rig_path, *(Path(p) for p in extra_sublayers)])
+    layer = usd_preview.build_preview_layer(
+        rig_path, out, motion=motion, fps=fps, frames=frames, substeps=substeps,
+        extra_sublayers=extra_sublayers, source=str(rig_path),
+    )  # fmt: skip
+    write.export_atomically(layer, out)
+    return out

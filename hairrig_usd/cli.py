@@ -192,6 +192,7 @@ def build_parser() -> argparse.ArgumentParser:
         action="store_true",
         help="check the written layer with UsdValidation and UsdSkel; exit 6 on error",
     )
+    _add_motion_options(p)
     fmt = p.add_argument_group("other formats")
     fmt.add_argument("--up-axis", choices=("Y", "Z"), help="up axis of an OBJ/MQO file")
     fmt.add_argument(
@@ -211,6 +212,61 @@ def build_parser() -> argparse.ArgumentParser:
     talk.add_argument("-v", "--verbose", action="count", default=0, help="print diagnostics")
     talk.add_argument("-q", "--quiet", action="store_true", help="print nothing on success")
     return p
+
+
+_non_negative_float = _checked(
+    float, "a number", lambda v: 0 <= v < float("inf"), "must not be negative"
+)
+_frames = _checked(int, "a whole number", lambda v: v >= 2, "must be at least 2")
+PREVIEW_MOTIONS = ("auto", "turn", "nod", "walk", "shake", "still", "shot")
+
+
+def _add_motion_options(p: argparse.ArgumentParser) -> None:
+    """Springs, the baked preview and VRM out: their own group (see the README)."""
+    g = p.add_argument_group(
+        "springs, preview and VRM",
+        "spring settings for every chain (a prim's HairRigAPI settings win; defaults follow "
+        "each chain's kind, length and thickness)",
+    )
+    g.add_argument("--stiffness", type=_non_negative_float, metavar="K",
+                   help="spring stiffness in 1/s^2 (frequency sqrt(K)/2pi Hz)")  # fmt: skip
+    g.add_argument("--damping", type=_non_negative_float, metavar="C", help="damping in 1/s")
+    g.add_argument("--gravity", type=_non_negative_float, metavar="G",
+                   help="gravity factor (1 = 9.81 m/s^2)")  # fmt: skip
+    g.add_argument("--gravity-dir", type=_vec3, metavar="X,Y,Z",
+                   help="direction of gravity (default: the stage's down)")  # fmt: skip
+    g.add_argument("--collision-radius", type=_non_negative_float, metavar="R",
+                   help="collision radius of the joints in scene units")  # fmt: skip
+    g.add_argument(
+        "--preview",
+        nargs="?",
+        const="auto",
+        choices=PREVIEW_MOTIONS,
+        metavar="MOTION",
+        help="also write a baked secondary-motion preview <stem>.hairrig.preview.usda: the head "
+        "does MOTION (turn, nod, walk, shake, still; shot: the shot's own animation; default "
+        "auto: the shot's when it has one, else turn) and the hair springs",
+    )
+    g.add_argument("--preview-output", metavar="PATH", help="where to write the preview layer")
+    g.add_argument("--fps", type=_positive_float, metavar="F",
+                   help="preview frames per second (default 24, or the shot's)")  # fmt: skip
+    g.add_argument("--frames", type=_frames, metavar="N",
+                   help="preview length in frames (default 72, or the shot's)")  # fmt: skip
+    g.add_argument("--vrm", metavar="OUT.vrm",
+                   help="for a .vrm input: write the model with the hair joints, weights and "
+                   "spring bones (VRMC_springBone, or secondaryAnimation for VRM 0.x)")  # fmt: skip
+
+
+def _spring_overrides(args: argparse.Namespace):
+    from .types import SpringOverrides
+
+    return SpringOverrides(
+        stiffness=args.stiffness,
+        damping=args.damping,
+        gravity=args.gravity,
+        gravity_dir=args.gravity_dir,
+        radius=args.collision_radius,
+    )
 
 
 def _params(args: argparse.Namespace):
@@ -237,6 +293,7 @@ def _params(args: argparse.Namespace):
         chains=chains,
         pillars=replace(params.pillars, enabled=not args.no_pillars, engine=args.pillar_engine),
         weights=replace(params.weights, max_influences=args.max_influences),
+        springs=replace(params.springs, overrides=_spring_overrides(args)),
     )
 
 
@@ -281,6 +338,9 @@ def main(argv: list[str] | None = None) -> int:
         )
         if args.mqx:
             _write_mqx(args, result)
+        preview_path = _write_preview(args, result)
+        if args.vrm:
+            _write_vrm(args, result)
         errors: list[str] = []
         if args.validate and result.output is not None:
             from pxr import Usd
@@ -307,11 +367,53 @@ def main(argv: list[str] | None = None) -> int:
             for d in result.diagnostics:
                 print(f"usdrig: {d.severity}: {d.prim or ''}: {d.message}", file=sys.stderr)
         print(("dry run: " if args.dry_run else "") + result.summary())
+        if preview_path is not None:
+            print(f"preview -> {preview_path}")
+        if args.vrm and not args.dry_run:
+            print(f"vrm -> {args.vrm}")
     if errors:
         for e in errors:
             print(f"usdrig: validation: {e}", file=sys.stderr)
         return 6
     return 0
+
+
+def _write_preview(args: argparse.Namespace, result) -> Path | None:
+    if args.preview is None:
+        if args.preview_output or args.fps or args.frames:
+            raise InputError("--preview-output, --fps and --frames need --preview")
+        return None
+    if result.output is None:  # a dry run: there is no rig layer to sublayer
+        return None
+    from . import api
+    from .usd.read import USD_SUFFIXES
+
+    src = Path(args.input)
+    # Below a --no-sublayer rig, the asset itself (an adapter's is carried inside the rig).
+    extra = [src] if args.no_sublayer and src.suffix.lower() in USD_SUFFIXES else []
+    return api.preview(
+        result.output,
+        args.preview_output,
+        motion=args.preview,
+        fps=args.fps,
+        frames=args.frames,
+        extra_sublayers=extra,
+        input_path=src,
+    )
+
+
+def _write_vrm(args: argparse.Namespace, result) -> None:
+    src = Path(args.input)
+    if src.suffix.lower() not in (".vrm", ".glb"):
+        raise InputError("--vrm needs a .vrm (or .glb) input", file=args.input)
+    out = Path(args.vrm)
+    if out.resolve() == src.resolve():
+        raise OutputError("refusing to write the VRM over the input", file=args.vrm)
+    if args.dry_run:
+        return
+    from .usd.vrm import write_vrm
+
+    write_vrm(src, out, result)
 
 
 def _write_mqx(args: argparse.Namespace, result) -> None:

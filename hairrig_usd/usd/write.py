@@ -209,6 +209,11 @@ def build_layer(
     UsdGeom.SetStageMetersPerUnit(work, UsdGeom.GetStageMetersPerUnit(source_stage))
     if src_layer.HasDefaultPrim():
         layer.defaultPrim = src_layer.defaultPrim
+    # Time metadata too, or an animated asset below a rig layer is retimed to 24 codes/s.
+    for key in ("TimeCodesPerSecond", "FramesPerSecond", "StartTimeCode", "EndTimeCode"):
+        if getattr(src_layer, f"Has{key}")():
+            name = key[0].lower() + key[1:]
+            setattr(layer, name, getattr(src_layer, name))
     author_rig(work, prims, rig, source)
     del work  # recomposing on the relative sublayer below would warn from an anonymous layer
     layer.documentation = "Hair rig written by hairrig_usd; layer it over the asset it names."
