@@ -318,6 +318,8 @@ def _write_json(path: Path, data: dict) -> None:
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
+    if args.preview is None and (args.preview_output or args.fps or args.frames):
+        parser.error("--preview-output, --fps and --frames need --preview")
     logging.basicConfig(level=logging.WARNING, format="usdrig: %(message)s")
     from . import api
 
@@ -380,8 +382,6 @@ def main(argv: list[str] | None = None) -> int:
 
 def _write_preview(args: argparse.Namespace, result) -> Path | None:
     if args.preview is None:
-        if args.preview_output or args.fps or args.frames:
-            raise InputError("--preview-output, --fps and --frames need --preview")
         return None
     if result.output is None:  # a dry run: there is no rig layer to sublayer
         return None

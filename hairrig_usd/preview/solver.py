@@ -143,18 +143,26 @@ def simulate(chains: HairChains, head: np.ndarray, fps: float, substeps: int) ->
     dt = 1.0 / (fps * s)
     keep = np.exp(-chains.damping[owner] * dt)[:, None]  # velocity kept per step
     levels = []
+    child = np.zeros(0, np.int64)
+    parent = np.zeros(0, np.int64)
     for d in range(1, depth):
         on = np.flatnonzero(idx[:, d] >= 0)
-        j, p = idx[on, d], idx[on, d - 1]
+        jj, pp = idx[on, d], idx[on, d - 1]
         gp = idx[on, d - 2] if d >= 2 else None
-        offset = rest[j] - rest[p]
-        length = np.linalg.norm(offset, axis=1)
-        u_rest = offset / np.maximum(length, 1e-300)[:, None]
-        # The rest pose hangs under gravity already: the part of it across the bone is held by
-        # the bone's own shape (it turns with the bone above); the part along it is tension.
-        g = gdir[on]
-        across = g - np.einsum("ij,ij->i", g, u_rest)[:, None] * u_rest
-        levels.append((on, j, p, gp, offset, length, gain[on, None] * across))
+        levels.append((jj, pp, gp, np.linalg.norm(rest[jj] - rest[pp], axis=1)))
+        child, parent = np.concatenate([child, jj]), np.concatenate([parent, pp])
+    offset = rest[child] - rest[parent]
+    length = np.linalg.norm(offset, axis=1)
+    u_rest = offset / np.maximum(length, 1e-300)[:, None]
+    k_bone = k_joint[child, None]
+    # The rest pose hangs under gravity already. What pulls along a bone toward its tip is
+    # tension its parent takes; everything else (across the bone, or pushing it back toward its
+    # root) is held by the hair's own shape, turned with the head.
+    g = gdir[owner[child]]
+    along = np.maximum(np.einsum("ij,ij->i", g, u_rest), 0.0)
+    g_full = gain[owner[child], None] * g
+    held = gain[owner[child], None] * (g - along[:, None] * u_rest)
+    keep_c = keep[child]
     roots = idx[:, 0]
 
     x = head[0][3, :3] + rest @ head[0][:3, :3]
@@ -163,39 +171,42 @@ def simulate(chains: HairChains, head: np.ndarray, fps: float, substeps: int) ->
     pos[0], rots[0] = x, q
     for step in range(1, len(head)):
         m = head[step]
-        qh = m[:3, :3].T
-        center = center0 @ m[:3, :3] + m[3, :3]
-        g_full = gain[:, None] * gdir
-        x_prev_roots = x[roots]
+        # Each bone springs toward its rest direction turned with the head, pulling its two
+        # joints alike (a conservative force: no flutter), under gravity less what is held.
+        f = k_bone * (x[parent] + offset @ m[:3, :3] - x[child])
+        accel = f + g_full - held @ m[:3, :3]
+        accel_p = np.zeros_like(x)
+        accel_p[parent] = -f  # chains do not branch: one child per parent
+        moved = x[child] + (x[child] - x_prev[child]) * keep_c
+        moved += (accel + accel_p[child]) * (dt * dt)
+        x_prev = x.copy()
+        x[child] = moved
         x[roots] = rest[roots] @ m[:3, :3] + m[3, :3]
-        x_prev[roots] = x_prev_roots
-        q[roots] = qh
-        for on, j, p, gp, offset, length, held in levels:
-            q_above = np.broadcast_to(qh, (len(on), 3, 3)) if gp is None else q[gp]
-            target = x[p] + np.einsum("kij,kj->ki", q_above, offset)
-            # gravity less what the bone's rest shape holds, turned with the bone above
-            accel = (
-                k_joint[j, None] * (target - x[j])
-                + g_full[on]
-                - np.einsum("kij,kj->ki", q_above, held)
-            )
-            moved = x[j] + (x[j] - x_prev[j]) * keep[j] + accel * (dt * dt)
-            u = moved - x[p]
+        # Bone lengths and the head sphere, root to tip (each joint swings on its parent's
+        # sphere).
+        center = center0 @ m[:3, :3] + m[3, :3]
+        for jj, pp, _, ln in levels:
+            u = x[jj] - x[pp]
             norm = np.linalg.norm(u, axis=1, keepdims=True)
-            u = np.where(norm > 1e-300, u / np.maximum(norm, 1e-300), offset / length[:, None])
+            fallback = (rest[jj] - rest[pp]) @ m[:3, :3] / ln[:, None]
+            u = np.where(norm > 1e-300, u / np.maximum(norm, 1e-300), fallback)
             if big_r > 0:
-                u = _clear_sphere(x[p] - center, u, length, clear[j])
-            x_prev[j] = x[j]
-            x[j] = x[p] + u * length[:, None]
-            # the parent joint now aims at this one: its rotation from rest
-            aim = np.einsum("kij,kj->ki", q_above, offset)
-            q[p] = np.einsum("kij,kjl->kil", min_rotation(aim, x[j] - x[p]), q_above)
-        # tips have no child to aim at: they turn with their parent
+                u = _clear_sphere(x[pp] - center, u, ln, clear[jj])
+            x[jj] = x[pp] + u * ln[:, None]
+        if step % s:
+            continue
+        # Joint rotations for the frame: each joint aims at its child, rolling no more than
+        # its parent does; tips turn with their parent.
+        qh = m[:3, :3].T
+        q[roots] = qh
+        for jj, pp, gp, _ in levels:
+            q_above = np.broadcast_to(qh, (len(jj), 3, 3)) if gp is None else q[gp]
+            aim = np.einsum("kij,kj->ki", q_above, rest[jj] - rest[pp])
+            q[pp] = np.einsum("kij,kjl->kil", min_rotation(aim, x[jj] - x[pp]), q_above)
         tips = starts + counts - 1
         long = counts > 1
         q[tips[long]] = q[tips[long] - 1]
-        if step % s == 0:
-            pos[step // s], rots[step // s] = x, q
+        pos[step // s], rots[step // s] = x, q
     return Simulation(pos, rots, s)
 
 

@@ -26,10 +26,10 @@ GRAVITY = 9.81  # m/s²
 REFERENCE_LENGTH = 0.15  # metres: the length at which a kind has its base frequency
 # kind: (base frequency in Hz at 15 cm, damping ratio, gravity factor)
 KIND_DEFAULTS: dict[str, tuple[float, float, float]] = {
-    "belt": (1.6, 0.35, 1.0),  # cards and ribbons: bangs, side locks
-    "sheet": (1.4, 0.40, 1.0),  # one of several chains across a wide card
-    "pillar": (1.1, 0.25, 1.0),  # tubes: tails, braids, thick locks
-    "blob": (2.5, 0.50, 0.5),  # hair balls and buns: one jiggle bone
+    "belt": (1.6, 0.5, 1.0),  # cards and ribbons: bangs, side locks
+    "sheet": (1.4, 0.5, 1.0),  # one of several chains across a wide card
+    "pillar": (1.1, 0.4, 1.0),  # tubes: tails, braids, thick locks
+    "blob": (2.5, 0.6, 0.5),  # hair balls and buns: one jiggle bone
 }
 MIN_HZ, MAX_HZ = 0.3, 6.0
 TIP_STIFFNESS = 0.5  # share of the root's stiffness left at a chain's tip

@@ -106,3 +106,42 @@ def rigid_turn(
     """Where ``points`` would go if turned rigidly with the joint whose world frame is given."""
     m = np.linalg.inv(joint_world) @ _rotation(axis, degrees) @ joint_world
     return points @ m[:3, :3] + m[3, :3]
+
+
+def animated(stage: Usd.Stage, times) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
+    """Through UsdSkel with the skeleton's animation: joint skeleton-space positions
+    ``{skeleton path: (t, j, 3)}`` and skinned world points ``{mesh path: (t, n, 3)}`` at
+    each time code of ``times``. Raises AssertionError if UsdSkel cannot skin a mesh."""
+    cache = UsdSkel.Cache()
+    joints: dict[str, list] = {}
+    points: dict[str, list] = {}
+    for prim in stage.Traverse():
+        if not prim.IsA(UsdSkel.Root):
+            continue
+        root = UsdSkel.Root(prim)
+        cache.Populate(root, Usd.PrimDefaultPredicate)
+        for binding in cache.ComputeSkelBindings(root, Usd.PrimDefaultPredicate):
+            skel = binding.GetSkeleton()
+            query = cache.GetSkelQuery(skel)
+            assert query, "skeleton query is invalid"
+            key = str(skel.GetPrim().GetPath())
+            s2w = np.asarray(
+                UsdGeom.Xformable(skel.GetPrim()).ComputeLocalToWorldTransform(
+                    Usd.TimeCode.Default()
+                )
+            )
+            for t in times:
+                tc = Usd.TimeCode(float(t))
+                xf = np.asarray(query.ComputeJointSkelTransforms(tc), dtype=np.float64)
+                joints.setdefault(key, []).append(xf[:, 3, :3].copy())
+                skinning = query.ComputeSkinningTransforms(tc)
+                for target in binding.GetSkinningTargets():
+                    mp = target.GetPrim()
+                    pts = Vt.Vec3fArray(mp.GetAttribute("points").Get())
+                    assert target.ComputeSkinnedPoints(skinning, pts, tc), f"{mp.GetPath()}"
+                    p = np.asarray(pts, dtype=np.float64) @ s2w[:3, :3] + s2w[3, :3]
+                    points.setdefault(str(mp.GetPath()), []).append(p)
+    return (
+        {k: np.asarray(v) for k, v in joints.items()},
+        {k: np.asarray(v) for k, v in points.items()},
+    )

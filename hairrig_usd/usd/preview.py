@@ -196,7 +196,7 @@ def _timeline(stage: Usd.Stage, shot: bool, fps: float | None, frames: int | Non
         n = frames or max(int(np.floor((end - start) / per + 1e-9)) + 1, 2)
         return Timeline(f, int(n), float(start), per)
     f = float(fps or DEFAULT_FPS)
-    return Timeline(f, int(frames or DEFAULT_FRAMES), 1.0, tcps / f)
+    return Timeline(f, int(frames or DEFAULT_FRAMES), 1.0, 1.0)  # one time code a frame
 
 
 def simulate_skeleton(
@@ -335,10 +335,12 @@ def build_preview_layer(
     if not skeletons:
         raise InputError("no skeleton with hairrig:hairJointsStart: not a hairrig rig layer",
                          file=str(rig_layer))  # fmt: skip
-    shot = any(_has_motion(h.animation) for h in skeletons)
-    timeline = _timeline(stage, shot and motion in ("auto", "shot"), fps, frames)
+    follow = motion in ("auto", "shot") and any(_has_motion(h.animation) for h in skeletons)
+    timeline = _timeline(stage, follow, fps, frames)
     if timeline.frames < 2:
         raise InputError("a preview needs at least 2 frames")
+    if not follow:
+        layer.timeCodesPerSecond = timeline.fps  # our own clock: one code a frame
     layer.framesPerSecond = timeline.fps
     layer.startTimeCode = timeline.start
     layer.endTimeCode = timeline.start + (timeline.frames - 1) * timeline.codes_per_frame
