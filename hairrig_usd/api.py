@@ -11,7 +11,7 @@ from typing import Any
 from pxr import Sdf, Usd
 
 from . import pipeline
-from .errors import HairRigError, InputError
+from .errors import HairRigError, InputError, OutputError
 from .params import RigParams
 from .types import Diagnostic, Rig
 from .usd import read, write
@@ -214,3 +214,29 @@ def preview(
     )  # fmt: skip
     write.export_atomically(layer, out)
     return out
+
+
+def export_vrm(result: RigResult, source: str | Path, output: str | Path) -> Path:
+    """Write the VRM (or GLB) ``source`` the rig was made from to ``output`` with the hair
+    joints under its head bone, the hair vertices' new weights and spring bones from the rig's
+    spring settings (see :mod:`hairrig_adapters.vrm_out`). A vertex takes the new weights when
+    the rig gives it any weight on a hair chain; the others keep theirs."""
+    from hairrig_adapters.vrm_out import HairWeights, write_vrm
+    from pxr import UsdGeom
+
+    src, out = Path(source), Path(output)
+    if out.suffix.lower() not in (".vrm", ".glb"):
+        raise OutputError("the VRM output must end in .vrm or .glb", file=str(out))
+    if out.resolve() == src.resolve():
+        raise OutputError("refusing to write the VRM over the input", file=str(out))
+    stage = Usd.Stage.Open(result.layer)
+    hair = []
+    for path, mr in zip(result.prims, result.rig.meshes):
+        info = stage.GetPrimAtPath(path).GetCustomDataByKey("hairrig:source") or {}
+        if "node" not in info:
+            raise InputError("prim was not read from this glTF file", file=str(src), prim=path)
+        w = mr.weights
+        on_chain = ((w.indices > 0) & (w.weights > 0)).any(axis=1)
+        hair.append(HairWeights(int(info["node"]), w.indices, w.weights, on_chain))
+    mpu = float(UsdGeom.GetStageMetersPerUnit(stage))
+    return write_vrm(src, out, result.rig, hair, meters_per_unit=mpu)

@@ -406,14 +406,11 @@ def _write_vrm(args: argparse.Namespace, result) -> None:
     src = Path(args.input)
     if src.suffix.lower() not in (".vrm", ".glb"):
         raise InputError("--vrm needs a .vrm (or .glb) input", file=args.input)
-    out = Path(args.vrm)
-    if out.resolve() == src.resolve():
-        raise OutputError("refusing to write the VRM over the input", file=args.vrm)
     if args.dry_run:
         return
-    from .usd.vrm import write_vrm
+    from . import api
 
-    write_vrm(src, out, result)
+    api.export_vrm(result, src, args.vrm)
 
 
 def _write_mqx(args: argparse.Namespace, result) -> None:
