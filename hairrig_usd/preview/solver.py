@@ -152,16 +152,12 @@ def simulate(chains: HairChains, head: np.ndarray, fps: float, substeps: int) ->
         levels.append((jj, pp, gp, np.linalg.norm(rest[jj] - rest[pp], axis=1)))
         child, parent = np.concatenate([child, jj]), np.concatenate([parent, pp])
     offset = rest[child] - rest[parent]
-    length = np.linalg.norm(offset, axis=1)
-    u_rest = offset / np.maximum(length, 1e-300)[:, None]
     k_bone = k_joint[child, None]
-    # The rest pose hangs under gravity already. What pulls along a bone toward its tip is
-    # tension its parent takes; everything else (across the bone, or pushing it back toward its
-    # root) is held by the hair's own shape, turned with the head.
-    g = gdir[owner[child]]
-    along = np.maximum(np.einsum("ij,ij->i", g, u_rest), 0.0)
-    g_full = gain[owner[child], None] * g
-    held = gain[owner[child], None] * (g - along[:, None] * u_rest)
+    # The rest pose is the hair's shape under gravity with the head at rest: gravity moves it
+    # by how much the head turns it away from that (g less g turned with the head). Holding
+    # only the share across each bone looks more physical, but soft curved chains then creep
+    # (their tensions do not balance), so the whole of it is held.
+    g_full = gain[owner[child], None] * gdir[owner[child]]
     keep_c = keep[child]
     roots = idx[:, 0]
 
@@ -169,19 +165,28 @@ def simulate(chains: HairChains, head: np.ndarray, fps: float, substeps: int) ->
     x_prev = x.copy()
     q = np.repeat(head[0][:3, :3].T[None], n, axis=0)
     pos[0], rots[0] = x, q
+    carried_before = x.copy()
     for step in range(1, len(head)):
         m = head[step]
+        carried = rest @ m[:3, :3] + m[3, :3]  # where each joint would be, rigid on the head
+        x_prev_all = x.copy()
+        x[roots] = carried[roots]
         # Each bone springs toward its rest direction turned with the head, pulling its two
-        # joints alike (a conservative force: no flutter), under gravity less what is held.
+        # joints alike (a conservative force: no flutter), under gravity less what the rest
+        # pose holds.
         f = k_bone * (x[parent] + offset @ m[:3, :3] - x[child])
-        accel = f + g_full - held @ m[:3, :3]
+        accel = f + g_full - g_full @ m[:3, :3]
         accel_p = np.zeros_like(x)
         accel_p[parent] = -f  # chains do not branch: one child per parent
-        moved = x[child] + (x[child] - x_prev[child]) * keep_c
+        # Inertia in the world; damping of the motion relative to the head only (the hair's
+        # own friction: a head turning at a steady rate does not drag the hair behind it).
+        moved_by = x[child] - x_prev[child]
+        rigid_by = carried[child] - carried_before[child]
+        moved = x[child] + rigid_by + (moved_by - rigid_by) * keep_c
         moved += (accel + accel_p[child]) * (dt * dt)
-        x_prev = x.copy()
+        x_prev = x_prev_all
         x[child] = moved
-        x[roots] = rest[roots] @ m[:3, :3] + m[3, :3]
+        carried_before = carried
         # Bone lengths and the head sphere, root to tip (each joint swings on its parent's
         # sphere).
         center = center0 @ m[:3, :3] + m[3, :3]
