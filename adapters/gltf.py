@@ -404,14 +404,15 @@ def _material(m: Any, k: int) -> _stage.MaterialInfo:
     return _stage.MaterialInfo(name)
 
 
-def read(path: Path, options: AdapterOptions) -> tuple[list[_stage.Node], list, Any]:
+def read(path: Path, options: AdapterOptions | None) -> tuple[list[_stage.Node], list, Any]:
     file = str(path)
+    limit = DEFAULT_MAX_INPUT_BYTES if options is None else options.max_input_bytes
     try:
         data = path.read_bytes()
     except OSError as e:
         raise InputError(f"cannot read: {e.strerror or e}", file=file) from None
     try:
-        return _read(data, path, options.max_input_bytes)
+        return _read(data, path, limit)
     except _Bad as e:
         raise InputError(str(e), file=file) from None
     except (KeyError, IndexError, TypeError, ValueError, AttributeError, OverflowError) as e:

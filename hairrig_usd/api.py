@@ -20,7 +20,7 @@ from pxr import Ar, Sdf, Usd, Vt
 
 from . import pipeline
 from .atomic import atomic_output
-from .errors import HairRigError, InputError
+from .errors import HairRigError, InputError, OutputError
 from .limits import DEFAULT_MAX_INPUT_BYTES
 from .naming import DEFAULT_MATCH
 from .params import RigParams
@@ -40,6 +40,8 @@ class RigResult:
     report: dict[str, Any] = field(default_factory=dict)
     target: Path | None = None  # where the layer goes (None: a stage in without ``output``)
     validation_errors: tuple[str, ...] = ()  # from ``validate=True``; non-empty: not written
+    # The asset's root layer file the layer is built over (None: carried inside the layer).
+    asset: str | None = None
 
     @property
     def diagnostics(self) -> tuple[Diagnostic, ...]:
@@ -317,7 +319,11 @@ def prepare(
         found = read.file_head_bone(stage)  # a glTF/VRM humanoid's head, kept by the adapter
     if found is not None:
         cp = replace(cp, head_joint=tuple(map(float, found[1])), head_joint_name=found[0])
-    params = replace(params, chains=replace(cp, up=cp.up or read.up_vector(stage)))
+    springs = params.springs
+    mpu = read.meters_per_unit(stage)
+    if 0 < mpu < float("inf"):  # a broken metersPerUnit (0, negative, nan) is not used
+        springs = replace(springs, meters_per_unit=mpu)
+    params = replace(params, chains=replace(cp, up=cp.up or read.up_vector(stage)), springs=springs)
     seconds["read"] = time.perf_counter() - t0
 
     t0 = time.perf_counter()
@@ -359,19 +365,35 @@ def prepare(
         errors = tuple(check(write.composed(layer, stage)))
         seconds["validate"] = time.perf_counter() - t0
     report = _report(result, paths, seconds)
-    return RigResult(result, layer, None, paths, report, out_path, errors)
+    asset = write.asset_file(stage)
+    return RigResult(result, layer, None, paths, report, out_path, errors, asset)
 
 
-def commit(result: RigResult, extra: Sequence[tuple[Path, bytes]] = ()) -> RigResult:
+def commit(result: RigResult, extra: Sequence[tuple[Path, bytes | Sdf.Layer]] = ()) -> RigResult:
     """Write what :func:`prepare` made: the layer to ``result.target`` (if any), then each
-    ``(path, bytes)`` of ``extra``, every file atomically. Refuses a result whose validation
-    failed. Returns the result with ``output`` set."""
+    ``(path, bytes or layer)`` of ``extra`` (an ``--mqx`` bone set, a :func:`preview_file`, a
+    :func:`vrm_file`), every file atomically. Refuses a result whose validation failed, and two
+    outputs at one path. Returns the result with ``output`` set."""
     if result.validation_errors:
         raise HairRigError("refusing to write a rig that failed validation")
+    targets = [result.target] if result.target is not None else []
+    seen: set[Path] = set()
+    for path in [*targets, *(Path(p) for p, _ in extra)]:  # before anything is written
+        if path.resolve() in seen:
+            raise OutputError("two outputs of this run would go to the same file", file=str(path))
+        seen.add(path.resolve())
+        parent = path.resolve().parent
+        if not parent.is_dir():
+            raise OutputError("folder does not exist", file=str(parent))
+        if not os.access(parent, os.W_OK):
+            raise OutputError("folder is not writable", file=str(parent))
     t0 = time.perf_counter()
     if result.target is not None:
         write.export_atomically(result.layer, result.target)
     for path, data in extra:
+        if isinstance(data, Sdf.Layer):
+            write.export_atomically(data, Path(path))
+            continue
         with atomic_output(Path(path), "the output") as tmp:
             tmp.write_bytes(data)
     spent = time.perf_counter() - t0
@@ -379,3 +401,123 @@ def commit(result: RigResult, extra: Sequence[tuple[Path, bytes]] = ()) -> RigRe
     report["phase_seconds"] = dict(report["phase_seconds"])
     report["phase_seconds"]["write"] = report["phase_seconds"].get("write", 0.0) + spent
     return replace(result, output=result.target, report=report)
+
+
+def preview(
+    rig_layer: str | Path,
+    output: str | Path | None = None,
+    *,
+    motion: str = "auto",
+    fps: float | None = None,
+    frames: int | None = None,
+    substeps: int | None = None,
+    extra_sublayers: Sequence[str | Path] = (),
+    input_path: str | Path | None = None,
+) -> Path:
+    """Write a baked secondary-motion preview of the rig layer file ``rig_layer``.
+
+    The layer (default ``<stem>.hairrig.preview.usda`` beside the rig layer) sublayers the rig
+    and adds a ``SkelAnimation`` bound through ``skel:animationSource``: the head follows
+    ``motion`` (``turn``, ``nod``, ``walk``, ``shake``, ``still``; ``shot`` follows the shot's
+    own animation, ``auto`` does so when there is one, else ``turn``) and the hair a damped
+    spring simulation (see :mod:`hairrig_usd.preview.solver`). Returns the path written.
+    For a rig not yet written, :func:`preview_file` makes the same layer for :func:`commit`.
+    """
+    from .usd import preview as usd_preview
+
+    rig_path = Path(rig_layer)
+    out = _preview_output(rig_path, output, input_path, extra_sublayers)
+    layer = usd_preview.build_preview_layer(
+        rig_path, out, motion=motion, fps=fps, frames=frames, substeps=substeps,
+        extra_sublayers=extra_sublayers, source=str(rig_path),
+    )  # fmt: skip
+    write.export_atomically(layer, out)
+    return out
+
+
+def preview_file(
+    result: RigResult,
+    output: str | Path | None = None,
+    *,
+    motion: str = "auto",
+    fps: float | None = None,
+    frames: int | None = None,
+    substeps: int | None = None,
+    extra_sublayers: Sequence[str | Path] = (),
+    input_path: str | Path | None = None,
+) -> tuple[Path, Sdf.Layer]:
+    """``(path, layer)``: the preview :func:`preview` would write once ``result`` (from
+    :func:`prepare`) is written at ``result.target``, made now, from the layer over its asset in
+    memory, for :func:`commit` to write with it (a failed preview then writes nothing)."""
+    from .usd import preview as usd_preview
+
+    if result.target is None:
+        raise OutputError("a preview needs the rig layer's path: give the rig an output")
+    rig_path = Path(result.target)
+    out = _preview_output(rig_path, output, input_path, extra_sublayers)
+    if out.resolve() == rig_path.resolve():
+        raise OutputError("refusing to write the preview over the rig layer", file=str(out))
+    over_asset = write.composed(result.layer, result.asset)  # held while the preview is built
+    layer = usd_preview.build_preview_layer(
+        over_asset.GetRootLayer(), out, motion=motion, fps=fps, frames=frames, substeps=substeps,
+        extra_sublayers=extra_sublayers, source=str(rig_path), rig_path=rig_path,
+    )  # fmt: skip
+    return out, layer
+
+
+def _preview_output(
+    rig_path: Path,
+    output: str | Path | None,
+    input_path: str | Path | None,
+    extra_sublayers: Sequence[str | Path],
+) -> Path:
+    from .usd import preview as usd_preview
+
+    out = (
+        Path(output)
+        if output is not None
+        else usd_preview.default_output(rig_path, Path(input_path) if input_path else None)
+    )
+    inputs = [rig_path, *(Path(p) for p in extra_sublayers)]
+    write.check_output(out, inputs + ([Path(input_path)] if input_path else []))
+    return out
+
+
+def export_vrm(result: RigResult, source: str | Path, output: str | Path) -> Path:
+    """Write the VRM (or GLB) ``source`` the rig was made from to ``output`` with the hair
+    joints under its head bone, the hair vertices' new weights and spring bones from the rig's
+    spring settings (see :mod:`hairrig_adapters.vrm_out`). A vertex takes the new weights when
+    the rig gives it any weight on a hair chain; the others keep theirs."""
+    out, data = vrm_file(result, source, output)
+    with atomic_output(out, "the VRM") as tmp:
+        tmp.write_bytes(data)
+    return out
+
+
+def vrm_file(result: RigResult, source: str | Path, output: str | Path) -> tuple[Path, bytes]:
+    """``(path, bytes)``: what :func:`export_vrm` writes, made before anything is written (for
+    :func:`commit`)."""
+    from hairrig_adapters.vrm_out import HairWeights, build_vrm
+    from pxr import UsdGeom
+
+    src, out = Path(source), Path(output)
+    check_vrm_output(src, out)
+    stage = Usd.Stage.Open(result.layer)
+    hair = []
+    for path, mr in zip(result.prims, result.rig.meshes):
+        info = stage.GetPrimAtPath(path).GetCustomDataByKey("hairrig:source") or {}
+        if "node" not in info:
+            raise InputError("prim was not read from this glTF file", file=str(src), prim=path)
+        w = mr.weights
+        on_chain = ((w.indices > 0) & (w.weights > 0)).any(axis=1)
+        hair.append(HairWeights(int(info["node"]), w.indices, w.weights, on_chain))
+    mpu = float(UsdGeom.GetStageMetersPerUnit(stage))
+    return out, build_vrm(src, result.rig, hair, meters_per_unit=mpu)
+
+
+def check_vrm_output(source: Path, output: Path) -> None:
+    """The VRM output's name: a ``.vrm`` or ``.glb``, not the input (OutputError)."""
+    if output.suffix.lower() not in (".vrm", ".glb"):
+        raise OutputError("the VRM output must end in .vrm or .glb", file=str(output))
+    if output.resolve() == source.resolve():
+        raise OutputError("refusing to write the VRM over the input", file=str(output))

@@ -151,7 +151,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("input", help="USD stage (.usd/.usda/.usdc/.usdz), or .mqo/.mqoz/.obj/.glb/.vrm")
     p.add_argument("-o", "--output", help="output layer (default: <input stem>.hairrig.usda)")
-    add_rig_options(p)
+    add_rig_options(p, outputs=True)
     p.add_argument("--report", metavar="FILE.json", help="write a JSON report")
     talk = p.add_mutually_exclusive_group()
     talk.add_argument("-v", "--verbose", action="count", default=0, help="print diagnostics")
@@ -159,8 +159,9 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
-def add_rig_options(p: argparse.ArgumentParser) -> None:
-    """The options of one rig, shared by ``usdrig`` and ``usdrig batch``."""
+def add_rig_options(p: argparse.ArgumentParser, *, outputs: bool = False) -> None:
+    """The options of one rig, shared by ``usdrig`` and ``usdrig batch``; ``outputs``: also the
+    extra files of a single run (``--preview``, ``--vrm``), which a batch does not write."""
     from .limits import DEFAULT_MAX_INPUT_BYTES, format_bytes
 
     sel = p.add_argument_group("choosing the hair")
@@ -252,6 +253,7 @@ def add_rig_options(p: argparse.ArgumentParser) -> None:
         help="check the layer over the input with UsdValidation and UsdSkel before writing it; "
         "exit 6 (and write nothing) on error; with --dry-run, check it in memory",
     )
+    _add_motion_options(p, outputs)
     fmt = p.add_argument_group("other formats")
     fmt.add_argument("--up-axis", choices=("Y", "Z"), help="up axis of an OBJ/MQO file")
     fmt.add_argument(
@@ -276,6 +278,64 @@ def add_rig_options(p: argparse.ArgumentParser) -> None:
         help="largest input after decompression: the file, an archive member, a buffer, the "
         "arrays a file declares (e.g. 512MB, 2GiB; default "
         f"{format_bytes(DEFAULT_MAX_INPUT_BYTES)})",
+    )
+
+
+_non_negative_float = _checked(
+    float, "a number", lambda v: 0 <= v < float("inf"), "must not be negative"
+)
+_frames = _checked(int, "a whole number", lambda v: v >= 2, "must be at least 2")
+PREVIEW_MOTIONS = ("auto", "turn", "nod", "walk", "shake", "still", "shot")
+
+
+def _add_motion_options(p: argparse.ArgumentParser, outputs: bool = True) -> None:
+    """Springs, the baked preview and VRM out: their own group (see the README); the preview
+    and VRM options only with ``outputs``."""
+    g = p.add_argument_group(
+        "springs, preview and VRM" if outputs else "springs",
+        "spring settings for every chain (a prim's HairRigAPI settings win; defaults follow "
+        "each chain's kind, length and thickness)",
+    )
+    g.add_argument("--stiffness", type=_non_negative_float, metavar="K",
+                   help="spring stiffness in 1/s^2 (frequency sqrt(K)/2pi Hz)")  # fmt: skip
+    g.add_argument("--damping", type=_non_negative_float, metavar="C", help="damping in 1/s")
+    g.add_argument("--gravity", type=_non_negative_float, metavar="G",
+                   help="gravity factor (1 = 9.81 m/s^2)")  # fmt: skip
+    g.add_argument("--gravity-dir", type=_vec3, metavar="X,Y,Z",
+                   help="direction of gravity (default: the stage's down)")  # fmt: skip
+    g.add_argument("--collision-radius", type=_non_negative_float, metavar="R",
+                   help="collision radius of the joints in scene units")  # fmt: skip
+    if not outputs:
+        return
+    g.add_argument(
+        "--preview",
+        nargs="?",
+        const="auto",
+        choices=PREVIEW_MOTIONS,
+        metavar="MOTION",
+        help="also write a baked secondary-motion preview <stem>.hairrig.preview.usda: the head "
+        "does MOTION (turn, nod, walk, shake, still; shot: the shot's own animation; default "
+        "auto: the shot's when it has one, else turn) and the hair springs",
+    )
+    g.add_argument("--preview-output", metavar="PATH", help="where to write the preview layer")
+    g.add_argument("--fps", type=_positive_float, metavar="F",
+                   help="preview frames per second (default 24, or the shot's)")  # fmt: skip
+    g.add_argument("--frames", type=_frames, metavar="N",
+                   help="preview length in frames (default 72, or the shot's)")  # fmt: skip
+    g.add_argument("--vrm", metavar="OUT.vrm",
+                   help="for a .vrm input: write the model with the hair joints, weights and "
+                   "spring bones (VRMC_springBone, or secondaryAnimation for VRM 0.x)")  # fmt: skip
+
+
+def _spring_overrides(args: argparse.Namespace):
+    from .params import SpringOverrides
+
+    return SpringOverrides(
+        stiffness=args.stiffness,
+        damping=args.damping,
+        gravity=args.gravity,
+        gravity_dir=args.gravity_dir,
+        radius=args.collision_radius,
     )
 
 
@@ -305,6 +365,7 @@ def _params(args: argparse.Namespace):
         chains=chains,
         pillars=replace(params.pillars, enabled=not args.no_pillars, engine=args.pillar_engine),
         weights=replace(params.weights, max_influences=args.max_influences),
+        springs=replace(params.springs, overrides=_spring_overrides(args)),
     )
 
 
@@ -354,6 +415,7 @@ _FORMAT_ONLY: dict[str, tuple[str, tuple[str, ...] | None]] = {
     "merge_groups": ("--merge-groups", (".obj",)),
     "up_axis": ("--up-axis", None),
     "units": ("--units", None),
+    "vrm": ("--vrm", (".vrm", ".glb")),
 }
 
 
@@ -368,7 +430,8 @@ def check_rig_options(args: argparse.Namespace):
 def check_request(args: argparse.Namespace):
     """Everything about the request that can be checked without reading the input: the
     parameters (each ``*Params`` checks itself), the regex, options that do not apply to this
-    input's format, the report's path. Returns the RigParams; raises UsageError (exit 1)."""
+    input's format (``--vrm`` among them), the report's and the VRM's paths. Returns the
+    RigParams; raises UsageError (exit 1), or OutputError (5) for an output over the input."""
     from pathlib import Path
 
     suffix = Path(args.input).suffix.lower()
@@ -382,6 +445,10 @@ def check_request(args: argparse.Namespace):
             raise UsageError(f"{flag} is for {kinds} inputs, not {suffix or 'this file'}",
                              file=args.input)  # fmt: skip
     params = check_rig_options(args)
+    if args.vrm:
+        from .api import check_vrm_output
+
+        check_vrm_output(Path(args.input), Path(args.vrm))
     if args.report:
         report = Path(args.report).resolve()
         output = Path(args.output) if args.output else default_output(Path(args.input))
@@ -400,6 +467,8 @@ def main(argv: list[str] | None = None) -> int:
         return batch_main(argv[1:])
     parser = build_parser()
     args = parser.parse_args(_attach_negative_values(parser, argv))
+    if args.preview is None and (args.preview_output or args.fps or args.frames):
+        parser.error("--preview-output, --fps and --frames need --preview")
     import logging
     from pathlib import Path
 
@@ -414,8 +483,15 @@ def main(argv: list[str] | None = None) -> int:
             args.input, args.output, will_write=not dry_run, validate=args.validate, **kwargs
         )
         errors = list(result.validation_errors)
+        preview_path = None
         if not (args.dry_run or errors):
-            result = api.commit(result, _mqx_files(args, result) if args.mqx else ())
+            extra = list(_mqx_files(args, result)) if args.mqx else []
+            if args.preview is not None:
+                preview_path, preview_layer = _preview_file(args, result)
+                extra.append((preview_path, preview_layer))
+            if args.vrm:
+                extra.append(_vrm_file(args, result))
+            result = api.commit(result, extra)
         if args.report:
             report = dict(
                 result.report,
@@ -441,7 +517,40 @@ def main(argv: list[str] | None = None) -> int:
                 print(f"usdrig: {d.severity}: {d.prim or ''}: {d.message}", file=sys.stderr)
         checked = " (validated)" if args.validate else ""
         print(("dry run: " if args.dry_run else "") + result.summary() + checked)
+        if preview_path is not None:
+            print(f"preview -> {preview_path}")
+        if args.vrm and not args.dry_run:
+            print(f"vrm -> {args.vrm}")
     return 0
+
+
+def _preview_file(args: argparse.Namespace, result):
+    """The preview layer ``--preview`` writes beside the rig, made before anything is written."""
+    from pathlib import Path
+
+    from . import api
+
+    src = Path(args.input)
+    # Below a --no-sublayer rig, the asset itself (an adapter's is carried inside the rig).
+    extra = [src] if args.no_sublayer and src.suffix.lower() in USD_SUFFIXES else []
+    return api.preview_file(
+        result,
+        args.preview_output,
+        motion=args.preview,
+        fps=args.fps,
+        frames=args.frames,
+        extra_sublayers=extra,
+        input_path=src,
+    )
+
+
+def _vrm_file(args: argparse.Namespace, result):
+    """The VRM ``--vrm`` writes, made before anything is written."""
+    from pathlib import Path
+
+    from . import api
+
+    return api.vrm_file(result, Path(args.input), Path(args.vrm))
 
 
 def _mqx_files(args: argparse.Namespace, result) -> list[tuple[Path, bytes]]:

@@ -11,7 +11,7 @@ when an engine other than ``auto`` is asked for).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields, replace
 from numbers import Integral, Real
 
 from .errors import UsageError
@@ -30,6 +30,11 @@ _OPTIONS = {
     "ChainParams.sheet_max_aspect": "--sheet-aspect",
     "ChainParams.blobs": "--blobs",
     "WeightParams.max_influences": "--max-influences",
+    "SpringOverrides.stiffness": "--stiffness",
+    "SpringOverrides.damping": "--damping",
+    "SpringOverrides.gravity": "--gravity",
+    "SpringOverrides.gravity_dir": "--gravity-dir",
+    "SpringOverrides.radius": "--collision-radius",
 }
 
 
@@ -243,12 +248,55 @@ class WeightParams:
 
 
 @dataclass(frozen=True)
+class SpringOverrides:
+    """Spring settings a user set (a prim's ``HairRigAPI`` attributes or the command line);
+    ``None`` leaves the chain's default. Units as in :class:`~hairrig_usd.types.SpringSettings`.
+    Here, not in ``types``, so the parameters stay standard library; ``types`` re-exports it.
+    """
+
+    stiffness: float | None = None
+    damping: float | None = None
+    gravity: float | None = None
+    gravity_dir: tuple[float, float, float] | None = None
+    radius: float | None = None
+
+    def over(self, base: SpringOverrides | None) -> SpringOverrides:
+        """These settings where set, else ``base``'s."""
+        if base is None:
+            return self
+        mine = {f.name: getattr(self, f.name) for f in fields(self)}
+        return replace(base, **{k: v for k, v in mine.items() if v is not None})
+
+
+@dataclass(frozen=True)
+class SpringParams:
+    # Settings for every chain (the command line's --stiffness ...); a prim's own HairRigAPI
+    # spring attributes win over these, and these over the defaults from each chain's shape.
+    overrides: SpringOverrides = field(default_factory=SpringOverrides)
+    # Filled by rig() from the stage, not by users: metres per scene unit (defaults are set by
+    # a chain's length in metres and gravity is 9.81 m/s²).
+    meters_per_unit: float = 1.0
+
+    def __post_init__(self) -> None:
+        o = self.overrides
+        if not isinstance(o, SpringOverrides):
+            _fail(self, "overrides", "must be a SpringOverrides", o)
+        # The user's settings only: a prim's HairRigAPI values are the asset's, not checked here.
+        for name in ("stiffness", "damping", "gravity", "radius"):
+            if getattr(o, name) is not None:
+                _real(o, name, 0)
+        _point(o, "gravity_dir", nonzero=True)
+        _real(self, "meters_per_unit", 0, above=True)
+
+
+@dataclass(frozen=True)
 class RigParams:
     preprocess: PreprocessParams = field(default_factory=PreprocessParams)
     belts: BeltParams = field(default_factory=BeltParams)
     pillars: PillarParams = field(default_factory=PillarParams)
     chains: ChainParams = field(default_factory=ChainParams)
     weights: WeightParams = field(default_factory=WeightParams)
+    springs: SpringParams = field(default_factory=SpringParams)
 
     def __post_init__(self) -> None:
         for name, cls in (
@@ -257,6 +305,7 @@ class RigParams:
             ("pillars", PillarParams),
             ("chains", ChainParams),
             ("weights", WeightParams),
+            ("springs", SpringParams),
         ):
             if not isinstance(getattr(self, name), cls):
                 _fail(self, name, f"must be a {cls.__name__}", getattr(self, name))

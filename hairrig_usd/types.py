@@ -16,6 +16,9 @@ from typing import Literal
 
 import numpy as np
 
+# Spring settings a user set: a parameter (standard library), also a prim's own (PrimSettings).
+from .params import SpringOverrides as SpringOverrides
+
 
 def frozen_array(a: np.ndarray | list | tuple, dtype: type | None = None) -> np.ndarray:
     """Return a read-only copy-free view of ``a`` (copied only when dtype conversion needs it)."""
@@ -55,6 +58,8 @@ class PrimSettings:
     max_chains: int | None = None
     bone_length: float | None = None
     root_hint: tuple[float, float, float] | None = None  # world space
+    # Spring settings of every chain of the prim (``hairRig:stiffness`` ...); None = default.
+    springs: SpringOverrides | None = None
 
 
 @dataclass(frozen=True)
@@ -265,6 +270,7 @@ class Rig:
     head_center: np.ndarray  # (3,) float64
     root_method: str
     diagnostics: tuple[Diagnostic, ...] = ()
+    springs: Springs | None = None  # spring settings per chain (set by pipeline.run)
 
     def __post_init__(self) -> None:
         _freeze(self, "head_center")
@@ -272,3 +278,37 @@ class Rig:
     @property
     def chains(self) -> tuple[Chain, ...]:
         return tuple(c for m in self.meshes for c in m.chains.chains)
+
+
+@dataclass(frozen=True)
+class SpringSettings:
+    """Secondary-motion settings of one chain: a damped spring pulling each joint back to where
+    its rest pose puts it relative to its parent bone.
+
+    ``stiffness`` (1/s², the spring's acceleration per unit of displacement: natural frequency
+    ``sqrt(stiffness) / 2π`` Hz) at the chain's root, easing to half at its tip; ``damping``
+    (1/s) on each joint's velocity; ``gravity`` a factor of 9.81 m/s² along ``gravity_dir``
+    (a world unit vector; the rest pose is taken as already hanging under it, so gravity moves a
+    chain only when the head turns it away from its rest orientation); ``radius`` the collision
+    radius of its joints in scene units.
+    """
+
+    stiffness: float
+    damping: float
+    gravity: float
+    gravity_dir: tuple[float, float, float]
+    radius: float
+
+
+@dataclass(frozen=True)
+class Springs:
+    """Spring settings of every chain of a rig (``chains[i]`` for ``Rig.chains[i]``) and the
+    head collider: a sphere of ``collider_radius`` around ``collider_center`` (world)."""
+
+    chains: tuple[SpringSettings, ...]
+    collider_center: np.ndarray  # (3,) float64 world
+    collider_radius: float
+    kinds: tuple[str, ...] = ()  # chain kind of each entry, for reports
+
+    def __post_init__(self) -> None:
+        _freeze(self, "collider_center")

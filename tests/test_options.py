@@ -72,6 +72,13 @@ NEGATIVE = {
     "--weld-tolerance": ("-1e-4", "PreprocessParams.weld_tolerance (--weld-tolerance)"),
     "--units": ("-1", "metres per unit must be positive"),
     "--max-input-bytes": ("-1", "size must be positive"),
+    "--stiffness": ("-50", "must not be negative"),
+    "--damping": ("-1", "must not be negative"),
+    "--gravity": ("-0.5", "must not be negative"),
+    "--gravity-dir": ("0,-1,0", 0),
+    "--collision-radius": ("-.01", "must not be negative"),
+    "--fps": ("-24", "must be a positive number"),
+    "--frames": ("-2", "must be at least 2"),
 }
 
 
@@ -136,6 +143,14 @@ BAD_PARAMS = [
     (P.PreprocessParams, {"drop_duplicates": 1}, "drop_duplicates"),
     (P.BeltParams, {"split_min_faces": 0}, "split_min_faces"),
     (P.RigParams, {"chains": P.WeightParams()}, "RigParams.chains"),
+    (P.SpringParams, {"overrides": P.SpringOverrides(stiffness=-1.0)}, "stiffness (--stiffness)"),
+    (P.SpringParams, {"overrides": P.SpringOverrides(damping=math.nan)}, "damping (--damping)"),
+    (P.SpringParams, {"overrides": P.SpringOverrides(gravity=math.inf)}, "gravity (--gravity)"),
+    (P.SpringParams, {"overrides": P.SpringOverrides(gravity_dir=(0, 0, 0))}, "(--gravity-dir)"),
+    (P.SpringParams, {"overrides": P.SpringOverrides(radius=-0.1)}, "(--collision-radius)"),
+    (P.SpringParams, {"overrides": {"stiffness": 1.0}}, "SpringParams.overrides"),
+    (P.SpringParams, {"meters_per_unit": 0.0}, "SpringParams.meters_per_unit"),
+    (P.RigParams, {"springs": P.SpringOverrides()}, "RigParams.springs"),
 ]
 
 
@@ -175,7 +190,8 @@ def test_an_engine_that_is_not_installed_is_refused(monkeypatch):
 @pytest.mark.parametrize(
     "args",
     [["--weld-tolerance", "-1"], ["--head-center", "nan,0,0"], ["--max-joints", "1"],
-     ["--match", "("], ["--tolerance", "abc"]],
+     ["--match", "("], ["--tolerance", "abc"], ["--gravity-dir", "0,0,0"], ["--fps", "24"],
+     ["--vrm", "out.vrm"]],
 )  # fmt: skip
 def test_bad_options_are_usage_errors_before_the_input_is_read(tmp_path, capsys, args):
     """Exit 1 even though the input does not exist (that would be exit 2): nothing was read."""

@@ -14,7 +14,7 @@ from ..errors import InputError, OutputError, ValidationError
 from ..naming import default_output as default_output  # re-exported: callers use it here
 from ..types import Rig
 from .read import HairPrim
-from .schema import register
+from .schema import SKELETON_SCHEMA_NAME, register
 from .validate import joint_errors
 
 SKELETON_NAME = "HairSkeleton"
@@ -133,6 +133,8 @@ def author_rig(stage: Usd.Stage, prims: Sequence[HairPrim], rig: Rig, source: st
     skel.CreateBindTransformsAttr(Vt.Matrix4dArray.FromNumpy(np.ascontiguousarray(bind)))
     skel.CreateRestTransformsAttr(Vt.Matrix4dArray.FromNumpy(np.ascontiguousarray(rest)))
 
+    _author_contract(skel, rig, world_to_skel)
+
     for hp, mr in zip(prims, rig.meshes):
         prim = stage.OverridePrim(hp.path)
         binding = UsdSkel.BindingAPI.Apply(prim)
@@ -149,6 +151,51 @@ def author_rig(stage: Usd.Stage, prims: Sequence[HairPrim], rig: Rig, source: st
         )
         binding.CreateGeomBindTransformAttr(_matrix(hp.local_to_world @ world_to_skel))
     return skel_path
+
+
+def _author_contract(skel: UsdSkel.Skeleton, rig: Rig, world_to_skel: np.ndarray) -> None:
+    """Which joints are the rig's (customData ``hairrig:headJoint`` / ``hairrig:hairJointsStart``)
+    and the spring settings per chain with the head collider (``HairRigSkeletonAPI``), so a
+    preview or an exporter finds the hair by this contract, not by joint names."""
+    prim = skel.GetPrim()
+    # Our own skeleton: the hair root joint first (what the chains hang from), then the chains.
+    prim.SetCustomDataByKey("hairrig:headJoint", Vt.Token(rig.skeleton.joints[0]))
+    prim.SetCustomDataByKey("hairrig:hairJointsStart", 1)
+    springs = rig.springs
+    if springs is None:
+        return
+    prim.AddAppliedSchema(SKELETON_SCHEMA_NAME)
+    joints = rig.skeleton.joints
+    firsts, k = [], 1
+    for c in rig.chains:
+        firsts.append(joints[k])
+        k += c.n_joints
+    rot = world_to_skel[:3, :3]
+    settings = springs.chains
+    gdir = np.array([s.gravity_dir for s in settings], float).reshape(-1, 3) @ rot
+    gdir /= np.maximum(np.linalg.norm(gdir, axis=1, keepdims=True), 1e-12)
+    uniform = Sdf.VariabilityUniform
+    names = Sdf.ValueTypeNames
+
+    def attr(name: str, type_name, value) -> None:
+        prim.CreateAttribute(name, type_name, False, uniform).Set(value)
+
+    def floats(values) -> Vt.FloatArray:
+        return Vt.FloatArray.FromNumpy(np.asarray(values, dtype=np.float32))
+
+    attr("hairRig:springs:chains", names.TokenArray, Vt.TokenArray(firsts))
+    attr("hairRig:springs:stiffness", names.FloatArray, floats([s.stiffness for s in settings]))
+    attr("hairRig:springs:damping", names.FloatArray, floats([s.damping for s in settings]))
+    attr("hairRig:springs:gravity", names.FloatArray, floats([s.gravity for s in settings]))
+    attr(
+        "hairRig:springs:gravityDir",
+        names.Vector3fArray,
+        Vt.Vec3fArray.FromNumpy(np.ascontiguousarray(_clean(gdir), dtype=np.float32)),
+    )
+    attr("hairRig:springs:radius", names.FloatArray, floats([s.radius for s in settings]))
+    center = _clean(springs.collider_center @ rot + world_to_skel[3, :3])
+    attr("hairRig:collider:center", names.Point3f, Gf.Vec3f(*map(float, center)))
+    attr("hairRig:collider:radius", names.Float, float(springs.collider_radius))
 
 
 def _relative(target: Path, start_dir: Path) -> str:
@@ -199,16 +246,25 @@ def build_layer(
     return layer
 
 
-def composed(layer: Sdf.Layer, source_stage: Usd.Stage) -> Usd.Stage:
+def composed(layer: Sdf.Layer, source_stage: Usd.Stage | str | None) -> Usd.Stage:
     """A stage of ``layer`` over the asset it was built on, in memory: what a shot sees once
-    the layer is written (also for ``sublayer=False``, whose layer alone holds only overs)."""
-    src = source_stage.GetRootLayer()
+    the layer is written (also for ``sublayer=False``, whose layer alone holds only overs).
+    ``source_stage``: the asset's stage, or :func:`asset_file` of it."""
+    if isinstance(source_stage, Usd.Stage):
+        source_stage = asset_file(source_stage)
     check = Sdf.Layer.CreateAnonymous(".usda")
     check.TransferContent(layer)
-    if not src.anonymous and src.realPath:
-        check.subLayerPaths = [src.identifier]
+    if source_stage:
+        check.subLayerPaths = [source_stage]
     register()
     return Usd.Stage.Open(check)
+
+
+def asset_file(source_stage: Usd.Stage) -> str | None:
+    """The identifier of the asset's root layer when it is a file (what a rig layer sublayers);
+    None for a stage made in memory (an adapter's), which the rig layer carries inside."""
+    src = source_stage.GetRootLayer()
+    return src.identifier if not src.anonymous and src.realPath else None
 
 
 def copy_clock(src: Sdf.Layer, dst: Sdf.Layer) -> None:
