@@ -638,3 +638,115 @@ def rignet_distances(
         "cd_j2b": 100.0 * float(j2b),
         "cd_b2b": 100.0 * chamfer(sa, sg),
     }
+
+
+# ----------------------------------------------------------------------------- real hair
+
+
+def surface_distance(probes: np.ndarray, points: np.ndarray, tris: np.ndarray, reach: float):
+    """Distance from each probe ``(k, 3)`` to the triangles ``tris`` ``(t, 3)`` of ``points``,
+    exact up to ``reach`` (farther probes get ``inf``): ``(k,) float``."""
+    from hairrig_usd.geometry.proximity import contacts
+
+    probes = np.asarray(probes, float)
+    out = np.full(len(probes), np.inf)
+    pi, _, d = contacts(probes, np.full(len(probes), reach), points, tris)
+    np.minimum.at(out, pi, d)
+    return out
+
+
+@dataclass(frozen=True)
+class Judged:
+    """An authored chain as the real-hair benchmark judges it."""
+
+    path: np.ndarray  # (j, 3) authored joints, leading joints far from the hair left out
+    judged: bool  # the cut hair surrounds it (else no mesh shows it and it is not scored)
+    dropped: int  # leading joints left out
+
+
+def judge_authored(
+    paths: Sequence[np.ndarray],
+    points: np.ndarray,
+    tris: np.ndarray,
+    diag: float,
+    far: float = 0.05,
+    near_share: float = 0.8,
+) -> list[Judged]:
+    """Which authored chains the hair shows, and from which joint on.
+
+    Leading joints farther than ``far`` x ``diag`` from every hair surface (a VRM ``HairRoot``
+    inside the skull, an MMD control bone above the head) are left out; a chain is judged when
+    at least two joints remain and ``near_share`` of the points along its bones (sampled every
+    0.5% of the diagonal) lie within ``far`` x ``diag`` of the hair.
+    """
+    out = []
+    for p in paths:
+        p = np.asarray(p, float)
+        d = surface_distance(p, points, tris, far * diag)
+        first = int(np.argmax(d <= far * diag)) if (d <= far * diag).any() else len(p)
+        kept = p[first:]
+        ok = len(kept) >= 2
+        if ok:
+            s = sample_polyline(kept, 0.005 * diag)
+            ds = surface_distance(s, points, tris, far * diag)
+            ok = bool(np.mean(ds <= far * diag) >= near_share)
+        out.append(Judged(kept, ok, first))
+    return out
+
+
+def match_authored(
+    judged: Sequence[Judged], generated: Sequence[np.ndarray], diag: float, samples: int = 12
+) -> list[dict]:
+    """Each judged authored chain against the generated chain that runs closest along it.
+
+    Distance: the mean distance of ``samples`` points spread evenly along the authored chain's
+    bones to the generated polyline, / ``diag``; direction: the authored root projects before its
+    tip on that chain. Chains not judged get ``None``.
+    """
+    gens = [np.asarray(g, float) for g in generated if len(g) >= 2]
+    rows: list[dict] = []
+    for j in judged:
+        if not j.judged:
+            rows.append({"judged": False})
+            continue
+        cum = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(j.path, axis=0), axis=1))])
+        at = np.linspace(0.0, cum[-1], samples)
+        pts = np.stack([np.interp(at, cum, j.path[:, k]) for k in range(3)], axis=1)
+        best = (np.inf, -1)
+        for k, g in enumerate(gens):
+            m = float(project(pts, g)[0].mean())
+            if m < best[0]:
+                best = (m, k)
+        if best[1] < 0:
+            rows.append({"judged": True, "distance": float("inf"), "same_direction": False})
+            continue
+        _, s = project(j.path[[0, -1]], gens[best[1]])
+        rows.append(
+            {
+                "judged": True,
+                "distance": best[0] / diag,
+                "same_direction": bool(s[1] > s[0]),
+                "generated": best[1],
+            }
+        )
+    return rows
+
+
+def recall_summary(rows: Sequence[dict]) -> dict:
+    """Recall at 5% / 2.5% (same direction), roots right among the 5% matches in any direction."""
+    judged = [r for r in rows if r.get("judged")]
+    dist = np.array([r["distance"] for r in judged], float)
+    same = np.array([r["same_direction"] for r in judged], bool)
+    near = dist <= 0.05
+    return {
+        "judged": len(judged),
+        "matched_5": int(np.sum(near & same)),
+        "matched_2_5": int(np.sum((dist <= 0.025) & same)),
+        "near_5_any": int(np.sum(near)),
+        "roots_right": int(np.sum(near & same)),
+        "recall_5": float(np.mean(near & same)) if len(judged) else float("nan"),
+        "recall_2_5": float(np.mean((dist <= 0.025) & same)) if len(judged) else float("nan"),
+        "roots_right_share": float(np.sum(near & same) / max(np.sum(near), 1))
+        if np.sum(near)
+        else float("nan"),
+    }

@@ -1,40 +1,75 @@
 """Real hair with hand-authored bones (``../shared/data/real``): generated chains against authored.
 
-For each authored chain (every root-to-leaf path of the artist's hair bones): the mean distance
-from its joints to the nearest generated chain, as a fraction of the hair's bounding-box
-diagonal, and whether that chain runs the same way. Reported: recall at 5% and 2.5% of the
-diagonal (same direction required), chains generated against authored, and RigNet's CD-J2J /
-CD-J2B / CD-B2B (mesh scaled so its bounding box's longest side is 1, bones sampled every 0.005,
-figures x1e-2; RigNet reports CD-J2B about 2.9 for body rigs on ModelsResource).
+Every model in the folder (each ``<name>.hair.obj`` with its ``<name>.hair_bones.json``) is
+turned into a ``.usda`` once through the project's OBJ adapter and rigged by ``usdrig <usda>
+--all`` in a fresh process, in four ways: the default; with ``--head-center`` at the authored
+head bone (where the data gives it); with ``--max-chains`` equal to the authored chain count; and
+skeletor's wavefront skeleton as a peer.
 
-Each OBJ is turned into a ``.usda`` once (through ``hairrig_adapters`` when installed, else a tiny
-local reader), then rigged with ``usdrig <usda> --all`` and, as peers, by skeletor.
+What counts, as issue 12 defines it: each authored root-to-leaf path is one chain. Its leading
+joints farther than 5% of the hair's diagonal from every hair surface (a VRM ``HairRoot`` inside
+the skull, an MMD control bone above the head) are left out, and it is judged only when the cut
+hair surrounds what remains (80% of the points along its bones within 5% of the diagonal of a
+hair triangle); no mesh shows the others. A judged chain is *matched* at 5% (2.5%) when one
+generated chain runs along it: the mean distance of points spread along the authored bones to
+that chain is under 5% (2.5%) of the diagonal, and it runs root to tip the same way. *Roots
+right*: the share of chains matched at 5% in either direction that run the right way. Pooled
+figures add up the chains of every model (a model with many chains counts more).
 
-    python -m benchmarks.real [--smoke]
+    python -m benchmarks.real [--smoke] [--pictures] [--no-peers]
 
-"authored joint->mesh" is a check on the data: the mean distance (/ diagonal) from the authored
-joints to the nearest hair vertex (shared hub roots left out); large means the bones do not sit
-in this mesh and that model's figures say little.
-
-Skips (exit 0, says so) when the data folder is absent. Writes ``benchmarks/out/real.json``.
+``--pictures`` draws each model (hair, authored chains, generated chains; front and side) into
+``benchmarks/results/real/<model>.png``. Writes ``benchmarks/out/real.json``; exits 1 when a row
+failed, and skips (exit 0, says so) when the data folder is absent.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from benchmarks import metrics, peers
-from benchmarks.common import OUT, REAL, fmt_table, rigger_available, run_rigger, write_json
+from benchmarks.common import OUT, REAL, ROOT, fmt_table, rigger_available, run_rigger, write_json
 
-MODELS = {
-    # name: (up axis, metres per unit)
-    "godette": ("Y", 1.0),
-    "seedsan": ("Z", 0.01),
-}
+# Up axis and metres per unit of each source (the data README); MMD units are about 8 cm.
+UNITS = {"godette": ("Y", 1.0), "seedsan": ("Z", 0.01)}
+MMD = ("Y", 0.08)
+SMOKE = ("pmca_sample3",)
+PICTURES = ROOT / "benchmarks" / "results" / "real"
+VARIANTS = ("default", "head", "budget", "skeletor")
+
+
+@dataclass(frozen=True)
+class Model:
+    name: str
+    obj: Path
+    bones: dict
+    up: str
+    mpu: float
+
+    @property
+    def head(self) -> list[float] | None:
+        """The authored head bone (where the chains attach), when the data gives it."""
+        for ch in self.bones["hair_chains"]:
+            if ch.get("attached_pos"):
+                return [float(v) for v in ch["attached_pos"]]
+        return None
+
+
+def models(data: Path, only: tuple[str, ...] = ()) -> list[Model]:
+    out = []
+    for obj in sorted(data.glob("*.hair.obj")):
+        name = obj.name[: -len(".hair.obj")]
+        if only and name not in only:
+            continue
+        bones = json.loads((data / f"{name}.hair_bones.json").read_text(encoding="utf-8"))
+        up, mpu = UNITS.get(name, MMD)
+        out.append(Model(name, obj, bones, up, mpu))
+    return out
 
 
 def obj_to_usda(obj: Path, usda: Path, up: str, mpu: float) -> Path:
@@ -70,20 +105,73 @@ def stage_meshes(path: Path) -> list[tuple[str, np.ndarray, np.ndarray, np.ndarr
     return out
 
 
-def score(rig_path: Path, authored, mesh_pts: np.ndarray) -> dict:
+def fan(counts: np.ndarray, indices: np.ndarray) -> np.ndarray:
+    """Polygons as fan triangles ``(t, 3) int``."""
+    offs = np.concatenate([[0], np.cumsum(counts)[:-1]])
+    tris = [
+        np.stack([np.full(c - 2, o), o + np.arange(1, c - 1), o + np.arange(2, c)], axis=1)
+        for o, c in zip(offs, counts)
+        if c >= 3
+    ]
+    return indices[np.concatenate(tris)] if tris else np.zeros((0, 3), np.int64)
+
+
+def _score(rig_path: Path, judged, diag: float) -> dict:
     reading = metrics.read_rig(rig_path)
     gen = [reading.chain_points(c) for c in range(len(reading.chains))]
-    diag = float(np.linalg.norm(np.ptp(mesh_pts, axis=0)))
-    res = metrics.compare_chains(authored, gen, diag)
-    res.update(metrics.rignet_distances(authored, gen, mesh_pts))
-    res["joints"] = len(reading.joints)
+    rows = metrics.match_authored(judged, gen, diag)
+    out = metrics.recall_summary(rows)
+    out["rows"] = rows
+    out["generated"] = len(gen)
+    out["joints"] = int(sum(len(g) for g in gen))
+    out["chains_xyz"] = [g.tolist() for g in gen]
+    return out
+
+
+def _run(model: Model, variant: str, usda: Path, work: Path, pts, meshes, judged, diag) -> dict:
+    out = work / f"{model.name}.{variant}.usda"
+    n_auth = len(metrics.authored_chains(model.bones))
+    if variant == "skeletor":
+        why = peers.skeletor_available()
+        if why:
+            raise RuntimeError(why)
+        h = _guess_head(pts, model.up)
+        counts = np.concatenate([m[2] for m in meshes])
+        offs = np.cumsum([0] + [len(m[1]) for m in meshes])
+        idx = np.concatenate([m[3] + o for m, o in zip(meshes, offs)])
+        layout = {m[0]: (int(offs[k]), int(offs[k + 1])) for k, m in enumerate(meshes)}
+        res = peers.rig_with_skeletor(
+            usda,
+            out,
+            pts,
+            counts,
+            idx,
+            layout,
+            h,
+            "wavefront",
+            _common_parent([m[0] for m in meshes]),
+        )
+        seconds = res["seconds"]
+    else:
+        extra = ["--all"]
+        if variant == "head":
+            extra += ["--head-center=" + ",".join(f"{v:.6g}" for v in model.head)]
+        if variant == "budget":
+            extra += ["--max-chains", str(n_auth)]
+        rep = run_rigger(usda, out, work / f"{model.name}.{variant}.report.json", extra)
+        seconds = rep["seconds"]
+    res = _score(out, judged, diag)
+    res["seconds"] = seconds
     return res
 
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description="generated chains against authored hair bones")
-    ap.add_argument("--smoke", action="store_true", help="the small model only")
+    ap.add_argument("--smoke", action="store_true", help="one small model only")
     ap.add_argument("--data", type=Path, default=REAL)
+    ap.add_argument("--pictures", action="store_true", help="draw every model")
+    ap.add_argument("--no-peers", action="store_true", help="skip skeletor")
+    ap.add_argument("--only", nargs="*", default=(), help="these models only")
     args = ap.parse_args(argv)
     if not args.data.is_dir():
         print(f"real data folder absent ({args.data}): skipped")
@@ -91,105 +179,161 @@ def main(argv: list[str] | None = None) -> int:
     work = OUT / ("real_smoke" if args.smoke else "real")
     work.mkdir(parents=True, exist_ok=True)
     why_rigger = rigger_available()
-    why_skel = peers.skeletor_available()
-    names = ["godette"] if args.smoke else list(MODELS)
-    rows, results = [], []
-    for name in names:
-        up, mpu = MODELS[name]
-        obj = args.data / f"{name}.hair.obj"
-        authored = metrics.authored_chains(
-            json.loads((args.data / f"{name}.hair_bones.json").read_text())
-        )
-        usda = obj_to_usda(obj, work / f"{name}.usda", up, mpu)
+    chosen = models(args.data, SMOKE if args.smoke else tuple(args.only))
+    variants = [v for v in VARIANTS if not (v == "skeletor" and (args.no_peers or args.smoke))]
+    results: list[dict] = []
+    failed = False
+    for model in chosen:
+        usda = obj_to_usda(model.obj, work / f"{model.name}.usda", model.up, model.mpu)
         meshes = stage_meshes(usda)
         pts = np.concatenate([m[1] for m in meshes])
-        # data sanity: authored joints (hub roots shared by several chains left out) to the mesh
-        from scipy.spatial import cKDTree
-
-        joints = np.concatenate(authored)
-        _, cnt = np.unique(np.round(joints, 6), axis=0, return_counts=True)
-        key = {tuple(k) for k, c in zip(np.unique(np.round(joints, 6), axis=0), cnt) if c > 1}
-        own = np.array([tuple(j) not in key for j in np.round(joints, 6)])
-        j2m = float(cKDTree(pts).query(joints[own])[0].mean()) / float(
-            np.linalg.norm(np.ptp(pts, axis=0))
-        )
-        methods = ["hairrig", "skeletor-wavefront", "skeletor-teasar"]
-        for method in methods:
-            out = work / f"{name}.{method}.usda"
+        offs = np.cumsum([0] + [len(m[1]) for m in meshes])
+        tris = np.concatenate([fan(m[2], m[3]) + o for m, o in zip(meshes, offs)])
+        diag = float(np.linalg.norm(np.ptp(pts, axis=0)))
+        authored = metrics.authored_chains(model.bones)
+        judged = metrics.judge_authored(authored, pts, tris, diag)
+        n_joints = int(model.bones.get("n_hair_joints") or sum(len(a) for a in authored))
+        for variant in variants:
             entry = {
-                "model": name,
-                "method": method,
+                "model": model.name,
+                "variant": variant,
                 "authored": len(authored),
-                "authored_joint_to_mesh": j2m,
+                "authored_joints": n_joints,
+                "judged_authored": int(sum(j.judged for j in judged)),
             }
-            try:
-                if method == "hairrig":
-                    if why_rigger:
-                        raise RuntimeError(why_rigger)
-                    rep = run_rigger(usda, out, work / f"{name}.report.json", ["--all"])
-                    entry["seconds"] = rep["seconds"]
-                    entry["head"] = rep["head_center"]
-                else:
-                    if why_skel:
-                        raise RuntimeError(why_skel)
-                    # a head guess of its own, so the peer does not inherit our estimate
-                    h = _guess_head(pts, up)
-                    entry["head"] = h.tolist()
-                    counts = np.concatenate([m[2] for m in meshes])
-                    offs = np.cumsum([0] + [len(m[1]) for m in meshes])
-                    idx = np.concatenate([m[3] + o for m, o in zip(meshes, offs)])
-                    layout = {m[0]: (int(offs[k]), int(offs[k + 1])) for k, m in enumerate(meshes)}
-                    root = _common_parent([m[0] for m in meshes])
-                    res = peers.rig_with_skeletor(
-                        usda, out, pts, counts, idx, layout, h, method.split("-", 1)[1], root
-                    )
-                    entry["seconds"] = res["seconds"]
-                entry.update(score(out, authored, pts))
-            except Exception as exc:
-                entry["error"] = f"{type(exc).__name__}: {exc}"[:300]
-            results.append(entry)
-            if "error" in entry:
-                rows.append([name, method, len(authored), j2m, f"FAILED: {entry['error'][:80]}"])
+            if variant == "head" and model.head is None:
+                entry["skipped"] = "no head bone in the data"
             else:
-                rows.append(
-                    [
-                        name,
-                        method,
-                        len(authored),
-                        j2m,
-                        entry["generated"],
-                        entry["recall_5"],
-                        entry["recall_2_5"],
-                        entry["recall_5_any_direction"],
-                        entry["distance_mean"],
-                        entry["cd_j2j"],
-                        entry["cd_j2b"],
-                        entry["cd_b2b"],
-                        entry["seconds"],
-                    ]
-                )
-    head_row = [
-        "model",
-        "method",
-        "authored",
-        "authored joint->mesh",
-        "generated",
-        "recall 5%",
-        "recall 2.5%",
-        "recall 5% any dir",
-        "mean dist/diag",
-        "CD-J2J",
-        "CD-J2B",
-        "CD-B2B",
-        "seconds",
-    ]
-    text = fmt_table(head_row, rows)
+                try:
+                    if why_rigger and variant != "skeletor":
+                        raise RuntimeError(why_rigger)
+                    entry.update(_run(model, variant, usda, work, pts, meshes, judged, diag))
+                except Exception as exc:
+                    entry["error"] = f"{type(exc).__name__}: {exc}"[:300]
+                    failed = True
+            results.append(entry)
+        if args.pictures:
+            default = next(
+                (r for r in results if r["model"] == model.name and r["variant"] == "default"),
+                None,
+            )
+            if default and "error" not in default:
+                draw(model, pts, tris, judged, default, PICTURES / f"{model.name}.png")
+    text = report(results, variants)
     print(text)
     write_json(
         OUT / ("real_smoke.json" if args.smoke else "real.json"),
-        {"results": results, "table": text},
+        {"results": [{k: v for k, v in r.items() if k != "chains_xyz"} for r in results],
+         "table": text},
+    )  # fmt: skip
+    return 1 if failed else 0
+
+
+def _pool(rows: list[dict]) -> dict:
+    ok = [r for r in rows if "recall_5" in r]
+    judged = sum(r["judged"] for r in ok)
+    near = sum(r["near_5_any"] for r in ok)
+    return {
+        "judged": judged,
+        "recall_5": sum(r["matched_5"] for r in ok) / judged if judged else float("nan"),
+        "recall_2_5": sum(r["matched_2_5"] for r in ok) / judged if judged else float("nan"),
+        "roots_right_share": sum(r["roots_right"] for r in ok) / near if near else float("nan"),
+        "generated": sum(r["generated"] for r in ok),
+        "authored": sum(r["authored"] for r in ok),
+        "joints": sum(r["joints"] for r in ok),
+        "authored_joints": sum(r["authored_joints"] for r in ok),
+        "seconds": sum(r["seconds"] for r in ok),
+    }
+
+
+def report(results: list[dict], variants: list[str]) -> str:
+    head = [
+        "model", "variant", "judged / authored", "recall 5%", "recall 2.5%", "roots right",
+        "chains made / authored", "joints made / authored", "seconds",
+    ]  # fmt: skip
+    rows = []
+
+    def row(name, variant, r):
+        if "error" in r:
+            return [name, variant, "", f"FAILED: {r['error'][:70]}"]
+        if "skipped" in r:
+            return [name, variant, "", r["skipped"]]
+        return [
+            name,
+            variant,
+            f"{r['judged']} / {r['authored']}",
+            r["recall_5"],
+            r["recall_2_5"],
+            r["roots_right_share"],
+            f"{r['generated']} / {r['authored']} ({r['generated'] / max(r['authored'], 1):.2f}x)",
+            f"{r['joints']} / {r['authored_joints']} "
+            f"({r['joints'] / max(r['authored_joints'], 1):.2f}x)",
+            r["seconds"],
+        ]
+
+    for r in results:
+        rows.append(row(r["model"], r["variant"], {**r, "judged": r.get("judged", 0)}))
+    for v in variants:
+        mine = [r for r in results if r["variant"] == v]
+        if v == "head":  # where the data has no head bone, the default run stands in
+            have = {r["model"] for r in mine if "recall_5" in r}
+            mine = mine + [
+                r for r in results if r["variant"] == "default" and r["model"] not in have
+            ]
+        rows.append(row("**pooled**", v, _pool(mine)))
+    return fmt_table(head, rows)
+
+
+# ----------------------------------------------------------------------------- pictures
+
+
+def draw(model: Model, pts, tris, judged, result: dict, path: Path) -> Path:
+    """Hair (grey), authored chains judged (orange) and not (dotted), generated (blue)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.collections import PolyCollection
+
+    up = 2 if model.up == "Z" else 1
+    depth = 1 if model.up == "Z" else 2
+    views = [("front", 0, up, depth), ("side", depth, up, 0)]
+    fig, axes = plt.subplots(1, 2, figsize=(10, 5.6))
+    gen = [np.asarray(g) for g in result.get("chains_xyz", [])]
+    for ax, (title, h, v, d) in zip(axes, views):
+        order = np.argsort(pts[tris].mean(axis=1)[:, d])
+        if title == "front" and model.up == "Y":  # MMD / VRM models face -Z or +Z: far first
+            order = order[::-1] if model.name in ("godette",) else order
+        polys = pts[tris[order]][:, :, [h, v]]
+        ax.add_collection(
+            PolyCollection(polys, facecolor="0.85", edgecolor="0.6", linewidths=0.2, alpha=0.6)
+        )
+        for g in gen:
+            ax.plot(g[:, h], g[:, v], "-", color="tab:blue", lw=1.2, alpha=0.9)
+            ax.plot(g[0, h], g[0, v], "o", color="tab:blue", ms=2.5)
+        for j in judged:
+            p = j.path
+            if len(p) == 0:
+                continue
+            style = "-" if j.judged else ":"
+            ax.plot(p[:, h], p[:, v], style, color="tab:orange", lw=2.0)
+            ax.plot(p[0, h], p[0, v], "s", color="tab:orange", ms=3.5)
+        ax.set_aspect("equal")
+        ax.autoscale_view()
+        ax.set_title(title)
+        ax.axis("off")
+    r = result
+    fig.suptitle(
+        f"{model.name}: authored (orange, root square) vs hairrig (blue, root dot) - "
+        f"recall 5% {r['recall_5']:.2f}, 2.5% {r['recall_2_5']:.2f}, "
+        f"{r['generated']} chains for {r['authored']}",
+        fontsize=10,
     )
-    return 0
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+    return path
 
 
 def _common_parent(paths: list[str]) -> str:

@@ -54,10 +54,41 @@ class PillarParams:
 
 
 @dataclass(frozen=True)
+class LockParams:
+    """How the hair is cut into locks (``stages/locks.py``); lengths are fractions of diag."""
+
+    # A free end is a lock of its own (or a finger) when it hangs this far, and min_aspect x
+    # its width, past where it parts from a longer branch.
+    min_length: float = 0.05
+    min_aspect: float = 0.5
+    # ... except that a fork into parts about as wide as where they part (less than fork_ratio
+    # times narrower: fingers, the corners of a card's free edge) reaches fork_aspect x that
+    fork_aspect: float = 0.0
+    fork_ratio: float = 2.5
+    min_piece: float = 0.02  # smaller pieces ride rigidly on the head
+    root_band: float = 0.01  # root region: potential within this x the piece's size of its least
+    # A root region in a piece's middle stands when its potential lies this x the piece's
+    # reach below its most root-like free end (a lock over the crown); else that end is root.
+    split_margin: float = 0.15
+    touch: float = 0.01  # pieces this close touch (a lock starting on a scalp cap)
+    slab: float = 0.01  # level-set spacing ...
+    min_slabs: int = 8  # ... but at least this many along a piece
+    max_slabs: int = 64  # ... and at most this many
+    geodesics: str = "auto"  # "heat" (potpourri3d), "graph" (Dijkstra) or "auto"
+    smooth: int = 4  # Laplacian passes over a level-set centre line (its ends stay put)
+    strand_lines: bool = True  # a lock that is exactly one clean strand takes its centre line
+
+
+@dataclass(frozen=True)
 class ChainParams:
     head_center: tuple[float, float, float] | None = None  # world; None = estimate
     # Lengths a user sets are scene units, or a string "N%" of the hair's bounding-box diagonal.
-    tolerance: float | str | None = None  # largest chain-to-centre-line deviation
+    # The bone count is set by accuracy: joints are kept in order of significance while the
+    # chain strays more than ``tolerance`` from the lock's centre line (None: keep them all),
+    # and no bone is longer than ``max_bone_length``, so long locks still bend. "auto" is
+    # AUTO_TOLERANCE / AUTO_MAX_BONE, unless ``bone_length`` asks for even bones instead.
+    tolerance: float | str | None = "auto"  # largest chain-to-centre-line deviation
+    max_bone_length: float | str | None = "auto"
     bone_length: float | str | None = None  # resample joints to this spacing
     max_joints: int | None = None  # per chain, end joint included
     max_chains: int | None = None  # global budget over all meshes
@@ -75,6 +106,28 @@ class ChainParams:
     head_joint_name: str | None = None
     up: tuple[float, float, float] | None = None
 
+    def __post_init__(self) -> None:
+        if self.blobs not in ("bone", "rigid"):
+            from .errors import HairRigError
+
+            raise HairRigError(f"ChainParams.blobs must be 'bone' or 'rigid', got {self.blobs!r}")
+
+
+AUTO_TOLERANCE = "1%"
+AUTO_MAX_BONE = "15%"
+
+
+def joint_spacing(params: ChainParams, diag: float) -> tuple[float | None, float | None]:
+    """The tolerance and longest bone of ``params`` in scene units (None: not applied)."""
+    even = params.bone_length is not None
+    tol = params.tolerance
+    longest = params.max_bone_length
+    if tol == "auto":
+        tol = None if even else AUTO_TOLERANCE
+    if longest == "auto":
+        longest = None if even else AUTO_MAX_BONE
+    return resolve_length(tol, diag), resolve_length(longest, diag)
+
 
 @dataclass(frozen=True)
 class WeightParams:
@@ -88,5 +141,6 @@ class RigParams:
     preprocess: PreprocessParams = field(default_factory=PreprocessParams)
     belts: BeltParams = field(default_factory=BeltParams)
     pillars: PillarParams = field(default_factory=PillarParams)
+    locks: LockParams = field(default_factory=LockParams)
     chains: ChainParams = field(default_factory=ChainParams)
     weights: WeightParams = field(default_factory=WeightParams)

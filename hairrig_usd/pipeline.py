@@ -1,4 +1,5 @@
-"""The whole rig, phase after phase: preprocess -> belts -> pillars -> chains -> weights.
+"""The whole rig, phase after phase: preprocess -> belts -> pillars -> locks -> chains ->
+weights.
 
 Each phase is a pure function of the previous phases' frozen results; this module only runs them
 in order, times them and checks the contracts between them.
@@ -9,21 +10,22 @@ from __future__ import annotations
 import time
 from collections.abc import Sequence
 from contextlib import contextmanager
-from dataclasses import replace
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from .errors import GeometryError, HairRigError, NoHairError
+from .errors import GeometryError, NoHairError
 from .params import RigParams
 from .stages.belts import find_belts
-from .stages.chains import budget_chains, hair_surface, mesh_chains
+from .stages.chains import blob_bones, budget_chains, hair_surface, lock_chains
+from .stages.locks import find_locks, refit_on_caps
 from .stages.pillars import find_pillars
 from .stages.preprocess import preprocess
-from .stages.roots import locate_head, plan_roots
+from .stages.roots import Head, locate_head
 from .stages.skeleton import build_skeleton
 from .stages.strands import find_strands, round_pieces
 from .stages.weights import compute_weights
-from .types import Diagnostic, HairMesh, MeshRig, Rig
+from .types import Belts, Chains, Diagnostic, HairMesh, Locks, MeshRig, Pillars, QuadMesh, Rig
 
 
 @contextmanager
@@ -71,12 +73,36 @@ def _label(mesh: HairMesh, taken: set[str]) -> str:
     """A readable joint-name stem from the prim name, unique across the rig."""
     leaf = mesh.name.rstrip("/").rsplit("/", 1)[-1] or "hair"
     stem = "".join(ch if ch.isalnum() else "_" for ch in leaf).strip("_") or "hair"
+    if not (stem[0].isalpha() or stem[0] == "_") or not stem.isidentifier():
+        stem = "h" + stem  # placeholder until issue 11's naming rule lands
     label, k = stem, 1
     while label in taken:
         k += 1
         label = f"{stem}{k}"
     taken.add(label)
     return label
+
+
+@dataclass
+class _Mesh:
+    """One mesh on its way through the phases."""
+
+    mesh: HairMesh
+    seconds: dict[str, float] = field(default_factory=dict)
+    quads: QuadMesh | None = None
+    belts: Belts | None = None
+    pillars: Pillars | None = None
+    strands: list = field(default_factory=list)
+    balls: list[np.ndarray] = field(default_factory=list)  # closed round pieces' quads
+    locks: Locks | None = None
+    chains: Chains | None = None
+
+    def head(self, head: Head, option_given: bool) -> Head:
+        """A prim's own root hint is its head (unless the head-center option overrides)."""
+        own = self.mesh.settings.root_hint
+        if own is None or option_given:
+            return head
+        return Head(np.asarray(own, float), head.up, "HairRigAPI rootHint")
 
 
 def run(meshes: Sequence[HairMesh], params: RigParams | None = None) -> Rig:
@@ -96,91 +122,106 @@ def run(meshes: Sequence[HairMesh], params: RigParams | None = None) -> Rig:
         raise GeometryError("no hair mesh has any faces", prim=meshes[0].name)
     all_pts = np.concatenate([m.points for m in usable])
     diag = float(np.linalg.norm(all_pts.max(axis=0) - all_pts.min(axis=0))) or 1.0
-
-    # Phases 1-3 per mesh, independent of where the head is; then each mesh's strands.
     cp = params.chains
-    staged = []
-    for mesh in usable:
-        seconds: dict[str, float] = {}
-        with _timed(seconds, "preprocess"):
-            quads = preprocess(mesh, params.preprocess, diag)
-        with _timed(seconds, "belts"):
-            belts = find_belts(quads, params.belts)
-        with _timed(seconds, "pillars"):
-            pillars = find_pillars(quads, belts, params.pillars)
-        with _timed(seconds, "chains"):
-            strands = find_strands(
-                quads,
-                belts,
-                pillars,
-                sheet_max_aspect=cp.sheet_max_aspect,
+    work = [_Mesh(m) for m in usable]
+
+    # The paper's phases per mesh, independent of where the head is: quads, belts, pillars and
+    # the strands they make (evidence for the locks), and closed round pieces (hair balls).
+    for w in work:
+        with _timed(w.seconds, "preprocess"):
+            w.quads = preprocess(w.mesh, params.preprocess, diag)
+        with _timed(w.seconds, "belts"):
+            w.belts = find_belts(w.quads, params.belts)
+        with _timed(w.seconds, "pillars"):
+            w.pillars = find_pillars(w.quads, w.belts, params.pillars)
+        with _timed(w.seconds, "locks"):
+            w.strands = find_strands(
+                w.quads, w.belts, w.pillars, sheet_max_aspect=cp.sheet_max_aspect,
                 min_length=cp.min_strand_length * diag,
-            )
-        staged.append((mesh, quads, belts, pillars, strands, seconds))
-
-    # The head (the option, prims' root hints, a head joint in the stage, else estimated) and
-    # every strand's root end, scalp cap and split, over all meshes at once.
-    t0 = time.perf_counter()
-    all_quads = [q for _, q, *_ in staged]
-    all_strands = [s for *_, s, _ in staged]
-    hints = [m.settings.root_hint for m in usable]
-    # Closed round pieces (hair balls, buns) under half the hair across: the head is not in one
-    # (a closed shell round the whole head may hold it).
-    round_ = [round_pieces(q, s) for q, s in zip(all_quads, all_strands)]
-    solids = [
-        v
-        for q, (_, pieces) in zip(all_quads, round_)
-        for v in (q.points[np.unique(q.quads[pq])] for pq in pieces)
-        if float(np.ptp(v, axis=0).max()) < 0.5 * diag
-    ]
-    head = locate_head(
-        all_quads, all_strands, cp.head_center, hints, cp.head_joint, cp.head_joint_name, cp.up,
-        solids,
-    )  # fmt: skip
-    own_hints = None if cp.head_center is not None else hints  # a prim's hint is its own head
-    plan = plan_roots(all_quads, all_strands, head, diag, cp.min_strand_length * diag, own_hints)
-    _share([s[-1] for s in staged], "chains", time.perf_counter() - t0, usable)
-
-    if cp.blobs not in ("bone", "rigid"):
-        raise HairRigError(f"ChainParams.blobs must be 'bone' or 'rigid', got {cp.blobs!r}")
-    surface = hair_surface(all_quads) if cp.blobs == "bone" else None
-    taken: set[str] = set()
-    placed = []
-    for i, (mesh, quads, belts, pillars, strands, seconds) in enumerate(staged):
-        with _timed(seconds, "chains"):
-            mp = replace(cp, bone_length=mesh.settings.bone_length or cp.bone_length)
-            chains = mesh_chains(
-                i, quads, belts, strands, round_[i], plan.caps[i], plan.roots[i],
-                plan.head.center, surface, mp, diag, _label(mesh, taken),
             )  # fmt: skip
-        placed.append([mesh, quads, belts, pillars, chains, seconds])
+            w.balls = round_pieces(w.quads, w.strands)[1]
 
-    # The chain budgets: a prim's own hairRig:maxChains, then --max-chains over all prims.
+    # The head: the option, prims' root hints, a head joint in the stage, else estimated.
     t0 = time.perf_counter()
-    per_prim = [m.settings.max_chains for m in usable]
+    head = locate_head(
+        [w.quads for w in work], [w.strands for w in work], cp.head_center,
+        [w.mesh.settings.root_hint for w in work], cp.head_joint, cp.head_joint_name, cp.up,
+        _solids(work, diag),
+    )  # fmt: skip
+    _share([w.seconds for w in work], "locks", time.perf_counter() - t0, usable)
+
+    # Locks per mesh; an estimated head is refitted on a bare scalp cap found under the hair,
+    # and the locks are cut again round it.
+    _cut_locks(work, head, params, diag)
+    refit = refit_on_caps(head, [w.quads for w in work], [w.locks for w in work], diag)
+    if refit is not None:
+        head = refit
+        _cut_locks(work, head, params, diag)
+
+    # A chain per lock, a bone per hair ball; then the budgets (a prim's hairRig:maxChains,
+    # then --max-chains over all prims).
+    surface = hair_surface([w.quads for w in work]) if cp.blobs == "bone" else None
+    taken: set[str] = set()
+    for i, w in enumerate(work):
+        with _timed(w.seconds, "chains"):
+            mp = replace(cp, bone_length=w.mesh.settings.bone_length or cp.bone_length)
+            bones = []
+            if surface is not None and w.balls:
+                min_size = cp.min_strand_length * diag
+                bones = blob_bones(i, w.quads, w.balls, head.center, surface, min_size, diag)
+            w.chains = lock_chains(i, w.quads, w.locks, bones, mp, diag, _label(w.mesh, taken))
+    t0 = time.perf_counter()
     budgeted, note = budget_chains(
-        [p[4] for p in placed], all_quads, cp.max_chains, cp, diag, per_prim, plan.head
-    )
-    for p, chains in zip(placed, budgeted):
-        p[4] = chains
+        [w.chains for w in work], [w.quads for w in work], cp.max_chains, cp, diag,
+        [w.mesh.settings.max_chains for w in work], head,
+    )  # fmt: skip
+    for w, chains in zip(work, budgeted):
+        w.chains = chains
     if note is not None:
         diagnostics.append(note)
-    _share([p[-1] for p in placed], "chains", time.perf_counter() - t0, usable)
+    _share([w.seconds for w in work], "chains", time.perf_counter() - t0, usable)
 
-    all_chains = tuple(c for *_, chains, _ in placed for c in chains.chains)
-    skeleton, starts = build_skeleton(all_chains, plan.head.center)
-    method = plan.head.method
-
+    skeleton, starts = build_skeleton(tuple(c for w in work for c in w.chains.chains), head.center)
     out: list[MeshRig] = []
     first = 0
-    for mesh, quads, belts, pillars, chains, seconds in placed:
-        mine = starts[first : first + len(chains.chains)]
-        first += len(chains.chains)
-        with _timed(seconds, "weights"):
-            weights = compute_weights(quads, chains, mine, params.weights)
-        if len(weights.indices) != mesh.n_points:
+    for w in work:
+        mine = starts[first : first + len(w.chains.chains)]
+        first += len(w.chains.chains)
+        with _timed(w.seconds, "weights"):
+            weights = compute_weights(w.quads, w.chains, mine, params.weights)
+        if len(weights.indices) != w.mesh.n_points:
             raise AssertionError("weights must cover every original vertex")
-        diags = quads.diagnostics + belts.diagnostics + pillars.diagnostics + chains.diagnostics
-        diags = tuple(d if d.prim else replace(d, prim=mesh.name) for d in diags)
-        out.append(MeshRig(mesh, quads, belts, pillars, chains, weights, seconds, diags))
-    return Rig(tuple(out), skeleton, plan.head.center, method, tuple(diagnostics))
+        diags = (
+            w.quads.diagnostics + w.belts.diagnostics + w.pillars.diagnostics
+            + w.chains.diagnostics
+        )  # fmt: skip
+        diags = tuple(d if d.prim else replace(d, prim=w.mesh.name) for d in diags)
+        out.append(
+            MeshRig(w.mesh, w.quads, w.belts, w.pillars, w.locks, w.chains, weights, w.seconds,
+                    diags)
+        )  # fmt: skip
+    return Rig(tuple(out), skeleton, head.center, head.method, tuple(diagnostics))
+
+
+def _solids(work: list[_Mesh], diag: float) -> list[np.ndarray]:
+    """Vertices of closed round pieces (hair balls, buns) under half the hair across: the head
+    is not inside one (a closed shell round the whole head may hold it)."""
+    return [
+        v
+        for w in work
+        for v in (w.quads.points[np.unique(w.quads.quads[pq])] for pq in w.balls)
+        if float(np.ptp(v, axis=0).max()) < 0.5 * diag
+    ]
+
+
+def _cut_locks(work: list[_Mesh], head: Head, params: RigParams, diag: float) -> None:
+    given = params.chains.head_center is not None
+    for w in work:
+        balls = np.zeros(w.quads.n_quads, dtype=bool)
+        for pq in w.balls:
+            balls[pq] = True
+        with _timed(w.seconds, "locks"):
+            w.locks = find_locks(
+                w.quads, w.strands, w.head(head, given), params.locks, diag, exclude=balls,
+                sheets=w.belts.sheets,
+            )  # fmt: skip

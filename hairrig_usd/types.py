@@ -168,7 +168,48 @@ class Pillars:
         _freeze(self, "belt_pillar")
 
 
-StrandKind = Literal["belt", "sheet", "pillar", "blob"]  # blob: a hair ball's single bone
+# How a chain's centre line was found: the paper's clean strands ("belt", "sheet", "pillar"),
+# level sets of a lock ("lock"), or a hair ball's single bone ("blob").
+StrandKind = Literal["belt", "sheet", "pillar", "blob", "lock"]
+
+
+@dataclass(frozen=True)
+class Lock:
+    """One lock a rigger sees (or one finger of a lock that forks), root at the scalp.
+
+    ``line`` runs from the root region to the free end through the centroids of the lock's
+    cross-sections (or along the paper's strand where the lock is exactly one), ``widths`` the
+    lock's width across at each of its points.
+    """
+
+    kind: StrandKind
+    piece: int  # connected piece of the welded surface it lies on
+    line: np.ndarray  # (s, 3) float, root first
+    widths: np.ndarray  # (s,) float
+    quads: np.ndarray  # (k,) int quads it owns
+    root_method: str  # how its root region was found
+
+    def __post_init__(self) -> None:
+        _freeze(self, "line", "widths", "quads")
+
+    @property
+    def width(self) -> float:
+        return float(np.median(self.widths)) if len(self.widths) else 0.0
+
+
+@dataclass(frozen=True)
+class Locks:
+    """The locks of one mesh and the ownership of its quads."""
+
+    locks: tuple[Lock, ...]
+    quad_lock: np.ndarray  # (q,) int index into ``locks``, -1 = rigid on the head
+    quad_piece: np.ndarray  # (q,) int connected piece of each quad (-1: set apart)
+    cap_quads: np.ndarray  # (k,) int quads of a scalp cap (rigid; other locks start on it)
+    stats: Mapping[str, float] = field(default_factory=dict)
+    diagnostics: tuple[Diagnostic, ...] = ()
+
+    def __post_init__(self) -> None:
+        _freeze(self, "quad_lock", "quad_piece", "cap_quads")
 
 
 @dataclass(frozen=True)
@@ -249,6 +290,7 @@ class MeshRig:
     quads: QuadMesh
     belts: Belts
     pillars: Pillars
+    locks: Locks
     chains: Chains
     weights: Weights
     seconds: Mapping[str, float]

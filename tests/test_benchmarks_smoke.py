@@ -173,9 +173,15 @@ def test_speed_smoke(capsys):
 
 @pytest.mark.real
 def test_real_smoke(real_data, capsys):
+    from benchmarks import real
+
     _run("real", "--data", str(real_data))
     data = json.loads((ROOT / "benchmarks" / "out" / "real_smoke.json").read_text())
-    assert data["results"] and all(r["authored"] == 7 for r in data["results"])
+    (model,) = real.models(real_data, real.SMOKE)
+    authored = len(metrics.authored_chains(model.bones))
+    rows = [r for r in data["results"] if "skipped" not in r]
+    assert rows and all(r["model"] == model.name and r["authored"] == authored for r in rows)
+    assert all("error" not in r and 0.0 <= r["recall_5"] <= 1.0 for r in rows)
 
 
 @pytest.mark.blender

@@ -61,7 +61,12 @@ def _with_bun(hair: Hair) -> tuple[Hair, tuple[int, int]]:
 
 
 def _params(blobs: str = "bone") -> RigParams:
-    return RigParams(chains=ChainParams(head_center=tuple(HEAD_CENTER), blobs=blobs))
+    # lengths in scene units, not shares of the hair's size: a bun must not move other chains
+    return RigParams(
+        chains=ChainParams(
+            head_center=tuple(HEAD_CENTER), blobs=blobs, tolerance=0.002, max_bone_length=0.04
+        )
+    )
 
 
 def _ribbons() -> Hair:

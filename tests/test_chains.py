@@ -68,11 +68,24 @@ def test_straight_strands_lose_joints_first():
     curved = straight.copy()
     curved[:, 2] += 0.2 * (np.linspace(0, 1, 11) ** 2)
     curved[:, 0] += 0.05
-    params = ChainParams(tolerance=0.002)
+    params = ChainParams(tolerance=0.002, max_bone_length=None)
     j_straight, _ = chain_joints(straight, params, 1.0)
     j_curved, _ = chain_joints(curved, params, 1.0)
     assert len(j_straight) == 2  # root and end joint
     assert len(j_curved) > 3
+
+
+def test_no_bone_is_longer_than_the_longest_allowed():
+    """A long straight lock still bends: its run is split evenly, and a looser tolerance never
+    adds joints (the split count per run never grows when runs merge)."""
+    straight = np.stack([np.zeros(11), -np.linspace(0, 0.3, 11), np.zeros(11)], 1) + HEAD_CENTER
+    j, at = chain_joints(straight, ChainParams(tolerance=0.002, max_bone_length=0.12), 1.0)
+    assert len(j) == 4 and np.allclose(np.diff(at), 0.1)
+    counts = [
+        len(chain_joints(straight + [0.0, 0.0, 0.0], ChainParams(tolerance=t), 1.0)[0])
+        for t in (0.001, 0.01, 0.05)
+    ]
+    assert counts == sorted(counts, reverse=True) and counts[-1] == 3  # 0.3 in bones of <= 15%
 
 
 def test_bone_length_max_joints_and_smoothing():
@@ -85,7 +98,8 @@ def test_bone_length_max_joints_and_smoothing():
     assert np.allclose(at, polyline.point_segment_distance(j, line)[1], atol=1e-9)
     j4, _ = chain_joints(line, ChainParams(max_joints=4), 1.0)
     assert len(j4) == 4 and np.allclose(j4[[0, -1]], line[[0, -1]])
-    js, _ = chain_joints(line, ChainParams(smooth=3), 1.0)
+    every = ChainParams(smooth=3, tolerance=None, max_bone_length=None)
+    js, _ = chain_joints(line, every, 1.0)
     assert len(js) == len(line) and np.allclose(js[[0, -1]], line[[0, -1]])
     assert not np.allclose(js, line)
 

@@ -152,7 +152,7 @@ def test_scalp_cap_rides_rigidly_and_bangs_stay_hair():
     assert (hair_rig.chains.quad_chain[face_strand == cap] == -1).all()
     assert (hair_rig.chains.quad_chain[face_strand != cap] >= 0).all()
     assert len(hair_rig.chains.chains) == len(synth.hair_strands)
-    assert hair_rig.chains.stats["cap_strands"] >= 1
+    assert hair_rig.chains.stats["cap_pieces"] >= 1
     # roots touch the cap, so the cap decides them; the head is refitted on the cap
     assert all(c.root_method == "cap contact" for c in hair_rig.chains.chains)
     assert rig.root_method == "estimated from the scalp cap"
@@ -167,5 +167,5 @@ def test_bangs_alone_are_not_a_cap():
     hair = head_of_hair(twin_tails=False, ahoge=False, back=0)
     mesh = HairMesh("/Hair/bangs", hair.points, hair.face_counts, hair.face_indices)
     rig = pipeline.run([mesh], RigParams(chains=ChainParams(up=(0.0, 1.0, 0.0))))
-    assert rig.meshes[0].chains.stats["cap_strands"] == 0
+    assert rig.meshes[0].chains.stats["cap_pieces"] == 0
     assert len(rig.chains) == len(hair.pieces)

@@ -1,13 +1,15 @@
-"""Bone chains (paper §3.2 (4)): one unbranched chain per strand, root at the scalp end.
+"""Bone chains (paper §3.2 (4)): one unbranched chain per lock, root at the scalp end.
 
-Joints sit at node-edge centres (belts), node-face centroids (pillars) or the middle line of a
-card, root first, ending in an end joint at the tip. The level of detail answers the paper's
+Joints sit on the lock's centre line (:mod:`.locks`: node-face centroids of a pillar, node-edge
+centres of a belt, the middle of a card, or the centroids of a lock's level-set cross-sections),
+root first, ending in an end joint at the tip. The bone count is set by accuracy, the paper's
 future-work item ("make the number of bones adjustable to the required accuracy"):
 
-* ``tolerance``: the largest distance allowed between the chain and the strand's centre line.
+* ``tolerance``: the largest distance allowed between the chain and the lock's centre line.
   Joints are dropped in Douglas-Peucker order of significance, so straight runs lose joints
-  first and a larger tolerance never gives more joints;
-* ``bone_length``: joints resampled evenly at about this spacing before the tolerance applies;
+  first and a larger tolerance never gives more joints (default 1% of the hair's size);
+* ``max_bone_length``: no bone longer than this (default 15%), so a long lock still bends;
+* ``bone_length``: joints resampled evenly at about this spacing instead of the defaults;
 * ``max_joints``: at most this many joints per chain (end joint included), most significant kept;
 * ``smooth``: Laplacian passes over the joints (the ends stay put).
 
@@ -34,10 +36,9 @@ import numpy as np
 
 from ..geometry import polyline
 from ..geometry.proximity import contacts, quad_triangles
-from ..params import ChainParams, resolve_length
-from ..types import Belts, Chain, Chains, Diagnostic, QuadMesh
-from .roots import Head, StrandRoot, inside_hull
-from .strands import Strand, absorb_bits, along_tubes
+from ..params import ChainParams, joint_spacing, resolve_length
+from ..types import Chain, Chains, Diagnostic, Locks, QuadMesh
+from .roots import Head, inside_hull
 
 _SAMPLES = 16  # points per chain when chains are compared for the budget
 DROP_FACTOR = 3.0  # a merge keeps both strands' motion on their mean line; a drop loses one's own
@@ -57,21 +58,33 @@ def chain_joints(
         p = line[:1]
         return np.vstack([p, p + [0.0, -1e-3 * diag, 0.0]]), np.array([0.0, 1e-3 * diag])
     bone_length = resolve_length(params.bone_length, diag)
-    tolerance = resolve_length(params.tolerance, diag)
+    tolerance, longest = joint_spacing(params, diag)
     pts, at = line, cum
     if bone_length:
         n = max(1, int(round(total / bone_length)))
         at = np.linspace(0.0, total, n + 1)
         pts = polyline.point_at(line, at)
     keep = np.ones(len(pts), dtype=bool)
-    if tolerance is not None or params.max_joints is not None:
+    if tolerance is not None:
+        keep &= polyline.importance(pts) > tolerance
+    if longest:
+        # Split bones longer than the longest allowed evenly along the line. The count per run
+        # is ceil(run / longest), which never grows when two runs merge: joints never increase
+        # with the tolerance.
+        kept = at[keep]
+        runs = np.diff(kept)
+        parts = np.maximum(np.ceil(runs / longest - 1e-9), 1).astype(int)
+        if (parts > 1).any():
+            start = np.repeat(kept[:-1], parts)
+            frac = np.concatenate([np.arange(p) / p for p in parts])
+            at_new = np.append(start + frac * np.repeat(runs, parts), kept[-1])
+            pts = polyline.point_at(line, at_new)
+            at, keep = at_new, np.ones(len(at_new), dtype=bool)
+    if params.max_joints is not None and keep.sum() > max(2, params.max_joints):
         imp = polyline.importance(pts)
-        if tolerance is not None:
-            keep &= imp > tolerance
-        if params.max_joints is not None and keep.sum() > max(2, params.max_joints):
-            order = np.argsort(-np.where(keep, imp, -np.inf), kind="stable")
-            keep[:] = False
-            keep[order[: max(2, params.max_joints)]] = True
+        order = np.argsort(-np.where(keep, imp, -np.inf), kind="stable")
+        keep[:] = False
+        keep[order[: max(2, params.max_joints)]] = True
     pts, at = pts[keep], at[keep]
     if params.smooth:
         pts = polyline.smooth(pts, params.smooth)
@@ -104,12 +117,6 @@ def _make_chain(
         root_method=method,
         quads=np.asarray(quads, dtype=np.int64),
     )
-
-
-def _quad_positions(quads: QuadMesh, q: np.ndarray, line: np.ndarray) -> np.ndarray:
-    """Arc-length position along ``line`` of the centre of each quad in ``q``."""
-    centres = quads.points[quads.quads[q]].mean(axis=1)
-    return polyline.point_segment_distance(centres, line)[1]
 
 
 @dataclass(frozen=True)
@@ -162,27 +169,22 @@ def blob_bones(
     mesh_index: int,
     quads: QuadMesh,
     pieces: list[np.ndarray],
-    piece_of: np.ndarray,
-    caps: np.ndarray,
     head_center: np.ndarray,
     surface: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray],
     min_size: float,
     diag: float,
 ) -> list[BlobBone]:
-    """The bones of one mesh's closed round pieces (``pieces``: each one's quads; ``piece_of``
-    (n_strands,) int the piece of each strand, -1 for none).
+    """The bones of one mesh's closed round pieces (``pieces``: each one's quads).
 
     A piece gets none when it is under ``min_size`` across (a small bit rides on the hair root
-    joint), when a strand on it is part of the scalp cap (``caps`` (n_strands,) bool), or when
-    it encloses the head centre (a closed shell over the head is a scalp, not a bun).
+    joint) or when it encloses the head centre (a closed shell over the head is a scalp, not a
+    bun).
     ``surface``: :func:`hair_surface` of all meshes, what a piece may attach to.
     """
     pts, tris, tri_mesh, tri_quad = surface
     head_center = np.asarray(head_center, dtype=float)
     out = []
-    for p, pq in enumerate(pieces):  # closed round pieces: few
-        if np.any(caps[piece_of == p]):
-            continue
+    for pq in pieces:  # closed round pieces: few
         v = quads.points[np.unique(quads.quads[pq])]
         if inside_hull(v, head_center)[0]:
             continue
@@ -213,109 +215,32 @@ def hair_surface(quads: list[QuadMesh]) -> tuple[np.ndarray, np.ndarray, np.ndar
     return np.concatenate(pts), np.concatenate(tris), np.concatenate(mesh), np.concatenate(quad)
 
 
-def mesh_chains(
+def lock_chains(
     mesh_index: int,
     quads: QuadMesh,
-    belts: Belts,
-    strands: list[Strand],
-    round_piece: tuple[np.ndarray, list[np.ndarray]],
-    cap: np.ndarray,
-    roots: list[StrandRoot],
-    head_center: np.ndarray,
-    surface,
+    locks: Locks,
+    bones: list[BlobBone],
     params: ChainParams,
     diag: float,
     label: str,
 ) -> Chains:
-    """The chains of one mesh, from its strands and the roots chosen for them.
+    """One chain per lock, then one bone per hair ball (``bones``), and who owns each quad.
 
-    Short, stubby and closed pieces, and strips of a tube left out of it, follow the strand they
-    are welded to. Closed round pieces (``round_piece`` = (piece of each strand, quads of each
-    piece)) get one bone each when ``surface`` (the whole hair, for where a piece touches it)
-    is given, else they ride rigidly with the scalp cap (``cap``, (n_strands,) bool).
+    A chain owns its lock's quads; a ball's bone owns all its piece's quads; every other quad
+    rides rigidly on the hair root joint (-1).
     """
-    piece_of, pieces = round_piece
-    blobs = piece_of >= 0
-    bones = []
-    if surface is not None and pieces:
-        min_length = params.min_strand_length * diag
-        bones = blob_bones(
-            mesh_index, quads, pieces, piece_of, cap, head_center, surface, min_length, diag
-        )
-    rigid = cap | blobs
-    keep = np.array([not s.bit for s in strands], dtype=bool) & ~rigid
-    keep &= ~along_tubes(quads, strands)
-    follow = absorb_bits(quads, strands, keep, rigid)
-    return place_chains(
-        mesh_index, quads, belts, strands, roots, follow, params, diag, label, blobs, bones
-    )
-
-
-def place_chains(
-    mesh_index: int,
-    quads: QuadMesh,
-    belts: Belts,
-    strands: list[Strand],
-    roots: list[StrandRoot],
-    follow: np.ndarray,
-    params: ChainParams,
-    diag: float,
-    label: str,
-    blobs: np.ndarray | None = None,
-    bones: list[BlobBone] | None = None,
-) -> Chains:
-    """Chains of one mesh and which chain owns each quad (-1: rigid on the hair root joint).
-
-    ``roots`` holds the root decision of each strand, ``follow`` (n_strands,) int the strand
-    whose chain each strand's quads go to (itself for a chained strand, -1 for rigid), and
-    ``blobs`` (n_strands,) bool the strands on closed round pieces (for the report) and
-    ``bones`` the single bones of those pieces that get one (chains of kind "blob", after the
-    strands' chains, each owning all its piece's quads).
-    """
-    del belts  # ownership comes from the strands' quads
     chains: list[Chain] = []
     quad_chain = np.full(quads.n_quads, -1, dtype=np.int64)
-    owned: dict[int, list[np.ndarray]] = {}
-    for i, s in enumerate(strands):
-        f = int(follow[i])
-        if f >= 0 and s.quads is not None:
-            owned.setdefault(f, []).append(np.asarray(s.quads, dtype=np.int64))
     methods: dict[str, int] = {}
-    for i, s in enumerate(strands):
-        if follow[i] != i:
-            continue
-        r = roots[i]
-        q = np.concatenate(owned.get(i, [np.zeros(0, np.int64)]))
-        line = np.asarray(s.centerline, dtype=float)
-        if r.split >= 0:
-            cum = polyline.arc_length(line)
-            pos = _quad_positions(quads, q, line)
-            pieces = [
-                (line[r.split :: -1], q[pos < cum[r.split]]),
-                (line[r.split :], q[pos >= cum[r.split]]),
-            ]
-        else:
-            pieces = [(line[::-1] if r.flip else line, q)]
-        for piece, pq in pieces:
-            c = len(chains)
-            chains.append(
-                _make_chain(
-                    mesh_index,
-                    s.kind,
-                    s.belts,
-                    piece,
-                    params,
-                    diag,
-                    f"{label}_{c}",
-                    s.width,
-                    r.method,
-                    pq,
-                )
-            )
-            quad_chain[pq] = c
-            methods[r.method] = methods.get(r.method, 0) + 1
-    boned = np.zeros(quads.n_quads, dtype=bool)
-    for b in bones or []:
+    for lk in locks.locks:
+        c = len(chains)
+        chains.append(
+            _make_chain(mesh_index, lk.kind, (), lk.line, params, diag, f"{label}_{c}",
+                        lk.width, lk.root_method, lk.quads)
+        )  # fmt: skip
+        quad_chain[lk.quads] = c
+        methods[lk.root_method] = methods.get(lk.root_method, 0) + 1
+    for b in bones:
         c = len(chains)
         at = np.array([0.0, float(np.linalg.norm(b.joints[1] - b.joints[0]))])
         chains.append(
@@ -323,25 +248,8 @@ def place_chains(
                   b.method, b.quads)
         )  # fmt: skip
         quad_chain[b.quads] = c
-        boned[b.quads] = True
         methods[b.method] = methods.get(b.method, 0) + 1
-    on_bone = np.zeros(len(strands), dtype=bool)
-    for i, s in enumerate(strands):
-        if s.quads is not None and len(s.quads):
-            on_bone[i] = boned[s.quads].mean() > 0.5
-    rigid = int(((follow < 0) & ~on_bone).sum())
-    caps = sum(1 for r in roots if r.cap)
-    diags: list[Diagnostic] = []
-    if caps:
-        diags.append(
-            Diagnostic(
-                "scalp-cap",
-                f"{caps} strand(s) lie along the scalp under other hair's roots; they ride "
-                "rigidly on the hair root joint",
-                "info",
-                count=caps,
-            )
-        )
+    diags = list(locks.diagnostics)
     if bones:
         diags.append(
             Diagnostic(
@@ -352,37 +260,14 @@ def place_chains(
                 count=len(bones),
             )
         )
-    n_blob = int(np.sum(blobs & (follow < 0) & ~on_bone)) if blobs is not None else 0
-    if n_blob:
-        diags.append(
-            Diagnostic(
-                "round-pieces",
-                f"{n_blob} strand(s) on closed round pieces (hair balls, buns) ride rigidly on "
-                "the hair root joint",
-                "info",
-                count=n_blob,
-            )
-        )
-    loose = rigid - caps - n_blob
-    if loose > 0:
-        diags.append(
-            Diagnostic(
-                "rigid-strands",
-                f"{loose} short, stubby or closed piece(s) touching no chained strand ride "
-                "rigidly on the hair root joint",
-                "info",
-                count=loose,
-            )
-        )
-    stats = {
-        "chains": len(chains),
-        "strands": len(strands),
-        "rigid_strands": rigid,
-        "cap_strands": caps,
-        "blob_bones": len(bones or []),
-        "absorbed_strands": int(((follow >= 0) & (follow != np.arange(len(follow)))).sum()),
-        "rigid_quads": int((quad_chain < 0).sum()),
-    }
+    stats = dict(locks.stats)
+    stats.update(
+        {
+            "chains": len(chains),
+            "blob_bones": len(bones),
+            "rigid_quads": int((quad_chain < 0).sum()),
+        }
+    )
     stats.update({f"root: {k}": v for k, v in methods.items()})
     return Chains(
         chains=tuple(chains),

@@ -1,32 +1,21 @@
-"""Where the head is and which end of each strand is its root (paper §3.2 (4)).
+"""Where the head is, and how root-like a point is (paper §3.2 (4)).
 
 **The head.** Hints come first, in order: the ``--head-center`` option, the prims'
 ``HairRigAPI`` root hints (a prim's own hint is also that prim's head), a head joint of a
 Skeleton already in the stage (moved up from it halfway into the hair above: a head joint sits
-at the top of the neck). Otherwise the centre is estimated from the hair, the same whichever
-way is up: hair never passes through the head and grows from its surface, so the head is the
-large ball empty of hair, inside the hair's convex hull, on whose surface the strands' nearer
-ends lie (:func:`estimate_head_center`). A scalp cap found later refines an estimate: the
-centre of the sphere through the cap.
+at the top of the neck). Otherwise the centre is estimated from the hair: hair never passes
+through the head and grows from its surface, so the head is the large ball empty of hair, inside
+the hair's convex hull, on whose surface the strands' root ends lie; with an up axis the root
+end of a strand is its upper end, since hair hangs from the head
+(:func:`estimate_head_center`). A bare scalp cap found under the hair later refines an estimate:
+the centre of the sphere through it (:func:`~hairrig_usd.stages.locks.refit_on_caps`).
 
-**The root of a strand** is the end with the lower *scalp potential*
-``phi(p) = |p - c| - beta (p - c) . up``: nearer the head centre ``c`` and higher up (``beta``
-0.75 with an up axis, else 0). Distance settles hair that leaves the head sideways or upward
-(twin tails, an ahoge, whose tip is much farther than its root); height settles hair that hugs
-the head (bangs over the forehead, locks over a dome, whose two ends are about as far from the
-centre). Attachment adds to it: an end touching other hair (another strand's surface) counts
-half a strand length of potential, an end touching the scalp cap two. A strand whose potential
-dips well below both of its ends in between (a lock over the crown, from one side of the head to
-the other) is split there into two chains, both rooted at the dip.
-
-**The scalp cap** is a surface lying along the scalp, from which other strands grow: a connected
-piece of hair that fills the patch of directions it covers around the head centre (a bowl, not
-two locks meeting over the crown), at a nearly constant distance from it, from which three or
-more strands grow (a strand grows from a surface when it touches it with one end and its other
-end leaves both the surface and the scalp: layered locks lying on each other do not count); or
-a single strand, radially flat, along which three or more growing roots touch it, spread over
-half its length. Bangs hugging the forehead are radially flat too, but nothing grows from them,
-so they stay hair.
+**Scalp potential** ``phi(p) = |p - c| - beta (p - c) . up``: lower is more root-like, nearer
+the head centre ``c`` and higher up (``beta`` 0.75 with an up axis, else 0). Distance settles
+hair that leaves the head sideways or upward (twin tails, an ahoge, whose tip is much farther
+than its root); height settles hair that hugs the head (bangs over the forehead, locks over a
+dome, whose two ends are about as far from the centre). The locks (:mod:`.locks`) root each
+piece of hair at its lowest potential, and tell a scalp cap by :func:`is_bowl`.
 """
 
 from __future__ import annotations
@@ -34,19 +23,11 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import sparse
-from scipy.sparse.csgraph import connected_components
 
-from ..geometry import polyline
-from ..geometry.proximity import contacts, quad_triangles
 from ..types import QuadMesh
-from .strands import Strand, strand_of_quad
+from .strands import Strand
 
 BETA_UP = 0.75  # weight of height against distance in the scalp potential
-ATTACH_BONUS = 0.5  # strand lengths of potential an end touching other hair is worth
-CAP_BONUS = 2.0  # ... and an end touching the scalp cap
-SPLIT_MARGIN = 0.15  # a dip this many strand lengths below both ends splits the strand
-CAP_MIN_ROOTS = 3
 
 
 @dataclass(frozen=True)
@@ -64,16 +45,6 @@ class Head:
         if self.up is not None:
             phi = phi - BETA_UP * (d @ self.up)
         return phi
-
-
-@dataclass(frozen=True)
-class StrandRoot:
-    """The root decision for one strand."""
-
-    flip: bool  # True: the centre line's last point is the root
-    split: int = -1  # >= 0: index of the centre-line point both halves are rooted at
-    method: str = ""  # "cap contact", "attachment", "head distance", "split at the scalp"
-    cap: bool = False  # the strand is (part of) the scalp cap: rigid, no chain
 
 
 # ----------------------------------------------------------------------------- the head
@@ -114,14 +85,17 @@ def estimate_head_center(
     over strands of how far the strand's nearer end is from that ball's surface; the estimate
     maximises ``R - 2 gap`` over a grid spanning the hair's bounding box, refined twice around
     the best cell. Seen from the centre of the space a curtain of long hair hangs around, the
-    nearest ends are far off the ball, so the head wins over it. ``up`` and ``weights`` are not
-    needed (the estimate does not depend on which way is up); they are accepted for callers that
-    have them. ``solids``: vertices ((k, 3) float each) of closed pieces of hair (hair balls):
-    the empty space inside one is not the head, so no candidate inside their hulls counts.
+    nearest ends are far off the ball, so the head wins over it. With ``up`` known, hair hangs
+    from the head: a strand's root is its upper end (an ahoge's is not, but the median does not
+    mind a few), and the gap is measured there, so a ball low among the tips of hair hanging
+    below the head (only tails, a curtain of ribbons) does not pass for it. ``weights`` are
+    accepted for callers that have them. ``solids``: vertices ((k, 3) float each) of closed
+    pieces of hair (hair balls): the empty space inside one is not the head, so no candidate
+    inside their hulls counts.
     """
     from scipy.spatial import cKDTree
 
-    del up, weights
+    del weights
     points = np.asarray(points, dtype=float)
     lo, hi = points.min(axis=0), points.max(axis=0)
     if len(points) > max_points:  # an even subsample keeps the estimate deterministic
@@ -138,6 +112,11 @@ def estimate_head_center(
     hull = hull_planes(points)
 
     inner = [h for h in (hull_planes(v) for v in solids or [] if len(v) >= 4) if h is not None]
+
+    if up is not None:
+        u = _unit(np.asarray(up, dtype=float))
+        upper = np.argmax(ends @ u, axis=1)
+        ends = ends[np.arange(len(ends)), upper][:, None, :]  # (s, 1, 3): the root ends
 
     def score(c: np.ndarray) -> np.ndarray:
         r, _ = tree.query(c)
@@ -216,85 +195,6 @@ def fit_sphere(points: np.ndarray) -> tuple[np.ndarray, float]:
     return c, float(np.sqrt(max(x[3] + c @ c, 0.0)))
 
 
-# ----------------------------------------------------------------------------- contacts
-
-
-@dataclass(frozen=True)
-class Contacts:
-    """Which strand ends touch other hair, over all meshes (strands numbered mesh by mesh)."""
-
-    end_touch: np.ndarray  # (S, 2) bool: the end touches another strand's surface
-    pairs: np.ndarray  # (k, 4) int: (strand, end, touched strand, -) per contact
-    where: np.ndarray  # (k,) float: arc position (0..1) along the touched strand of the contact
-
-
-def find_contacts(quads: list[QuadMesh], strands: list[list[Strand]], diag: float) -> Contacts:
-    """Strand ends lying on another strand's surface (any mesh), within a quarter of the end's
-    width (at least 1e-4 of the hair's size)."""
-    offsets = np.cumsum([0] + [len(s) for s in strands])
-    total = int(offsets[-1])
-    pts, tris, owner = [], [], []
-    base = 0
-    for m, (q, ss) in enumerate(zip(quads, strands)):
-        t, src = quad_triangles(q.quads)
-        sq = strand_of_quad(q.n_quads, ss)[src]
-        pts.append(q.points)
-        tris.append(t + base)
-        owner.append(np.where(sq >= 0, sq + offsets[m], -1))
-        base += len(q.points)
-    ends = np.zeros((total, 2, 3))
-    radius = np.zeros((total, 2))
-    for m, ss in enumerate(strands):
-        for i, s in enumerate(ss):
-            c = s.centerline
-            ends[offsets[m] + i] = (c[0], c[-1])
-            radius[offsets[m] + i] = 0.25 * np.asarray(s.end_widths, float)
-    radius = np.maximum(radius, 1e-4 * diag)
-    if total == 0:
-        return Contacts(np.zeros((0, 2), bool), np.zeros((0, 4), np.int64), np.zeros(0))
-    P = np.concatenate(pts)
-    T = np.concatenate(tris)
-    owners = np.concatenate(owner)
-    pi, ti, _ = contacts(ends.reshape(-1, 3), radius.ravel(), P, T)
-    strand, end = pi // 2, pi % 2
-    other = owners[ti]
-    ok = (other >= 0) & (other != strand)
-    strand, end, other, ti = strand[ok], end[ok], other[ok], ti[ok]
-    touch = np.zeros((total, 2), dtype=bool)
-    touch[strand, end] = True
-    # where along the touched strand the contact is (by the touched triangle's centroid)
-    where = np.zeros(len(strand))
-    flat_lines = [s.centerline for ss in strands for s in ss]
-    cen = P[T[ti]].mean(axis=1)
-    for o in np.unique(other):  # touched strands, each once
-        sel = other == o
-        line = flat_lines[o]
-        total_len = polyline.length(line)
-        if total_len > 0:
-            _, pos = polyline.point_segment_distance(cen[sel], line)
-            where[sel] = pos / total_len
-    pairs = np.stack([strand, end, other, np.zeros_like(other)], axis=1)
-    return Contacts(touch, pairs, where)
-
-
-# ----------------------------------------------------------------------------- cap and roots
-
-
-def _components(q: QuadMesh) -> np.ndarray:
-    """(quads,) int: connected component of each quad (through shared vertices)."""
-    n = len(q.points)
-    if q.n_quads == 0:
-        return np.zeros(0, dtype=np.int64)
-    rows = np.repeat(np.arange(q.n_quads), 4)
-    inc = sparse.csr_matrix((np.ones(len(rows)), (rows, q.quads.ravel())), shape=(q.n_quads, n))
-    _, lab = connected_components(inc @ inc.T, directed=False)
-    return lab
-
-
-def _radially_flat(d: np.ndarray, length: float) -> bool:
-    return bool(np.ptp(d) <= 0.25 * max(length, 1e-300))
-
-
 def _cross2(u: np.ndarray, v: np.ndarray) -> np.ndarray:
     """z of the cross product of 2-D vectors (broadcasting)."""
     return u[..., 0] * v[..., 1] - u[..., 1] * v[..., 0]
@@ -344,176 +244,13 @@ def _footprint_fill(points: np.ndarray, tris: np.ndarray, center: np.ndarray) ->
     return float(covered.mean())
 
 
-def _bowl(points: np.ndarray, tris: np.ndarray, center: np.ndarray) -> bool:
+def is_bowl(points: np.ndarray, tris: np.ndarray, center: np.ndarray) -> bool:
     """True if a surface (points, triangles into them) lies over the head like a cap: at a
     nearly constant distance from ``center`` and filling the patch of directions it spans."""
     r = np.linalg.norm(points - center, axis=1)
     if len(points) < 6 or np.median(r) <= 0 or np.std(r) > 0.15 * np.median(r):
         return False
     return _footprint_fill(points, tris, center) >= 0.7
-
-
-def find_caps(
-    quads: list[QuadMesh],
-    strands: list[list[Strand]],
-    contacts_: Contacts,
-    head: Head,
-) -> list[np.ndarray]:
-    """(n_strands,) bool per mesh: strands forming the scalp cap.
-
-    Only strands *growing* from a surface count as its roots: a toucher whose far end lies at
-    least a quarter of its length away from the surface (hair leaves the scalp; a lock lying on
-    another lock, as in layered hair, does not).
-    """
-    from scipy.spatial import cKDTree
-
-    offsets = np.cumsum([0] + [len(s) for s in strands])
-    flat = [s for ss in strands for s in ss]
-    far_end = np.array([(s.centerline[-1], s.centerline[0]) for s in flat]).reshape(-1, 2, 3)
-    near_end = far_end[:, ::-1]
-    lengths = np.array([s.length for s in flat])
-    is_bit = np.array([s.bit for s in flat], dtype=bool)
-    gain = head.potential(far_end.reshape(-1, 3)) - head.potential(near_end.reshape(-1, 3))
-    gain = gain.reshape(-1, 2)
-    pr = contacts_.pairs
-    out = []
-    for m, (q, ss) in enumerate(zip(quads, strands)):
-        cap = np.zeros(len(ss), dtype=bool)
-        if not ss or not len(pr):
-            out.append(cap)
-            continue
-        lab = _components(q)
-        sq = strand_of_quad(q.n_quads, ss)
-        strand_comp = np.full(len(ss), -1)
-        strand_comp[sq[sq >= 0]] = lab[sq >= 0]
-        mine = (pr[:, 2] >= offsets[m]) & (pr[:, 2] < offsets[m + 1])
-        touched = pr[mine, 2] - offsets[m]
-        toucher, tend = pr[mine, 0], pr[mine, 1]
-        where = contacts_.where[mine]
-        toucher_comp = np.full(len(toucher), -2)
-        local = (toucher >= offsets[m]) & (toucher < offsets[m + 1])
-        toucher_comp[local] = strand_comp[toucher[local] - offsets[m]]
-
-        def growing(sel: np.ndarray, pts: np.ndarray, toucher=toucher, tend=tend) -> np.ndarray:
-            """Which contacts in ``sel`` are of hair growing from the surface ``pts``: not a
-            bit, its far end off the surface and off the scalp (it gains potential)."""
-            sel = sel & ~is_bit[toucher]
-            if not sel.any():
-                return sel
-            t, e = toucher[sel], tend[sel]
-            d, _ = cKDTree(pts).query(far_end[t, e])
-            out = sel.copy()
-            out[sel] = (d >= 0.25 * lengths[t]) & (gain[t, e] >= 0.25 * lengths[t])
-            return out
-
-        # component level: a bowl three or more strands of other components grow from
-        for comp in np.unique(strand_comp[touched]):
-            sel = (strand_comp[touched] == comp) & (toucher_comp != comp)
-            if len(np.unique(toucher[sel])) < CAP_MIN_ROOTS:
-                continue
-            cq = q.quads[lab == comp]
-            vid, inv = np.unique(cq, return_inverse=True)
-            verts = q.points[vid]
-            tris, _ = quad_triangles(inv.reshape(-1, 4))
-            grow = growing(sel, verts)
-            if len(np.unique(toucher[grow])) >= CAP_MIN_ROOTS and _bowl(verts, tris, head.center):
-                cap[strand_comp == comp] = True
-        # strand level: three or more roots along at least half of it, radially flat
-        for s in np.unique(touched):
-            if cap[s] or ss[s].bit:
-                continue
-            sel = touched == s
-            if len(np.unique(toucher[sel])) < CAP_MIN_ROOTS:
-                continue
-            line = ss[s].centerline
-            d = np.linalg.norm(line - head.center, axis=1)
-            if not _radially_flat(d, polyline.length(line)):
-                continue
-            grow = growing(sel, q.points[np.unique(q.quads[ss[s].quads])])
-            if len(np.unique(toucher[grow])) >= CAP_MIN_ROOTS and np.ptp(where[grow]) >= 0.5:
-                cap[s] = True
-        out.append(cap)
-    return out
-
-
-def choose_roots(
-    strands: list[list[Strand]],
-    contacts_: Contacts,
-    caps: list[np.ndarray],
-    head: Head,
-    min_length: float,
-    hints: list[np.ndarray | None] | None = None,
-) -> list[list[StrandRoot]]:
-    """The root decision of every strand, mesh by mesh (see the module notes).
-
-    ``hints`` (per mesh, optional): a prim's own root hint, used as its head centre.
-    """
-    offsets = np.cumsum([0] + [len(s) for s in strands])
-    cap_flat = np.concatenate(caps) if caps else np.zeros(0, bool)
-    touch_cap = np.zeros((int(offsets[-1]), 2), dtype=bool)
-    pr = contacts_.pairs
-    if len(pr):
-        on_cap = cap_flat[pr[:, 2]]
-        touch_cap[pr[on_cap, 0], pr[on_cap, 1]] = True
-    out: list[list[StrandRoot]] = []
-    for m, ss in enumerate(strands):
-        local = head
-        if hints is not None and hints[m] is not None:
-            local = Head(np.asarray(hints[m], float), head.up, "HairRigAPI rootHint")
-        decisions = []
-        for i, s in enumerate(ss):
-            g = offsets[m] + i
-            if caps[m][i]:
-                decisions.append(StrandRoot(False, method="scalp cap", cap=True))
-                continue
-            line = s.centerline
-            length = polyline.length(line)
-            if len(line) < 2 or length <= 0:
-                decisions.append(StrandRoot(False, method="head distance"))
-                continue
-            phi = local.potential(line)
-            lead = (phi[-1] - phi[0]) / length  # > 0: the first point is more root-like
-            att = contacts_.end_touch[g].astype(float)
-            cap_end = touch_cap[g].astype(float)
-            score = lead + ATTACH_BONUS * (att[0] - att[1]) + CAP_BONUS * (cap_end[0] - cap_end[1])
-            flip = score < 0
-            if cap_end.any() and cap_end[0] != cap_end[1]:
-                method = "cap contact"
-            elif (
-                att[0] != att[1]
-                and np.sign(lead) != np.sign(att[0] - att[1])
-                and (abs(lead) < ATTACH_BONUS)
-            ):
-                method = "attachment"
-            else:
-                method = "head distance"
-            split = -1
-            if len(line) >= 3 and not cap_end.any() and not s.bit:
-                k = 1 + int(np.argmin(phi[1:-1]))
-                cum = polyline.arc_length(line)
-                if (
-                    phi[k] < min(phi[0], phi[-1]) - SPLIT_MARGIN * length
-                    and cum[k] >= min_length
-                    and cum[-1] - cum[k] >= min_length
-                ):
-                    split = k
-                    method = "split at the scalp"
-            decisions.append(StrandRoot(bool(flip), split, method))
-        out.append(decisions)
-    return out
-
-
-# ----------------------------------------------------------------------------- the whole step
-
-
-@dataclass(frozen=True)
-class RootPlan:
-    """The head and, per mesh, every strand's root decision and scalp-cap flag."""
-
-    head: Head
-    roots: list[list[StrandRoot]]
-    caps: list[np.ndarray]  # (n_strands,) bool per mesh
-    contacts: Contacts
 
 
 def _vertex_areas(q: QuadMesh) -> np.ndarray:
@@ -555,33 +292,3 @@ def locate_head(
     if w.sum() <= 0:
         w = None
     return Head(estimate_head_center(ends, pts, u, w, solids=solids), u, "estimated from the hair")
-
-
-def plan_roots(
-    quads: list[QuadMesh],
-    strands: list[list[Strand]],
-    head: Head,
-    diag: float,
-    min_length: float,
-    prim_hints: list[tuple[float, float, float] | None] | None = None,
-) -> RootPlan:
-    """Contacts, the scalp cap and every strand's root; an estimated head centre is refined on
-    the cap (the centre of the sphere through it) when there is one."""
-    found = find_contacts(quads, strands, diag)
-    caps = find_caps(quads, strands, found, head)
-    if head.method == "estimated from the hair" and any(c.any() for c in caps):
-        cap_pts = []
-        for q, ss, cap in zip(quads, strands, caps):
-            for i in np.flatnonzero(cap):
-                if ss[i].quads is not None and len(ss[i].quads):
-                    cap_pts.append(q.points[np.unique(q.quads[ss[i].quads])])
-        if cap_pts:
-            center, radius = fit_sphere(np.concatenate(cap_pts))
-            if np.isfinite(center).all() and 0 < radius < diag:
-                head = Head(center, head.up, "estimated from the scalp cap")
-                caps = find_caps(quads, strands, found, head)
-    hints = None
-    if prim_hints is not None and any(h is not None for h in prim_hints):
-        hints = [None if h is None else np.asarray(h, float) for h in prim_hints]
-    roots = choose_roots(strands, found, caps, head, min_length, hints)
-    return RootPlan(head, roots, caps, found)

@@ -1,18 +1,15 @@
-"""Strands: the pieces of hair that each get one chain, with their centre lines.
+"""Strands: the paper's units of hair along belts and pillars, with their centre lines.
 
 A strand is a pillar (its centre line joins node-face centroids), a sheet (a card several belts
-wide: one chain along its middle while it is narrow for its length, else a few evenly spaced
-chains, each along the middle of a band of neighbouring belts) or a lone belt (node-edge
-centres). Pillars side by side along one flat bundle are treated like the belts of a card.
+wide: one strand along its middle while it is narrow for its length, else a few evenly spaced
+ones, each along the middle of a band of neighbouring belts) or a lone belt (node-edge centres).
+Pillars side by side along one flat bundle are treated like the belts of a card. Strands are
+evidence for the locks (:mod:`.locks`): where a lock is exactly one strand, or the bands of one
+card, their exact centre lines are its chains' lines. ``bit`` marks closed rings, strands
+shorter than the length threshold and stubby ones, which are no lock's line.
 
-Pieces no chain should follow are marked ``bit``: closed rings, strands shorter than the length
-threshold and stubby ones (not longer than they are wide); so are strips of a tube that pillar
-synthesis left out of it (:func:`along_tubes`). They get no chain of their own:
-:func:`absorb_bits` hands each to the strand it is welded to (so a flap on a tube's tip moves
-with the tube instead of tearing off it), the rest ride rigidly on the hair root joint, as does
-the scalp cap (:mod:`.roots`). Closed round pieces such as hair balls (:func:`round_pieces`) get
-no chain along their strands: each gets a single bone instead
-(:func:`~hairrig_usd.stages.chains.blob_bones`) or rides rigidly.
+Closed round pieces such as hair balls (:func:`round_pieces`) get a single bone each instead
+(:func:`~hairrig_usd.stages.chains.blob_bones`) or ride rigidly.
 """
 
 from __future__ import annotations
@@ -247,100 +244,23 @@ def _with(s: Strand, **kw) -> Strand:
     return replace(s, **kw)
 
 
-def strand_of_quad(n_quads: int, strands: list[Strand]) -> np.ndarray:
-    """(q,) int: the strand owning each quad (-1 for none)."""
-    out = np.full(n_quads, -1, dtype=np.int64)
-    for i, s in enumerate(strands):
-        if s.quads is not None and len(s.quads):
-            out[s.quads] = i
-    return out
+def _solidity(points: np.ndarray, quads: np.ndarray) -> float:
+    """Volume a closed surface of ``quads`` ((k, 4) int) encloses, over its convex hull's.
 
-
-def absorb_bits(
-    quads: QuadMesh,
-    strands: list[Strand],
-    keep: np.ndarray,
-    rigid: np.ndarray | None = None,
-    rounds: int = 4,
-) -> np.ndarray:
-    """Which strand each strand's quads follow: (n,) int, -1 = rigid on the hair root joint.
-
-    ``keep`` (n,) bool marks the strands that get a chain; ``rigid`` (n,) bool those that must
-    stay rigid (a scalp cap) and pass nothing on. Every other strand follows the kept strand it
-    shares the most welded vertices with, looking through chains of bits for up to ``rounds``
-    steps; a bit touching no kept strand stays rigid.
+    About 1 for a ball or a bun; small for a hollow shell closed at its rim (a double-layered
+    fringe), which hangs like hair, not like a ball. Inconsistent winding only lowers it.
     """
-    n = len(strands)
-    follow = np.where(keep, np.arange(n), -1)
-    rigid = np.zeros(n, dtype=bool) if rigid is None else np.asarray(rigid, dtype=bool)
-    if n == 0 or (keep | rigid).all():
-        return follow
-    sq = strand_of_quad(quads.n_quads, strands)
-    ok = sq >= 0
-    rows = np.repeat(sq[ok], 4)
-    cols = quads.quads[ok].ravel()
-    inc = sparse.csr_matrix((np.ones(len(rows)), (rows, cols)), shape=(n, len(quads.points)))
-    inc.data[:] = 1.0  # a vertex counts once per strand
-    shared = (inc @ inc.T).tocsr()
-    shared.setdiag(0)
-    shared.eliminate_zeros()
-    for _ in range(rounds):
-        todo = np.flatnonzero((follow < 0) & ~rigid)
-        if len(todo) == 0:
-            break
-        sub = shared[todo].tocoo()
-        target = follow[sub.col]
-        good = target >= 0
-        if not good.any():
-            break
-        r, t, w = sub.row[good], target[good], sub.data[good]
-        # Per bit, the followed strand with the most shared vertices (ties: lowest index).
-        order = np.lexsort((t, -w, r))
-        r, t = r[order], t[order]
-        first = np.concatenate([[True], r[1:] != r[:-1]])
-        follow[todo[r[first]]] = t[first]
-    return follow
+    from scipy.spatial import ConvexHull, QhullError
 
-
-def along_tubes(quads: QuadMesh, strands: list[Strand]) -> np.ndarray:
-    """(n,) bool: belts and sheets that are really part of a tube they are welded to.
-
-    Pillar synthesis can leave a strip of a thick lock out of its tube (a belt that did not
-    close into the cross-section); such a strip shares vertices with the tube and runs inside
-    its radius along its whole length. It gets no chain of its own: it follows the tube.
-    """
-    n = len(strands)
-    out = np.zeros(n, dtype=bool)
-    tubes = [i for i, s in enumerate(strands) if s.kind == "pillar" and not s.bit]
-    if not tubes or n < 2:
-        return out
-    sq = strand_of_quad(quads.n_quads, strands)
-    ok = sq >= 0
-    rows = np.repeat(sq[ok], 4)
-    inc = sparse.csr_matrix(
-        (np.ones(len(rows)), (rows, quads.quads[ok].ravel())), shape=(n, len(quads.points))
-    )
-    inc.data[:] = 1.0
-    shared = (inc @ inc[tubes].T).tocoo()  # (strands, tubes) shared vertex counts
-    for i, k, cnt in zip(shared.row, shared.col, shared.data):  # welded pairs: few
-        s, t = strands[i], strands[tubes[k]]
-        if s.kind == "pillar" or s.bit or out[i] or cnt < 2 or s.length > t.length:
-            continue
-        d, _ = polyline.point_segment_distance(s.centerline, t.centerline)
-        if float(d.max()) <= max(t.width, s.width):
-            out[i] = True
-    return out
-
-
-def round_blobs(quads: QuadMesh, strands: list[Strand]) -> np.ndarray:
-    """(n,) bool: strands lying (mostly) on a closed, round piece of hair (a hair ball, a bun).
-
-    A connected piece with no boundary edge whose extent is about the same every way (its
-    smallest principal spread at least half its largest) has no free end for a chain to hang
-    to; its strands (rings and arcs round it) get no chain along them (see
-    :func:`round_pieces`).
-    """
-    return round_pieces(quads, strands)[0] >= 0
+    t = np.concatenate([quads[:, [0, 1, 2]], quads[:, [0, 2, 3]]])
+    a, b, c = points[t[:, 0]], points[t[:, 1]], points[t[:, 2]]
+    o = points[np.unique(quads)].mean(axis=0)
+    vol = abs(float(np.einsum("ij,ij->i", a - o, np.cross(b - o, c - o)).sum())) / 6.0
+    try:
+        hull = ConvexHull(points[np.unique(quads)]).volume
+    except (QhullError, ValueError):
+        return 0.0
+    return vol / hull if hull > 0 else 0.0
 
 
 def round_pieces(quads: QuadMesh, strands: list[Strand]) -> tuple[np.ndarray, list[np.ndarray]]:
@@ -377,7 +297,7 @@ def round_pieces(quads: QuadMesh, strands: list[Strand]) -> tuple[np.ndarray, li
         if len(v) < 6:
             continue
         s = np.linalg.svd(v - v.mean(axis=0), compute_uv=False)
-        if s[2] >= 0.5 * s[0]:
+        if s[2] >= 0.5 * s[0] and _solidity(quads.points, q[cq]) >= 0.5:
             piece[c] = len(pieces)
             pieces.append(cq)
     if not pieces:

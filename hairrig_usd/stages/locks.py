@@ -1,0 +1,932 @@
+"""Locks: the pieces of hair a rigger sees, each with one centre line from the scalp to its tip.
+
+A lock is decided from the surface itself, not from clean quads, so it survives triangle soups,
+seams, duplicate shells and open tubes:
+
+1. **Pieces.** The welded surface falls into connected pieces. Closed round pieces (hair
+   balls, buns) and scalp caps are set apart; pieces smaller than ``min_piece`` of the hair's
+   size ride rigidly on the head.
+2. **Root region.** Hair hangs from the head: a piece's root region is where it touches a scalp
+   cap, else its vertices of lowest *scalp potential* (near the head centre and high up,
+   :class:`~hairrig_usd.stages.roots.Head`).
+3. **Distance from the root.** Geodesic distance over the piece from its root region, by the
+   heat method (``potpourri3d``) or, without it, by Dijkstra over the edges.
+4. **Level sets.** The distance is cut into slabs (64 along the piece at most, about 1% of the
+   hair's size each); every connected part of a slab is a node, its *cross-section* the exact
+   iso-curve at mid-slab (marching triangles), whose length-weighted centroid lies on the
+   lock's axis (inside a tube, on the middle of a card, between layers of a folded sheet).
+   Nodes of neighbouring slabs that share a triangle are linked: a tree from the root region to
+   the free ends (a Reeb graph of the distance).
+5. **Tips.** Every leaf is a free end; a leaf counts as a lock (or a finger of one) when it
+   hangs at least ``min_length`` of the hair's size, and ``min_aspect`` of its own width, past
+   where it parts from a longer branch. Shorter branches (corners of a tip, bumps) stay with
+   the branch they hang from.
+6. **Territory.** The part of the surface only one tip lies below is that tip's; a part above
+   several tips (a cap the bangs hang from, the trunk of fingers) is shared out the way hair
+   runs: each vertex goes to the tip that steepest ascent of the distance leads it to.
+7. **Centre line.** The centroids of a lock's own share of each cross-section, root first. Where
+   a lock is exactly one clean strand of the paper's method (a pillar, a belt, the bands of a
+   card), that strand's centre line is used instead: the paper's cross-sections are exact there.
+
+The result is :class:`~hairrig_usd.types.Locks`; :mod:`.chains` puts joints on each line.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import sparse
+from scipy.sparse.csgraph import connected_components, dijkstra
+
+from ..geometry import polyline
+from ..geometry.proximity import contacts, quad_triangles
+from ..params import LockParams
+from ..types import Diagnostic, Lock, Locks, QuadMesh
+from .roots import Head, fit_sphere, is_bowl
+from .strands import Strand
+
+# ----------------------------------------------------------------------------- the surface
+
+
+@dataclass(frozen=True)
+class Surface:
+    """The triangles of a :class:`QuadMesh` and their connectivity."""
+
+    points: np.ndarray  # (p, 3) float
+    tris: np.ndarray  # (t, 3) int, no repeated corner
+    tri_quad: np.ndarray  # (t,) int quad of each triangle
+    edges: np.ndarray  # (e, 2) int unique edges, sorted pairs
+    tri_edges: np.ndarray  # (t, 3) int edge of each side (01, 12, 20)
+    piece: np.ndarray  # (p,) int connected piece of each vertex (-1: in no triangle)
+    n_pieces: int
+
+    @property
+    def tri_piece(self) -> np.ndarray:
+        return self.piece[self.tris[:, 0]]
+
+
+def surface(quads: QuadMesh, keep: np.ndarray | None = None) -> Surface:
+    """Triangles of ``quads`` (the kept quads only, ``keep`` (q,) bool) with edges and pieces."""
+    tris, src = quad_triangles(quads.quads)
+    ok = (tris[:, 0] != tris[:, 1]) & (tris[:, 1] != tris[:, 2]) & (tris[:, 0] != tris[:, 2])
+    if keep is not None:
+        ok &= np.asarray(keep, bool)[src]
+    tris, src = tris[ok], src[ok]
+    n = len(quads.points)
+    sides = np.sort(np.stack([tris[:, [0, 1]], tris[:, [1, 2]], tris[:, [2, 0]]], axis=1), axis=2)
+    key = sides[..., 0] * n + sides[..., 1]
+    ukey, inv = np.unique(key.ravel(), return_inverse=True)
+    edges = np.stack([ukey // max(n, 1), ukey % max(n, 1)], axis=1)
+    graph = sparse.coo_matrix(
+        (np.ones(len(edges)), (edges[:, 0], edges[:, 1])), shape=(n, n)
+    ).tocsr()
+    _, lab = connected_components(graph, directed=False)
+    used = np.zeros(n, dtype=bool)
+    used[tris.ravel()] = True
+    piece = np.full(n, -1, dtype=np.int64)
+    _, piece[used] = np.unique(lab[used], return_inverse=True)
+    return Surface(
+        quads.points,
+        tris,
+        src,
+        edges,
+        inv.reshape(-1, 3),
+        piece,
+        int(piece.max() + 1) if used.any() else 0,
+    )
+
+
+def _edge_graph(s: Surface) -> sparse.csr_matrix:
+    n = len(s.points)
+    w = np.linalg.norm(s.points[s.edges[:, 0]] - s.points[s.edges[:, 1]], axis=1)
+    return sparse.coo_matrix(
+        (np.maximum(w, 1e-300), (s.edges[:, 0], s.edges[:, 1])), shape=(n, n)
+    ).tocsr()
+
+
+# ----------------------------------------------------------------------------- distances
+
+
+class Geodesics:
+    """Geodesic distance over a :class:`Surface` from source vertices, solver built once.
+
+    ``engine``: "heat" (potpourri3d's heat method on an intrinsic triangulation, robust on
+    non-manifold soups), "graph" (Dijkstra over the edges) or "auto" (heat when potpourri3d
+    imports and can factor the surface, else graph).
+    """
+
+    def __init__(self, s: Surface, engine: str = "auto"):
+        self.s = s
+        self.used = np.flatnonzero(s.piece >= 0)
+        self.remap = np.full(len(s.points), -1, dtype=np.int64)
+        self.remap[self.used] = np.arange(len(self.used))
+        self.solver = None
+        self.engine = "graph"
+        if engine in ("auto", "heat"):
+            self.solver = self._heat_solver(strict=engine == "heat")
+            if self.solver is not None:
+                self.engine = "heat"
+        self._graph = None
+
+    def _heat_solver(self, strict: bool):
+        try:
+            import potpourri3d as pp3d
+        except ImportError:
+            if strict:
+                raise
+            return None
+        try:
+            return pp3d.MeshHeatMethodDistanceSolver(
+                np.ascontiguousarray(self.s.points[self.used], dtype=np.float64),
+                np.ascontiguousarray(self.remap[self.s.tris], dtype=np.int64),
+                use_robust=True,
+            )
+        except (RuntimeError, ValueError):  # a degenerate soup the solver cannot factor
+            if strict:
+                raise
+            return None
+
+    def __call__(self, sources: np.ndarray) -> np.ndarray:
+        """(p,) float distance from the nearest source of each vertex's piece (``sources``
+        (p,) bool, one at least in every piece); 0 for vertices in no triangle."""
+        src = np.flatnonzero(sources & (self.s.piece >= 0))
+        if self.solver is not None:
+            dist = np.asarray(self.solver.compute_distance_multisource(self.remap[src]), float)
+            # the heat method's distance dips a little below zero by its sources: clamp
+            if np.isfinite(dist).all():
+                out = np.zeros(len(self.s.points))
+                out[self.used] = np.maximum(dist, 0.0)
+                return out
+            self.solver, self.engine = None, "graph"  # a solve that went wrong: fall back
+        if self._graph is None:
+            self._graph = _edge_graph(self.s)
+        d = dijkstra(self._graph, directed=False, indices=src, min_only=True)
+        return np.where((self.s.piece >= 0) & np.isfinite(d), d, 0.0)
+
+
+# ----------------------------------------------------------------------------- level sets
+
+
+@dataclass(frozen=True)
+class Slabs:
+    """Connected parts of the surface between consecutive levels of a distance, as nodes.
+
+    A (triangle, slab) *pair* is the part of a triangle between two levels; pairs joined through
+    a shared edge within the slab are one node. ``seg_*`` are the mid-slab iso-curve pieces, one
+    per crossing pair: its triangle, node, slab and end points.
+    """
+
+    slab: np.ndarray  # (n,) int slab of each node
+    width: np.ndarray  # (n,) float length of its mid-slab iso-curve
+    links: np.ndarray  # (m, 2) int (node in slab k, node in slab k + 1) sharing a triangle
+    pair_tri: np.ndarray  # (P,) int
+    pair_slab: np.ndarray  # (P,) int
+    pair_node: np.ndarray  # (P,) int
+    seg_tri: np.ndarray  # (S,) int
+    seg_node: np.ndarray  # (S,) int
+    seg_a: np.ndarray  # (S, 3) float
+    seg_b: np.ndarray  # (S, 3) float
+
+    @property
+    def n(self) -> int:
+        return len(self.slab)
+
+
+def _ranges(lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Every (row, value) with lo[row] <= value <= hi[row]."""
+    span = np.maximum(hi - lo + 1, 0)
+    row = np.repeat(np.arange(len(lo)), span)
+    start = np.cumsum(span) - span
+    return row, lo[row] + np.arange(len(row)) - np.repeat(start, span)
+
+
+def level_slabs(s: Surface, level: np.ndarray) -> Slabs:
+    """Slabs of a scalar ``level`` per vertex ((p,) float) with unit spacing: slab ``k`` is
+    ``k <= level < k + 1``; its cross-section is the iso-curve at ``k + 0.5``."""
+    tris = s.tris
+    lv = level[tris]
+    lo = np.floor(lv.min(axis=1)).astype(np.int64)
+    hi = np.floor(lv.max(axis=1)).astype(np.int64)
+    pair_tri, pair_slab = _ranges(lo, hi)
+    first = np.cumsum(hi - lo + 1) - (hi - lo + 1)  # pair index of (t, lo[t])
+
+    # triangles sharing an edge are joined in every slab the edge crosses
+    et = s.tri_edges.ravel()
+    ft = np.repeat(np.arange(len(tris)), 3)
+    order = np.argsort(et, kind="stable")
+    et, ft = et[order], ft[order]
+    same = et[1:] == et[:-1]
+    ta, tb, e = ft[:-1][same], ft[1:][same], et[:-1][same]
+    el = level[s.edges[e]]
+    row, k = _ranges(
+        np.floor(el.min(axis=1)).astype(np.int64), np.floor(el.max(axis=1)).astype(np.int64)
+    )
+    pa = first[ta[row]] + k - lo[ta[row]]
+    pb = first[tb[row]] + k - lo[tb[row]]
+    n_pairs = len(pair_tri)
+    g = sparse.coo_matrix((np.ones(len(pa)), (pa, pb)), shape=(n_pairs, n_pairs))
+    n_nodes, pair_node = connected_components(g, directed=False)
+    slab = np.zeros(n_nodes, dtype=np.int64)
+    slab[pair_node] = pair_slab
+
+    # a triangle reaching into the next slab links its two parts
+    nxt = np.flatnonzero(pair_slab < hi[pair_tri])
+    links = np.unique(np.stack([pair_node[nxt], pair_node[nxt + 1]], axis=1), axis=0)
+
+    # mid-slab iso-curves (marching triangles)
+    mid = pair_slab + 0.5
+    lt = lv[pair_tri] - mid[:, None]
+    cross = (lt.min(axis=1) < 0) & (lt.max(axis=1) > 0)
+    cp = np.flatnonzero(cross)
+    P = s.points[tris[pair_tri[cp]]]
+    D = lt[cp]
+    ends = np.zeros((len(cp), 2, 3))
+    got = np.zeros(len(cp), dtype=np.int64)
+    for i, j in ((0, 1), (1, 2), (2, 0)):
+        m = np.flatnonzero(D[:, i] * D[:, j] < 0)
+        t = D[m, i] / (D[m, i] - D[m, j])
+        ends[m, np.minimum(got[m], 1)] = P[m, i] + t[:, None] * (P[m, j] - P[m, i])
+        got[m] += 1
+    ok = got == 2
+    cp, ends = cp[ok], ends[ok]
+    seg_len = np.linalg.norm(ends[:, 1] - ends[:, 0], axis=1)
+    width = np.bincount(pair_node[cp], seg_len, n_nodes)
+    return Slabs(
+        slab, width, links, pair_tri, pair_slab, pair_node,
+        pair_tri[cp], pair_node[cp], ends[:, 0], ends[:, 1],
+    )  # fmt: skip
+
+
+def collapse_loops(sl: Slabs) -> Slabs:
+    """The same slabs with every loop of their graph collapsed, one node per slab around it.
+
+    Where parts of a cross-section that parted nearer the root meet again farther on (the two
+    arcs of a tube rooted on its side meeting round its back, a lock with a hole, the fronts of
+    two patches of one root region), the nodes that meet are one: working from the far slabs
+    to the root, the nodes one slab nearer the root linked to one node are merged.
+    """
+    if len(sl.links) == 0:
+        return sl
+    label = np.arange(sl.n)
+    lo, hi = sl.links[:, 0], sl.links[:, 1]
+    for nodes in _by_level(sl.slab):  # far slabs first
+        k = sl.slab[nodes[0]]
+        sel = sl.slab[lo] == k - 1
+        if not sel.any():
+            continue
+        a, b = label[lo[sel]], label[hi[sel]]
+        # members one slab nearer the root of one (merged) node: join them in a chain
+        order = np.argsort(b, kind="stable")
+        a, b = a[order], b[order]
+        same = b[1:] == b[:-1]
+        if not same.any():
+            continue
+        pairs = np.stack([a[:-1][same], a[1:][same]], axis=1)
+        ids, inv = np.unique(pairs, return_inverse=True)
+        g = sparse.coo_matrix(
+            (np.ones(len(pairs)), (inv.reshape(-1, 2)[:, 0], inv.reshape(-1, 2)[:, 1])),
+            shape=(len(ids), len(ids)),
+        )
+        _, comp = connected_components(g, directed=False)
+        first = np.zeros(comp.max() + 1, dtype=np.int64)
+        np.minimum.at(first, comp, 0)
+        rep = np.full(comp.max() + 1, np.iinfo(np.int64).max)
+        np.minimum.at(rep, comp, ids)
+        label[np.isin(label, ids)] = rep[comp[np.searchsorted(ids, label[np.isin(label, ids)])]]
+    if np.array_equal(label, np.arange(sl.n)):
+        return sl
+    uniq, node = np.unique(label, return_inverse=True)
+    slab = np.zeros(len(uniq), dtype=np.int64)
+    slab[node] = sl.slab
+    width = np.bincount(node, sl.width, len(uniq))
+    links = np.unique(node[sl.links], axis=0)
+    return Slabs(
+        slab, width, links, sl.pair_tri, sl.pair_slab, node[sl.pair_node],
+        sl.seg_tri, node[sl.seg_node], sl.seg_a, sl.seg_b,
+    )  # fmt: skip
+
+
+def slab_tree(sl: Slabs) -> np.ndarray:
+    """(n,) int parent of each node: its neighbour one slab nearer the root with the longest
+    cross-section (-1 for the nodes the root region starts)."""
+    parent = np.full(sl.n, -1, dtype=np.int64)
+    if len(sl.links):
+        lo, hi = sl.links[:, 0], sl.links[:, 1]
+        order = np.lexsort((-sl.width[lo], hi))
+        lo, hi = lo[order], hi[order]
+        first = np.r_[True, hi[1:] != hi[:-1]]
+        parent[hi[first]] = lo[first]
+    return parent
+
+
+def _by_level(slab: np.ndarray) -> list[np.ndarray]:
+    """Nodes grouped by slab, from the farthest slab to the root."""
+    order = np.argsort(-slab, kind="stable")
+    cut = np.flatnonzero(np.diff(slab[order])) + 1
+    return np.split(order, cut)
+
+
+def tips(
+    parent: np.ndarray,
+    slab: np.ndarray,
+    piece: np.ndarray,
+    step: np.ndarray,
+    width: np.ndarray,
+    min_length: float,
+    min_aspect: float,
+    fork_aspect: float = 0.0,
+    fork_ratio: float = 2.5,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The significant free ends of a slab tree and which of them owns each node.
+
+    ``piece`` (n,) int: each node's piece; ``step`` (n,) float: the slab spacing of each node's
+    piece, in scene units; ``width`` (n,)
+    float: each node's width across. A leaf is significant when its branch reaches at least
+    ``min_length`` and ``min_aspect`` x the width where it starts beyond the slab where it parts
+    from a farther-reaching sibling; the farthest leaf below each root always is.
+
+    Returns the significant leaves (k,) int, the owner of each node (n,) int (the one
+    significant leaf below it, -1 where several are: a shared trunk) and how many significant
+    leaves lie below each node (n,) int.
+    """
+    n = len(parent)
+    levels = _by_level(slab)
+    far = slab.astype(float)
+    leaf = np.arange(n)
+    for nodes in levels:  # children before parents: one slab at a time
+        kids = nodes[parent[nodes] >= 0]
+        if len(kids) == 0:
+            continue
+        p = parent[kids]
+        order = np.lexsort((kids, -far[kids], p))  # per parent: farthest first, then lowest
+        kids, p = kids[order], p[order]
+        first = np.r_[True, p[1:] != p[:-1]]
+        better = far[kids[first]] > far[p[first]]
+        far[p[first][better]] = far[kids[first][better]]
+        leaf[p[first][better]] = leaf[kids[first][better]]
+    has = parent >= 0
+    kid = np.flatnonzero(has)
+    p = parent[kid]
+    # the sibling continuing the parent's branch is the one whose far leaf is the parent's
+    elder = leaf[kid] == leaf[p]
+    reach = (far[kid] - slab[p]) * step[kid]
+    # a branch much narrower than where it parts (a lock off a cap) hangs min_aspect x its own
+    # width; a fork of a lock into parts about as wide as it must reach fork_aspect x its width
+    narrow = width[p] >= fork_ratio * width[kid]
+    need = np.where(narrow, min_aspect * width[kid], fork_aspect * width[p])
+    young = kid[~elder & (reach >= min_length) & (reach >= need)]
+    # Roots of one piece are siblings under the piece: the one reaching farthest is its main
+    # branch; another patch of the root region (slab 0) counts when it hangs far enough, a pit
+    # of the distance away from the root region (the heat method leaves a few) never does.
+    roots = np.flatnonzero(~has)
+    order = np.lexsort((roots, -far[roots], piece[roots]))
+    roots = roots[order]
+    main = np.r_[True, piece[roots][1:] != piece[roots][:-1]]
+    reach = (far[roots] - slab[roots]) * step[roots]
+    extra = roots[
+        ~main & (slab[roots] == 0) & (reach >= min_length) & (reach >= min_aspect * width[roots])
+    ]
+    sig = np.unique(np.concatenate([leaf[roots[main]], leaf[extra], leaf[young]]))
+    is_sig = np.zeros(n, dtype=bool)
+    is_sig[sig] = True
+    count = is_sig.astype(np.int64)
+    one = np.where(is_sig, np.arange(n), -1)
+    for nodes in levels:
+        kids = nodes[parent[nodes] >= 0]
+        np.add.at(count, parent[kids], count[kids])
+        np.maximum.at(one, parent[kids], one[kids])
+    owner = np.where(count == 1, one, -1)
+    for nodes in reversed(levels):  # a branch without a tip of its own takes its parent's
+        lone = nodes[(count[nodes] == 0) & (parent[nodes] >= 0)]
+        owner[lone] = owner[parent[lone]]
+    return sig, owner, count
+
+
+def ascent(s: Surface, d: np.ndarray) -> np.ndarray:
+    """(p,) int: the vertex steepest ascent of ``d`` over the edges ends at, for every vertex."""
+    a = np.concatenate([s.edges[:, 0], s.edges[:, 1]])
+    b = np.concatenate([s.edges[:, 1], s.edges[:, 0]])
+    slope = (d[b] - d[a]) / np.maximum(np.linalg.norm(s.points[a] - s.points[b], axis=1), 1e-300)
+    order = np.lexsort((-slope, a))
+    a, b, slope = a[order], b[order], slope[order]
+    first = np.r_[True, a[1:] != a[:-1]] & (slope > 0)
+    nxt = np.arange(len(s.points))
+    nxt[a[first]] = b[first]
+    for _ in range(64):  # pointer jumping: log2 of the longest path
+        jumped = nxt[nxt]
+        if np.array_equal(jumped, nxt):
+            break
+        nxt = jumped
+    return nxt
+
+
+# ----------------------------------------------------------------------------- roots
+
+
+def root_sources(
+    s: Surface,
+    head: Head,
+    band: float,
+    cap_tris: np.ndarray | None = None,
+    touch: float = 0.0,
+) -> tuple[np.ndarray, list[str]]:
+    """The root region of every piece ((p,) bool) and how each was found.
+
+    A piece touching the scalp cap (``cap_tris``: (k, 3) int triangles of the cap, into the
+    same points; within ``touch`` in scene units) starts where it touches it; any other piece
+    at its vertices of lowest scalp potential, within ``band`` x the piece's size of its least.
+    """
+    pts = s.points
+    phi = head.potential(pts)
+    used = s.piece >= 0
+    pid = s.piece[used]
+    vid = np.flatnonzero(used)
+    lo = np.full(s.n_pieces, np.inf)
+    np.minimum.at(lo, pid, phi[used])
+    size = np.zeros(s.n_pieces)
+    for k in range(3):
+        mn = np.full(s.n_pieces, np.inf)
+        mx = np.full(s.n_pieces, -np.inf)
+        np.minimum.at(mn, pid, pts[used, k])
+        np.maximum.at(mx, pid, pts[used, k])
+        size += (mx - mn) ** 2
+    size = np.sqrt(size)
+    src = np.zeros(len(pts), dtype=bool)
+    src[vid] = phi[used] <= lo[pid] + band * size[pid]
+    methods = ["head distance"] * s.n_pieces
+    if cap_tris is not None and len(cap_tris):
+        pi, _, _ = contacts(pts[vid], np.full(len(vid), max(touch, 1e-12)), pts, cap_tris)
+        touching = np.zeros(len(pts), dtype=bool)
+        touching[vid[pi]] = True
+        for p in np.unique(s.piece[touching]):
+            mine = s.piece == p
+            src[mine] = touching[mine]
+            methods[int(p)] = "cap contact"
+    return src, methods
+
+
+# ----------------------------------------------------------------------------- caps
+
+
+def find_cap_pieces(
+    s: Surface, sources: np.ndarray, head: Head, touch: float, min_roots: int = 3
+) -> tuple[np.ndarray, np.ndarray]:
+    """Pieces that are a scalp cap, and pieces that grow from one ((n_pieces,) bool each).
+
+    A cap lies over the head like a bowl (at a nearly constant distance from the head centre,
+    filling the patch of directions it spans) and three or more other pieces grow from it: their
+    root regions come within ``touch`` (scene units) of it, and their far end (the vertex
+    farthest from the root region) lies a quarter of that distance away from it and gains as
+    much scalp potential (hair leaves the scalp; locks lying side by side do not grow from
+    each other).
+    """
+    from scipy.spatial import cKDTree
+
+    out = np.zeros(s.n_pieces, dtype=bool)
+    growers = np.zeros(s.n_pieces, dtype=bool)
+    probe = np.flatnonzero(sources & (s.piece >= 0))
+    if s.n_pieces < min_roots + 1 or len(probe) == 0:
+        return out, growers
+    pi, ti, _ = contacts(s.points[probe], np.full(len(probe), touch), s.points, s.tris)
+    touched, starter = s.tri_piece[ti], s.piece[probe[pi]]
+    other = touched != starter
+    pairs = np.unique(np.stack([touched[other], starter[other]], axis=1), axis=0)
+    if len(pairs) == 0:
+        return out, growers
+    # each starter's root centre, far end and length
+    pts = s.points
+    sp = s.piece[probe]
+    cnt = np.maximum(np.bincount(sp, minlength=s.n_pieces), 1)
+    root = (
+        np.stack([np.bincount(sp, pts[probe, k], s.n_pieces) for k in range(3)], 1) / cnt[:, None]
+    )
+    used = np.flatnonzero(s.piece >= 0)
+    far = np.linalg.norm(pts[used] - root[s.piece[used]], axis=1)
+    order = np.lexsort((-far, s.piece[used]))
+    first = order[np.r_[True, s.piece[used][order][1:] != s.piece[used][order][:-1]]]
+    tip = np.zeros((s.n_pieces, 3))
+    length = np.zeros(s.n_pieces)
+    tip[s.piece[used][first]] = pts[used][first]
+    length[s.piece[used][first]] = far[first]
+    gain = head.potential(tip) - head.potential(root)
+    tp = s.tri_piece
+    for c in np.unique(pairs[:, 0]):  # pieces others start on: few
+        starters = pairs[pairs[:, 0] == c, 1]
+        if len(starters) < min_roots:
+            continue
+        vid, inv = np.unique(s.tris[tp == c], return_inverse=True)
+        away, _ = cKDTree(pts[vid]).query(tip[starters])
+        grow = (away >= 0.25 * length[starters]) & (gain[starters] >= 0.25 * length[starters])
+        if grow.sum() >= min_roots and len(vid) >= 6 and _broad(pts[vid], head.center):
+            out[c] = is_bowl(pts[vid], inv.reshape(-1, 3), head.center)
+            growers[starters[grow]] = out[c]
+    return out, growers
+
+
+def _broad(points: np.ndarray, center: np.ndarray, least: float = 0.2) -> bool:
+    """True if ``points`` cover a broad patch of directions from ``center``: a spread (standard
+    deviation, radians) of at least ``least`` both ways. A scalp cap does; a card lying along
+    the scalp, a bang over the forehead, is a narrow strip."""
+    d = points - center
+    d = d / np.maximum(np.linalg.norm(d, axis=1), 1e-300)[:, None]
+    m = d.mean(axis=0)
+    m = m / max(float(np.linalg.norm(m)), 1e-300)
+    t = d - np.outer(d @ m, m)
+    sv = np.linalg.svd(t - t.mean(axis=0), compute_uv=False) / np.sqrt(len(points))
+    return bool(sv[1] >= least)
+
+
+# ----------------------------------------------------------------------------- the phase
+
+
+def _per_piece(values: np.ndarray, piece: np.ndarray, n: int, fn) -> np.ndarray:
+    out = np.full(n, -np.inf if fn is np.maximum else np.inf)
+    fn.at(out, piece, values)
+    return out
+
+
+def _piece_sizes(s: Surface) -> np.ndarray:
+    used = s.piece >= 0
+    ext = [
+        _per_piece(s.points[used, k], s.piece[used], s.n_pieces, np.maximum)
+        - _per_piece(s.points[used, k], s.piece[used], s.n_pieces, np.minimum)
+        for k in range(3)
+    ]
+    return np.sqrt(np.sum(np.square(ext), axis=0))
+
+
+@dataclass(frozen=True)
+class _Field:
+    """A distance from the root regions, its slabs and tree, and the tips found in it."""
+
+    d: np.ndarray  # (p,) float
+    step: np.ndarray  # (pieces,) float slab spacing
+    level: np.ndarray  # (p,) float d / step
+    slabs: Slabs
+    node_piece: np.ndarray  # (n,) int
+    parent: np.ndarray  # (n,) int
+    tips: np.ndarray  # (k,) int significant leaves
+    owner: np.ndarray  # (n,) int
+    count: np.ndarray  # (n,) int significant leaves below
+
+
+def _field(s: Surface, geo: Geodesics, sources: np.ndarray, params: LockParams, diag: float):
+    d = geo(sources)
+    used = s.piece >= 0
+    reach = _per_piece(d[used], s.piece[used], s.n_pieces, np.maximum)
+    reach = np.where(np.isfinite(reach), reach, 0.0)
+    step = np.maximum(
+        reach / params.max_slabs, np.minimum(params.slab * diag, reach / params.min_slabs)
+    )
+    step = np.maximum(step, 1e-12 * diag)
+    level = np.where(used, d / step[np.maximum(s.piece, 0)], 0.0)
+    sl = collapse_loops(level_slabs(s, level))
+    node_piece = np.zeros(sl.n, dtype=np.int64)
+    node_piece[sl.pair_node] = s.tri_piece[sl.pair_tri]
+    parent = slab_tree(sl)
+    # a thin double-sided card or closed shell has a cross-section twice its width
+    sig, owner, count = tips(
+        parent, sl.slab, node_piece, step[node_piece], 0.5 * sl.width, params.min_length * diag,
+        params.min_aspect, params.fork_aspect, params.fork_ratio,
+    )  # fmt: skip
+    return _Field(d, step, level, sl, node_piece, parent, sig, owner, count)
+
+
+def _reroot(s: Surface, f: _Field, sources: np.ndarray, head: Head, margin: float) -> np.ndarray:
+    """Pieces whose root region is not where they hang from.
+
+    The root region of a piece with two or more free ends stands only when its potential lies
+    well below (``margin`` x the piece's reach) that of the most root-like of them: the crown
+    a lock over it or the bangs of a cap hang from, the trunk of fingers. Otherwise (a strand
+    whose middle or side comes out a little nearer a head estimated off the mark) the piece is
+    rooted at that free end instead. Returns the new sources ((p,) bool).
+    """
+    sl = f.slabs
+    per_piece = np.bincount(f.node_piece[f.tips], minlength=s.n_pieces)
+    if not (per_piece >= 2).any():
+        return sources
+    phi = head.potential(s.points)
+    used = s.piece >= 0
+    reach = _per_piece(f.d[used], s.piece[used], s.n_pieces, np.maximum)
+    out = sources.copy()
+    is_tip = np.isin(sl.pair_node, f.tips)
+    for p in np.flatnonzero(per_piece >= 2):  # pieces with several free ends: tens
+        at_root = sources & (s.piece == p)
+        best, best_phi = None, np.inf
+        for t in f.tips[f.node_piece[f.tips] == p]:
+            v = np.unique(s.tris[sl.pair_tri[is_tip & (sl.pair_node == t)]])
+            v = v[f.d[v] >= f.d[v].max() - f.step[p]]  # the end of the tip
+            if len(v) and phi[v].min() < best_phi:
+                best, best_phi = v, float(phi[v].min())
+        if best is not None and phi[at_root].min() > best_phi - margin * reach[p]:
+            out[s.piece == p] = False
+            out[best] = True
+    return out
+
+
+def _bowls(
+    s: Surface, f: _Field, head: Head, caps: np.ndarray, cen: np.ndarray, bounds: np.ndarray
+) -> np.ndarray:
+    """(n_pieces,) bool: caps that are a bare bowl under the hair, no lock of their own.
+
+    The centre line of a bowl's cross-sections (rings round the head) runs inside the head; a
+    cap with locks of its own (lock sheets over a dome, cut apart by the hair's flow) has them
+    along the hair, as far from the head centre as the cap itself.
+    """
+    out = np.zeros(s.n_pieces, dtype=bool)
+    for p in np.flatnonzero(caps):  # caps: one or two
+        r = float(np.median(np.linalg.norm(s.points[s.piece == p] - head.center, axis=1)))
+        mine = np.flatnonzero(f.node_piece[f.tips] == p)
+        depth = [  # how deep each lock's line dips towards the head centre
+            np.linalg.norm(cen[bounds[k] : bounds[k + 1]] - head.center, axis=1).min()
+            for k in mine
+            if bounds[k + 1] > bounds[k]
+        ]
+        out[p] = bool(depth) and max(depth) < 0.5 * r
+    return out
+
+
+def _territories(s: Surface, f: _Field, small: np.ndarray) -> np.ndarray:
+    """(t,) int lock of each triangle (-2: rides rigidly, a small piece).
+
+    A triangle below one tip only is that tip's; one in a shared part goes to the tip steepest
+    ascent of the distance leads its corners to, else to the nearest triangle that has one.
+    """
+    sl = f.slabs
+    lv = f.level[s.tris]
+    lo = np.floor(lv.min(axis=1)).astype(np.int64)
+    hi = np.floor(lv.max(axis=1)).astype(np.int64)
+    first = np.cumsum(hi - lo + 1) - (hi - lo + 1)
+    at = np.clip(np.floor(lv.mean(axis=1)).astype(np.int64), lo, hi)
+    lock_of = np.full(sl.n, -1, dtype=np.int64)
+    lock_of[f.tips] = np.arange(len(f.tips))
+    own = f.owner[sl.pair_node[first + at - lo]]
+    tri_lock = np.where(own >= 0, lock_of[np.maximum(own, 0)], -1)
+    tri_lock[small[s.tri_piece]] = -2
+    if not (tri_lock == -1).any():
+        return tri_lock
+    vlab = np.full(len(s.points), -1, dtype=np.int64)
+    mine = tri_lock >= 0
+    vlab[s.tris[mine].ravel()] = np.repeat(tri_lock[mine], 3)
+    vlab = np.where(vlab >= 0, vlab, vlab[ascent(s, f.d)])
+    todo = (s.piece >= 0) & (vlab < 0)
+    todo[todo] = ~small[s.piece[todo]]
+    if todo.any() and (vlab >= 0).any():
+        _, _, near = dijkstra(
+            _edge_graph(s), directed=False, indices=np.flatnonzero(vlab >= 0), min_only=True,
+            return_predecessors=True,
+        )  # fmt: skip
+        fill = todo & (near >= 0)
+        vlab[fill] = vlab[near[fill]]
+    t3 = vlab[s.tris]
+    vote = np.where(t3[:, 1] == t3[:, 2], t3[:, 1], t3[:, 0])
+    return np.where(tri_lock == -1, vote, tri_lock)
+
+
+def _stations(s: Surface, f: _Field, tri_lock: np.ndarray, n_locks: int):
+    """Each lock's share of every cross-section: centroids (m, 3), half widths (m,), and the
+    bounds of each lock's rows ((n_locks + 1,) int), rows root first."""
+    sl = f.slabs
+    seg_lock = tri_lock[sl.seg_tri]
+    ok = seg_lock >= 0
+    slab = sl.slab[sl.seg_node][ok]
+    seg_len = np.linalg.norm(sl.seg_b[ok] - sl.seg_a[ok], axis=1)
+    mid = 0.5 * (sl.seg_a[ok] + sl.seg_b[ok])
+    stride = int(slab.max(initial=0)) + 1
+    ukey, inv = np.unique(seg_lock[ok] * stride + slab, return_inverse=True)
+    w = np.maximum(np.bincount(inv, seg_len, len(ukey)).astype(float), 1e-300)
+    cen = np.stack([np.bincount(inv, seg_len * mid[:, k], len(ukey)) for k in range(3)], 1)
+    cen = cen.astype(float).reshape(-1, 3) / w[:, None]
+    spread = np.zeros(len(ukey))
+    np.maximum.at(spread, inv, np.linalg.norm(mid - cen[inv], axis=1))
+    bounds = np.searchsorted(ukey // stride, np.arange(n_locks + 1))
+    return cen, spread, bounds
+
+
+def _clean_strands(
+    lock_quads: np.ndarray,
+    strands: list[Strand],
+    quad_strand: np.ndarray,
+    strand_sheet: np.ndarray,
+) -> list[Strand]:
+    """The paper's strands a lock is exactly, or [].
+
+    One strand (a pillar, a belt) when it and the lock share 90% of each other's quads; or the
+    bands of one card (a sheet several chains wide) when together they cover 90% of the lock and
+    each lies 90% inside it.
+    """
+    own = quad_strand[lock_quads]
+    if (own >= 0).sum() < 0.9 * len(lock_quads) or len(lock_quads) == 0:
+        return []
+    ids = np.unique(own[own >= 0])
+    inside = [np.isin(strands[i].quads, lock_quads).mean() for i in ids]
+    if any(strands[i].bit or v < 0.9 for i, v in zip(ids, inside)):
+        return []
+    if len(ids) == 1:
+        return [strands[int(ids[0])]]
+    sheet = strand_sheet[ids]
+    if sheet[0] >= 0 and (sheet == sheet[0]).all():
+        return [strands[int(i)] for i in ids]
+    return []
+
+
+def refit_on_caps(
+    head: Head, quads: list[QuadMesh], locks: list[Locks], diag: float
+) -> Head | None:
+    """A head estimated from the hair, refitted as the sphere through the bare scalp caps found
+    under it (None when the head was not estimated or no cap was found)."""
+    if head.method != "estimated from the hair":
+        return None
+    pts = [q.points[np.unique(q.quads[lk.cap_quads])] for q, lk in zip(quads, locks)]
+    pts = np.concatenate(pts + [np.zeros((0, 3))])
+    if len(pts) < 4:
+        return None
+    center, radius = fit_sphere(pts)
+    if not (np.isfinite(center).all() and 0 < radius < diag):
+        return None
+    return Head(center, head.up, "estimated from the scalp cap")
+
+
+def _strand_locks(
+    quads: QuadMesh,
+    q: np.ndarray,
+    root: np.ndarray,
+    paper: list[Strand],
+    piece: int,
+    method: str,
+) -> list[Lock]:
+    """Locks along the paper's strands ``paper`` covering quads ``q``, each line rooted at its
+    end nearer ``root``; quads of none of them go to the nearest one."""
+    lines = []
+    for st in paper:
+        c = np.asarray(st.centerline, float)
+        flip = np.linalg.norm(c[-1] - root) < np.linalg.norm(c[0] - root)
+        lines.append(c[::-1] if flip else c)
+    band = np.full(len(q), -1, dtype=np.int64)
+    for j, st in enumerate(paper):
+        band[np.isin(q, st.quads)] = j
+    if (band < 0).any():
+        centre = quads.points[quads.quads[q[band < 0]]].mean(axis=1)
+        dist = [polyline.point_segment_distance(centre, c)[0] for c in lines]
+        band[band < 0] = np.argmin(np.stack(dist), axis=0)
+    return [
+        Lock(st.kind, piece, c, np.full(len(c), st.width), q[band == j], method)
+        for j, (st, c) in enumerate(zip(paper, lines))
+        if (band == j).any()
+    ]
+
+
+def find_locks(
+    quads: QuadMesh,
+    strands: list[Strand],
+    head: Head,
+    params: LockParams,
+    diag: float,
+    *,
+    exclude: np.ndarray | None = None,
+    sheets: tuple[tuple[int, ...], ...] = (),
+) -> Locks:
+    """The locks of one mesh (see the module notes).
+
+    ``strands`` are the paper's strands of this mesh (clean evidence for centre lines) and
+    ``sheets`` the groups of belts side by side in one card (``Belts.sheets``);
+    ``exclude`` (q,) bool marks quads handled elsewhere (hair balls).
+    """
+    nq = quads.n_quads
+    keep = np.ones(nq, dtype=bool) if exclude is None else ~np.asarray(exclude, bool)
+    s = surface(quads, keep)
+    cap_q = np.zeros(nq, dtype=bool)
+    if s.n_pieces == 0:
+        return Locks(
+            (), np.full(nq, -1, np.int64), np.full(nq, -1, np.int64), np.zeros(0, np.int64)
+        )
+    sources, methods = root_sources(s, head, params.root_band)
+    # a bowl other pieces grow from is a scalp cap: what touches it starts there
+    touch = params.touch * diag
+    caps, growers = find_cap_pieces(s, sources, head, touch)
+    if caps.any():
+        # what grows from a cap starts where it touches it (locks lying on it do not)
+        contact, how = root_sources(s, head, params.root_band, s.tris[caps[s.tri_piece]], touch)
+        grows = growers[np.maximum(s.piece, 0)] & (s.piece >= 0)
+        sources = np.where(grows, contact, sources)
+        for p in np.flatnonzero(growers):
+            methods[int(p)] = how[int(p)]
+    small = _piece_sizes(s) < params.min_piece * diag
+    geo = Geodesics(s, params.geodesics)
+    f = _field(s, geo, sources, params, diag)
+    again = _reroot(s, f, sources, head, params.split_margin)
+    if not np.array_equal(again, sources):
+        f = _field(s, geo, again, params, diag)
+    tri_lock = _territories(s, f, small)
+    cen, spread, bounds = _stations(s, f, tri_lock, len(f.tips))
+    # a bare bowl under the hair rides rigidly, as do small pieces: their locks are dropped
+    bowls = caps & _bowls(s, f, head, caps, cen, bounds)
+    cap_q[s.tri_quad[bowls[s.tri_piece]]] = True
+    keep_tip = ~(small | bowls)[f.node_piece[f.tips]]
+    renum = np.where(keep_tip, np.cumsum(keep_tip) - 1, -2)
+    tri_lock = np.where(tri_lock >= 0, renum[np.maximum(tri_lock, 0)], tri_lock)
+    tip_nodes = f.tips[keep_tip]
+    cen, spread, bounds = _stations(s, f, tri_lock, len(tip_nodes))
+
+    # a lock whose own branch starts at its piece's root region, beside another, is split there
+    start = np.full(f.slabs.n, np.iinfo(np.int64).max)
+    owned = f.owner >= 0
+    np.minimum.at(start, f.owner[owned], f.slabs.slab[owned])
+    per_piece = np.bincount(f.node_piece[tip_nodes], minlength=s.n_pieces)
+
+    quad_strand = np.full(nq, -1, dtype=np.int64)
+    for i, st in enumerate(strands):
+        if st.quads is not None and len(st.quads):
+            quad_strand[st.quads] = i
+    belt_sheet = {b: k for k, group in enumerate(sheets) for b in group}
+    strand_sheet = np.array(
+        [belt_sheet.get(st.belts[0], -1) if st.belts else -1 for st in strands], dtype=np.int64
+    )
+    quad_piece = np.full(nq, -1, dtype=np.int64)
+    quad_piece[s.tri_quad] = s.tri_piece
+    quad_lock = np.full(nq, -1, dtype=np.int64)
+    tq = np.full(nq, -1, dtype=np.int64)
+    np.maximum.at(tq, s.tri_quad, tri_lock)  # a quad's two triangles: either lock
+    found: dict[int, list[tuple[str, np.ndarray, np.ndarray, np.ndarray]]] = {}
+    for k, tip in enumerate(tip_nodes):  # locks: tens to hundreds
+        a, b = bounds[k], bounds[k + 1]
+        q = np.flatnonzero(tq == k)
+        if b - a < 2 or len(q) == 0:
+            continue
+        piece = int(f.node_piece[tip])
+        method = methods[piece]
+        if per_piece[piece] >= 2 and start[tip] <= 1 and method == "head distance":
+            method = "split at the scalp"
+        # centroids of coarse or irregular triangles wobble about the axis: smooth them
+        line = polyline.smooth(cen[a:b], params.smooth)
+        found.setdefault(piece, []).append((method, line, 2.0 * spread[a:b], q))
+
+    locks: list[Lock] = []
+    evidence: dict[str, int] = {}
+
+    def clean(q: np.ndarray) -> list[Strand]:
+        if not params.strand_lines:
+            return []
+        return [
+            st for st in _clean_strands(q, strands, quad_strand, strand_sheet)
+            if len(st.centerline) >= 2
+        ]  # fmt: skip
+
+    def add(new: list[Lock], how: str) -> None:
+        for lk in new:
+            evidence[how] = evidence.get(how, 0) + 1
+            quad_lock[lk.quads] = len(locks)
+            locks.append(lk)
+
+    for piece, items in found.items():
+        # A piece that is exactly the paper's strands (one pillar, the bands of a card) and is
+        # not split at its root takes their lines, however many free ends its level sets have
+        # (the corners of a wide card's edge).
+        whole = np.concatenate([q for *_, q in items])
+        split = any(m == "split at the scalp" for m, *_ in items)
+        paper = clean(whole) if len(items) >= 2 and not split else []
+        if paper:
+            root = max(items, key=lambda it: len(it[3]))[1][0]
+            add(_strand_locks(quads, whole, root, paper, piece, items[0][0]), "strand lines")
+            continue
+        for method, line, widths, q in items:
+            paper = clean(q)
+            if paper:
+                add(_strand_locks(quads, q, line[0], paper, piece, method), "strand lines")
+            else:
+                add([Lock("lock", piece, line, widths, q, method)], "level sets")
+    n_small = int(small.sum())
+    diags: list[Diagnostic] = []
+    if n_small:
+        diags.append(
+            Diagnostic(
+                "small-pieces",
+                f"{n_small} piece(s) smaller than {params.min_piece:.0%} of the hair ride "
+                "rigidly on the head",
+                "info",
+                count=n_small,
+            )
+        )
+    if bowls.any():
+        diags.append(
+            Diagnostic(
+                "scalp-cap",
+                f"{int(cap_q.sum())} quad(s) of a scalp cap ride rigidly on the head",
+                "info",
+                count=int(cap_q.sum()),
+            )
+        )
+    stats = {
+        "locks": len(locks),
+        "pieces": s.n_pieces,
+        "small_pieces": n_small,
+        "cap_pieces": int(bowls.sum()),
+        "caps_with_locks": int((caps & ~bowls).sum()),
+        "cap_quads": int(cap_q.sum()),
+        "slab_nodes": f.slabs.n,
+        "rigid_quads": int((quad_lock < 0).sum()),
+        "geodesics": geo.engine,
+    }
+    stats.update({f"line: {k}": v for k, v in evidence.items()})
+    return Locks(tuple(locks), quad_lock, quad_piece, np.flatnonzero(cap_q), stats, tuple(diags))
