@@ -638,3 +638,199 @@ def rignet_distances(
         "cd_j2b": 100.0 * float(j2b),
         "cd_b2b": 100.0 * chamfer(sa, sg),
     }
+
+
+# ----------------------------------------------------------------------------- realistic locks
+
+
+def locks_layout(hair, *, root: str = "/Hair") -> dict[str, tuple[int, int]]:
+    """Prim path -> ``[start, stop)`` of a ``RealisticHair``'s points, as
+    ``usdstage.write_realistic_stage`` wrote it."""
+    return {f"{root}/{p.name}": p.vertices for p in hair.prims}
+
+
+def layout_by_name(reading: RigReading, hair) -> dict[str, tuple[int, int]]:
+    """Prim path -> vertex range, matching the rig's meshes to ``hair.prims`` by their last
+    path element (an OBJ read by the adapter: ``/<file stem>/<group>``)."""
+    by = {p.name: p.vertices for p in hair.prims}
+    return {
+        m.path: by[m.path.rsplit("/", 1)[-1]]
+        for m in reading.meshes
+        if m.path.rsplit("/", 1)[-1] in by
+    }
+
+
+def resample_even(p: np.ndarray, n: int = 24) -> np.ndarray:
+    """``n`` points evenly spaced by arc length along polyline ``p`` (ends kept)."""
+    p = np.asarray(p, float)
+    if len(p) < 2:
+        return p.copy()
+    s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(p, axis=0), axis=1))])
+    t = np.linspace(0.0, s[-1], n)
+    return np.stack([np.interp(t, s, p[:, k]) for k in range(3)], axis=1)
+
+
+def score_locks(
+    reading: RigReading,
+    hair,
+    layout: Mapping[str, tuple[int, int]],
+    *,
+    angle_deg: float = 40.0,
+    inside: float = 1.5,
+) -> dict:
+    """Lock-level metrics of a rig of ``hair`` (a ``RealisticHair``), as JSON-ready rows.
+
+    * every generated chain is given to the lock that holds most of its joints: a joint belongs
+      to the lock of its nearest hair vertex, when nearer than ``inside`` x that lock's radius;
+      a chain with no such majority is "outside";
+    * ``truth`` rows: each truth chain (resampled evenly) against every generated chain with
+      :func:`compare_chains` (the issue's recall rule: mean distance of the truth chain's points
+      to the generated chain under 5% / 2.5% of the hair's diagonal, same direction);
+    * ``chains`` rows: the lock a chain went to, its axis error (mean distance along its bones to
+      the lock's nearest truth chain, in lock radii), whether it runs root to tip, its joints,
+      and its leak: the largest displacement of another lock's vertex when its first joint turns
+      ``angle_deg`` (as :func:`score_synthetic` measures it), over its lock's length;
+    * ``locks`` rows: truth chains and generated chains per lock.
+
+    Aggregate rows of one or several heads with :func:`lock_kind_table`.
+    """
+    n = len(hair.points)
+    pts, idx, w, bound = _gather(reading, layout, n)
+    pts[~bound] = hair.points[~bound]
+    vlock = hair.vertex_lock()
+    locks = hair.locks
+    radius = np.array([max(lk.radius, 1e-9) for lk in locks])
+    length = np.array([lk.length for lk in locks])
+    rigged = np.array([lk.rigged for lk in locks])
+    mean_len = float(np.mean(length[rigged])) if rigged.any() else 1.0
+    diag = float(hair.diag)
+
+    truth = [
+        (li, ci, resample_even(c)) for li, lk in enumerate(locks) for ci, c in enumerate(lk.chains)
+    ]
+    gen = [reading.chain_points(c) for c in range(len(reading.chains))]
+    cmp = compare_chains([t[2] for t in truth], gen, diag) if truth else {"chains": []}
+
+    tree = cKDTree(hair.points)
+    chain_rows = []
+    lock_chains: dict[int, list[int]] = {i: [] for i in range(len(locks))}
+    for c, cp in enumerate(gen):
+        d, k = tree.query(cp)
+        jl = vlock[k]
+        near = d <= inside * radius[jl]
+        votes = np.bincount(jl[near], minlength=len(locks)) if near.any() else np.zeros(len(locks))
+        li = int(np.argmax(votes)) if votes.max() > 0.5 * len(cp) else -1
+        row = {"chain": c, "joints": len(cp), "lock": li, "kind": locks[li].kind if li >= 0 else ""}
+        if li >= 0:
+            lock_chains[li].append(c)
+        if li >= 0 and locks[li].rigged and len(cp) >= 2:
+            xs = sample_polyline(cp, 0.25 * radius[li])
+            best = None
+            for tc in locks[li].chains:
+                dd, _ = project(xs, tc)
+                m = float(dd.mean())
+                if best is None or m < best[0]:
+                    best = (m, tc)
+            m, tc = best
+            _, s = project(cp[[0, -1]], tc)
+            row.update(axis_error=m / radius[li], root_first=bool(s[1] > s[0]))
+        chain_rows.append(row)
+
+    # leak: swing each chain's first joint, look at other locks' vertices
+    for row in chain_rows:
+        joints = reading.chains[row["chain"]]
+        pivot, axis = pose_of_chain(reading, row["chain"], up=getattr(hair, "up", None))
+        moved = descendants(reading.parents, int(joints[0]))
+        disp = swing_displacements(pts, idx, w, moved, pivot, rotation(axis, angle_deg))
+        mag = np.linalg.norm(disp, axis=1)
+        li = row["lock"]
+        if li < 0:  # outside every lock: its own is the lock it moves most
+            li_own = int(np.argmax(np.bincount(vlock, weights=mag, minlength=len(locks))))
+        else:
+            li_own = li
+        ref = length[li_own] if length[li_own] > 0 else mean_len
+        row["leak"] = float(mag[vlock != li_own].max(initial=0.0)) / ref
+
+    lock_rows = [
+        {
+            "lock": i,
+            "name": lk.name,
+            "kind": lk.kind,
+            "rigged": bool(lk.rigged),
+            "truth_chains": len(lk.chains),
+            "chains": len(lock_chains[i]),
+            "joints": int(sum(chain_rows[c]["joints"] for c in lock_chains[i])),
+        }
+        for i, lk in enumerate(locks)
+    ]
+    truth_rows = [
+        {
+            "lock": li,
+            "kind": locks[li].kind,
+            "finger": ci,
+            "distance": r["distance"],
+            "same_direction": r["same_direction"],
+        }
+        for (li, ci, _), r in zip(truth, cmp["chains"])
+    ]
+    return {
+        "locks": lock_rows,
+        "truth": truth_rows,
+        "chains": chain_rows,
+        "summary": lock_kind_table(lock_rows, truth_rows, chain_rows)["all"],
+        "diag": diag,
+    }
+
+
+def lock_kind_table(
+    lock_rows: Sequence[dict], truth_rows: Sequence[dict], chain_rows: Sequence[dict]
+) -> dict:
+    """Per lock kind (and ``"all"`` rigged kinds): chains per truth chain, recall at 5% / 2.5%,
+    axis error, roots right, leak, joints per chain; rigid kinds count the chains spent on them.
+
+    Rows may come from several heads (concatenate the lists of :func:`score_locks` results).
+    """
+    out: dict[str, dict] = {}
+    kinds = sorted({r["kind"] for r in lock_rows})
+    groups = [(k, {k}) for k in kinds] + [("all", {r["kind"] for r in lock_rows if r["rigged"]})]
+    for name, ks in groups:
+        lr = [r for r in lock_rows if r["kind"] in ks]
+        if not lr:
+            continue
+        rig = all(r["rigged"] for r in lr)
+        cr = [r for r in chain_rows if r["kind"] in ks]
+        if not rig:
+            out[name] = {
+                "locks": len(lr),
+                "rigged": False,
+                "chains_on": int(sum(r["chains"] for r in lr)),
+                "leak_max": _max([r["leak"] for r in cr]),
+            }
+            continue
+        tr = [r for r in truth_rows if r["kind"] in ks]
+        dist = np.array([r["distance"] for r in tr], float)
+        same = np.array([r["same_direction"] for r in tr], bool)
+        n_truth = int(sum(r["truth_chains"] for r in lr))
+        n_chains = int(sum(r["chains"] for r in lr))
+        leaks = np.array([r["leak"] for r in cr], float)
+        out[name] = {
+            "locks": len(lr),
+            "rigged": True,
+            "truth_chains": n_truth,
+            "chains": n_chains,
+            "chains_per_lock": n_chains / max(n_truth, 1),
+            "locks_without_chain": int(sum(r["chains"] == 0 for r in lr)),
+            "locks_multi_chain": int(sum(r["chains"] > r["truth_chains"] for r in lr)),
+            "recall_5": float(np.mean((dist <= 0.05) & same)) if len(tr) else float("nan"),
+            "recall_2_5": float(np.mean((dist <= 0.025) & same)) if len(tr) else float("nan"),
+            "recall_5_any_direction": float(np.mean(dist <= 0.05)) if len(tr) else float("nan"),
+            "axis_error_mean": _mean([r["axis_error"] for r in cr if "axis_error" in r]),
+            "root_first_share": _mean([r["root_first"] for r in cr if "root_first" in r]),
+            "leak_max": _max(leaks),
+            "leak_over_1pct": float(np.mean(leaks > 0.01)) if len(leaks) else float("nan"),
+            "joints_per_chain": _mean([r["joints"] for r in cr]),
+            "joints_per_truth_chain": float(sum(r["joints"] for r in lr)) / max(n_truth, 1),
+        }
+    chains_out = [r for r in chain_rows if r["lock"] < 0]
+    out["outside"] = {"chains": len(chains_out), "leak_max": _max([r["leak"] for r in chains_out])}
+    return out

@@ -86,3 +86,38 @@ def oracle_rig(
     for path, (lo, hi) in layout.items():
         weights[path] = (joint[lo:hi, None].copy(), np.ones((hi - lo, 1), np.float32))
     return chains, weights
+
+
+def oracle_locks(
+    hair, layout: dict, *, joints: int = 5
+) -> tuple[list[np.ndarray], dict[str, tuple[np.ndarray, np.ndarray]]]:
+    """The honest rig of a ``RealisticHair``: its truth chains (``joints`` joints each, root
+    first) and every vertex bound rigidly to the nearest bone of its own lock's chains (rigid
+    locks ride on the hub). What :func:`benchmarks.metrics.score_locks` must score perfectly.
+    """
+    chains, owner = [], []
+    for li, lk in enumerate(hair.locks):
+        for c in lk.chains:
+            chains.append(_resample(np.asarray(c, float), joints))
+            owner.append(li)
+    starts = chain_starts(chains)
+    owner = np.asarray(owner)
+    vlock = hair.vertex_lock()
+    joint = np.zeros(len(hair.points), np.int32)
+    for li in np.unique(owner):
+        sel = np.flatnonzero(vlock == li)
+        v = hair.points[sel]
+        best = np.full(len(sel), np.inf)
+        for c in np.flatnonzero(owner == li):
+            ch = chains[c]
+            d, s_v = project(v, ch)
+            seg = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(ch, axis=0), axis=1))])
+            bone = np.clip(np.searchsorted(seg, s_v, side="right") - 1, 0, len(ch) - 2)
+            take = d < best
+            joint[sel[take]] = starts[c] + bone[take]
+            best = np.minimum(best, d)
+    weights = {
+        p: (joint[lo:hi, None].copy(), np.ones((hi - lo, 1), np.float32))
+        for p, (lo, hi) in layout.items()
+    }
+    return chains, weights

@@ -30,7 +30,7 @@ ring) whatever ``uv`` says, since the split happened in the exporting tool.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -139,6 +139,7 @@ class RealisticHair:
     up_axis: str = "Y"
     meters_per_unit: float = 1.0
     head_inside: bool = True
+    face_island: np.ndarray | None = None  # (m,) int64 UV island of each face (truth)
     params: dict = field(default_factory=dict)
 
     @property
@@ -597,7 +598,7 @@ def _sweep(
 
 def _place(theta0, phi, length, rng, lift, *, sway=0.01, flare=0.1, curl=0.0):
     c = _hang_path(theta0, phi, length, lift, lift + 0.006, rng, sway=sway, flare=flare, curl=curl)
-    t, b, n = _frames_out(c, _side(phi))
+    _t, b, n = _frames_out(c, _side(phi))
     return c, b, n
 
 
@@ -650,7 +651,7 @@ def _simple_lock(H: _Head, a: int, kind: str, theta0, phi, room, name) -> None:
     c, b, n = _place(theta0, phi, L, rng, lift, curl=curl)
     lk = H.lock(name, kind, a, radius=r)
     isl = H.island(lk)
-    rows, st, centres = _sweep(
+    _rows, _st, centres = _sweep(
         H, a, lk, isl, c, b, n, shape, sp, lambda t: r * tap(t), edge, point_tip=point, thick=thick
     )
     H.locks[lk].chains.append(centres)
@@ -677,7 +678,7 @@ def _layered_lock(H: _Head, a: int, theta0, phi, room, L, name) -> None:
         tap = _taper("point" if rng.random() < 0.5 else "blunt", rng)
         isl = H.island(lk)
         hwj = hw * rng.uniform(0.8, 1.0)
-        _, st, centres = _sweep(
+        _, _st, centres = _sweep(
             H,
             a,
             lk,
@@ -855,7 +856,7 @@ def _fingers_lock(H: _Head, a: int, theta0, phi, room, name) -> None:
         def uv_of(u, t, j=j):
             return np.stack([(j + u) / k, np.full(len(u), t)], 1)
 
-        frows, fst, fcent = _sheet_rows(
+        _frows, _fst, fcent = _sheet_rows(
             H,
             a,
             lk,
@@ -880,7 +881,7 @@ def _fingers_lock(H: _Head, a: int, theta0, phi, room, name) -> None:
     H.locks[lk].radius = hw
 
 
-def _cap(H: _Head, a: int, rim, n_rim: int, *, shared_rim: bool = True) -> tuple[int, _Row]:
+def _cap(H: _Head, a: int, rim, n_rim: int) -> tuple[int, _Row]:
     """The scalp cap from the crown to ``rim(phi)``: a pole, then rings; returns its rim row.
 
     Columns of the last rings are the rim's ``n_rim`` azimuths starting at the back (the UV
@@ -1001,7 +1002,7 @@ def _cap_bangs(H: _Head, a: int, *, bangs: bool = True, sides: bool = True) -> N
         else:
             first = _Row(rim_row.ids[sel], uc, np.stack([uc, np.zeros(len(sel))], 1))
             uv_of = None
-        rows, st, cent = _sheet_rows(
+        _rows, _st, cent = _sheet_rows(
             H,
             a,
             lk,
@@ -1033,7 +1034,7 @@ def _twin_tails(H: _Head, a: int | None, *, band: bool = True, prefix: str = "")
     L = rng.uniform(0.3, 0.55)
     r_t = rng.uniform(0.018, 0.03)
     tails = []
-    for sgn, tie in zip((-1.0, 1.0), ties):
+    for tie in ties:
         out = _unit(tie - HEAD_CENTER)
         out = _unit(out + np.array([0.0, 0.3, 0.0]))
         ell = rng.uniform(0.05, 0.09)
@@ -1095,7 +1096,7 @@ def _twin_tails(H: _Head, a: int | None, *, band: bool = True, prefix: str = "")
     arc = _arc(path)
     l_tail = _arc(tails[0])[-1]
     s_tie0, s_tie1 = l_tail, arc[-1] - _arc(tails[1])[-1]
-    t0, b, n = _frames(path, np.array([1.0, 0.0, 0.0]))
+    _t0, b, n = _frames(path, np.array([1.0, 0.0, 0.0]))
     m = int(np.argmin(np.abs(arc - 0.5 * (s_tie0 + s_tie1))))
     if np.dot(n[m], path[m] - HEAD_CENTER) < 0:
         b, n = -b, -n
@@ -1441,7 +1442,7 @@ def _export(H: _Head, ai: int, rng: np.random.Generator):
         keys = np.stack([corner_v, corner_isl, q[:, 0], q[:, 1]], 1)
     else:
         keys = corner_v[:, None]
-    uniq, first, inv = np.unique(keys, axis=0, return_index=True, return_inverse=True)
+    _uniq, first, inv = np.unique(keys, axis=0, return_index=True, return_inverse=True)
     inv = inv.reshape(-1)
     new_pos = pos[corner_v[first]]
     tris = inv.reshape(-1, 3)
@@ -1493,7 +1494,7 @@ def _export(H: _Head, ai: int, rng: np.random.Generator):
 def _build(H: _Head, style: str, n_locks: int, seed: int) -> bool:
     """Fill ``H`` for ``style``; returns whether the head is inside the hair."""
     rng = H.rng
-    back = (np.pi - 1.35, np.pi + 1.35)
+    (np.pi - 1.35, np.pi + 1.35)
     around = (0.95, 2 * np.pi - 0.95)
     if style in SHAPE_KINDS:
         a = H.asset("hair")
@@ -1601,7 +1602,7 @@ def _clean(H: _Head, seed: int, n: int) -> bool:
         isl = H.island(lk)
         lo, hi = s.vertices
         pts = hair.points[lo:hi]
-        counts, idx = hair.faces_of(i)
+        _counts, idx = hair.faces_of(i)
         tris = (idx - lo).reshape(-1, 3)
         ids = H.assets[a].add(pts)
         # uv: v = arc fraction of the foot on the centre line, u = offset across it
@@ -1639,9 +1640,8 @@ def _assemble(H, parts, style, seed, space, defects, prims, tilt_deg, flip_v, he
 
     pts, tris, cuv, locks_out, prim_rows = [], [], [], [], []
     nv = nf = 0
-    lock_new: dict[int, int] = {}
     specs = []
-    for pi, (ai, p, t, uv, fl, fi, vo) in enumerate(parts):
+    for pi, (ai, p, t, uv, fl, _fi, vo) in enumerate(parts):
         pv0, pf0 = nv, nf
         for k in np.unique(fl):  # both sorted by lock: ranges by binary search
             v0, v1 = np.searchsorted(vo, [k, k + 1])
@@ -1661,7 +1661,6 @@ def _assemble(H, parts, style, seed, space, defects, prims, tilt_deg, flip_v, he
     prim_objs = tuple(Prim(n, v, f) for n, v, f in prim_rows)
     for k, v0, v1, f0, f1, pi in specs:
         s = H.locks[k]
-        lock_new[k] = len(locks_out)
         locks_out.append(
             Lock(
                 name=s.name,
@@ -1685,7 +1684,7 @@ def _assemble(H, parts, style, seed, space, defects, prims, tilt_deg, flip_v, he
         st = ((q - lo) / np.where(hi - lo > 0, hi - lo, 1.0))[:, :2]
     elif defects.uv == "constant":
         st = np.zeros((tri.size, 2))
-    up = rot @ np.array([0.0, 1.0, 0.0])
+    up = np.array([0.0, 0.0, 1.0]) if up_axis == "Z" else np.array([0.0, 1.0, 0.0])  # world up
     return RealisticHair(
         name=f"{style}_{space}_s{seed}",
         points=points,
@@ -1696,10 +1695,11 @@ def _assemble(H, parts, style, seed, space, defects, prims, tilt_deg, flip_v, he
         prims=prim_objs,
         head_center=xf(HEAD_CENTER),
         head_radius=HEAD_RADIUS * scale,
-        up=np.round(up, 12),
+        up=up,
         up_axis=up_axis,
         meters_per_unit=mpu,
         head_inside=head_inside,
+        face_island=fisl_all.astype(np.int64),
         params=dict(
             style=style,
             seed=seed,
@@ -1709,12 +1709,6 @@ def _assemble(H, parts, style, seed, space, defects, prims, tilt_deg, flip_v, he
             flip_v=flip_v,
         ),
     )
-
-
-def with_defects(hair_kw: dict, **changes) -> dict:
-    """``hair_kw`` with its ``defects`` changed (a helper for suites)."""
-    d = hair_kw.get("defects", EXPORT)
-    return dict(hair_kw, defects=replace(d, **changes))
 
 
 # ----------------------------------------------------------------------------- OBJ

@@ -1,4 +1,5 @@
-"""Write a synthetic :class:`SynthHair` to a USD stage, for tests and benchmarks."""
+"""Write synthetic hair (:class:`SynthHair`, :class:`RealisticHair`) to a USD stage, for tests
+and benchmarks."""
 
 from __future__ import annotations
 
@@ -7,6 +8,7 @@ from pathlib import Path
 import numpy as np
 from pxr import Gf, Sdf, Usd, UsdGeom, Vt
 
+from hairrig_usd.testing.realistic import RealisticHair
 from hairrig_usd.testing.synth import SynthHair
 
 
@@ -100,3 +102,40 @@ def _write_head(stage: Usd.Stage, hair: SynthHair) -> None:
     counts = np.concatenate([np.full(len(f), f.shape[1]) for f in faces])
     indices = np.concatenate([f.ravel() for f in faces])
     _mesh(stage, "/Body/head", pts, counts, indices)
+
+
+def write_realistic_stage(path: str | Path, hair: RealisticHair, *, root: str = "/Hair") -> Path:
+    """Write a :class:`RealisticHair` as one Mesh per prim under ``root`` (the default prim).
+
+    Each mesh holds its own points (indices renumbered); ``primvars:st`` is authored as an
+    indexed faceVarying ``texCoord2f[]`` (as the adapters write it) when the hair has UVs.
+    ``upAxis`` and ``metersPerUnit`` come from the hair's space. Returns the path.
+    """
+    path = Path(path)
+    stage = Usd.Stage.CreateNew(str(path))
+    UsdGeom.SetStageUpAxis(stage, UsdGeom.Tokens.z if hair.up_axis == "Z" else UsdGeom.Tokens.y)
+    UsdGeom.SetStageMetersPerUnit(stage, float(hair.meters_per_unit))
+    top = Sdf.Path(root)
+    for prefix in top.GetPrefixes():
+        UsdGeom.Xform.Define(stage, prefix)
+    stage.SetDefaultPrim(stage.GetPrimAtPath(top.GetPrefixes()[0]))
+    tri = hair.triangles()
+    for p in hair.prims:
+        (v0, v1), (f0, f1) = p.vertices, p.faces
+        mesh = _mesh(
+            stage,
+            str(top.AppendChild(p.name)),
+            hair.points[v0:v1],
+            hair.face_counts[f0:f1],
+            tri[f0:f1].reshape(-1) - v0,
+        )
+        if hair.st is not None:
+            uv = hair.st[3 * f0 : 3 * f1]
+            vals, inv = np.unique(np.round(uv, 7), axis=0, return_inverse=True)
+            pv = UsdGeom.PrimvarsAPI(mesh).CreatePrimvar(
+                "st", Sdf.ValueTypeNames.TexCoord2fArray, UsdGeom.Tokens.faceVarying
+            )
+            pv.Set(Vt.Vec2fArray.FromNumpy(np.ascontiguousarray(vals, dtype=np.float32)))
+            pv.SetIndices(Vt.IntArray.FromNumpy(np.asarray(inv.reshape(-1), np.int32)))
+    stage.GetRootLayer().Save()
+    return path
