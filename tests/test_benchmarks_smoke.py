@@ -199,3 +199,95 @@ def test_rig_writer_survives_degenerate_chains(tmp_path):
     reading = metrics.read_rig(out)
     assert np.allclose(reading.chain_points(0), chains[0])
     assert np.allclose(np.linalg.det(reading.bind[:, :3, :3]), 1.0)
+
+
+@pytest.fixture(scope="module")
+def locks_head(tmp_path_factory):
+    """A fused character head (cap with bangs, twin tails with their band, an ahoge) and a
+    function writing and scoring a rig of given chains with the oracle's per-lock weights."""
+    from hairrig_usd.testing import realistic
+    from hairrig_usd.testing.usdstage import write_realistic_stage
+
+    tmp = tmp_path_factory.mktemp("locks")
+    hair = realistic.make_head("twintail_girl", 3, space="zup_cm")
+    src = write_realistic_stage(tmp / "head.usda", hair)
+    layout = metrics.locks_layout(hair)
+
+    def score(name: str, edit=None) -> dict:
+        chains, w = oracle.oracle_locks(hair, layout)
+        if edit is not None:
+            chains, w = edit(chains, w)
+        out = rigio.write_rig(src, tmp / f"{name}.usda", chains, w, hair.head_center)
+        return metrics.score_locks(metrics.read_rig(out), hair, layout)
+
+    return hair, score
+
+
+def test_lock_oracle_scores_perfectly(locks_head):
+    _hair, score = locks_head
+    s = score("honest")
+    table = metrics.lock_kind_table(s["locks"], s["truth"], s["chains"])
+    for kind in ("bang", "side_lock", "twin_tail", "ahoge"):
+        row = table[kind]
+        assert row["chains_per_lock"] == 1.0 and row["locks_without_chain"] == 0, kind
+        assert row["recall_2_5"] == 1.0 and row["root_first_share"] == 1.0, kind
+        assert row["leak_max"] == 0.0, kind
+    assert table["cap"]["chains_on"] == 0 and table["tail_patch"]["chains_on"] == 0
+    assert table["outside"]["chains"] == 0
+
+
+def test_lock_metrics_catch_reversed_split_and_shifted_chains(locks_head):
+    hair, score = locks_head
+    honest = score("honest2")["summary"]
+    rev = score("reversed", lambda c, w: ([x[::-1].copy() for x in c], w))["summary"]
+    assert rev["root_first_share"] == 0.0 and rev["recall_5"] == 0.0
+    assert rev["recall_5_any_direction"] == 1.0
+
+    def halves(chains, w):  # every chain cut in two at its middle joint: fragments
+        out = []
+        for c in chains:
+            out += [c[:3].copy(), c[2:].copy()]
+        return out, w
+
+    # the weights index the old joint layout: bind everything to the hub instead
+    def halves_rigid(chains, w):
+        out, _ = halves(chains, w)
+        return out, {p: rigio.rigid_weights(len(i), 0) for p, (i, _) in w.items()}
+
+    frag = score("halves", halves_rigid)["summary"]
+    assert frag["chains_per_lock"] == 2.0 > honest["chains_per_lock"]
+    assert frag["recall_5"] < honest["recall_5"]
+    far = 0.04 * hair.diag
+    shifted = score("shifted", lambda c, w: ([x + [far, 0, 0] for x in c], w))["summary"]
+    assert shifted["recall_2_5"] < 0.5 < honest["recall_2_5"]
+    assert shifted["axis_error_mean"] > honest["axis_error_mean"]
+
+
+def test_lock_metrics_see_leaks(locks_head):
+    _hair, score = locks_head
+
+    def one_bone_for_all(chains, w):  # every vertex on the first chain's first bone
+        return chains, {p: rigio.rigid_weights(len(i), 1) for p, (i, _) in w.items()}
+
+    s = score("leaky", one_bone_for_all)
+    assert s["summary"]["leak_max"] > 0.1 and s["summary"]["leak_over_1pct"] > 0.0
+
+
+def test_realistic_smoke(capsys):
+    from benchmarks import realistic
+
+    rc = realistic.main(["--smoke"])
+    out = capsys.readouterr().out
+    assert "| open_tube" in out and "per lock kind" in out
+    data = json.loads((ROOT / "benchmarks" / "out" / "realistic_smoke.json").read_text())
+    assert data["status"] == rc
+    by = {(r["case"], r["method"]): r for r in data["results"]}
+    for case in ("open_tube/vrm", "tails_only/zup_cm/obj"):
+        assert "summary" in by[(case, "oracle")], by[(case, "oracle")].get("error")
+        assert by[(case, "oracle")]["summary"]["recall_2_5"] == 1.0
+    assert data["tables"]["oracle"]["failing"] == []
+    if "hairrig" in data["tables"]:  # present when the rigger imports; then it must have run
+        assert all("summary" in by[(c, "hairrig")] for c, _ in by)
+        assert rc == (1 if data["tables"]["hairrig"]["failing"] else 0)
+    else:
+        assert rc == 0

@@ -232,7 +232,7 @@ def test_defects_do_what_they_say():
     assert len(np.unique(np.round(clean.points, 9), axis=0)) == len(clean.points)  # no seams
     assert len(np.unique(np.round(rough.points, 9), axis=0)) < len(rough.points)
     # every rigged lock doubled: each face has a reversed twin on coincident copies
-    tube = [lk for lk in heavy.locks if lk.rigged][0]
+    tube = next(lk for lk in heavy.locks if lk.rigged)
     t = heavy.triangles()[tube.faces[0] : tube.faces[1]]
     _, weld = np.unique(np.round(heavy.points, 9), axis=0, return_inverse=True)
     keys = np.sort(weld.reshape(-1)[t], axis=1)
