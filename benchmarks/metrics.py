@@ -709,7 +709,7 @@ def score_locks(
         (li, ci, resample_even(c)) for li, lk in enumerate(locks) for ci, c in enumerate(lk.chains)
     ]
     gen = [reading.chain_points(c) for c in range(len(reading.chains))]
-    cmp = compare_chains([t[2] for t in truth], gen, diag) if truth else {"chains": []}
+    cmp = {"chains": [_compare_near(t[2], gen, diag) for t in truth]}
 
     tree = cKDTree(hair.points)
     chain_rows = []
@@ -780,6 +780,26 @@ def score_locks(
         "summary": lock_kind_table(lock_rows, truth_rows, chain_rows)["all"],
         "diag": diag,
     }
+
+
+def _compare_near(truth: np.ndarray, gen: Sequence[np.ndarray], diag: float) -> dict:
+    """:func:`compare_chains` of one truth chain against the generated chains that can be within
+    5% of the diagonal of it (a chain within that mean distance has a joint within 5% plus half
+    its longest bone of some truth point): the same verdicts at 5% and below, much faster."""
+    if not gen:
+        return {"distance": float("inf"), "same_direction": False}
+    joints = np.concatenate(gen)
+    owner = np.repeat(np.arange(len(gen)), [len(g) for g in gen])
+    half_bone = max(
+        (0.5 * np.linalg.norm(np.diff(g, axis=0), axis=1).max() for g in gen if len(g) > 1),
+        default=0.0,
+    )
+    hits = cKDTree(joints).query_ball_point(truth, 0.05 * diag + half_bone + 1e-12)
+    near = np.unique(owner[np.concatenate([np.asarray(h, int) for h in hits])])
+    cand = [gen[i] for i in near if len(gen[i]) >= 2]
+    if not cand:
+        return {"distance": float("inf"), "same_direction": False}
+    return compare_chains([truth], cand, diag)["chains"][0]
 
 
 def lock_kind_table(

@@ -188,7 +188,7 @@ class Defects:
     density : vertices per unit length, relative (2 doubles the rows and the columns).
     """
 
-    fragment: float = 1.0
+    fragment: float = 0.6
     split_seams: bool = True
     double_sided: float = 0.0
     shell_offset: float = 0.0
@@ -198,8 +198,13 @@ class Defects:
 
 
 CLEAN = Defects(fragment=0.0, split_seams=False, noise=0.0)
-EXPORT = Defects()
-HEAVY = Defects(double_sided=0.5, noise=0.1, density=1.4)
+# EXPORT is calibrated on the real models (../shared/data/real) as the rigger's preprocessing
+# and belts see them: 0.87-0.88 of the triangles pair into quads and 0.69-0.76 of the belts are
+# one or two faces (real: 0.90-1.00 / 0.46-0.66 on the larger MMD / VRM meshes, 0.70-0.74 /
+# 0.75-0.81 on the low-poly PMCA parts). HEAVY is harsher than any of them (half the locks
+# doubled, 0.4-0.6 paired): a stress case.
+EXPORT = Defects(fragment=0.6)
+HEAVY = Defects(fragment=1.0, double_sided=0.5, noise=0.1, density=1.4)
 
 
 # ----------------------------------------------------------------------------- small helpers
@@ -265,9 +270,13 @@ def _stations(length: float, edge: float, rng, fragment: float, dense_root: bool
     return s
 
 
-def _count(width: float, edge: float, rng, fragment: float, minimum: int) -> int:
-    k = int(round(width / edge * (1.0 + fragment * rng.uniform(-0.2, 0.25)))) + 1
-    return max(minimum, k)
+def _count(width: float, edge: float, rng, fragment: float, minimum: int, prev=None) -> int:
+    """Vertices across a row of ``width``; a modeller's rows keep their count along a lock unless
+    the width changes a lot, so ``prev`` is kept while within one, more often when clean."""
+    k = max(minimum, int(round(width / edge * (1.0 + fragment * rng.uniform(-0.2, 0.25)))) + 1)
+    if prev is not None and abs(k - prev) <= 1 + int(0.15 * prev) and rng.random() > fragment**2:
+        return prev
+    return k
 
 
 def _rotation(axis, angle: float) -> np.ndarray:
@@ -581,10 +590,8 @@ def _sweep(
             centres.append(ci[r])
             continue
         perim = float(np.linalg.norm(np.diff(sec(dense), axis=0), axis=1).sum())
-        k = _count(perim, edge, rng, fr, 3 if closed else 2)
-        if fr == 0.0:  # clean: every row like the first
-            regular = regular or k
-            k = regular
+        k = _count(perim, edge, rng, fr, 3 if closed else 2, regular)
+        regular = k
         u = _jittered(k, rng, 0.35 * fr, closed)
         p = sec(u)
         ids = H.assets[a].add(p)
@@ -779,10 +786,8 @@ def _sheet_rows(
             rows.append(_Row(H.assets[a].add(p), np.array([0.5]), uv))
             continue
         width = 2 * _band_centre(f, lo, hi, s)[1]
-        k = _count(width, edge, rng, fr, 2)
-        if fr == 0.0:
-            regular = regular or k
-            k = regular
+        k = _count(width, edge, rng, fr, 2, regular)
+        regular = k
         u = _jittered(k, rng, 0.35 * fr)
         if last_keys is not None and r == len(st) - 1:
             u = np.unique(np.r_[u, last_keys])
@@ -1182,16 +1187,23 @@ def _twin_tails(H: _Head, a: int | None, *, band: bool = True, prefix: str = "")
     H.locks[lk_r].chains.append(cent[tie_r:])
 
 
-def _ahoge(H: _Head, a: int, name: str) -> None:
-    """An upward tuft from the crown, curling over: its root is lower than its tip."""
+def _ahoge(H: _Head, a: int, name: str, phi: float | None = None) -> None:
+    """An upward tuft from the crown, curling over: its root is lower than its tip.
+
+    ``phi``: the azimuth of its root (several tufts fan out from the crown); None: anywhere.
+    """
     rng = H.rng
-    th0 = rng.uniform(0.05, 0.35)
-    ph0 = rng.uniform(-np.pi, np.pi)
-    root = _sph(th0, ph0, HEAD_RADIUS + CAP_OFFSET - 0.002)
+    if phi is None:
+        th0, ph0 = rng.uniform(0.05, 0.35), rng.uniform(-np.pi, np.pi)
+        away = _side(rng.uniform(-np.pi, np.pi))
+    else:
+        th0, ph0 = rng.uniform(0.3, 0.45), phi
+        away = -_side(ph0 + np.pi / 2)  # curling away from the crown
+    root = _sph(th0, ph0, HEAD_RADIUS + CAP_OFFSET + 0.001)
     up = _unit(root - HEAD_CENTER)
-    fwd = _unit(np.cross(up, _side(rng.uniform(-np.pi, np.pi))))
+    fwd = _unit(away - np.dot(away, up) * up) if phi is not None else _unit(np.cross(up, away))
     L = rng.uniform(0.06, 0.14)
-    turn = rng.uniform(0.8, 2.0)  # radians the tuft turns over its length
+    turn = rng.uniform(0.6, 1.5)  # radians the tuft turns over its length (it stays up)
     s = np.linspace(0.0, L, 200)
     ang = turn * (s / L) ** 1.6
     d = np.cos(ang)[:, None] * up + np.sin(ang)[:, None] * fwd
@@ -1424,10 +1436,12 @@ def _export(H: _Head, ai: int, rng: np.random.Generator):
     cuv[flip] = cuv[flip][:, [0, 2, 1]]
     if d.fragment > 0:
         pos, tris, cuv, flock, fisl = _fan_split(
-            pos, tris, cuv, flock, fisl, rng, 0.04 * d.fragment
+            pos, tris, cuv, flock, fisl, rng, 0.02 * d.fragment
         )
         for _ in range(2):
-            tris, cuv = _flip_edges(pos, tris, cuv, flock, fisl, rng, 0.35 * d.fragment)
+            # flips are what unpairs triangles most: real exports keep most pairs (0.9 of the
+            # triangles of the larger real models pair up, 0.7 of the low-poly ones)
+            tris, cuv = _flip_edges(pos, tris, cuv, flock, fisl, rng, 0.08 * d.fragment**3)
     if d.noise > 0:
         edge = np.array([H.assets[ai].edge.get(int(k), 0.005) for k in range(len(H.locks))])
         v_lock = np.zeros(len(pos), int)
@@ -1509,8 +1523,12 @@ def _build(H: _Head, style: str, n_locks: int, seed: int) -> bool:
     elif style == "ahoge":
         a = H.asset("hair")
         _cap_bangs(H, a, bangs=False, sides=False)
-        for k in range(max(1, min(3, n_locks // 3))):
-            _ahoge(H, H.asset(f"ahoge_{k}"), f"ahoge_{k}")
+        n = max(1, min(3, n_locks // 3))
+        phi0 = rng.uniform(0, 2 * np.pi)
+        for k in range(n):
+            _ahoge(
+                H, H.asset(f"ahoge_{k}"), f"ahoge_{k}", phi0 + 2 * np.pi * k / n if n > 1 else None
+            )
     elif style == "cape":
         a = H.asset("hair")
         _cap_bangs(H, a, bangs=False, sides=False)
