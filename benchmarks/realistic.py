@@ -20,10 +20,12 @@ rigger runs as ``usdrig <file> --all`` (the OBJ cases through the OBJ adapter, w
   them.
 
 ``oracle`` (the truth chains with weights by lock, written like a peer) must score perfectly: a
-check on the instrument.
+check on the instrument. ``hairrig-head`` (not run by default) is the rigger told the true head
+centre (``--head-center``): what is left of its root errors without the head estimate.
 
     python -m benchmarks.realistic            # the whole suite (a few minutes)
     python -m benchmarks.realistic --smoke    # two small heads, seconds
+    python -m benchmarks.realistic --styles bob,tails_only --methods hairrig,hairrig-head
 
 Writes ``benchmarks/out/realistic.json`` (``realistic_smoke.json``). Exit 1 when a row of the
 rigger misses a target, 2 when the oracle does (the metrics are wrong), 0 otherwise.
@@ -131,9 +133,11 @@ def run_case(case: dict, methods: list[str], work: Path) -> list[dict]:
         }
         try:
             t0 = time.perf_counter()
-            if method == "hairrig":
+            if method in ("hairrig", "hairrig-head"):
                 src = obj if case["route"] == "obj" else usda
                 extra = ["--all"] + (SPACE_ARGS[case["space"]] if case["route"] == "obj" else [])
+                if method == "hairrig-head":  # told where the head is (tails-only: still true)
+                    extra += ["--head-center", ",".join(f"{v:.9g}" for v in hair.head_center)]
                 rep = run_rigger(src, rig_path, work / f"{stem}.report.json", extra)
                 entry["seconds"] = rep["seconds"]
                 entry["head_center"] = rep.get("head_center")
@@ -278,20 +282,24 @@ def case_table(results: list[dict], method: str) -> str:
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description="rig quality on realistic synthetic hair")
     ap.add_argument("--smoke", action="store_true", help="two small heads")
-    ap.add_argument("--methods", default="hairrig,oracle")
+    ap.add_argument("--methods", default="hairrig,oracle", help="also: hairrig-head")
+    ap.add_argument("--styles", default="", help="only these generator styles (comma-separated)")
     args = ap.parse_args(argv)
     methods = [m for m in args.methods.split(",") if m]
     notes = {}
     why = rigger_available()
-    if "hairrig" in methods and why:
-        notes["hairrig"] = why
-        methods.remove("hairrig")
+    for m in ("hairrig", "hairrig-head"):
+        if m in methods and why:
+            notes[m] = why
+            methods.remove(m)
     stem = "realistic_smoke" if args.smoke else "realistic"
     work = OUT / stem
     work.mkdir(parents=True, exist_ok=True)
     results = []
+    only = {x for x in args.styles.split(",") if x}
     for case in cases(args.smoke):
-        results += run_case(case, methods, work)
+        if not only or case["style"] in only:
+            results += run_case(case, methods, work)
     text, status, tables = [], 0, {}
     for method in methods:
         kt, table, failing = kind_table(results, method)
