@@ -91,6 +91,7 @@ def cases(smoke: bool) -> list[dict]:
         (0, "vrm", R.EXPORT, "usd", "export"),
         (1, "zup_cm", R.HEAVY, "obj", "heavy"),
         (2, "mmd", no_uv, "usd", "no uv"),
+        (3, "part", R.EXPORT, "obj", "export"),  # the OBJ route without the heavy damage
     ]
     for style in R.STYLES:
         for seed, space, defects, route, label in variants:
