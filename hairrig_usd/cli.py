@@ -132,9 +132,18 @@ def build_parser() -> argparse.ArgumentParser:
         "--tolerance",
         type=_length,
         metavar="LEN",
-        help="largest distance from chain to strand centre line (fewer joints)",
+        help="largest distance from chain to the lock's centre line (fewer joints; default 1%% "
+        "of the hair's size)",
     )
-    rig.add_argument("--bone-length", type=_length, metavar="LEN", help="preferred bone length")
+    rig.add_argument(
+        "--max-bone-length",
+        type=_length,
+        metavar="LEN",
+        help="no bone longer than this (default 15%% of the hair's size)",
+    )
+    rig.add_argument(
+        "--bone-length", type=_length, metavar="LEN", help="even bones of about this length"
+    )
     rig.add_argument("--max-joints", type=_positive_int, metavar="N", help="joints per chain")
     rig.add_argument("--max-chains", type=_positive_int, metavar="N", help="chains in the rig")
     rig.add_argument(
@@ -217,10 +226,15 @@ def _params(args: argparse.Namespace):
     from .params import RigParams
 
     params = RigParams()
+    given = {
+        k: v
+        for k, v in (("tolerance", args.tolerance), ("max_bone_length", args.max_bone_length))
+        if v is not None  # else the accuracy-set default stands
+    }
     chains = replace(
         params.chains,
+        **given,
         head_center=args.head_center,
-        tolerance=args.tolerance,
         bone_length=args.bone_length,
         max_joints=args.max_joints,
         max_chains=args.max_chains,

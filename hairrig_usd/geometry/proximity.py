@@ -82,15 +82,19 @@ def contacts(
         return empty
     corners = points[tris]
     cen = corners.mean(axis=1)
-    reach = float(np.linalg.norm(corners - cen[:, None], axis=2).max())
+    own = np.linalg.norm(corners - cen[:, None], axis=2).max(axis=1)  # each triangle's reach
     tree = cKDTree(cen)
-    hits = tree.query_ball_point(probes, np.asarray(radius, float) + reach)
+    radius = np.broadcast_to(np.asarray(radius, float), (len(probes),))
+    hits = tree.query_ball_point(probes, radius + float(own.max()))
     counts = np.fromiter((len(h) for h in hits), dtype=np.int64, count=len(hits))
     if counts.sum() == 0:
         return empty
     pi = np.repeat(np.arange(len(probes)), counts)
     ti = np.concatenate([np.asarray(h, dtype=np.int64) for h in hits])  # loop over probes
+    # one large triangle widens every query: keep the pairs within each one's own reach
+    near = np.linalg.norm(probes[pi] - cen[ti], axis=1) <= radius[pi] + own[ti]
+    pi, ti = pi[near], ti[near]
     c = corners[ti]
     d = point_triangle_distance(probes[pi], c[:, 0], c[:, 1], c[:, 2])
-    ok = d <= np.asarray(radius, float)[pi]
+    ok = d <= radius[pi]
     return pi[ok], ti[ok], d[ok]

@@ -430,12 +430,14 @@ def root_sources(
     band: float,
     cap_tris: np.ndarray | None = None,
     touch: float = 0.0,
+    growers: np.ndarray | None = None,
 ) -> tuple[np.ndarray, list[str]]:
     """The root region of every piece ((p,) bool) and how each was found.
 
-    A piece touching the scalp cap (``cap_tris``: (k, 3) int triangles of the cap, into the
-    same points; within ``touch`` in scene units) starts where it touches it; any other piece
-    at its vertices of lowest scalp potential, within ``band`` x the piece's size of its least.
+    A piece growing from a scalp cap (``growers`` (n_pieces,) bool; ``cap_tris``: (k, 3) int
+    triangles of the caps, into the same points) starts where it comes within ``touch`` (scene
+    units) of it; any other piece at its vertices of lowest scalp potential, within ``band`` x
+    the piece's size of its least.
     """
     pts = s.points
     phi = head.potential(pts)
@@ -455,10 +457,11 @@ def root_sources(
     src = np.zeros(len(pts), dtype=bool)
     src[vid] = phi[used] <= lo[pid] + band * size[pid]
     methods = ["head distance"] * s.n_pieces
-    if cap_tris is not None and len(cap_tris):
-        pi, _, _ = contacts(pts[vid], np.full(len(vid), max(touch, 1e-12)), pts, cap_tris)
+    if cap_tris is not None and len(cap_tris) and growers is not None and growers.any():
+        probe = vid[growers[pid]]
+        pi, _, _ = contacts(pts[probe], np.full(len(probe), max(touch, 1e-12)), pts, cap_tris)
         touching = np.zeros(len(pts), dtype=bool)
-        touching[vid[pi]] = True
+        touching[probe[pi]] = True
         for p in np.unique(s.piece[touching]):
             mine = s.piece == p
             src[mine] = touching[mine]
@@ -488,6 +491,11 @@ def find_cap_pieces(
     probe = np.flatnonzero(sources & (s.piece >= 0))
     if s.n_pieces < min_roots + 1 or len(probe) == 0:
         return out, growers
+    # the 32 most root-like vertices of each root region are enough to tell what it touches
+    phi = head.potential(s.points[probe])
+    order = np.lexsort((phi, s.piece[probe]))
+    rank = np.arange(len(order)) - np.searchsorted(s.piece[probe][order], s.piece[probe][order])
+    probe = probe[order[rank < 32]]
     pi, ti, _ = contacts(s.points[probe], np.full(len(probe), touch), s.points, s.tris)
     touched, starter = s.tri_piece[ti], s.piece[probe[pi]]
     other = touched != starter
@@ -647,21 +655,63 @@ def _bowls(
     return out
 
 
+def wrapping(
+    s: Surface, f: _Field, head: Head, scalp: float, spread: float = 0.5, near: float = 1.3
+) -> np.ndarray:
+    """(n,) bool: nodes that are part of a cap the locks hang from.
+
+    A cap's cross-section lies on the scalp (its median distance from the head centre within
+    ``near`` x ``scalp``, the scalp's radius) and spans a wide angle seen from the head centre
+    (its points more than ``spread`` radians from their mean direction): a ring round the crown,
+    a band across the head; with an up axis, above the head centre. A lock is far narrower than
+    the head; hair hanging below the head (a cape, a wide card) lies off the scalp. Every node between a cap's node and the root region is part of
+    the cap too (the small rings round the crown).
+    """
+    sl = f.slabs
+    mid = 0.5 * (sl.seg_a + sl.seg_b)
+    rel = mid - head.center
+    r = np.linalg.norm(rel, axis=1)
+    u = rel / np.maximum(r, 1e-300)[:, None]
+    mean = np.stack([np.bincount(sl.seg_node, u[:, k], sl.n) for k in range(3)], 1)
+    mean /= np.maximum(np.linalg.norm(mean, axis=1), 1e-300)[:, None]
+    angle = np.arccos(np.clip(np.einsum("ij,ij->i", u, mean[sl.seg_node]), -1.0, 1.0))
+    widest = np.zeros(sl.n)
+    np.maximum.at(widest, sl.seg_node, angle)
+    order = np.lexsort((r, sl.seg_node))
+    count = np.bincount(sl.seg_node, minlength=sl.n)
+    start = np.cumsum(count) - count
+    median_r = np.full(sl.n, np.inf)
+    has = count > 0
+    median_r[has] = r[order][start[has] + count[has] // 2]
+    out = (widest > spread) & (median_r <= near * scalp)
+    if head.up is not None:  # a cap rests on the head, above its centre: cards hang below it
+        height = np.bincount(sl.seg_node, rel @ head.up, sl.n) / np.maximum(count, 1)
+        out &= height > 0
+    for nodes in _by_level(sl.slab):
+        kids = nodes[out[nodes] & (f.parent[nodes] >= 0)]
+        out[f.parent[kids]] = True
+    return out
+
+
+def _tri_nodes(s: Surface, f: _Field) -> np.ndarray:
+    """(t,) int: the node each triangle lies in at its mean level."""
+    lv = f.level[s.tris]
+    lo = np.floor(lv.min(axis=1)).astype(np.int64)
+    hi = np.floor(lv.max(axis=1)).astype(np.int64)
+    first = np.cumsum(hi - lo + 1) - (hi - lo + 1)
+    at = np.clip(np.floor(lv.mean(axis=1)).astype(np.int64), lo, hi)
+    return f.slabs.pair_node[first + at - lo]
+
+
 def _territories(s: Surface, f: _Field, small: np.ndarray) -> np.ndarray:
     """(t,) int lock of each triangle (-2: rides rigidly, a small piece).
 
     A triangle below one tip only is that tip's; one in a shared part goes to the tip steepest
     ascent of the distance leads its corners to, else to the nearest triangle that has one.
     """
-    sl = f.slabs
-    lv = f.level[s.tris]
-    lo = np.floor(lv.min(axis=1)).astype(np.int64)
-    hi = np.floor(lv.max(axis=1)).astype(np.int64)
-    first = np.cumsum(hi - lo + 1) - (hi - lo + 1)
-    at = np.clip(np.floor(lv.mean(axis=1)).astype(np.int64), lo, hi)
-    lock_of = np.full(sl.n, -1, dtype=np.int64)
+    lock_of = np.full(f.slabs.n, -1, dtype=np.int64)
     lock_of[f.tips] = np.arange(len(f.tips))
-    own = f.owner[sl.pair_node[first + at - lo]]
+    own = f.owner[_tri_nodes(s, f)]
     tri_lock = np.where(own >= 0, lock_of[np.maximum(own, 0)], -1)
     tri_lock[small[s.tri_piece]] = -2
     if not (tri_lock == -1).any():
@@ -684,9 +734,10 @@ def _territories(s: Surface, f: _Field, small: np.ndarray) -> np.ndarray:
     return np.where(tri_lock == -1, vote, tri_lock)
 
 
-def _stations(s: Surface, f: _Field, tri_lock: np.ndarray, n_locks: int):
-    """Each lock's share of every cross-section: centroids (m, 3), half widths (m,), and the
-    bounds of each lock's rows ((n_locks + 1,) int), rows root first."""
+def _stations(s: Surface, f: _Field, tri_lock: np.ndarray, n_locks: int, cap_tri: np.ndarray):
+    """Each lock's share of every cross-section, rows root first: centroids (m, 3), half widths
+    (m,), whether the row lies (mostly) in a cap (m,) bool, and the bounds of each lock's rows
+    ((n_locks + 1,) int)."""
     sl = f.slabs
     seg_lock = tri_lock[sl.seg_tri]
     ok = seg_lock >= 0
@@ -700,8 +751,9 @@ def _stations(s: Surface, f: _Field, tri_lock: np.ndarray, n_locks: int):
     cen = cen.astype(float).reshape(-1, 3) / w[:, None]
     spread = np.zeros(len(ukey))
     np.maximum.at(spread, inv, np.linalg.norm(mid - cen[inv], axis=1))
+    on_cap = np.bincount(inv, seg_len * cap_tri[sl.seg_tri][ok], len(ukey)) > 0.5 * w
     bounds = np.searchsorted(ukey // stride, np.arange(n_locks + 1))
-    return cen, spread, bounds
+    return cen, spread, on_cap, bounds
 
 
 def _clean_strands(
@@ -709,19 +761,20 @@ def _clean_strands(
     strands: list[Strand],
     quad_strand: np.ndarray,
     strand_sheet: np.ndarray,
+    strand_size: np.ndarray,
 ) -> list[Strand]:
     """The paper's strands a lock is exactly, or [].
 
     One strand (a pillar, a belt) when it and the lock share 90% of each other's quads; or the
     bands of one card (a sheet several chains wide) when together they cover 90% of the lock and
-    each lies 90% inside it.
+    each lies 90% inside it. ``strand_size`` (n_strands,) int: each strand's quad count.
     """
     own = quad_strand[lock_quads]
-    if (own >= 0).sum() < 0.9 * len(lock_quads) or len(lock_quads) == 0:
+    own = own[own >= 0]
+    if len(own) < 0.9 * len(lock_quads) or len(lock_quads) == 0:
         return []
-    ids = np.unique(own[own >= 0])
-    inside = [np.isin(strands[i].quads, lock_quads).mean() for i in ids]
-    if any(strands[i].bit or v < 0.9 for i, v in zip(ids, inside)):
+    ids, inside = np.unique(own, return_counts=True)  # a quad is one strand's: count = share
+    if (inside < 0.9 * strand_size[ids]).any() or any(strands[i].bit for i in ids):
         return []
     if len(ids) == 1:
         return [strands[int(ids[0])]]
@@ -807,19 +860,20 @@ def find_locks(
     caps, growers = find_cap_pieces(s, sources, head, touch)
     if caps.any():
         # what grows from a cap starts where it touches it (locks lying on it do not)
-        contact, how = root_sources(s, head, params.root_band, s.tris[caps[s.tri_piece]], touch)
-        grows = growers[np.maximum(s.piece, 0)] & (s.piece >= 0)
-        sources = np.where(grows, contact, sources)
-        for p in np.flatnonzero(growers):
-            methods[int(p)] = how[int(p)]
+        sources, methods = root_sources(
+            s, head, params.root_band, s.tris[caps[s.tri_piece]], touch, growers
+        )
     small = _piece_sizes(s) < params.min_piece * diag
     geo = Geodesics(s, params.geodesics)
     f = _field(s, geo, sources, params, diag)
     again = _reroot(s, f, sources, head, params.split_margin)
     if not np.array_equal(again, sources):
         f = _field(s, geo, again, params, diag)
+    # the scalp's radius: the root regions lie on it
+    scalp = float(np.median(np.linalg.norm(s.points[again] - head.center, axis=1)))
+    cap_tri = wrapping(s, f, head, scalp)[_tri_nodes(s, f)]
     tri_lock = _territories(s, f, small)
-    cen, spread, bounds = _stations(s, f, tri_lock, len(f.tips))
+    cen, spread, on_cap, bounds = _stations(s, f, tri_lock, len(f.tips), cap_tri)
     # a bare bowl under the hair rides rigidly, as do small pieces: their locks are dropped
     bowls = caps & _bowls(s, f, head, caps, cen, bounds)
     cap_q[s.tri_quad[bowls[s.tri_piece]]] = True
@@ -827,7 +881,7 @@ def find_locks(
     renum = np.where(keep_tip, np.cumsum(keep_tip) - 1, -2)
     tri_lock = np.where(tri_lock >= 0, renum[np.maximum(tri_lock, 0)], tri_lock)
     tip_nodes = f.tips[keep_tip]
-    cen, spread, bounds = _stations(s, f, tri_lock, len(tip_nodes))
+    cen, spread, on_cap, bounds = _stations(s, f, tri_lock, len(tip_nodes), cap_tri)
 
     # a lock whose own branch starts at its piece's root region, beside another, is split there
     start = np.full(f.slabs.n, np.iinfo(np.int64).max)
@@ -843,11 +897,13 @@ def find_locks(
     strand_sheet = np.array(
         [belt_sheet.get(st.belts[0], -1) if st.belts else -1 for st in strands], dtype=np.int64
     )
+    strand_size = np.bincount(quad_strand[quad_strand >= 0], minlength=len(strands))
     quad_piece = np.full(nq, -1, dtype=np.int64)
     quad_piece[s.tri_quad] = s.tri_piece
     quad_lock = np.full(nq, -1, dtype=np.int64)
+    # a cap the locks hang from rides rigidly; each lock owns its part below it
     tq = np.full(nq, -1, dtype=np.int64)
-    np.maximum.at(tq, s.tri_quad, tri_lock)  # a quad's two triangles: either lock
+    np.maximum.at(tq, s.tri_quad, np.where(cap_tri, -2, tri_lock))  # a quad's 2 triangles
     found: dict[int, list[tuple[str, np.ndarray, np.ndarray, np.ndarray]]] = {}
     for k, tip in enumerate(tip_nodes):  # locks: tens to hundreds
         a, b = bounds[k], bounds[k + 1]
@@ -858,6 +914,15 @@ def find_locks(
         method = methods[piece]
         if per_piece[piece] >= 2 and start[tip] <= 1 and method == "head distance":
             method = "split at the scalp"
+        # Below a cap, the lock's chain starts a lock's width above where it leaves it, as a
+        # rigger roots bangs at the hairline, not at the crown; the cap itself stays rigid.
+        free = np.flatnonzero(~on_cap[a:b])
+        if len(free) == 0:
+            continue
+        lead = int(np.ceil(2.0 * spread[a + free[0]] / f.step[piece]))
+        a = a + max(int(free[0]) - lead, 0)
+        if b - a < 2:
+            continue
         # centroids of coarse or irregular triangles wobble about the axis: smooth them
         line = polyline.smooth(cen[a:b], params.smooth)
         found.setdefault(piece, []).append((method, line, 2.0 * spread[a:b], q))
@@ -869,7 +934,8 @@ def find_locks(
         if not params.strand_lines:
             return []
         return [
-            st for st in _clean_strands(q, strands, quad_strand, strand_sheet)
+            st
+            for st in _clean_strands(q, strands, quad_strand, strand_sheet, strand_size)
             if len(st.centerline) >= 2
         ]  # fmt: skip
 

@@ -223,25 +223,31 @@ def _footprint_fill(points: np.ndarray, tris: np.ndarray, center: np.ndarray) ->
         hull = ConvexHull(p2)
     except QhullError:
         return 0.0
+    n = 32
     lo, hi = p2.min(axis=0), p2.max(axis=0)
-    g = np.stack(np.meshgrid(*(np.linspace(lo[k], hi[k], 32) for k in range(2))), -1)
-    g = g.reshape(-1, 2)
+    step = np.maximum((hi - lo) / (n - 1), 1e-300)
+    axes = [np.linspace(lo[k], hi[k], n) for k in range(2)]
+    g = np.stack(np.meshgrid(*axes, indexing="xy"), -1).reshape(-1, 2)  # cell = iy * n + ix
     inside = Delaunay(p2[hull.vertices]).find_simplex(g) >= 0
-    cells = g[inside]
-    if len(cells) == 0:
+    if not inside.any():
         return 0.0
-    a, b, c = p2[tris[:, 0]], p2[tris[:, 1]], p2[tris[:, 2]]
-    covered = np.zeros(len(cells), dtype=bool)
-    step = max(1, (1 << 20) // max(len(tris), 1))
-    for lo_i in range(0, len(cells), step):  # blocks of grid cells
-        q = cells[lo_i : lo_i + step, None, :]
-        d1 = _cross2(b - a, q - a)
-        d2 = _cross2(c - b, q - b)
-        d3 = _cross2(a - c, q - c)
-        neg = (d1 < 0) | (d2 < 0) | (d3 < 0)
-        pos = (d1 > 0) | (d2 > 0) | (d3 > 0)
-        covered[lo_i : lo_i + step] = (~(neg & pos)).any(axis=1)
-    return float(covered.mean())
+    # each triangle against the grid cells inside its bounding box only
+    corners = p2[tris]
+    first = np.clip(np.ceil((corners.min(axis=1) - lo) / step - 1e-9), 0, n - 1).astype(int)
+    last = np.clip(np.floor((corners.max(axis=1) - lo) / step + 1e-9), 0, n - 1).astype(int)
+    span = np.maximum(last - first + 1, 0)
+    count = span[:, 0] * span[:, 1]
+    t = np.repeat(np.arange(len(tris)), count)
+    k = np.arange(len(t)) - np.repeat(np.cumsum(count) - count, count)
+    ix = first[t, 0] + k % np.maximum(span[t, 0], 1)
+    iy = first[t, 1] + k // np.maximum(span[t, 0], 1)
+    q = g[iy * n + ix]
+    a, b, c = corners[t, 0], corners[t, 1], corners[t, 2]
+    d1, d2, d3 = _cross2(b - a, q - a), _cross2(c - b, q - b), _cross2(a - c, q - c)
+    hit = ~(((d1 < 0) | (d2 < 0) | (d3 < 0)) & ((d1 > 0) | (d2 > 0) | (d3 > 0)))
+    covered = np.zeros(len(g), dtype=bool)
+    covered[(iy * n + ix)[hit]] = True
+    return float(covered[inside].mean())
 
 
 def is_bowl(points: np.ndarray, tris: np.ndarray, center: np.ndarray) -> bool:

@@ -20,7 +20,7 @@ import numpy as np
 from scipy import sparse
 
 from ..geometry import polyline
-from ..types import Belt, Belts, Pillars, QuadMesh, StrandKind
+from ..types import Belts, Pillars, QuadMesh, StrandKind
 
 
 @dataclass(frozen=True)
@@ -37,25 +37,6 @@ class Strand:
     @property
     def length(self) -> float:
         return polyline.length(self.centerline)
-
-
-def belt_centerline(points: np.ndarray, belt: Belt) -> np.ndarray:
-    """Centres of a belt's node edges, in strip order."""
-    return points[belt.node_edges].mean(axis=1)
-
-
-def _edge_lengths(points: np.ndarray, belt: Belt) -> np.ndarray:
-    e = points[belt.node_edges]
-    return np.linalg.norm(e[:, 0] - e[:, 1], axis=1)
-
-
-def _belt_width(points: np.ndarray, belt: Belt) -> float:
-    return float(np.median(_edge_lengths(points, belt)))
-
-
-def _sheet_lines(points: np.ndarray, belts: Belts, sheet: tuple[int, ...]) -> list[np.ndarray]:
-    # Neighbouring belts of one card may run opposite ways; align each with its neighbour.
-    return _aligned([belt_centerline(points, belts.belts[b]) for b in sheet])
 
 
 def _bands(widths: np.ndarray, n: int) -> list[np.ndarray]:
@@ -169,6 +150,38 @@ def _aligned(lines: list[np.ndarray]) -> list[np.ndarray]:
     return out
 
 
+@dataclass(frozen=True)
+class _BeltGeometry:
+    """Every belt's node-edge centres and lengths, computed once for all belts."""
+
+    lines: list[np.ndarray]  # (k + 1, 3) float per belt: node-edge centres
+    edges: list[np.ndarray]  # (k + 1,) float per belt: node-edge lengths
+    width: np.ndarray  # (b,) float median node-edge length
+    length: np.ndarray  # (b,) float centre-line length
+
+
+def _belt_geometry(points: np.ndarray, belts: Belts) -> _BeltGeometry:
+    n = len(belts.belts)
+    if n == 0:
+        return _BeltGeometry([], [], np.zeros(0), np.zeros(0))
+    ne = np.concatenate([b.node_edges for b in belts.belts])
+    count = np.array([len(b.node_edges) for b in belts.belts])
+    owner = np.repeat(np.arange(n), count)
+    cut = np.cumsum(count)[:-1]
+    e = points[ne]
+    centre = e.mean(axis=1)
+    el = np.linalg.norm(e[:, 0] - e[:, 1], axis=1)
+    step = np.linalg.norm(np.diff(centre, axis=0), axis=1)
+    same = owner[1:] == owner[:-1]
+    length = np.bincount(owner[1:][same], step[same], n)
+    order = np.lexsort((el, owner))  # each belt's edge lengths in order: medians by index
+    first = np.concatenate([[0], cut])
+    lo = first + (count - 1) // 2
+    hi = first + count // 2
+    width = 0.5 * (el[order][lo] + el[order][hi])
+    return _BeltGeometry(np.split(centre, cut), np.split(el, cut), width, length)
+
+
 def find_strands(
     quads: QuadMesh,
     belts: Belts,
@@ -178,7 +191,7 @@ def find_strands(
     min_length: float = 0.0,
 ) -> list[Strand]:
     """One strand per pillar, band of a sheet and remaining belt; ``min_length`` in scene units."""
-    pts = quads.points
+    geo = _belt_geometry(quads.points, belts)
     used = np.zeros(len(belts.belts), dtype=bool)
     out: list[Strand] = []
     out.extend(_pillar_strands(quads, belts, pillars, sheet_max_aspect))
@@ -188,15 +201,17 @@ def find_strands(
         if used[list(sheet)].any():
             continue
         used[list(sheet)] = True
-        lines = _sheet_lines(pts, belts, sheet)
-        widths = np.array([_belt_width(pts, belts.belts[b]) for b in sheet])
-        long = float(np.median([polyline.length(line) for line in lines]))
+        # neighbouring belts of one card may run opposite ways: align each with its neighbour
+        lines = _aligned([geo.lines[b] for b in sheet])
+        widths = geo.width[list(sheet)]
+        long = float(np.median(geo.length[list(sheet)]))
         n_chains = sheet_chain_count(float(widths.sum()), long, sheet_max_aspect, len(sheet))
         for g in _bands(widths, n_chains):
             member = tuple(sheet[i] for i in g)
-            line = polyline.mean_line([lines[i] for i in g], widths[g])
-            ends = [_edge_lengths(pts, belts.belts[b])[[0, -1]] for b in member]
-            ew = np.sum(ends, axis=0)
+            line = (
+                lines[g[0]] if len(g) == 1 else polyline.mean_line([lines[i] for i in g], widths[g])
+            )
+            ew = np.sum([geo.edges[b][[0, -1]] for b in member], axis=0)
             out.append(
                 Strand(
                     "sheet" if len(member) > 1 else "belt",
@@ -206,23 +221,19 @@ def find_strands(
                     end_widths=(float(ew[0]), float(ew[1])),
                 )
             )
-    for b, belt in enumerate(belts.belts):
-        if not used[b]:
-            el = _edge_lengths(pts, belt)
-            out.append(
-                Strand(
-                    "belt",
-                    (b,),
-                    belt_centerline(pts, belt),
-                    float(np.median(el)),
-                    end_widths=(float(el[0]), float(el[-1])),
-                )
+    for b in np.flatnonzero(~used):
+        el = geo.edges[b]
+        out.append(
+            Strand(
+                "belt", (int(b),), geo.lines[b], float(geo.width[b]),
+                end_widths=(float(el[0]), float(el[-1])),
             )
-    order = [np.concatenate([belts.belts[b].faces for b in s.belts]) for s in out]
+        )  # fmt: skip
     result = []
-    for s, q in zip(out, order):
+    for s in out:
+        q = np.concatenate([belts.belts[b].faces for b in s.belts])
         closed = len(s.belts) == 1 and belts.belts[s.belts[0]].closed
-        length = s.length
+        length = float(geo.length[s.belts[0]]) if s.kind == "belt" else s.length
         reason = (
             "ring"
             if closed
