@@ -76,6 +76,11 @@ class LockParams:
     max_slabs: int = 64  # ... and at most this many
     geodesics: str = "auto"  # "heat" (potpourri3d), "graph" (Dijkstra) or "auto"
     smooth: int = 4  # Laplacian passes over a level-set centre line (its ends stay put)
+    # Locks lying on one another (layered sheets) are one when their lines run this x their
+    # mean width apart or nearer (locks side by side are about one width apart).
+    max_bands: int = 8  # chains across a lock wide for its length, at most
+    merge_layers: bool = True
+    layer_closeness: float = 0.35
     strand_lines: bool = True  # a lock that is exactly one clean strand takes its centre line
 
 

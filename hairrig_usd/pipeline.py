@@ -223,5 +223,5 @@ def _cut_locks(work: list[_Mesh], head: Head, params: RigParams, diag: float) ->
         with _timed(w.seconds, "locks"):
             w.locks = find_locks(
                 w.quads, w.strands, w.head(head, given), params.locks, diag, exclude=balls,
-                sheets=w.belts.sheets,
+                sheets=w.belts.sheets, sheet_max_aspect=params.chains.sheet_max_aspect,
             )  # fmt: skip

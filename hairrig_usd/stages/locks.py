@@ -44,7 +44,7 @@ from ..geometry.proximity import contacts, quad_triangles
 from ..params import LockParams
 from ..types import Diagnostic, Lock, Locks, QuadMesh
 from .roots import Head, fit_sphere, is_bowl
-from .strands import Strand
+from .strands import Strand, sheet_chain_count
 
 # ----------------------------------------------------------------------------- the surface
 
@@ -664,8 +664,9 @@ def wrapping(
     ``near`` x ``scalp``, the scalp's radius) and spans a wide angle seen from the head centre
     (its points more than ``spread`` radians from their mean direction): a ring round the crown,
     a band across the head; with an up axis, above the head centre. A lock is far narrower than
-    the head; hair hanging below the head (a cape, a wide card) lies off the scalp. Every node between a cap's node and the root region is part of
-    the cap too (the small rings round the crown).
+    the head; hair hanging below the head (a cape, a wide card) lies off the scalp. Every node
+    between a cap's node and the root region is part of the cap too (the small rings round the
+    crown).
     """
     sl = f.slabs
     mid = 0.5 * (sl.seg_a + sl.seg_b)
@@ -736,8 +737,8 @@ def _territories(s: Surface, f: _Field, small: np.ndarray) -> np.ndarray:
 
 def _stations(s: Surface, f: _Field, tri_lock: np.ndarray, n_locks: int, cap_tri: np.ndarray):
     """Each lock's share of every cross-section, rows root first: centroids (m, 3), half widths
-    (m,), whether the row lies (mostly) in a cap (m,) bool, and the bounds of each lock's rows
-    ((n_locks + 1,) int)."""
+    (m,), whether the row lies (mostly) in a cap (m,) bool, the bounds of each lock's rows
+    ((n_locks + 1,) int) and each row's slab (m,) int."""
     sl = f.slabs
     seg_lock = tri_lock[sl.seg_tri]
     ok = seg_lock >= 0
@@ -753,7 +754,68 @@ def _stations(s: Surface, f: _Field, tri_lock: np.ndarray, n_locks: int, cap_tri
     np.maximum.at(spread, inv, np.linalg.norm(mid - cen[inv], axis=1))
     on_cap = np.bincount(inv, seg_len * cap_tri[sl.seg_tri][ok], len(ukey)) > 0.5 * w
     bounds = np.searchsorted(ukey // stride, np.arange(n_locks + 1))
-    return cen, spread, on_cap, bounds
+    return cen, spread, on_cap, bounds, ukey % stride
+
+
+def _bands(
+    s: Surface,
+    f: _Field,
+    quads: QuadMesh,
+    tri_lock: np.ndarray,
+    lock: int,
+    slabs: np.ndarray,
+    n: int,
+    head: Head,
+    q: np.ndarray,
+    passes: int,
+) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
+    """A wide lock's ``n`` evenly spaced bands: (line, widths, quads) each, root first.
+
+    Each of its cross-sections in ``slabs`` is cut into ``n`` parts of equal length in order
+    across it (round the up axis, where hair wraps round the head; else along its widest
+    direction); a band's line joins its parts' centroids. Quads ``q`` go to the nearest band.
+    """
+    sl = f.slabs
+    sel = (tri_lock[sl.seg_tri] == lock) & np.isin(sl.slab[sl.seg_node], slabs)
+    a, b = sl.seg_a[sel], sl.seg_b[sel]
+    mid, length = 0.5 * (a + b), np.linalg.norm(b - a, axis=1)
+    slab = sl.slab[sl.seg_node][sel]
+    rel = mid - head.center
+    flat = rel - np.outer(rel @ head.up, head.up) if head.up is not None else None
+    toward = flat.sum(axis=0) if flat is not None else None
+    if toward is not None and np.linalg.norm(toward) > 1e-12 * max(float(np.abs(rel).max()), 1.0):
+        # angle round the up axis, from the lock's own mean direction: no seam inside the lock
+        e1 = toward / np.linalg.norm(toward)
+        e2 = np.cross(head.up, e1)
+        across = np.arctan2(flat @ e2, flat @ e1)
+    else:
+        axis = np.linalg.svd(mid - mid.mean(axis=0), full_matrices=False)[2][0]
+        across = mid @ axis
+    order = np.lexsort((across, slab))
+    slab, length, mid = slab[order], length[order], mid[order]
+    total = np.bincount(slab, length)[slab]
+    before = np.cumsum(length) - length
+    first = np.searchsorted(slab, slab)  # each slab's first row
+    frac = (before - (np.cumsum(length) - length)[first] + 0.5 * length) / np.maximum(total, 1e-300)
+    band = np.minimum((frac * n).astype(int), n - 1)
+    out = []
+    lines = []
+    for k in range(n):  # bands: a few
+        m = band == k
+        _, inv = np.unique(slab[m], return_inverse=True)
+        w = np.maximum(np.bincount(inv, length[m]), 1e-300)
+        c = np.stack([np.bincount(inv, length[m] * mid[m, j]) for j in range(3)], 1) / w[:, None]
+        if len(c) >= 2:
+            lines.append((polyline.smooth(c, passes), w))
+    if len(lines) < 2:
+        return []
+    centre = quads.points[quads.quads[q]].mean(axis=1)
+    dist = np.stack([polyline.point_segment_distance(centre, ln)[0] for ln, _ in lines])
+    near = np.argmin(dist, axis=0)
+    for k, (ln, w) in enumerate(lines):
+        if (near == k).any():
+            out.append((ln, w, q[near == k]))
+    return out
 
 
 def _clean_strands(
@@ -782,6 +844,68 @@ def _clean_strands(
     if sheet[0] >= 0 and (sheet == sheet[0]).all():
         return [strands[int(i)] for i in ids]
     return []
+
+
+def merge_layers(locks: list[Lock], quads: QuadMesh, closeness: float) -> list[Lock]:
+    """Locks that lie on one another (layered sheets, an inner and an outer shell of one lock)
+    as one.
+
+    Two locks are layers of one when most (60%) of the points along one's line lie beside the
+    other's line (projecting inside it, not past its ends), nearer than ``closeness`` x their
+    mean width, running the same way. Locks side by side are about a width apart, so a row of
+    neighbours never chains together. A merged lock runs along its longest layer's line (or the
+    mean of layers as long as each other) and owns all their quads.
+    """
+    n = len(locks)
+    if n < 2:
+        return locks
+    from scipy.sparse.csgraph import connected_components as components
+
+    f = np.linspace(0.0, 1.0, 12)
+    samples = np.stack([polyline.at_fractions(lk.line, f) for lk in locks])  # (n, 12, 3)
+    width = np.array([max(lk.width, 1e-12) for lk in locks])
+    length = np.array([polyline.length(lk.line) for lk in locks])
+    mid = samples[:, 6]
+    from scipy.spatial import cKDTree
+
+    pairs = cKDTree(mid).query_pairs(
+        r=float(length.max()) + float(width.max()), output_type="ndarray"
+    )
+    good = []
+    for i, j in pairs:  # neighbouring locks: a few per lock
+        if locks[i].kind == "blob" or locks[j].kind == "blob":
+            continue
+        tol = closeness * 0.5 * (width[i] + width[j])
+        for a, b in ((i, j), (j, i)):
+            d, at = polyline.point_segment_distance(samples[a], locks[b].line)
+            inside = (at > 0) & (at < length[b])
+            beside = (d <= tol) & inside
+            if beside.mean() >= 0.6 and at[beside][-1] > at[beside][0]:
+                good.append((i, j))
+                break
+    if not good:
+        return locks
+    g = np.asarray(good)
+    graph = sparse.coo_matrix((np.ones(len(g)), (g[:, 0], g[:, 1])), shape=(n, n))
+    _, label = components(graph, directed=False)
+    out = []
+    for lab in np.unique(label):  # groups: as many as locks at most
+        members = [locks[k] for k in np.flatnonzero(label == lab)]
+        if len(members) == 1:
+            out.append(members[0])
+            continue
+        longest = max(members, key=lambda lk: polyline.length(lk.line))
+        lens = np.array([polyline.length(lk.line) for lk in members])
+        line = longest.line
+        if lens.min() >= 0.8 * lens.max():
+            weights = np.array([len(lk.quads) for lk in members], float)
+            line = polyline.mean_line([lk.line for lk in members], weights)
+        q = np.concatenate([lk.quads for lk in members])
+        widths = np.interp(
+            np.linspace(0, 1, len(line)), np.linspace(0, 1, len(longest.widths)), longest.widths
+        )
+        out.append(Lock("lock", longest.piece, line, widths, q, longest.root_method))
+    return out
 
 
 def refit_on_caps(
@@ -839,12 +963,14 @@ def find_locks(
     *,
     exclude: np.ndarray | None = None,
     sheets: tuple[tuple[int, ...], ...] = (),
+    sheet_max_aspect: float = 0.5,
 ) -> Locks:
     """The locks of one mesh (see the module notes).
 
     ``strands`` are the paper's strands of this mesh (clean evidence for centre lines) and
     ``sheets`` the groups of belts side by side in one card (``Belts.sheets``);
-    ``exclude`` (q,) bool marks quads handled elsewhere (hair balls).
+    ``exclude`` (q,) bool marks quads handled elsewhere (hair balls). A lock wider than
+    ``sheet_max_aspect`` x its length gets evenly spaced chains, as a card does.
     """
     nq = quads.n_quads
     keep = np.ones(nq, dtype=bool) if exclude is None else ~np.asarray(exclude, bool)
@@ -873,7 +999,7 @@ def find_locks(
     scalp = float(np.median(np.linalg.norm(s.points[again] - head.center, axis=1)))
     cap_tri = wrapping(s, f, head, scalp)[_tri_nodes(s, f)]
     tri_lock = _territories(s, f, small)
-    cen, spread, on_cap, bounds = _stations(s, f, tri_lock, len(f.tips), cap_tri)
+    cen, spread, on_cap, bounds, _ = _stations(s, f, tri_lock, len(f.tips), cap_tri)
     # a bare bowl under the hair rides rigidly, as do small pieces: their locks are dropped
     bowls = caps & _bowls(s, f, head, caps, cen, bounds)
     cap_q[s.tri_quad[bowls[s.tri_piece]]] = True
@@ -881,7 +1007,7 @@ def find_locks(
     renum = np.where(keep_tip, np.cumsum(keep_tip) - 1, -2)
     tri_lock = np.where(tri_lock >= 0, renum[np.maximum(tri_lock, 0)], tri_lock)
     tip_nodes = f.tips[keep_tip]
-    cen, spread, on_cap, bounds = _stations(s, f, tri_lock, len(tip_nodes), cap_tri)
+    cen, spread, on_cap, bounds, row_slab = _stations(s, f, tri_lock, len(tip_nodes), cap_tri)
 
     # a lock whose own branch starts at its piece's root region, beside another, is split there
     start = np.full(f.slabs.n, np.iinfo(np.int64).max)
@@ -925,7 +1051,18 @@ def find_locks(
             continue
         # centroids of coarse or irregular triangles wobble about the axis: smooth them
         line = polyline.smooth(cen[a:b], params.smooth)
-        found.setdefault(piece, []).append((method, line, 2.0 * spread[a:b], q))
+        widths = 2.0 * spread[a:b]
+        n = sheet_chain_count(
+            float(np.median(widths)), polyline.length(line), sheet_max_aspect, params.max_bands
+        )
+        if n == 1:
+            found.setdefault(piece, []).append((method, line, widths, q))
+            continue
+        # a lock wide for its length (a cape of hair): evenly spaced chains across it
+        for band_line, band_w, band_q in _bands(
+            s, f, quads, tri_lock, k, row_slab[a:b], n, head, q, params.smooth
+        ):
+            found.setdefault(piece, []).append((method, band_line, band_w, band_q))
 
     locks: list[Lock] = []
     evidence: dict[str, int] = {}
@@ -962,6 +1099,13 @@ def find_locks(
                 add(_strand_locks(quads, q, line[0], paper, piece, method), "strand lines")
             else:
                 add([Lock("lock", piece, line, widths, q, method)], "level sets")
+    layered = len(locks)
+    if params.merge_layers:
+        locks = merge_layers(locks, quads, params.layer_closeness)
+        quad_lock[:] = -1
+        for k, lk in enumerate(locks):
+            quad_lock[lk.quads] = k
+    layered -= len(locks)
     n_small = int(small.sum())
     diags: list[Diagnostic] = []
     if n_small:
@@ -991,6 +1135,7 @@ def find_locks(
         "caps_with_locks": int((caps & ~bowls).sum()),
         "cap_quads": int(cap_q.sum()),
         "slab_nodes": f.slabs.n,
+        "layers_merged": layered,
         "rigid_quads": int((quad_lock < 0).sum()),
         "geodesics": geo.engine,
     }
