@@ -64,9 +64,12 @@ def run_rigger(src: Path, out: Path, report: Path, extra: Sequence[str] = ()) ->
     return rep
 
 
-def run_floor(src: Path, out: Path) -> dict:
-    """Open ``src`` and write an override layer with nothing in it, in a fresh process."""
-    return _child(["floor", str(src), str(out)])
+def run_floor(src: Path, out: Path, rig: Path | None = None) -> dict:
+    """Open ``src`` and write an override layer, in a fresh process: empty, or with the same
+    skeleton and weights as the layer ``rig`` (read before the clock starts)."""
+    if rig is None:
+        return _child(["floor", str(src), str(out)])
+    return _child(["floor-weights", str(src), str(rig), str(out)])
 
 
 def fmt(v) -> str:

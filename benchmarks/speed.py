@@ -4,8 +4,10 @@ Synthetic hair (``scaled_hair``: 96 mixed strands, ribbons to flat bundles) at e
 rigged by ``usdrig`` in a fresh process, ``--runs`` times; reported are medians of the rigger's
 own per-phase ``seconds`` (from ``--report``), its total (open + read + pipeline + write), the
 process's peak resident memory, the floor (a fresh process opening the stage and writing an
-override layer with nothing in it, also a median) and total / floor, and the exponent ``b`` of
-a least-squares fit ``total = a * faces^b``.
+override layer with nothing in it, also a median) and total / floor; the floor with weights (a
+fresh process opening the stage, reading the hair meshes and writing a layer with the same
+skeleton and the same weights as the rig: what any rigger must spend) and total / that; and the
+exponent ``b`` of a least-squares fit ``total = a * faces^b``.
 
     python -m benchmarks.speed                       # 25k .. 400k faces, 3 runs each
     python -m benchmarks.speed --sizes 25000,50000 --runs 5
@@ -25,7 +27,7 @@ from benchmarks.common import OUT, fmt_table, rigger_available, run_floor, run_r
 from hairrig_usd.testing.synth import scaled_hair
 from hairrig_usd.testing.usdstage import write_stage
 
-PHASES = ("preprocess", "belts", "pillars", "chains", "weights")
+PHASES = ("preprocess", "belts", "pillars", "locks", "chains", "weights")
 DEFAULT_SIZES = (25_000, 50_000, 100_000, 200_000, 400_000)
 
 
@@ -46,7 +48,10 @@ def measure(size: int, runs: int, work: Path, seed: int = 0) -> dict:
             }
         )
         fl = run_floor(src, str(work / f"hair_{size}.floor.usda"))
-        floor_runs.append({"total": fl["wall"], "maxrss_mb": fl["maxrss_kb"] / 1024.0})
+        fw = run_floor(src, str(work / f"hair_{size}.floorw.usda"), work / f"hair_{size}.rig.usda")
+        floor_runs.append(
+            {"total": fl["wall"], "weights": fw["wall"], "maxrss_mb": fl["maxrss_kb"] / 1024.0}
+        )
         del k
 
     def med(vals):
@@ -63,11 +68,14 @@ def measure(size: int, runs: int, work: Path, seed: int = 0) -> dict:
         "total": med([r["total"] for r in rig_runs]),
         "maxrss_mb": max(r["maxrss_mb"] for r in rig_runs),
         "floor": med([r["total"] for r in floor_runs]),
+        "floor_weights": med([r["weights"] for r in floor_runs]),
         "floor_maxrss_mb": max(r["maxrss_mb"] for r in floor_runs),
         "chains": rig_runs[0]["chains"],
         "all_runs": rig_runs,
     }
     out["ratio"] = out["total"] / out["floor"] if out["floor"] > 0 else float("nan")
+    fw = out["floor_weights"]
+    out["ratio_weights"] = out["total"] / fw if fw > 0 else float("nan")
     return out
 
 
@@ -126,7 +134,10 @@ def main(argv: list[str] | None = None) -> int:
             rows.append({"target": size, "error": str(exc)[:300]})
             break  # larger sizes will not do better
     ok = [r for r in rows if "error" not in r]
-    head = ["faces", "strands", *PHASES, "total s", "floor s", "total/floor", "peak MB", "floor MB"]
+    head = [
+        "faces", "strands", *PHASES, "total s", "floor s", "total/floor", "floor+weights s",
+        "total/(floor+weights)", "peak MB", "floor MB",
+    ]  # fmt: skip
     table_rows = []
     for r in rows:
         if "error" in r:
@@ -140,6 +151,8 @@ def main(argv: list[str] | None = None) -> int:
                 r["total"],
                 r["floor"],
                 r["ratio"],
+                r["floor_weights"],
+                r["ratio_weights"],
                 r["maxrss_mb"],
                 r["floor_maxrss_mb"],
             ]

@@ -75,6 +75,7 @@ class LockParams:
     min_slabs: int = 8  # ... but at least this many along a piece
     max_slabs: int = 64  # ... and at most this many
     geodesics: str = "auto"  # "heat" (potpourri3d), "graph" (Dijkstra) or "auto"
+    robust_heat: bool = True  # the heat method on an intrinsic (mollified) triangulation
     smooth: int = 4  # Laplacian passes over a level-set centre line (its ends stay put)
     # Locks lying on one another (layered sheets) are one when their lines run this x their
     # mean width apart or nearer (locks side by side are about one width apart).

@@ -131,12 +131,15 @@ def _segment_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray
     return np.sqrt(np.einsum("ij,ij->i", diff, diff))
 
 
-def importance(line: np.ndarray) -> np.ndarray:
+def importance(line: np.ndarray, floor: float = 0.0) -> np.ndarray:
     """Douglas-Peucker significance of every point: (s,) float, the ends ``inf``.
 
     A point's significance is the deviation at which Douglas-Peucker first keeps it, capped by
     its parent span's, so ``importance(line) > tol`` is exactly the set Douglas-Peucker keeps at
-    ``tol`` and shrinks as ``tol`` grows: the joint count is monotone in the tolerance.
+    ``tol`` and shrinks as ``tol`` grows: the joint count is monotone in the tolerance. Spans
+    whose largest deviation is at most ``floor`` are not split further (their points get that
+    deviation): exact wherever the significance exceeds ``floor``, and far fewer spans to visit
+    on long, smooth lines.
     """
     n = len(line)
     out = np.full(n, np.inf)
@@ -151,6 +154,9 @@ def importance(line: np.ndarray) -> np.ndarray:
         k = int(np.argmax(d))
         m = i + 1 + k
         out[m] = min(float(d[k]), cap)
+        if out[m] <= floor:
+            out[i + 1 : j] = out[m]
+            continue
         stack.extend([(i, m, out[m]), (m, j, out[m])])
     return out
 

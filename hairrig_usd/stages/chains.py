@@ -66,7 +66,7 @@ def chain_joints(
         pts = polyline.point_at(line, at)
     keep = np.ones(len(pts), dtype=bool)
     if tolerance is not None:
-        keep &= polyline.importance(pts) > tolerance
+        keep &= polyline.importance(pts, floor=tolerance) > tolerance
     if longest:
         # Split bones longer than the longest allowed evenly along the line. The count per run
         # is ceil(run / longest), which never grows when two runs merge: joints never increase

@@ -97,12 +97,22 @@ def surface(quads: QuadMesh, keep: np.ndarray | None = None) -> Surface:
     )
 
 
-def _edge_graph(s: Surface) -> sparse.csr_matrix:
+def _edge_graph(s: Surface, across: bool = False) -> sparse.csr_matrix:
+    """The edges as a weighted graph; with ``across``, also a straight link between the two
+    corners opposite each interior edge (Dijkstra's distances then stray far less from true
+    geodesics: edge paths zigzag, most of all across large triangles)."""
     n = len(s.points)
-    w = np.linalg.norm(s.points[s.edges[:, 0]] - s.points[s.edges[:, 1]], axis=1)
-    return sparse.coo_matrix(
-        (np.maximum(w, 1e-300), (s.edges[:, 0], s.edges[:, 1])), shape=(n, n)
-    ).tocsr()
+    e = s.edges
+    if across:
+        et = s.tri_edges.ravel()
+        opposite = s.tris[:, [2, 0, 1]].ravel()  # the corner facing each side (01, 12, 20)
+        order = np.argsort(et, kind="stable")
+        et, opposite = et[order], opposite[order]
+        pair = et[1:] == et[:-1]
+        extra = np.stack([opposite[:-1][pair], opposite[1:][pair]], axis=1)
+        e = np.concatenate([e, extra[extra[:, 0] != extra[:, 1]]])
+    w = np.linalg.norm(s.points[e[:, 0]] - s.points[e[:, 1]], axis=1)
+    return sparse.coo_matrix((np.maximum(w, 1e-300), (e[:, 0], e[:, 1])), shape=(n, n)).tocsr()
 
 
 # ----------------------------------------------------------------------------- distances
@@ -116,8 +126,9 @@ class Geodesics:
     imports and can factor the surface, else graph).
     """
 
-    def __init__(self, s: Surface, engine: str = "auto"):
+    def __init__(self, s: Surface, engine: str = "auto", robust: bool = True):
         self.s = s
+        self.robust = robust
         self.used = np.flatnonzero(s.piece >= 0)
         self.remap = np.full(len(s.points), -1, dtype=np.int64)
         self.remap[self.used] = np.arange(len(self.used))
@@ -140,7 +151,7 @@ class Geodesics:
             return pp3d.MeshHeatMethodDistanceSolver(
                 np.ascontiguousarray(self.s.points[self.used], dtype=np.float64),
                 np.ascontiguousarray(self.remap[self.s.tris], dtype=np.int64),
-                use_robust=True,
+                use_robust=self.robust,
             )
         except (RuntimeError, ValueError):  # a degenerate soup the solver cannot factor
             if strict:
@@ -160,7 +171,7 @@ class Geodesics:
                 return out
             self.solver, self.engine = None, "graph"  # a solve that went wrong: fall back
         if self._graph is None:
-            self._graph = _edge_graph(self.s)
+            self._graph = _edge_graph(self.s, across=True)
         d = dijkstra(self._graph, directed=False, indices=src, min_only=True)
         return np.where((self.s.piece >= 0) & np.isfinite(d), d, 0.0)
 
@@ -491,13 +502,27 @@ def find_cap_pieces(
     probe = np.flatnonzero(sources & (s.piece >= 0))
     if s.n_pieces < min_roots + 1 or len(probe) == 0:
         return out, growers
+    # a cap lies at a nearly constant distance from the head centre and spans a broad patch:
+    # only such pieces are tested for what touches them
+    used = s.piece >= 0
+    r = np.linalg.norm(s.points - head.center, axis=1)
+    cnt = np.maximum(np.bincount(s.piece[used], minlength=s.n_pieces), 1)
+    mean = np.bincount(s.piece[used], r[used], s.n_pieces) / cnt
+    var = np.bincount(s.piece[used], r[used] ** 2, s.n_pieces) / cnt - mean**2
+    flat = np.sqrt(np.maximum(var, 0.0)) <= 0.15 * mean
+    flat &= [_broad(s.points[s.piece == p], head.center) if flat[p] else False
+             for p in range(s.n_pieces)]  # fmt: skip
+    if not flat.any():
+        return out, growers
+    cand = flat[s.tri_piece]
     # the 32 most root-like vertices of each root region are enough to tell what it touches
     phi = head.potential(s.points[probe])
     order = np.lexsort((phi, s.piece[probe]))
     rank = np.arange(len(order)) - np.searchsorted(s.piece[probe][order], s.piece[probe][order])
     probe = probe[order[rank < 32]]
-    pi, ti, _ = contacts(s.points[probe], np.full(len(probe), touch), s.points, s.tris)
-    touched, starter = s.tri_piece[ti], s.piece[probe[pi]]
+    cand_tris = np.flatnonzero(cand)
+    pi, ti, _ = contacts(s.points[probe], np.full(len(probe), touch), s.points, s.tris[cand_tris])
+    touched, starter = s.tri_piece[cand_tris[ti]], s.piece[probe[pi]]
     other = touched != starter
     pairs = np.unique(np.stack([touched[other], starter[other]], axis=1), axis=0)
     if len(pairs) == 0:
@@ -865,12 +890,16 @@ def merge_layers(locks: list[Lock], quads: QuadMesh, closeness: float) -> list[L
     samples = np.stack([polyline.at_fractions(lk.line, f) for lk in locks])  # (n, 12, 3)
     width = np.array([max(lk.width, 1e-12) for lk in locks])
     length = np.array([polyline.length(lk.line) for lk in locks])
-    mid = samples[:, 6]
     from scipy.spatial import cKDTree
 
-    pairs = cKDTree(mid).query_pairs(
-        r=float(length.max()) + float(width.max()), output_type="ndarray"
+    # candidates: locks with several points along their lines within the largest merge distance
+    near = cKDTree(samples.reshape(-1, 3)).query_pairs(
+        r=closeness * float(width.max()), output_type="ndarray"
     )
+    who = near // len(f)
+    who = who[who[:, 0] != who[:, 1]]
+    lock_pairs, hits = np.unique(np.sort(who, axis=1), axis=0, return_counts=True)
+    pairs = lock_pairs[hits >= 4]
     good = []
     for i, j in pairs:  # neighbouring locks: a few per lock
         if locks[i].kind == "blob" or locks[j].kind == "blob":
@@ -990,7 +1019,7 @@ def find_locks(
             s, head, params.root_band, s.tris[caps[s.tri_piece]], touch, growers
         )
     small = _piece_sizes(s) < params.min_piece * diag
-    geo = Geodesics(s, params.geodesics)
+    geo = Geodesics(s, params.geodesics, params.robust_heat)
     f = _field(s, geo, sources, params, diag)
     again = _reroot(s, f, sources, head, params.split_margin)
     if not np.array_equal(again, sources):
