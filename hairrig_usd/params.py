@@ -80,6 +80,7 @@ class LockParams:
     # Locks lying on one another (layered sheets) are one when their lines run this x their
     # mean width apart or nearer (locks side by side are about one width apart).
     max_bands: int = 8  # chains across a lock wide for its length, at most
+    cap_lead: float = 2.0  # a chain below a cap starts this many lock widths above its edge
     merge_layers: bool = True
     layer_closeness: float = 0.35
     strand_lines: bool = True  # a lock that is exactly one clean strand takes its centre line

@@ -688,8 +688,9 @@ def wrapping(
     A cap's cross-section lies on the scalp (its median distance from the head centre within
     ``near`` x ``scalp``, the scalp's radius) and spans a wide angle seen from the head centre
     (its points more than ``spread`` radians from their mean direction): a ring round the crown,
-    a band across the head; with an up axis, above the head centre. A lock is far narrower than
-    the head; hair hanging below the head (a cape, a wide card) lies off the scalp. Every node
+    a band across the head; with an up axis, starting above the head centre (it may run on down
+    the head's sides). A lock is far narrower than the head; hair hanging below the head (a
+    cape, a wide card) lies off the scalp. Every node
     between a cap's node and the root region is part of the cap too (the small rings round the
     crown).
     """
@@ -709,11 +710,18 @@ def wrapping(
     median_r = np.full(sl.n, np.inf)
     has = count > 0
     median_r[has] = r[order][start[has] + count[has] // 2]
-    out = (widest > spread) & (median_r <= near * scalp)
-    if head.up is not None:  # a cap rests on the head, above its centre: cards hang below it
+    wide = (widest > spread) & (median_r <= near * scalp)
+    out = wide.copy()
+    levels = _by_level(sl.slab)
+    if head.up is not None:
+        # A cap rests on the head: it starts above the head centre and may run on down its
+        # sides; a wide card hanging below the head never starts one.
         height = np.bincount(sl.seg_node, rel @ head.up, sl.n) / np.maximum(count, 1)
         out &= height > 0
-    for nodes in _by_level(sl.slab):
+        for nodes in reversed(levels):  # root first: a wide part below a cap continues it
+            below = nodes[wide[nodes] & ~out[nodes] & (f.parent[nodes] >= 0)]
+            out[below] = out[f.parent[below]]
+    for nodes in levels:
         kids = nodes[out[nodes] & (f.parent[nodes] >= 0)]
         out[f.parent[kids]] = True
     return out
@@ -1074,7 +1082,7 @@ def find_locks(
         free = np.flatnonzero(~on_cap[a:b])
         if len(free) == 0:
             continue
-        lead = int(np.ceil(2.0 * spread[a + free[0]] / f.step[piece]))
+        lead = int(np.ceil(params.cap_lead * 2.0 * spread[a + free[0]] / f.step[piece]))
         a = a + max(int(free[0]) - lead, 0)
         if b - a < 2:
             continue
