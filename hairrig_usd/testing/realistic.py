@@ -34,6 +34,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..stages.strands import sheet_chain_count
 from .synth import _frames, _unit, make_hair
 
 HEAD_CENTER = np.array([0.0, 1.6, 0.0])
@@ -1238,7 +1239,8 @@ def _ahoge(H: _Head, a: int, name: str, phi: float | None = None) -> None:
 
 
 def _cape(H: _Head, a: int, name: str) -> None:
-    """A wide sheet of back hair: a few evenly spaced truth chains, one per band."""
+    """A wide sheet of back hair: evenly spaced truth chains, one per band at most half as wide
+    as the sheet is long."""
     rng = H.rng
     span = rng.uniform(1.6, 2.6)  # azimuth covered, radians
     th0 = rng.uniform(0.4, 0.7)
@@ -1256,7 +1258,9 @@ def _cape(H: _Head, a: int, name: str) -> None:
     )
     f = _surface(cols, uc, L)
     width = 2 * _band_centre(f, 0.0, 1.0, 0.6 * L)[1]
-    k = int(np.clip(round(width / 0.07), 3, 6))
+    # as many evenly spaced chains as keep each band no wider than half its length: the rule
+    # usdrig documents for wide sheets (--sheet-aspect, default 0.5)
+    k = sheet_chain_count(width, L, 0.5, 8)
     lk = H.lock(name, "cape", a)
     isl = H.island(lk)
     narrow = rng.uniform(0.0, 0.25)
