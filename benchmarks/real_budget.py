@@ -1,11 +1,11 @@
 """Real hair with authored bones, with and without a chain budget.
 
-The same scoring as :mod:`benchmarks.real` (recall of authored chains at 5% / 2.5% of the
-hair's diagonal, root to tip the right way), for ``usdrig --all`` unbudgeted and with
-``--max-chains`` set to the number of authored chains (and, for the curve, half and twice it):
-how well the budget keeps the chains an artist would keep.
+The same judging and scoring as :mod:`benchmarks.real` (recall of the authored chains the hair
+surrounds, at 5% / 2.5% of the hair's diagonal, root to tip the right way), for ``usdrig --all``
+unbudgeted and with ``--max-chains`` at half, once and twice the number of authored chains: how
+well the budget keeps the chains an artist would keep.
 
-    python -m benchmarks.real_budget
+    python -m benchmarks.real_budget [--only MODEL ...]
 
 Skips (exit 0) when ``../shared/data/real`` is absent (exit 1 under ``HAIRRIG_REQUIRE_DATA=1``).
 Writes ``benchmarks/out/real_budget.json``.
@@ -14,64 +14,66 @@ Writes ``benchmarks/out/real_budget.json``.
 from __future__ import annotations
 
 import argparse
-import json
 from pathlib import Path
 
 import numpy as np
 
-from benchmarks import metrics
+from benchmarks import metrics, real
 from benchmarks.common import OUT, REAL, data_absent, finish, fmt_table, run_rigger, write_json
-from benchmarks.real import MODELS, obj_to_usda, score, stage_meshes
 
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description="authored-chain recall under a chain budget")
     ap.add_argument("--data", type=Path, default=REAL)
+    ap.add_argument("--only", nargs="*", default=(), help="these models only")
     args = ap.parse_args(argv)
     if (absent := data_absent("real_budget", args.data)) is not None:
         return absent
     work = OUT / "real_budget"
     work.mkdir(parents=True, exist_ok=True)
     rows, results = [], []
-    for name, (up, mpu) in MODELS.items():
-        authored = metrics.authored_chains(
-            json.loads((args.data / f"{name}.hair_bones.json").read_text())
-        )
-        usda = obj_to_usda(args.data / f"{name}.hair.obj", work / f"{name}.usda", up, mpu)
-        pts = np.concatenate([m[1] for m in stage_meshes(usda)])
-        n = len(authored)
+    for model in real.models(args.data, tuple(args.only)):
+        usda = real.obj_to_usda(model.obj, work / f"{model.name}.usda", model.up, model.mpu)
+        meshes = real.stage_meshes(usda)
+        pts = np.concatenate([m[1] for m in meshes])
+        offs = np.cumsum([0] + [len(m[1]) for m in meshes])
+        tris = np.concatenate([real.fan(m[2], m[3]) + o for m, o in zip(meshes, offs)])
+        diag = float(np.linalg.norm(np.ptp(pts, axis=0)))
+        judged = metrics.judge_authored(metrics.authored_chains(model.bones), pts, tris, diag)
+        n = len(judged)
         for budget in (None, max(1, n // 2), n, 2 * n):
             extra = ["--all"] + ([] if budget is None else ["--max-chains", str(budget)])
             tag = "none" if budget is None else str(budget)
-            out = work / f"{name}.b{tag}.usda"
-            rep = run_rigger(usda, out, work / f"{name}.b{tag}.json", extra)
-            res = score(out, authored, pts)
-            res.update(model=name, budget=tag, authored=n, seconds=rep["seconds"])
-            results.append(res)
+            entry = {"model": model.name, "budget": tag, "authored": n}
+            try:
+                out = work / f"{model.name}.b{tag}.usda"
+                rep = run_rigger(usda, out, work / f"{model.name}.b{tag}.json", extra)
+                res = real._score(out, judged, diag)
+                entry.update({k: v for k, v in res.items() if k != "chains_xyz"})
+                entry["seconds"] = rep["seconds"]
+            except Exception as exc:
+                entry["error"] = f"{type(exc).__name__}: {exc}"[:300]
+            results.append(entry)
+            if "error" in entry:
+                rows.append([model.name, tag, n, f"FAILED: {entry['error'][:80]}"])
+                continue
             rows.append(
                 [
-                    name,
+                    model.name,
                     tag,
-                    n,
-                    res["generated"],
-                    res["joints"],
-                    res["recall_5"],
-                    res["recall_2_5"],
-                    res["recall_5_any_direction"],
-                    res["distance_mean"],
+                    f"{entry['judged']} / {n}",
+                    entry["generated"],
+                    entry["joints"],
+                    entry["recall_5"],
+                    entry["recall_2_5"],
+                    entry["roots_right_share"],
+                    entry["seconds"],
                 ]
             )
     head = [
-        "model",
-        "max chains",
-        "authored",
-        "generated",
-        "joints",
-        "recall 5%",
-        "recall 2.5%",
-        "recall 5% any dir",
-        "mean dist/diag",
-    ]
+        "model", "budget", "judged / authored", "chains", "joints", "recall 5%", "recall 2.5%",
+        "roots right", "seconds",
+    ]  # fmt: skip
     text = fmt_table(head, rows)
     print(text)
     write_json(OUT / "real_budget.json", {"results": results, "table": text})

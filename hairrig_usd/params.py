@@ -23,6 +23,7 @@ _OPTIONS = {
     "PillarParams.engine": "--pillar-engine",
     "ChainParams.head_center": "--head-center",
     "ChainParams.tolerance": "--tolerance",
+    "ChainParams.max_bone_length": "--max-bone-length",
     "ChainParams.bone_length": "--bone-length",
     "ChainParams.max_joints": "--max-joints",
     "ChainParams.max_chains": "--max-chains",
@@ -91,10 +92,11 @@ def _choice(obj: object, name: str, choices: tuple[str, ...]) -> None:
         _fail(obj, name, f"must be one of {', '.join(map(repr, choices))}", v)
 
 
-def _length(obj: object, name: str) -> None:
-    """None, a positive finite length, or a string ``"N%"`` (or ``"N"``) with N positive."""
+def _length(obj: object, name: str, *, auto: bool = False) -> None:
+    """None, a positive finite length, or a string ``"N%"`` (or ``"N"``) with N positive; with
+    ``auto``, also ``"auto"`` (a default that follows other settings)."""
     v = getattr(obj, name)
-    if v is None:
+    if v is None or (auto and v == "auto"):
         return
     number: object = v
     if isinstance(v, str):
@@ -198,10 +200,65 @@ class PillarParams:
 
 
 @dataclass(frozen=True)
+class LockParams:
+    """How the hair is cut into locks (``stages/locks.py``); lengths are fractions of diag."""
+
+    # A free end is a lock of its own (or a finger) when it hangs this far, and min_aspect x
+    # its width, past where it parts from a longer branch.
+    min_length: float = 0.05
+    min_aspect: float = 0.5
+    # ... except that a fork into parts about as wide as where they part (less than fork_ratio
+    # times narrower: fingers, the corners of a card's free edge) reaches fork_aspect x that
+    fork_aspect: float = 0.0
+    fork_ratio: float = 2.5
+    min_piece: float = 0.02  # smaller pieces ride rigidly on the head
+    root_band: float = 0.01  # root region: potential within this x the piece's size of its least
+    # A root region in a piece's middle stands when its potential lies this x the piece's
+    # reach below its most root-like free end (a lock over the crown); else that end is root.
+    split_margin: float = 0.15
+    touch: float = 0.01  # pieces this close touch (a lock starting on a scalp cap)
+    slab: float = 0.01  # level-set spacing ...
+    min_slabs: int = 8  # ... but at least this many along a piece
+    max_slabs: int = 64  # ... and at most this many
+    geodesics: str = "auto"  # "heat" (potpourri3d), "graph" (Dijkstra) or "auto"
+    robust_heat: bool = True  # the heat method on an intrinsic (mollified) triangulation
+    smooth: int = 4  # Laplacian passes over a level-set centre line (its ends stay put)
+    # Locks lying on one another (layered sheets) are one when their lines run this x their
+    # mean width apart or nearer (locks side by side are about one width apart).
+    max_bands: int = 8  # chains across a lock wide for its length, at most
+    cap_lead: float = 2.0  # a chain below a cap starts this many lock widths above its edge
+    merge_layers: bool = True
+    layer_closeness: float = 0.35
+    strand_lines: bool = True  # a lock that is exactly one clean strand takes its centre line
+
+    def __post_init__(self) -> None:
+        for name in ("min_length", "min_piece", "root_band", "split_margin", "touch", "slab"):
+            _real(self, name, 0, 1)
+        for name in ("min_aspect", "fork_aspect", "cap_lead", "layer_closeness"):
+            _real(self, name, 0)
+        _real(self, "fork_ratio", 1)
+        _int(self, "min_slabs", 1)
+        _int(self, "max_slabs", 1)
+        if self.max_slabs < self.min_slabs:
+            _fail(self, "max_slabs", f"must be at least min_slabs ({self.min_slabs})",
+                  self.max_slabs)  # fmt: skip
+        _int(self, "smooth", 0)
+        _int(self, "max_bands", 1)
+        _choice(self, "geodesics", ("auto", "heat", "graph"))
+        for name in ("robust_heat", "merge_layers", "strand_lines"):
+            _bool(self, name)
+
+
+@dataclass(frozen=True)
 class ChainParams:
     head_center: tuple[float, float, float] | None = None  # world; None = estimate
     # Lengths a user sets are scene units, or a string "N%" of the hair's bounding-box diagonal.
-    tolerance: float | str | None = None  # largest chain-to-centre-line deviation
+    # The bone count is set by accuracy: joints are kept in order of significance while the
+    # chain strays more than ``tolerance`` from the lock's centre line (None: keep them all),
+    # and no bone is longer than ``max_bone_length``, so long locks still bend. "auto" is
+    # AUTO_TOLERANCE / AUTO_MAX_BONE, unless ``bone_length`` asks for even bones instead.
+    tolerance: float | str | None = "auto"  # largest chain-to-centre-line deviation
+    max_bone_length: float | str | None = "auto"
     bone_length: float | str | None = None  # resample joints to this spacing
     max_joints: int | None = None  # per chain, end joint included
     max_chains: int | None = None  # global budget over all meshes
@@ -221,7 +278,8 @@ class ChainParams:
 
     def __post_init__(self) -> None:
         _point(self, "head_center")
-        _length(self, "tolerance")
+        _length(self, "tolerance", auto=True)
+        _length(self, "max_bone_length", auto=True)
         _length(self, "bone_length")
         _int(self, "max_joints", 2, optional=True)  # a chain is at least a root and an end
         _int(self, "max_chains", 1, optional=True)
@@ -233,6 +291,22 @@ class ChainParams:
         if self.head_joint_name is not None and not isinstance(self.head_joint_name, str):
             _fail(self, "head_joint_name", "must be a string", self.head_joint_name)
         _point(self, "up", nonzero=True)
+
+
+AUTO_TOLERANCE = "1%"
+AUTO_MAX_BONE = "15%"
+
+
+def joint_spacing(params: ChainParams, diag: float) -> tuple[float | None, float | None]:
+    """The tolerance and longest bone of ``params`` in scene units (None: not applied)."""
+    even = params.bone_length is not None
+    tol = params.tolerance
+    longest = params.max_bone_length
+    if tol == "auto":
+        tol = None if even else AUTO_TOLERANCE
+    if longest == "auto":
+        longest = None if even else AUTO_MAX_BONE
+    return resolve_length(tol, diag), resolve_length(longest, diag)
 
 
 @dataclass(frozen=True)
@@ -294,6 +368,7 @@ class RigParams:
     preprocess: PreprocessParams = field(default_factory=PreprocessParams)
     belts: BeltParams = field(default_factory=BeltParams)
     pillars: PillarParams = field(default_factory=PillarParams)
+    locks: LockParams = field(default_factory=LockParams)
     chains: ChainParams = field(default_factory=ChainParams)
     weights: WeightParams = field(default_factory=WeightParams)
     springs: SpringParams = field(default_factory=SpringParams)
@@ -303,6 +378,7 @@ class RigParams:
             ("preprocess", PreprocessParams),
             ("belts", BeltParams),
             ("pillars", PillarParams),
+            ("locks", LockParams),
             ("chains", ChainParams),
             ("weights", WeightParams),
             ("springs", SpringParams),

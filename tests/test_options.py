@@ -64,6 +64,7 @@ NEGATIVE = {
     "--head-center": ("-1,-2,-3", 0),
     "--tolerance": ("-0.5%", "must be positive"),
     "--bone-length": ("-.1", "must be positive"),
+    "--max-bone-length": ("-2%", "must be positive"),
     "--max-joints": ("-3", "must be at least 2"),
     "--max-chains": ("-1", "must be at least 1"),
     "--smooth": ("-2", "must not be negative"),

@@ -1,18 +1,15 @@
-"""Strands: the pieces of hair that each get one chain, with their centre lines.
+"""Strands: the paper's units of hair along belts and pillars, with their centre lines.
 
 A strand is a pillar (its centre line joins node-face centroids), a sheet (a card several belts
-wide: one chain along its middle while it is narrow for its length, else a few evenly spaced
-chains, each along the middle of a band of neighbouring belts) or a lone belt (node-edge
-centres). Pillars side by side along one flat bundle are treated like the belts of a card.
+wide: one strand along its middle while it is narrow for its length, else a few evenly spaced
+ones, each along the middle of a band of neighbouring belts) or a lone belt (node-edge centres).
+Pillars side by side along one flat bundle are treated like the belts of a card. Strands are
+evidence for the locks (:mod:`.locks`): where a lock is exactly one strand, or the bands of one
+card, their exact centre lines are its chains' lines. ``bit`` marks closed rings, strands
+shorter than the length threshold and stubby ones, which are no lock's line.
 
-Pieces no chain should follow are marked ``bit``: closed rings, strands shorter than the length
-threshold and stubby ones (not longer than they are wide); so are strips of a tube that pillar
-synthesis left out of it (:func:`along_tubes`). They get no chain of their own:
-:func:`absorb_bits` hands each to the strand it is welded to (so a flap on a tube's tip moves
-with the tube instead of tearing off it), the rest ride rigidly on the hair root joint, as does
-the scalp cap (:mod:`.roots`). Closed round pieces such as hair balls (:func:`round_pieces`) get
-no chain along their strands: each gets a single bone instead
-(:func:`~hairrig_usd.stages.chains.blob_bones`) or rides rigidly.
+Closed round pieces such as hair balls (:func:`round_pieces`) get a single bone each instead
+(:func:`~hairrig_usd.stages.chains.blob_bones`) or ride rigidly.
 """
 
 from __future__ import annotations
@@ -23,7 +20,7 @@ import numpy as np
 from scipy import sparse
 
 from ..geometry import polyline
-from ..types import Belt, Belts, Pillars, QuadMesh, StrandKind
+from ..types import Belts, Pillars, QuadMesh, StrandKind
 
 
 @dataclass(frozen=True)
@@ -40,25 +37,6 @@ class Strand:
     @property
     def length(self) -> float:
         return polyline.length(self.centerline)
-
-
-def belt_centerline(points: np.ndarray, belt: Belt) -> np.ndarray:
-    """Centres of a belt's node edges, in strip order."""
-    return points[belt.node_edges].mean(axis=1)
-
-
-def _edge_lengths(points: np.ndarray, belt: Belt) -> np.ndarray:
-    e = points[belt.node_edges]
-    return np.linalg.norm(e[:, 0] - e[:, 1], axis=1)
-
-
-def _belt_width(points: np.ndarray, belt: Belt) -> float:
-    return float(np.median(_edge_lengths(points, belt)))
-
-
-def _sheet_lines(points: np.ndarray, belts: Belts, sheet: tuple[int, ...]) -> list[np.ndarray]:
-    # Neighbouring belts of one card may run opposite ways; align each with its neighbour.
-    return _aligned([belt_centerline(points, belts.belts[b]) for b in sheet])
 
 
 def _bands(widths: np.ndarray, n: int) -> list[np.ndarray]:
@@ -172,6 +150,38 @@ def _aligned(lines: list[np.ndarray]) -> list[np.ndarray]:
     return out
 
 
+@dataclass(frozen=True)
+class _BeltGeometry:
+    """Every belt's node-edge centres and lengths, computed once for all belts."""
+
+    lines: list[np.ndarray]  # (k + 1, 3) float per belt: node-edge centres
+    edges: list[np.ndarray]  # (k + 1,) float per belt: node-edge lengths
+    width: np.ndarray  # (b,) float median node-edge length
+    length: np.ndarray  # (b,) float centre-line length
+
+
+def _belt_geometry(points: np.ndarray, belts: Belts) -> _BeltGeometry:
+    n = len(belts.belts)
+    if n == 0:
+        return _BeltGeometry([], [], np.zeros(0), np.zeros(0))
+    ne = np.concatenate([b.node_edges for b in belts.belts])
+    count = np.array([len(b.node_edges) for b in belts.belts])
+    owner = np.repeat(np.arange(n), count)
+    cut = np.cumsum(count)[:-1]
+    e = points[ne]
+    centre = e.mean(axis=1)
+    el = np.linalg.norm(e[:, 0] - e[:, 1], axis=1)
+    step = np.linalg.norm(np.diff(centre, axis=0), axis=1)
+    same = owner[1:] == owner[:-1]
+    length = np.bincount(owner[1:][same], step[same], n)
+    order = np.lexsort((el, owner))  # each belt's edge lengths in order: medians by index
+    first = np.concatenate([[0], cut])
+    lo = first + (count - 1) // 2
+    hi = first + count // 2
+    width = 0.5 * (el[order][lo] + el[order][hi])
+    return _BeltGeometry(np.split(centre, cut), np.split(el, cut), width, length)
+
+
 def find_strands(
     quads: QuadMesh,
     belts: Belts,
@@ -181,7 +191,7 @@ def find_strands(
     min_length: float = 0.0,
 ) -> list[Strand]:
     """One strand per pillar, band of a sheet and remaining belt; ``min_length`` in scene units."""
-    pts = quads.points
+    geo = _belt_geometry(quads.points, belts)
     used = np.zeros(len(belts.belts), dtype=bool)
     out: list[Strand] = []
     out.extend(_pillar_strands(quads, belts, pillars, sheet_max_aspect))
@@ -191,15 +201,17 @@ def find_strands(
         if used[list(sheet)].any():
             continue
         used[list(sheet)] = True
-        lines = _sheet_lines(pts, belts, sheet)
-        widths = np.array([_belt_width(pts, belts.belts[b]) for b in sheet])
-        long = float(np.median([polyline.length(line) for line in lines]))
+        # neighbouring belts of one card may run opposite ways: align each with its neighbour
+        lines = _aligned([geo.lines[b] for b in sheet])
+        widths = geo.width[list(sheet)]
+        long = float(np.median(geo.length[list(sheet)]))
         n_chains = sheet_chain_count(float(widths.sum()), long, sheet_max_aspect, len(sheet))
         for g in _bands(widths, n_chains):
             member = tuple(sheet[i] for i in g)
-            line = polyline.mean_line([lines[i] for i in g], widths[g])
-            ends = [_edge_lengths(pts, belts.belts[b])[[0, -1]] for b in member]
-            ew = np.sum(ends, axis=0)
+            line = (
+                lines[g[0]] if len(g) == 1 else polyline.mean_line([lines[i] for i in g], widths[g])
+            )
+            ew = np.sum([geo.edges[b][[0, -1]] for b in member], axis=0)
             out.append(
                 Strand(
                     "sheet" if len(member) > 1 else "belt",
@@ -209,23 +221,19 @@ def find_strands(
                     end_widths=(float(ew[0]), float(ew[1])),
                 )
             )
-    for b, belt in enumerate(belts.belts):
-        if not used[b]:
-            el = _edge_lengths(pts, belt)
-            out.append(
-                Strand(
-                    "belt",
-                    (b,),
-                    belt_centerline(pts, belt),
-                    float(np.median(el)),
-                    end_widths=(float(el[0]), float(el[-1])),
-                )
+    for b in np.flatnonzero(~used):
+        el = geo.edges[b]
+        out.append(
+            Strand(
+                "belt", (int(b),), geo.lines[b], float(geo.width[b]),
+                end_widths=(float(el[0]), float(el[-1])),
             )
-    order = [np.concatenate([belts.belts[b].faces for b in s.belts]) for s in out]
+        )  # fmt: skip
     result = []
-    for s, q in zip(out, order):
+    for s in out:
+        q = np.concatenate([belts.belts[b].faces for b in s.belts])
         closed = len(s.belts) == 1 and belts.belts[s.belts[0]].closed
-        length = s.length
+        length = float(geo.length[s.belts[0]]) if s.kind == "belt" else s.length
         reason = (
             "ring"
             if closed
@@ -247,100 +255,23 @@ def _with(s: Strand, **kw) -> Strand:
     return replace(s, **kw)
 
 
-def strand_of_quad(n_quads: int, strands: list[Strand]) -> np.ndarray:
-    """(q,) int: the strand owning each quad (-1 for none)."""
-    out = np.full(n_quads, -1, dtype=np.int64)
-    for i, s in enumerate(strands):
-        if s.quads is not None and len(s.quads):
-            out[s.quads] = i
-    return out
+def _solidity(points: np.ndarray, quads: np.ndarray) -> float:
+    """Volume a closed surface of ``quads`` ((k, 4) int) encloses, over its convex hull's.
 
-
-def absorb_bits(
-    quads: QuadMesh,
-    strands: list[Strand],
-    keep: np.ndarray,
-    rigid: np.ndarray | None = None,
-    rounds: int = 4,
-) -> np.ndarray:
-    """Which strand each strand's quads follow: (n,) int, -1 = rigid on the hair root joint.
-
-    ``keep`` (n,) bool marks the strands that get a chain; ``rigid`` (n,) bool those that must
-    stay rigid (a scalp cap) and pass nothing on. Every other strand follows the kept strand it
-    shares the most welded vertices with, looking through chains of bits for up to ``rounds``
-    steps; a bit touching no kept strand stays rigid.
+    About 1 for a ball or a bun; small for a hollow shell closed at its rim (a double-layered
+    fringe), which hangs like hair, not like a ball. Inconsistent winding only lowers it.
     """
-    n = len(strands)
-    follow = np.where(keep, np.arange(n), -1)
-    rigid = np.zeros(n, dtype=bool) if rigid is None else np.asarray(rigid, dtype=bool)
-    if n == 0 or (keep | rigid).all():
-        return follow
-    sq = strand_of_quad(quads.n_quads, strands)
-    ok = sq >= 0
-    rows = np.repeat(sq[ok], 4)
-    cols = quads.quads[ok].ravel()
-    inc = sparse.csr_matrix((np.ones(len(rows)), (rows, cols)), shape=(n, len(quads.points)))
-    inc.data[:] = 1.0  # a vertex counts once per strand
-    shared = (inc @ inc.T).tocsr()
-    shared.setdiag(0)
-    shared.eliminate_zeros()
-    for _ in range(rounds):
-        todo = np.flatnonzero((follow < 0) & ~rigid)
-        if len(todo) == 0:
-            break
-        sub = shared[todo].tocoo()
-        target = follow[sub.col]
-        good = target >= 0
-        if not good.any():
-            break
-        r, t, w = sub.row[good], target[good], sub.data[good]
-        # Per bit, the followed strand with the most shared vertices (ties: lowest index).
-        order = np.lexsort((t, -w, r))
-        r, t = r[order], t[order]
-        first = np.concatenate([[True], r[1:] != r[:-1]])
-        follow[todo[r[first]]] = t[first]
-    return follow
+    from scipy.spatial import ConvexHull, QhullError
 
-
-def along_tubes(quads: QuadMesh, strands: list[Strand]) -> np.ndarray:
-    """(n,) bool: belts and sheets that are really part of a tube they are welded to.
-
-    Pillar synthesis can leave a strip of a thick lock out of its tube (a belt that did not
-    close into the cross-section); such a strip shares vertices with the tube and runs inside
-    its radius along its whole length. It gets no chain of its own: it follows the tube.
-    """
-    n = len(strands)
-    out = np.zeros(n, dtype=bool)
-    tubes = [i for i, s in enumerate(strands) if s.kind == "pillar" and not s.bit]
-    if not tubes or n < 2:
-        return out
-    sq = strand_of_quad(quads.n_quads, strands)
-    ok = sq >= 0
-    rows = np.repeat(sq[ok], 4)
-    inc = sparse.csr_matrix(
-        (np.ones(len(rows)), (rows, quads.quads[ok].ravel())), shape=(n, len(quads.points))
-    )
-    inc.data[:] = 1.0
-    shared = (inc @ inc[tubes].T).tocoo()  # (strands, tubes) shared vertex counts
-    for i, k, cnt in zip(shared.row, shared.col, shared.data):  # welded pairs: few
-        s, t = strands[i], strands[tubes[k]]
-        if s.kind == "pillar" or s.bit or out[i] or cnt < 2 or s.length > t.length:
-            continue
-        d, _ = polyline.point_segment_distance(s.centerline, t.centerline)
-        if float(d.max()) <= max(t.width, s.width):
-            out[i] = True
-    return out
-
-
-def round_blobs(quads: QuadMesh, strands: list[Strand]) -> np.ndarray:
-    """(n,) bool: strands lying (mostly) on a closed, round piece of hair (a hair ball, a bun).
-
-    A connected piece with no boundary edge whose extent is about the same every way (its
-    smallest principal spread at least half its largest) has no free end for a chain to hang
-    to; its strands (rings and arcs round it) get no chain along them (see
-    :func:`round_pieces`).
-    """
-    return round_pieces(quads, strands)[0] >= 0
+    t = np.concatenate([quads[:, [0, 1, 2]], quads[:, [0, 2, 3]]])
+    a, b, c = points[t[:, 0]], points[t[:, 1]], points[t[:, 2]]
+    o = points[np.unique(quads)].mean(axis=0)
+    vol = abs(float(np.einsum("ij,ij->i", a - o, np.cross(b - o, c - o)).sum())) / 6.0
+    try:
+        hull = ConvexHull(points[np.unique(quads)]).volume
+    except (QhullError, ValueError):
+        return 0.0
+    return vol / hull if hull > 0 else 0.0
 
 
 def round_pieces(quads: QuadMesh, strands: list[Strand]) -> tuple[np.ndarray, list[np.ndarray]]:
@@ -377,7 +308,7 @@ def round_pieces(quads: QuadMesh, strands: list[Strand]) -> tuple[np.ndarray, li
         if len(v) < 6:
             continue
         s = np.linalg.svd(v - v.mean(axis=0), compute_uv=False)
-        if s[2] >= 0.5 * s[0]:
+        if s[2] >= 0.5 * s[0] and _solidity(quads.points, q[cq]) >= 0.5:
             piece[c] = len(pieces)
             pieces.append(cq)
     if not pieces:
