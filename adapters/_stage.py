@@ -292,3 +292,90 @@ def build(
     for n in nodes:
         walk(n, root.GetPath(), taken_root)
     return paths
+
+
+SKELETON_NAME = "Skeleton"
+# customData of an adapter's Skeleton: what the file says about its joints.
+SPRING_JOINTS_KEY = "hairrig:springJoints"  # token[]: joints of the file's spring bones (VRM)
+HUMANOID_HEAD_KEY = "hairrig:humanoidHead"  # token: the joint the file names its head (VRM)
+
+
+@dataclass
+class SkinData:
+    """A mesh's skinning on the file's skeleton, per point of its ``MeshData``: ``indices``
+    (n, k) int into ``SkeletonData.names`` and ``weights`` (n, k) float, rows summing to 1;
+    or, with ``rigid`` set (a joint index), the whole mesh riding on that joint."""
+
+    indices: np.ndarray | None = None
+    weights: np.ndarray | None = None
+    rigid: int | None = None
+
+
+@dataclass
+class SkeletonData:
+    """The file's joints, parents before children: leaf ``names`` (identifiers, unique),
+    ``parents`` (j,) int (-1 for a root), ``bind`` (j, 4, 4) row-vector world transforms at the
+    pose the mesh points were read in (so the rest pose skins every point where it is),
+    ``rest`` (j, 4, 4) parent-local transforms; ``springs`` (joints of spring bones) and
+    ``head`` (the humanoid head joint, or None)."""
+
+    names: list[str]
+    parents: np.ndarray
+    bind: np.ndarray
+    rest: np.ndarray
+    springs: list[int] = field(default_factory=list)
+    head: int | None = None
+    nodes: list[int] = field(default_factory=list)  # the file's node of each joint, if any
+
+
+def joint_paths(names: Sequence[str], parents: np.ndarray) -> list[str]:
+    """``joints`` tokens (``hips/spine/head``) from leaf names and parent indices."""
+    out: list[str] = []
+    for name, p in zip(names, parents):
+        out.append(name if p < 0 else f"{out[int(p)]}/{name}")
+    return out
+
+
+def build_skeleton(
+    stage: Usd.Stage,
+    root: Usd.Prim,
+    skel: SkeletonData,
+    skins: dict[str, SkinData],
+) -> Usd.Prim:
+    """Author the file's skeleton under ``root`` (retyped a SkelRoot) and bind each mesh of
+    ``skins`` (prim path -> its skinning) to it; the Skeleton sits at identity, so skeleton
+    space is world space and every ``geomBindTransform`` is identity (points are world)."""
+    from pxr import UsdSkel
+
+    root.SetTypeName("SkelRoot")
+    name, k = SKELETON_NAME, 1
+    while stage.GetPrimAtPath(root.GetPath().AppendChild(name)):
+        k += 1
+        name = f"{SKELETON_NAME}{k}"
+    sk = UsdSkel.Skeleton.Define(stage, root.GetPath().AppendChild(name))
+    paths = joint_paths(skel.names, skel.parents)
+    sk.CreateJointsAttr(Vt.TokenArray(paths))
+    sk.CreateBindTransformsAttr(Vt.Matrix4dArray.FromNumpy(np.ascontiguousarray(skel.bind)))
+    sk.CreateRestTransformsAttr(Vt.Matrix4dArray.FromNumpy(np.ascontiguousarray(skel.rest)))
+    prim = sk.GetPrim()
+    if skel.springs:
+        prim.SetCustomDataByKey(SPRING_JOINTS_KEY, Vt.TokenArray([paths[j] for j in skel.springs]))
+    if skel.head is not None:
+        prim.SetCustomDataByKey(HUMANOID_HEAD_KEY, Vt.Token(paths[skel.head]))
+    if skel.nodes:
+        prim.SetCustomDataByKey("hairrig:jointNodes", Vt.IntArray(list(map(int, skel.nodes))))
+    for path, skin in skins.items():
+        binding = UsdSkel.BindingAPI.Apply(stage.GetPrimAtPath(path))
+        binding.CreateSkeletonRel().SetTargets([sk.GetPath()])
+        binding.CreateGeomBindTransformAttr(Gf.Matrix4d(1.0))
+        if skin.rigid is not None:
+            binding.CreateJointIndicesPrimvar(True, 1).Set(Vt.IntArray([int(skin.rigid)]))
+            binding.CreateJointWeightsPrimvar(True, 1).Set(Vt.FloatArray([1.0]))
+            continue
+        idx = np.ascontiguousarray(skin.indices, dtype=np.int32)
+        w = np.ascontiguousarray(skin.weights, dtype=np.float32)
+        binding.CreateJointIndicesPrimvar(False, idx.shape[1]).Set(
+            Vt.IntArray.FromNumpy(idx.ravel())
+        )
+        binding.CreateJointWeightsPrimvar(False, w.shape[1]).Set(Vt.FloatArray.FromNumpy(w.ravel()))
+    return prim

@@ -16,6 +16,17 @@ A humanoid head, when the file states one, is recorded on the root prim's custom
 * ``hairrig:headCenter``: ``Gf.Vec3d``, the head joint plus the VRM's eye offset
   (``firstPerson.firstPersonBoneOffset`` / ``lookAt.offsetFromHeadBone``) when present: the best
   head centre the file states (the head joint itself sits at the base of the skull).
+
+The skin comes in as UsdSkel, so a rig can hang the hair from the file's own head bone: the
+root prim becomes a ``SkelRoot`` holding one ``Skeleton`` (``Skeleton``) of every skin's joints
+(and the nodes between two joints), joint names the nodes' names made identifiers (unique leaf
+names), ``bindTransforms`` the node pose the points are posed in (so the rest pose skins every
+point where it is) and ``restTransforms`` the nodes' local transforms; each skinned mesh gets
+its ``JOINTS_0`` / ``WEIGHTS_0`` (normalised; an unweighted point rides on the mesh's joint) and
+an unskinned mesh under a joint node rides rigidly on that joint. The Skeleton's customData
+holds the file's spring-bone joints (``hairrig:springJoints``: VRM 1.0 ``VRMC_springBone``,
+VRM 0.x ``secondaryAnimation`` bone groups with their descendants), the humanoid head joint
+(``hairrig:humanoidHead``) and each joint's glTF node (``hairrig:jointNodes``).
 """
 
 from __future__ import annotations
@@ -31,6 +42,7 @@ import numpy as np
 
 from hairrig_usd.errors import InputError
 from hairrig_usd.limits import DEFAULT_MAX_INPUT_BYTES, too_big
+from hairrig_usd.naming import identifier
 
 from . import _stage
 from ._options import AdapterOptions
@@ -393,6 +405,137 @@ def _head(g: _Gltf, world: dict[int, np.ndarray]) -> tuple[dict, np.ndarray] | N
     return {"name": name, "node": node, "position": pos}, center
 
 
+def _parents(nodes: list) -> dict[int, int]:
+    parent: dict[int, int] = {}
+    for i, n in enumerate(nodes):
+        for c in n.get("children", []) if isinstance(n, dict) else ():
+            if isinstance(c, int) and 0 <= c < len(nodes):
+                parent.setdefault(c, i)
+    return parent
+
+
+def _spring_nodes(doc: dict, parent: dict[int, int]) -> set[int]:
+    """Nodes of the file's spring bones: VRM 1.0 ``VRMC_springBone`` springs' joints, VRM 0.x
+    ``secondaryAnimation`` bone groups (each bone a root: its descendants swing too)."""
+    ext = doc.get("extensions") or {}
+    out: set[int] = set()
+    sb = ext.get("VRMC_springBone")
+    if isinstance(sb, dict):
+        for spring in sb.get("springs") or []:
+            for j in (spring.get("joints") or []) if isinstance(spring, dict) else ():
+                if isinstance(j, dict) and isinstance(j.get("node"), int):
+                    out.add(j["node"])
+    vrm0 = ext.get("VRM")
+    sa = vrm0.get("secondaryAnimation") if isinstance(vrm0, dict) else None
+    if isinstance(sa, dict):
+        roots = {b for g in sa.get("boneGroups") or [] if isinstance(g, dict)
+                 for b in g.get("bones") or [] if isinstance(b, int)}  # fmt: skip
+        children: dict[int, list[int]] = {}
+        for c, p in parent.items():
+            children.setdefault(p, []).append(c)
+        stack = list(roots)
+        while stack:
+            n = stack.pop()
+            if n in out:
+                continue
+            out.add(n)
+            stack.extend(children.get(n, ()))
+    return out
+
+
+def _skeleton(
+    doc: dict,
+    world: dict[int, np.ndarray],
+    order: list[int],
+    mesh_skins: dict[int, tuple[int, list]],
+    head: tuple[dict, np.ndarray] | None,
+) -> tuple[_stage.SkeletonData, dict[int, _stage.SkinData]] | None:
+    """The skins' joints as one skeleton, with the nodes between two joints (a tree needs
+    them); every skinned mesh's weights on it, and unskinned meshes under a joint riding on
+    that joint. Binds are the node pose the points were posed in (rest skins in place)."""
+    nodes = doc.get("nodes", [])
+    skins = doc.get("skins") or []
+    joints = {j for s in skins if isinstance(s, dict) for j in s.get("joints", [])
+              if isinstance(j, int) and 0 <= j < len(nodes)}  # fmt: skip
+    if not joints:
+        return None
+    parent = _parents(nodes)
+    for j in list(joints):  # the nodes between a joint and a joint above it are joints
+        between, p, seen = [], parent.get(j), {j}
+        while p is not None and p not in joints and p not in seen:
+            seen.add(p)
+            between.append(p)
+            p = parent.get(p)
+        if p in joints:
+            joints.update(between)
+    rank = {n: k for k, n in enumerate(order)}
+    roots = sorted((j for j in joints if parent.get(j) not in joints),
+                   key=lambda j: (rank.get(j, len(order) + j)))  # fmt: skip
+    ordered: list[int] = []
+    stack = list(reversed(roots))
+    while stack:  # depth first: parents before children
+        j = stack.pop()
+        ordered.append(j)
+        kids = [c for c in nodes[j].get("children", []) if c in joints and c not in ordered]
+        stack.extend(reversed(kids))
+    index = {n: k for k, n in enumerate(ordered)}
+    parents = np.array([index.get(parent.get(j, -1), -1) for j in ordered], dtype=np.int64)
+    taken: set[str] = set()
+    names = []
+    for j in ordered:
+        base = identifier(nodes[j].get("name") or f"joint_{j}", fallback="joint")
+        name, k = base, 1
+        while name in taken:
+            k += 1
+            name = f"{base}_{k}"
+        taken.add(name)
+        names.append(name)
+    bind = np.stack([world[j].T for j in ordered])
+    rest = np.stack([
+        (world[j] if p < 0 else np.linalg.inv(world[ordered[p]]) @ world[j]).T
+        for j, p in zip(ordered, parents)
+    ])  # fmt: skip
+    springs = sorted(index[n] for n in _spring_nodes(doc, parent) if n in index)
+    head_joint = index.get(int(head[0]["node"])) if head is not None else None
+    data = _stage.SkeletonData(names, parents, bind, rest, springs, head_joint, ordered)
+
+    def anchor(i: int) -> int | None:
+        p, seen = i, set()
+        while p is not None and p not in index and p not in seen:
+            seen.add(p)
+            p = parent.get(p)
+        return index.get(p) if p is not None else None
+
+    out: dict[int, _stage.SkinData] = {}
+    for key, (i, rows) in mesh_skins.items():
+        rigid = anchor(i)
+        skin_i = nodes[i].get("skin")
+        if skin_i is None:
+            if rigid is not None:
+                out[key] = _stage.SkinData(rigid=rigid)
+            continue
+        lut = np.array([index[j] for j in skins[skin_i]["joints"]], dtype=np.int64)
+        fallback = rigid if rigid is not None else int(lut[0]) if len(lut) else 0
+        idx_parts, w_parts = [], []
+        for jts, wts, n in rows:
+            if jts is None:  # a primitive without JOINTS_0 rides on the mesh's joint
+                jts, wts = np.zeros((n, 4), np.int64), np.zeros((n, 4))
+            else:
+                jts = lut[jts]
+            total = wts.sum(axis=1)
+            lone = total <= 1e-8  # unweighted points were left in place: they ride along
+            wts = np.where(lone[:, None], 0.0, wts / np.where(lone, 1.0, total)[:, None])
+            jts = np.where(wts > 0, jts, 0)
+            jts[lone, 0] = fallback
+            wts[lone, 0] = 1.0
+            idx_parts.append(jts)
+            w_parts.append(wts)
+        idx = np.concatenate(idx_parts) if idx_parts else np.zeros((0, 4), np.int64)
+        w = np.concatenate(w_parts) if w_parts else np.zeros((0, 4))
+        out[key] = _stage.SkinData(idx, w)
+    return data, out
+
+
 def _material(m: Any, k: int) -> _stage.MaterialInfo:
     if not isinstance(m, dict):
         return _stage.MaterialInfo(f"material_{k}")
@@ -405,6 +548,17 @@ def _material(m: Any, k: int) -> _stage.MaterialInfo:
 
 
 def read(path: Path, options: AdapterOptions | None) -> tuple[list[_stage.Node], list, Any]:
+    """The file's mesh nodes (points posed at its rest pose, world space), materials and head
+    (see :func:`read_model`, which also returns the skeleton)."""
+    nodes, infos, head, _ = read_model(path, options)
+    return nodes, infos, head
+
+
+def read_model(
+    path: Path, options: AdapterOptions | None
+) -> tuple[list[_stage.Node], list, Any, tuple | None]:
+    """:func:`read` and the skin: ``(SkeletonData, {id(node): SkinData})`` or None when the
+    file has no skin."""
     file = str(path)
     limit = DEFAULT_MAX_INPUT_BYTES if options is None else options.max_input_bytes
     try:
@@ -422,7 +576,7 @@ def read(path: Path, options: AdapterOptions | None) -> tuple[list[_stage.Node],
 
 def _read(
     data: bytes, path: Path, limit: int = DEFAULT_MAX_INPUT_BYTES
-) -> tuple[list[_stage.Node], list, Any]:
+) -> tuple[list[_stage.Node], list, Any, tuple | None]:
     if data[:4] == b"glTF":
         doc, binary = _split_glb(data)
     else:
@@ -437,6 +591,7 @@ def _read(
     materials = [m.name for m in infos]
     meshes = doc.get("meshes") or []
     nodes_out: list[_stage.Node] = []
+    mesh_skins: dict[int, tuple[int, list]] = {}  # id(Node) -> (glTF node, rows per primitive)
     for i in order:
         node = doc["nodes"][i]
         if "mesh" not in node:
@@ -445,6 +600,7 @@ def _read(
         mesh = _idx(meshes, mi, f"nodes[{i}].mesh")
         skin_mats = _skin_matrices(g, node["skin"], world) if "skin" in node else None
         pts_all, tri_all, uv_all, mat_all = [], [], [], []
+        skin_rows: list[tuple[np.ndarray | None, np.ndarray | None]] = []
         has_uv = True
         base = 0
         for k, prim in enumerate(_obj(mesh, "primitives", f"meshes[{mi}]")):
@@ -456,6 +612,7 @@ def _read(
             if skin_mats is not None and joints is not None:
                 if len(joints) and (joints.min() < 0 or joints.max() >= len(skin_mats)):
                     raise _Bad(f"meshes[{mi}].primitives[{k}]: JOINTS_0 past the skin's joints")
+                skin_rows.append((joints, weights, len(pos)))
                 blend = np.einsum("nk,nkij->nij", weights, skin_mats[joints])
                 total = weights.sum(axis=1)
                 rigid = total <= 1e-8  # unweighted vertices stay where they are
@@ -465,6 +622,7 @@ def _read(
             else:
                 p = homo @ world[i].T
                 p = p[:, :3]
+                skin_rows.append((None, None, len(pos)))
             pts_all.append(p)
             tri_all.append(tri + base)
             uv_all.append(uv)
@@ -499,19 +657,25 @@ def _read(
                 extra={"index": len(nodes_out), "node": i, "mesh": int(mi)},
             )
         )
-    return nodes_out, infos, _head(g, world)
+        mesh_skins[id(nodes_out[-1])] = (i, skin_rows)
+    head = _head(g, world)
+    return nodes_out, infos, head, _skeleton(doc, world, order, mesh_skins, head)
 
 
 def load(path: Path, options: AdapterOptions):  # -> Usd.Stage
     """Read ``path`` into a new in-memory stage (see the module docstring)."""
     from pxr import Gf
 
-    nodes, materials, head = read(path, options)
+    nodes, materials, head, skin = read_model(path, options)
     up = (options.up_axis or DEFAULT_UP).upper()
     mpu = options.meters_per_unit or DEFAULT_METERS_PER_UNIT
     fmt = "vrm" if path.suffix.lower() == ".vrm" else "gltf"
     stage, root = _stage.new_stage(path, fmt=fmt, up_axis=up, meters_per_unit=mpu)
-    _stage.build(stage, root, nodes, file=path, materials=materials)
+    paths = _stage.build(stage, root, nodes, file=path, materials=materials)
+    if skin is not None:
+        skeleton, skins = skin
+        _stage.build_skeleton(stage, root, skeleton,
+                              {paths[k]: v for k, v in skins.items() if k in paths})  # fmt: skip
     if head is not None:
         info, center = head
         root.SetCustomDataByKey(_stage.HEAD_CENTER_KEY, Gf.Vec3d(*center.tolist()))

@@ -20,6 +20,7 @@ from pxr import Ar, Sdf, Usd, Vt
 
 from . import pipeline
 from .atomic import atomic_output
+from .character import avoid_names
 from .errors import HairRigError, InputError, OutputError
 from .limits import DEFAULT_MAX_INPUT_BYTES
 from .naming import DEFAULT_MATCH
@@ -109,6 +110,8 @@ def options_digest(
     time_code: float | None = None,
     sublayer: bool = True,
     adapter_options: Any | None = None,
+    head_joint: str | None = None,
+    own_skeleton: bool = False,
 ) -> str:
     """SHA-256 of every option that can change the layer rigged from ``path``.
 
@@ -123,6 +126,9 @@ def options_digest(
         "time_code": time_code,
         "sublayer": bool(sublayer),
     }
+    if head_joint is not None or own_skeleton:  # absent when unset: older digests still match
+        data["head_joint"] = head_joint
+        data["own_skeleton"] = bool(own_skeleton)
     if uses_adapter(path):
         if adapter_options is None:
             import hairrig_adapters
@@ -233,6 +239,8 @@ def rig(
     validate: bool = False,
     adapter_options: Any | None = None,
     max_input_bytes: int | None = None,
+    head_joint: str | None = None,
+    own_skeleton: bool = False,
 ) -> RigResult:
     """Rig the hair of ``source`` and write the override layer.
 
@@ -249,6 +257,12 @@ def rig(
     or when a file declares more than its bytes hold, a ``LimitError`` before the memory goes.
     A layer rigged from a path records in its customLayerData the SHA-256 of the input's bytes
     (and of the files it composes), of the options and the version (``hairrig:*`` keys).
+
+    When the hair sits under a SkelRoot whose Skeleton has a head joint (``head_joint`` names
+    it; else found by name, the file's humanoid head or the hair's skin), the chains are
+    appended to that Skeleton under the head joint and the hair bound to it
+    (:mod:`hairrig_usd.character`); ``own_skeleton`` writes a separate ``HairSkeleton`` instead,
+    as happens anyway without a character skeleton.
     """
     result = prepare(
         source,
@@ -263,6 +277,8 @@ def rig(
         validate=validate,
         adapter_options=adapter_options,
         max_input_bytes=max_input_bytes,
+        head_joint=head_joint,
+        own_skeleton=own_skeleton,
     )
     if dry_run or result.validation_errors:
         return result
@@ -283,6 +299,8 @@ def prepare(
     validate: bool = False,
     adapter_options: Any | None = None,
     max_input_bytes: int | None = None,
+    head_joint: str | None = None,
+    own_skeleton: bool = False,
 ) -> RigResult:
     """Everything :func:`rig` does but the writing: ``result.target`` is where :func:`commit`
     will write (checked to be writable first when ``will_write``)."""
@@ -308,13 +326,23 @@ def prepare(
     seconds["open"] = time.perf_counter() - t0
 
     t0 = time.perf_counter()
-    tc = Usd.TimeCode.Default() if time_code is None else Usd.TimeCode(time_code)
-    selection = read.Selection(prims=tuple(prims), match=match, all_meshes=all_meshes)
-    hair = read.read_hair(stage, selection, tc, name)
+    # Without --time, each attribute's first sample (its default when it has no samples): a
+    # DCC's shot authors transforms as samples only, and their default would be identity.
+    tc = Usd.TimeCode.EarliestTime() if time_code is None else Usd.TimeCode(time_code)
+    selection = read.Selection(
+        prims=tuple(prims), match=match, all_meshes=all_meshes, head_joint=head_joint
+    )
+    hair, choice = read.choose_hair(stage, selection, tc, name)
+    character, notes = _character(choice, hair, own_skeleton)
 
     # What the stage knows about the head: its up axis, and a head joint if a Skeleton has one.
     cp = params.chains
-    found = read.head_joint(stage) if cp.head_joint is None else None
+    found = None
+    if cp.head_joint is None and choice.character is not None:
+        c = choice.character
+        found = (f"{c.leaves[c.head]} ({c.head_method})", choice.head_position)
+    if found is None and cp.head_joint is None:
+        found = read.head_joint(stage)
     if found is None and cp.head_joint is None:
         found = read.file_head_bone(stage)  # a glTF/VRM humanoid's head, kept by the adapter
     if found is not None:
@@ -333,9 +361,11 @@ def prepare(
         exc.file = exc.file or name  # the phases know prims, not files
         raise
     seconds["pipeline"] = time.perf_counter() - t0
-    found_in_file = read.source_diagnostics(stage)
+    found_in_file = read.source_diagnostics(stage) + notes
     if found_in_file:
         result = replace(result, diagnostics=result.diagnostics + found_in_file)
+    if character is not None:  # the character's leaf names are taken (Blender: bone names)
+        result = replace(result, skeleton=avoid_names(result.skeleton, character.leaves))
     kept = [h for h in hair if h.mesh.n_faces and h.mesh.n_points]  # as pipeline.run keeps
     paths = tuple(h.path for h in kept)
 
@@ -351,11 +381,14 @@ def prepare(
             time_code=time_code,
             sublayer=sublayer,
             adapter_options=adapter_options,
+            head_joint=head_joint,
+            own_skeleton=own_skeleton,
         )
         made_from = provenance(stage, in_path, digest)
     layer = write.build_layer(
-        stage, kept, result, output=out_path, sublayer=sublayer, source=name, custom=made_from
-    )
+        stage, kept, result, output=out_path, sublayer=sublayer, source=name, custom=made_from,
+        character=character, time=tc,
+    )  # fmt: skip
     seconds["write"] = time.perf_counter() - t0
     errors: tuple[str, ...] = ()
     if validate:
@@ -365,8 +398,54 @@ def prepare(
         errors = tuple(check(write.composed(layer, stage)))
         seconds["validate"] = time.perf_counter() - t0
     report = _report(result, paths, seconds)
+    report["selection"] = [v.as_dict() for v in choice.verdicts]
+    report["skeleton"] = _skeleton_report(result, character, choice, own_skeleton)
     asset = write.asset_file(stage)
     return RigResult(result, layer, None, paths, report, out_path, errors, asset)
+
+
+def _character(choice, hair, own_skeleton: bool):
+    """The character skeleton the rig goes into (None: a skeleton of its own) and notes on why
+    not, as Diagnostics."""
+    notes = [Diagnostic("no-head-joint", n, "info") for n in choice.notes]
+    c = choice.character
+    if c is None:
+        return None, tuple(notes)
+    if own_skeleton:
+        notes.append(Diagnostic("own-skeleton", f"--own-skeleton: the chains go into a "
+                                f"HairSkeleton of their own, not {c.path}", "info"))  # fmt: skip
+        return None, tuple(notes)
+    from .usd.character import skel_root_of
+
+    roots = {h.path: skel_root_of(r.prim) for h, (r, _) in zip(hair, choice.chosen)}
+    skel_root = skel_root_of(choice.chosen[0][0].prim.GetStage().GetPrimAtPath(c.path))
+    outside = [p for p, r in roots.items() if r is None or r != skel_root]
+    if outside:
+        notes.append(Diagnostic(
+            "outside-skelroot",
+            f"{outside[0]} is not under the SkelRoot of {c.path}: the rig gets a skeleton of "
+            "its own", "warning", prim=outside[0]))  # fmt: skip
+        return None, tuple(notes)
+    return c, tuple(notes)
+
+
+def _skeleton_report(rig: Rig, character, choice, own_skeleton: bool) -> dict[str, Any]:
+    if character is None:
+        out: dict[str, Any] = {"mode": "own", "joints": len(rig.skeleton.joints)}
+        if choice.character is not None:
+            out["character"] = choice.character.path
+            out["why"] = "--own-skeleton" if own_skeleton else "hair outside its SkelRoot"
+        return out
+    return {
+        "mode": "character",
+        "path": character.path,
+        "head_joint": character.head_path,
+        "head_found_by": character.head_method,
+        "joints_before": len(character.joints),
+        "hair_joints_start": len(character.joints),
+        "joints": len(character.joints) + len(rig.skeleton.joints) - 1,
+        "rest_transforms": "kept" if character.rest_authored else "derived from the binds",
+    }
 
 
 def commit(result: RigResult, extra: Sequence[tuple[Path, bytes | Sdf.Layer]] = ()) -> RigResult:

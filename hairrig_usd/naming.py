@@ -41,6 +41,24 @@ DEFAULT_MATCH = (
     r"hair|髪|bangs?|fringe|pony_?tail|twin_?tails?|braids?|ahoge|前髪|後髪|横髪|アホ毛|もみあげ"
 )
 
+# Things worn on the head that are not strands (bands, clips, ornaments, hats, ears, horns ...):
+# matched against a prim's own names and its material names (not its path: hair under a
+# "Hair" Xform is still hair), case-insensitively. Short words must stand alone ("bow", not
+# "elbow"; "pin", not "spine"); words hair tools glue on ("hairband", "HairClip") need not.
+ACCESSORY_MATCH = (
+    r"band|clip|ornament|access|(^|[^a-z])acc|scrunchie|ribbon|tiara|helmet|goggle|glasses"
+    r"|horn|flower|jewel|earring|piercing|headphone|headset|kanzashi|bandana|barrette"
+    r"|(^|[^a-z])(bows?|ties?|pins?|hats?|ears?|masks?)([^a-z]|$)"
+    r"|hair_?(tie|pin|bow)|髪飾|飾り|ヘアバンド|カチューシャ|リボン|ピン|帽子|眼鏡|メガネ|耳|角|アクセ"
+)
+# Joints of the face below a head joint: what hair is not skinned to.
+FACIAL_JOINT = (
+    r"eye|jaw|tongue|teeth|tooth|mouth|lip|brow|lid|lash|cheek|nose|chin|face"
+    r"|(^|[^a-z])ears?([^a-z]|$)|目|眉|舌|口|顎|歯|頬|鼻"
+)
+# End joints hanging off a bone (``HeadTop_End``, ``head_end``, ``Head_Nub``): not hair.
+END_JOINT = r"(^|[^a-z])(end|top|nub|tip)([^a-z]|$)|_end$|end$"
+
 USD_SUFFIXES = (".usd", ".usda", ".usdc", ".usdz")
 OUTPUT_SUFFIX = ".hairrig.usda"
 

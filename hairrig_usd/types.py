@@ -354,3 +354,60 @@ class Springs:
 
     def __post_init__(self) -> None:
         _freeze(self, "collider_center")
+
+
+@dataclass(frozen=True)
+class CharacterSkeleton:
+    """A character's own Skeleton as the stage holds it (facts read from the stage, not user
+    parameters): what a rig is hung from instead of a skeleton of its own.
+
+    ``bind`` is skeleton space (as authored), ``rest`` parent-local (derived from ``bind``
+    where the stage authors none, ``rest_authored`` False); ``skel_to_world`` the Skeleton
+    prim's transform at the time the hair was read. ``head`` indexes ``joints``; ``springs``
+    are joints the file marks as spring bones (VRM), ``head_method`` how the head was found.
+    """
+
+    path: str  # the Skeleton prim
+    joints: tuple[str, ...]  # joint tokens, parents before children
+    parents: np.ndarray  # (j,) int64, -1 for a root
+    bind: np.ndarray  # (j, 4, 4) float64 skeleton-space bind transforms (row vectors)
+    rest: np.ndarray  # (j, 4, 4) float64 parent-local rest transforms
+    skel_to_world: np.ndarray  # (4, 4) float64
+    head: int
+    head_method: str
+    rest_authored: bool = True
+    springs: tuple[int, ...] = ()
+    joint_names: tuple[str, ...] | None = None  # the Skeleton's jointNames, when authored
+
+    def __post_init__(self) -> None:
+        _freeze(self, "parents", "bind", "rest", "skel_to_world")
+
+    @property
+    def leaves(self) -> tuple[str, ...]:
+        return tuple(j.rsplit("/", 1)[-1] for j in self.joints)
+
+    @property
+    def head_path(self) -> str:
+        return self.joints[self.head]
+
+    @property
+    def bind_world(self) -> np.ndarray:
+        """(j, 4, 4) world bind transforms."""
+        return np.einsum("kij,jl->kil", self.bind, self.skel_to_world)
+
+
+@dataclass(frozen=True)
+class Skin:
+    """A mesh's skinning on a character's skeleton as the stage holds it, per original vertex:
+    ``indices`` (n, k) into ``CharacterSkeleton.joints`` (a mesh's own ``skel:joints`` order
+    already mapped), ``weights`` (n, k), as authored (rigid bindings spread per vertex)."""
+
+    indices: np.ndarray  # (n, k) int64
+    weights: np.ndarray  # (n, k) float32
+
+    def __post_init__(self) -> None:
+        _freeze(self, "indices", "weights")
+
+    @property
+    def influences(self) -> int:
+        return int(self.indices.shape[1])

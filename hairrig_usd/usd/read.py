@@ -9,12 +9,14 @@ from pathlib import Path
 import numpy as np
 from pxr import Sdf, Usd, UsdGeom
 
+from ..choose import MeshFacts
 from ..errors import InputError, NoHairError
 from ..limits import DEFAULT_MAX_INPUT_BYTES
-from ..naming import DEFAULT_MATCH, USD_SUFFIXES, match_pattern
+from ..naming import DEFAULT_MATCH, USD_SUFFIXES
 from ..types import Diagnostic, HairMesh
 from . import guard
-from .schema import has_hairrig_api, read_settings, register
+from .character import HEAD_NAME, NOT_HEAD, Choice, SkinFacts, choose
+from .schema import read_settings, register
 
 
 @dataclass(frozen=True)
@@ -22,16 +24,32 @@ class Selection:
     prims: tuple[str, ...] = ()  # --prim PATH: exactly these (invisible or guide allowed)
     match: str = DEFAULT_MATCH
     all_meshes: bool = False
+    head_joint: str | None = None  # --head-joint NAME
 
 
 @dataclass(frozen=True)
 class HairPrim:
-    """A chosen hair prim: the composed path to override and its geometry in world space."""
+    """A chosen hair prim: the composed path to override and its geometry in world space.
+
+    When only some of its faces are hair, ``mesh`` holds those faces alone (its vertices the
+    ones they use, ``vertices`` the original index of each) and ``faces`` marks them; ``whole``
+    is then the prim as read (its other vertices keep their weights). ``skin`` is its binding
+    to the character's skeleton, if it had one.
+    """
 
     path: str
     mesh: HairMesh
-    local_to_world: np.ndarray  # (4, 4) row-vector
+    local_to_world: np.ndarray  # (4, 4) row-vector: its points to world (as ``mesh`` has them)
     instance_root: str | None  # the instanceable ancestor to make editable, if any
+    faces: np.ndarray | None = None  # (m,) bool: the hair faces; None = every face
+    vertices: np.ndarray | None = None  # (p,) int: original vertex of each mesh vertex
+    whole: MeshFacts | None = None
+    skin: SkinFacts | None = None
+
+    @property
+    def n_points(self) -> int:
+        """Points of the prim itself (the mesh's, unless it holds only some faces)."""
+        return self.mesh.n_points if self.whole is None else len(self.whole.points)
 
 
 def open_stage(path: str | Path, max_input_bytes: int = DEFAULT_MAX_INPUT_BYTES) -> Usd.Stage:
@@ -81,28 +99,6 @@ def _pxr_reason(exc: Exception, path: Path) -> str:
     return text[:200]
 
 
-def _names(prim: Usd.Prim) -> list[str]:
-    names = [str(prim.GetPath())]
-    display = prim.GetMetadata("displayName")
-    if display:
-        names.append(str(display))
-    src = prim.GetCustomDataByKey("hairrig:source")
-    if isinstance(src, dict):
-        # Adapters keep the exact object name and its material names (hair is often found
-        # by material: "Hair", "髪").
-        if src.get("object"):
-            names.append(str(src["object"]))
-        names.extend(str(m) for m in src.get("materials") or ())
-    return names
-
-
-def _hidden(prim: Usd.Prim, time: Usd.TimeCode) -> bool:
-    img = UsdGeom.Imageable(prim)
-    if img.ComputeVisibility(time) == UsdGeom.Tokens.invisible:
-        return True
-    return img.ComputePurpose() == UsdGeom.Tokens.guide
-
-
 def _instance_root(prim: Usd.Prim) -> str | None:
     if not prim.IsInstanceProxy():
         return None
@@ -120,43 +116,27 @@ def mesh_prims(stage: Usd.Stage) -> list[Usd.Prim]:
 def select_hair(
     stage: Usd.Stage, selection: Selection, time: Usd.TimeCode, source: str
 ) -> list[Usd.Prim]:
-    """The hair prims by the rules, in order: named prims; else HairRigAPI prims and meshes
-    matching the regex (or every mesh with ``all_meshes``), leaving out invisible and guide
-    prims and prims whose ``hairRig:enabled`` is false."""
-    if selection.prims:
-        out = []
-        for path in selection.prims:
-            prim = stage.GetPrimAtPath(path) if Sdf.Path.IsValidPathString(path) else None
-            if not prim:
-                raise InputError("no prim at this path", file=source, prim=path)
-            found = (
-                [prim]
-                if prim.IsA(UsdGeom.Mesh)
-                else [
-                    p
-                    for p in Usd.PrimRange(
-                        prim, Usd.TraverseInstanceProxies(Usd.PrimDefaultPredicate)
-                    )
-                    if p.IsA(UsdGeom.Mesh)
-                ]
-            )
-            if not found:
-                raise InputError("is neither a Mesh nor above one", file=source, prim=path)
-            out.extend(found)
-        return list(dict.fromkeys(out))
-    pattern = match_pattern(selection.match)
-    chosen = []
-    for prim in mesh_prims(stage):
-        settings = read_settings(prim)
-        if not settings.enabled or _hidden(prim, time):
-            continue
-        if (
-            has_hairrig_api(prim)
-            or selection.all_meshes
-            or any(pattern.search(n) for n in _names(prim))
-        ):
-            chosen.append(prim)
-    return chosen
+    """The meshes ``--prim`` names (a prim that is not a Mesh stands for the meshes below it),
+    invisible and guide ones included; InputError for a path with no prim or no mesh."""
+    del time  # named prims are taken whatever their visibility
+    out = []
+    for path in selection.prims:
+        prim = stage.GetPrimAtPath(path) if Sdf.Path.IsValidPathString(path) else None
+        if not prim:
+            raise InputError("no prim at this path", file=source, prim=path)
+        found = (
+            [prim]
+            if prim.IsA(UsdGeom.Mesh)
+            else [
+                p
+                for p in Usd.PrimRange(prim, Usd.TraverseInstanceProxies(Usd.PrimDefaultPredicate))
+                if p.IsA(UsdGeom.Mesh)
+            ]
+        )
+        if not found:
+            raise InputError("is neither a Mesh nor above one", file=source, prim=path)
+        out.extend(found)
+    return list(dict.fromkeys(out))
 
 
 def no_hair_message(stage: Usd.Stage, selection: Selection) -> str:
@@ -214,16 +194,54 @@ def read_mesh(prim: Usd.Prim, time: Usd.TimeCode, source: str) -> HairPrim:
 def read_hair(
     stage: Usd.Stage, selection: Selection, time: Usd.TimeCode, source: str
 ) -> list[HairPrim]:
-    prims = select_hair(stage, selection, time, source)
-    if not prims:
+    """The hair prims by the rules (see :func:`choose_hair`), read."""
+    return choose_hair(stage, selection, time, source)[0]
+
+
+def choose_hair(
+    stage: Usd.Stage, selection: Selection, time: Usd.TimeCode, source: str
+) -> tuple[list[HairPrim], Choice]:
+    """The hair prims, in order: named prims (every face); else prims with HairRigAPI, meshes
+    matching the regex (or every mesh with ``all_meshes``) and the hair the asset's materials,
+    skin and shape say (:mod:`hairrig_usd.choose`), leaving out invisible and guide prims,
+    prims whose ``hairRig:enabled`` is false and accessories; with the character's skeleton
+    and head (:mod:`.character`). NoHairError when nothing is chosen."""
+    explicit = bool(selection.prims)
+    meshes = select_hair(stage, selection, time, source) if explicit else mesh_prims(stage)
+    up = np.asarray(up_vector(stage), dtype=float)
+    choice = choose(
+        stage, meshes, explicit=explicit, all_meshes=selection.all_meshes,
+        match=selection.match, head_joint=selection.head_joint, up=up, time=time,
+        source=source,
+    )  # fmt: skip
+    if not choice.chosen:
         raise NoHairError(no_hair_message(stage, selection), file=source)
-    return [read_mesh(p, time, source) for p in prims]
+    out = []
+    for r, v in choice.chosen:
+        if r.facts is None:  # named by --prim but unreadable: read_mesh says why
+            out.append(read_mesh(r.prim, time, source))
+            continue
+        out.append(_hair_prim(r, v))
+    return out, choice
 
 
-# A head joint by its leaf name (after any "namespace:" prefix): "head", "Head", "J_Bip_C_Head",
-# "mixamorig:Head", "Bip001 Head", "頭"; not "HeadTop_End", "head_end", "Head_Nub" or hair joints.
-_HEAD_NAME = re.compile(r"(^|[^a-z])head$|^頭$", re.IGNORECASE)
-_NOT_HEAD = re.compile(r"hair|end|top|nub|髪", re.IGNORECASE)
+def _hair_prim(r, v) -> HairPrim:
+    f = r.facts
+    prim = r.prim
+    display = prim.GetMetadata("displayName")
+    display = str(display) if display else None
+    settings = read_settings(prim)
+    if v.faces is None:
+        mesh = HairMesh(f.path, f.points, f.face_counts, f.face_indices, settings, display)
+        return HairPrim(f.path, mesh, r.to_world, _instance_root(prim), skin=r.skin)
+    counts = np.asarray(f.face_counts, dtype=np.int64)
+    corner_face = np.repeat(np.arange(len(counts)), counts)
+    corners = f.face_indices[v.faces[corner_face]]
+    used, local = np.unique(corners, return_inverse=True)
+    mesh = HairMesh(f.path, f.points[used], counts[v.faces], local.reshape(-1), settings, display)
+    return HairPrim(f.path, mesh, r.to_world, _instance_root(prim), v.faces, used, f, r.skin)
+
+
 
 
 def head_joint(stage: Usd.Stage) -> tuple[str, np.ndarray] | None:
@@ -244,7 +262,7 @@ def head_joint(stage: Usd.Stage) -> tuple[str, np.ndarray] | None:
         s2w = np.asarray(UsdGeom.Xformable(prim).ComputeLocalToWorldTransform(time), dtype=float)
         for k, name in enumerate(names):
             leaf = str(name).rsplit(":", 1)[-1].rsplit("|", 1)[-1]
-            if _HEAD_NAME.search(leaf) and not _NOT_HEAD.search(leaf):
+            if HEAD_NAME.search(leaf) and not NOT_HEAD.search(leaf):
                 m = np.asarray(bind[k], dtype=float) @ s2w
                 if np.isfinite(m[3, :3]).all():  # a broken bind matrix is no head to use
                     return f"{prim.GetPath()}:{joints[k]}", m[3, :3].copy()

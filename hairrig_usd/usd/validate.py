@@ -29,8 +29,10 @@ def usd_errors(stage: Usd.Stage) -> list[str]:
     ]
 
 
-def joint_errors(joints: Sequence[str]) -> list[str]:
-    """What is wrong with a Skeleton's ``joints`` tokens (empty list: nothing).
+def joint_errors(joints: Sequence[str], first: int = 0) -> list[str]:
+    """What is wrong with a Skeleton's ``joints`` tokens (empty list: nothing); with ``first``,
+    only what is wrong with the joints from there on (the ones a rig appended to a character's
+    skeleton), each still checked against all before it.
 
     Every token must parse as a relative prim path whose elements are identifiers (no ``.``,
     ``..``, properties or variants), in canonical spelling; its parent (the token less its last
@@ -41,8 +43,13 @@ def joint_errors(joints: Sequence[str]) -> list[str]:
     seen: dict[str, int] = {}
     leaves: dict[str, int] = {}
     for i, token in enumerate(map(str, joints)):
+        mine = i >= first
         ok, why = Sdf.Path.IsValidPathString(token) if token else (False, "empty token")
         parts = token.split("/")
+        if not mine:
+            seen.setdefault(token, i)
+            leaves.setdefault(parts[-1], i)
+            continue
         if not ok or not all(Sdf.Path.IsValidIdentifier(e) for e in parts):
             why = why or "an element is not an identifier"
             out.append(f"joint {i} {token!r} is not a valid relative prim path: {why}")

@@ -10,9 +10,10 @@ import numpy as np
 from pxr import Gf, Sdf, Usd, UsdGeom, UsdSkel, Vt
 
 from ..atomic import atomic_output
+from ..character import affine_inverse, extend, merge_weights, to_skeleton_space
 from ..errors import InputError, OutputError, ValidationError
 from ..naming import default_output as default_output  # re-exported: callers use it here
-from ..types import Rig
+from ..types import CharacterSkeleton, Rig
 from .read import HairPrim
 from .schema import SKELETON_SCHEMA_NAME, register
 from .validate import joint_errors
@@ -90,22 +91,27 @@ def _clean(m: np.ndarray) -> np.ndarray:
     return np.where(np.abs(m) < 1e-12, 0.0, m)
 
 
-def author_rig(stage: Usd.Stage, prims: Sequence[HairPrim], rig: Rig, source: str) -> Sdf.Path:
-    """Author the SkelRoot, Skeleton and bindings into ``stage``'s current edit target.
+def author_rig(
+    stage: Usd.Stage,
+    prims: Sequence[HairPrim],
+    rig: Rig,
+    source: str,
+    character: CharacterSkeleton | None = None,
+    time: Usd.TimeCode | None = None,
+) -> Sdf.Path:
+    """Author the SkelRoot, Skeleton and bindings into ``stage``'s current edit target: a
+    ``HairSkeleton`` of the rig's own, or, with ``character``, the rig's chains appended to the
+    character's Skeleton under its head joint (:func:`author_into_character`). ``time``: when
+    the hair was read (transforms are taken then; default: the default time).
 
     The joint tokens are checked first (:func:`~hairrig_usd.usd.validate.joint_errors`): a rig
     whose joints would not parse as paths is refused before anything is authored.
     """
-    bad = joint_errors(rig.skeleton.joints)
-    if bad:
-        raise ValidationError(
-            f"refusing to write a skeleton DCCs cannot read: {bad[0]}"
-            + (f" (and {len(bad) - 1} more)" if len(bad) > 1 else ""),
-            file=source,
-        )
-    for root in sorted({p.instance_root for p in prims if p.instance_root}):
-        # Instance proxies cannot take opinions; de-instancing at the composed path can.
-        stage.OverridePrim(root).SetInstanceable(False)
+    time = Usd.TimeCode.Default() if time is None else time
+    if character is not None:
+        return author_into_character(stage, prims, rig, character, source, time)
+    _refuse_bad_joints(rig.skeleton.joints, 0, source)
+    _deinstance(stage, prims)
     root_path = skel_root_path(stage, prims, source)
     root_prim = stage.GetPrimAtPath(root_path)
     if not root_prim.IsA(UsdSkel.Root):
@@ -117,12 +123,14 @@ def author_rig(stage: Usd.Stage, prims: Sequence[HairPrim], rig: Rig, source: st
     skel.GetPrim().SetCustomDataByKey("hairrig:headCenter", Gf.Vec3d(*map(float, rig.head_center)))
 
     sk = rig.skeleton
-    skel_to_world = np.asarray(
-        UsdGeom.Xformable(skel.GetPrim()).ComputeLocalToWorldTransform(Usd.TimeCode.Default())
-    )
+    skel_to_world = np.asarray(UsdGeom.Xformable(skel.GetPrim()).ComputeLocalToWorldTransform(time))
     world_to_skel = np.linalg.inv(skel_to_world)
-    # Row vectors: world -> skeleton space on the right.
-    bind = _clean(np.einsum("kij,jl->kil", sk.bind, world_to_skel))
+    # Row vectors: world -> skeleton space on the right (frames kept orthonormal when the
+    # skeleton sits under a scaled transform).
+    if _rigid(world_to_skel):
+        bind = _clean(np.einsum("kij,jl->kil", sk.bind, world_to_skel))
+    else:
+        bind = _clean(to_skeleton_space(sk.bind, skel_to_world))
     parents = sk.parents
     rest = bind.copy()
     has_parent = parents >= 0
@@ -133,40 +141,181 @@ def author_rig(stage: Usd.Stage, prims: Sequence[HairPrim], rig: Rig, source: st
     skel.CreateBindTransformsAttr(Vt.Matrix4dArray.FromNumpy(np.ascontiguousarray(bind)))
     skel.CreateRestTransformsAttr(Vt.Matrix4dArray.FromNumpy(np.ascontiguousarray(rest)))
 
-    _author_contract(skel, rig, world_to_skel)
+    _author_contract(skel, rig, world_to_skel, list(sk.joints), sk.joints[0], 1)
 
     for hp, mr in zip(prims, rig.meshes):
-        prim = stage.OverridePrim(hp.path)
-        binding = UsdSkel.BindingAPI.Apply(prim)
-        binding.CreateSkeletonRel().SetTargets([skel_path])
-        joints_attr = prim.GetAttribute("skel:joints")
-        if joints_attr and joints_attr.HasAuthoredValue():
-            joints_attr.Block()  # our indices address the whole skeleton, not a subset
-        k = mr.weights.influences
-        binding.CreateJointIndicesPrimvar(False, k).Set(
-            Vt.IntArray.FromNumpy(np.ascontiguousarray(mr.weights.indices.ravel()))
-        )
-        binding.CreateJointWeightsPrimvar(False, k).Set(
-            Vt.FloatArray.FromNumpy(np.ascontiguousarray(mr.weights.weights.ravel()))
-        )
-        binding.CreateGeomBindTransformAttr(_matrix(hp.local_to_world @ world_to_skel))
+        if hp.skin is not None and hp.faces is not None:
+            raise InputError(
+                "only some of its faces are hair and the others are skinned to "
+                f"{hp.skin.skeleton}: they cannot keep their weights on a skeleton of the "
+                "rig's own (rig into the character's skeleton, without --own-skeleton)",
+                file=source, prim=hp.path,
+            )  # fmt: skip
+        idx, w = _mesh_weights(hp, mr.weights.indices, mr.weights.weights, 0)
+        _bind(stage, hp, skel_path, idx, w, _matrix(hp.local_to_world @ world_to_skel))
     return skel_path
 
 
-def _author_contract(skel: UsdSkel.Skeleton, rig: Rig, world_to_skel: np.ndarray) -> None:
-    """Which joints are the rig's (customData ``hairrig:headJoint`` / ``hairrig:hairJointsStart``)
-    and the spring settings per chain with the head collider (``HairRigSkeletonAPI``), so a
-    preview or an exporter finds the hair by this contract, not by joint names."""
+def _refuse_bad_joints(joints: Sequence[str], first: int, source: str) -> None:
+    bad = joint_errors(joints, first)
+    if bad:
+        raise ValidationError(
+            f"refusing to write a skeleton DCCs cannot read: {bad[0]}"
+            + (f" (and {len(bad) - 1} more)" if len(bad) > 1 else ""),
+            file=source,
+        )
+
+
+def _deinstance(stage: Usd.Stage, prims: Sequence[HairPrim]) -> None:
+    for root in sorted({p.instance_root for p in prims if p.instance_root}):
+        # Instance proxies cannot take opinions; de-instancing at the composed path can.
+        stage.OverridePrim(root).SetInstanceable(False)
+
+
+def _rigid(m: np.ndarray) -> bool:
+    r = np.asarray(m)[:3, :3]
+    return bool(np.abs(r @ r.T - np.eye(3)).max() < 1e-9)
+
+
+def _mesh_weights(
+    hp: HairPrim, indices: np.ndarray, weights: np.ndarray, anchor: int
+) -> tuple[np.ndarray, np.ndarray]:
+    """The prim's weights per original vertex from the rig's (already in the skeleton's joint
+    order): all of them, or, when only some faces are hair, merged with the prim's own skin
+    (or, unskinned, every other vertex riding on ``anchor``) by
+    :func:`~hairrig_usd.character.merge_weights`."""
+    if hp.faces is None:
+        return indices, weights
+    whole = hp.whole
+    n = len(whole.points)
+    if hp.skin is not None:
+        old_i, old_w = hp.skin.skin.indices, hp.skin.skin.weights
+    else:
+        old_i, old_w = np.full((n, 1), anchor, np.int64), np.ones((n, 1), np.float32)
+    return merge_weights(indices, weights, hp.vertices, hp.faces, whole.face_counts,
+                         whole.face_indices, whole.points, old_i, old_w)  # fmt: skip
+
+
+def _bind(
+    stage: Usd.Stage,
+    hp: HairPrim,
+    skel_path: Sdf.Path,
+    indices: np.ndarray,
+    weights: np.ndarray,
+    geom_bind: Gf.Matrix4d | None,
+) -> None:
+    """Bind one prim: skeleton, per-vertex joint indices and weights, geomBindTransform (None:
+    keep the prim's own)."""
+    prim = stage.OverridePrim(hp.path)
+    binding = UsdSkel.BindingAPI.Apply(prim)
+    binding.CreateSkeletonRel().SetTargets([skel_path])
+    joints_attr = prim.GetAttribute("skel:joints")
+    if joints_attr and joints_attr.HasAuthoredValue():
+        joints_attr.Block()  # our indices address the whole skeleton, not a subset
+    k = indices.shape[1]
+    binding.CreateJointIndicesPrimvar(False, k).Set(
+        Vt.IntArray.FromNumpy(np.ascontiguousarray(indices.ravel(), dtype=np.int32))
+    )
+    binding.CreateJointWeightsPrimvar(False, k).Set(
+        Vt.FloatArray.FromNumpy(np.ascontiguousarray(weights.ravel(), dtype=np.float32))
+    )
+    if geom_bind is not None:
+        binding.CreateGeomBindTransformAttr(geom_bind)
+
+
+def author_into_character(
+    stage: Usd.Stage,
+    prims: Sequence[HairPrim],
+    rig: Rig,
+    character: CharacterSkeleton,
+    source: str,
+    time: Usd.TimeCode,
+) -> Sdf.Path:
+    """Append the rig's chains to the character's Skeleton under its head joint and bind the
+    hair to it (:mod:`hairrig_usd.character`): the character's joints keep their order, tokens,
+    bind and rest transforms (``restTransforms`` derived from the binds only where the stage has
+    none), ``jointNames`` and Blender's ``primvars:blender:bone_lengths`` are extended, what the
+    rig's ``hair_root`` carries rides on the head joint, and every other prim is untouched."""
+    ext = extend(character, rig.skeleton)
+    _refuse_bad_joints(ext.joints, ext.start, source)
+    _deinstance(stage, prims)
+    skel_path = Sdf.Path(character.path)
+    prim = stage.OverridePrim(skel_path)
+    skel = UsdSkel.Skeleton(prim)
+    bind = ext.bind.copy()
+    bind[ext.start :] = _clean(bind[ext.start :])
+    rest = ext.rest.copy()
+    rest[ext.start :] = _clean(rest[ext.start :])
+    skel.CreateJointsAttr(Vt.TokenArray(list(ext.joints)))
+    skel.CreateBindTransformsAttr(Vt.Matrix4dArray.FromNumpy(np.ascontiguousarray(bind)))
+    skel.CreateRestTransformsAttr(Vt.Matrix4dArray.FromNumpy(np.ascontiguousarray(rest)))
+    new_leaves = [j.rsplit("/", 1)[-1] for j in ext.joints[ext.start :]]
+    if character.joint_names is not None:
+        skel.CreateJointNamesAttr(Vt.TokenArray(list(character.joint_names) + new_leaves))
+    _extend_bone_lengths(prim, ext, character)
+    prim.SetCustomDataByKey("hairrig:extendedBy", "hairrig_usd")
+    prim.SetCustomDataByKey("hairrig:rootMethod", rig.root_method)
+    prim.SetCustomDataByKey("hairrig:headCenter", Gf.Vec3d(*map(float, rig.head_center)))
+    prim.SetCustomDataByKey("hairrig:headJointFoundBy", character.head_method)
+    world_to_skel = affine_inverse(character.skel_to_world)
+    _author_contract(skel, rig, world_to_skel, list(ext.joints), ext.head_path, ext.start)
+
+    for hp, mr in zip(prims, rig.meshes):
+        w = mr.weights
+        idx = ext.joint_of[w.indices]
+        idx, wts = _mesh_weights(hp, idx, w.weights, ext.head)
+        keep = hp.skin is not None  # a skinned prim keeps its geomBindTransform (its points)
+        geom = None if keep else _matrix(hp.local_to_world @ world_to_skel)
+        _bind(stage, hp, skel_path, idx, wts, geom)
+    return skel_path
+
+
+def _extend_bone_lengths(prim: Usd.Prim, ext, character: CharacterSkeleton) -> None:
+    """Blender's USD export writes one bone length per joint (``primvars:blender:bone_lengths``)
+    and its importer reads them back: give the appended joints theirs (to the child joint; an
+    end joint the length of the bone before it)."""
+    attr = prim.GetAttribute("primvars:blender:bone_lengths")
+    value = attr.Get() if attr and attr.HasAuthoredValue() else None
+    if value is None or len(value) != len(character.joints):
+        return
+    pos = ext.bind[:, 3, :3]
+    joints = ext.joints
+    parent_of = {j: "/".join(j.split("/")[:-1]) for j in joints[ext.start :]}
+    index = {j: k for k, j in enumerate(joints)}
+    lengths = np.zeros(len(joints) - ext.start, dtype=np.float32)
+    child = {}
+    for j in joints[ext.start :]:
+        child.setdefault(parent_of[j], j)
+    for k, j in enumerate(joints[ext.start :]):
+        c = child.get(j)
+        if c is not None:
+            lengths[k] = np.linalg.norm(pos[index[c]] - pos[index[j]])
+        else:
+            lengths[k] = np.linalg.norm(pos[index[j]] - pos[index[parent_of[j]]])
+    attr.Set(Vt.FloatArray(list(map(float, value)) + [float(x) for x in lengths]))
+
+
+def _author_contract(
+    skel: UsdSkel.Skeleton,
+    rig: Rig,
+    world_to_skel: np.ndarray,
+    joints: Sequence[str],
+    head: str,
+    start: int,
+) -> None:
+    """Which joints are the rig's (customData ``hairrig:headJoint``: ``head``, the joint the
+    chains hang from; ``hairrig:hairJointsStart``: ``start``, the first of the rig's
+    ``joints``) and the spring settings per chain with the head collider
+    (``HairRigSkeletonAPI``), so a preview or an exporter finds the hair by this contract, not
+    by joint names."""
     prim = skel.GetPrim()
-    # Our own skeleton: the hair root joint first (what the chains hang from), then the chains.
-    prim.SetCustomDataByKey("hairrig:headJoint", Vt.Token(rig.skeleton.joints[0]))
-    prim.SetCustomDataByKey("hairrig:hairJointsStart", 1)
+    prim.SetCustomDataByKey("hairrig:headJoint", Vt.Token(head))
+    prim.SetCustomDataByKey("hairrig:hairJointsStart", int(start))
     springs = rig.springs
     if springs is None:
         return
     prim.AddAppliedSchema(SKELETON_SCHEMA_NAME)
-    joints = rig.skeleton.joints
-    firsts, k = [], 1
+    firsts, k = [], start
     for c in rig.chains:
         firsts.append(joints[k])
         k += c.n_joints
@@ -212,6 +361,8 @@ def build_layer(
     sublayer: bool = True,
     source: str = "",
     custom: dict | None = None,
+    character: CharacterSkeleton | None = None,
+    time: Usd.TimeCode | None = None,
 ) -> Sdf.Layer:
     """The override layer, in memory: sublayers the input (relative to ``output``) unless
     ``sublayer`` is false; an input with no file (an adapter's stage) is carried inside.
@@ -231,7 +382,7 @@ def build_layer(
     copy_clock(src_layer, layer)
     if src_layer.HasDefaultPrim():
         layer.defaultPrim = src_layer.defaultPrim
-    author_rig(work, prims, rig, source)
+    author_rig(work, prims, rig, source, character, time)
     del work  # recomposing on the relative sublayer below would warn from an anonymous layer
     layer.documentation = "Hair rig written by hairrig_usd; layer it over the asset it names."
     if custom:
