@@ -16,6 +16,7 @@ from dataclasses import asdict, dataclass, field, is_dataclass, replace
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 from pxr import Ar, Sdf, Usd, Vt
 
 from . import pipeline
@@ -43,6 +44,8 @@ class RigResult:
     validation_errors: tuple[str, ...] = ()  # from ``validate=True``; non-empty: not written
     # The asset's root layer file the layer is built over (None: carried inside the layer).
     asset: str | None = None
+    # The rigged prims as read (by path): which faces are hair when only some are.
+    hair_prims: dict[str, Any] | None = None
 
     @property
     def diagnostics(self) -> tuple[Diagnostic, ...]:
@@ -401,7 +404,8 @@ def prepare(
     report["selection"] = [v.as_dict() for v in choice.verdicts]
     report["skeleton"] = _skeleton_report(result, character, choice, own_skeleton)
     asset = write.asset_file(stage)
-    return RigResult(result, layer, None, paths, report, out_path, errors, asset)
+    return RigResult(result, layer, None, paths, report, out_path, errors, asset,
+                     {h.path: h for h in kept})  # fmt: skip
 
 
 def _character(choice, hair, own_skeleton: bool):
@@ -581,6 +585,8 @@ def vrm_file(result: RigResult, source: str | Path, output: str | Path) -> tuple
 
     src, out = Path(source), Path(output)
     check_vrm_output(src, out)
+    from .character import blend_factors
+
     stage = Usd.Stage.Open(result.layer)
     hair = []
     for path, mr in zip(result.prims, result.rig.meshes):
@@ -589,7 +595,22 @@ def vrm_file(result: RigResult, source: str | Path, output: str | Path) -> tuple
             raise InputError("prim was not read from this glTF file", file=str(src), prim=path)
         w = mr.weights
         on_chain = ((w.indices > 0) & (w.weights > 0)).any(axis=1)
-        hair.append(HairWeights(int(info["node"]), w.indices, w.weights, on_chain))
+        idx, wts = w.indices, w.weights
+        whole = result.hair_prims.get(path) if result.hair_prims else None
+        if whole is not None and whole.faces is not None:
+            # Hair faces inside a bigger mesh: the file's vertex order is the whole mesh's; its
+            # hair vertices take the rig's weights where the USD layer gives them all of them
+            # (the ring blending into the other faces keeps the file's weights).
+            f = whole.whole
+            n = len(f.points)
+            alpha, _ = blend_factors(f.points, f.face_counts, f.face_indices, whole.faces)
+            idx = np.zeros((n, w.influences), w.indices.dtype)
+            wts = np.zeros((n, w.influences), w.weights.dtype)
+            idx[whole.vertices], wts[whole.vertices] = w.indices, w.weights
+            mask = np.zeros(n, bool)
+            mask[whole.vertices] = on_chain & (alpha[whole.vertices] >= 1.0)
+            on_chain = mask
+        hair.append(HairWeights(int(info["node"]), idx, wts, on_chain))
     mpu = float(UsdGeom.GetStageMetersPerUnit(stage))
     return out, build_vrm(src, result.rig, hair, meters_per_unit=mpu)
 

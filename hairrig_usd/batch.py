@@ -339,7 +339,8 @@ def up_to_date(job: Job, rig_options: dict[str, Any]) -> bool:
 def _digest_options(rig_options: dict[str, Any]) -> dict[str, Any]:
     from .params import RigParams
 
-    keys = ("prims", "match", "all_meshes", "time_code", "sublayer", "adapter_options")
+    keys = ("prims", "match", "all_meshes", "time_code", "sublayer", "adapter_options",
+            "head_joint", "own_skeleton")  # fmt: skip
     out = {k: rig_options[k] for k in keys if k in rig_options}
     out["params"] = rig_options.get("params") or RigParams()
     return out
@@ -507,6 +508,7 @@ def rig_many(
         second while they run).
     **rig_options : what :func:`hairrig_usd.rig` takes (``params``, ``prims``, ``match``,
         ``all_meshes``, ``time_code``, ``sublayer``, ``dry_run``, ``adapter_options``,
+        ``head_joint``, ``own_skeleton``,
         ``max_input_bytes``).
 
     Returns
@@ -525,6 +527,8 @@ def rig_many(
         "dry_run",
         "adapter_options",
         "max_input_bytes",
+        "head_joint",
+        "own_skeleton",
     }
     if bad:
         raise TypeError(f"rig_many() got unexpected options {sorted(bad)}")

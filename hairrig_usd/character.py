@@ -163,6 +163,37 @@ def _rings(n: int, counts: np.ndarray, indices: np.ndarray, faces: np.ndarray,
     return dist
 
 
+def blend_factors(
+    points: np.ndarray,
+    counts: np.ndarray,
+    indices: np.ndarray,
+    hair_faces: np.ndarray,
+    rings: int = BLEND_RINGS,
+) -> tuple[np.ndarray, np.ndarray]:
+    """``(alpha, in_hair)`` (n,) each: how much of a vertex's weights are the rig's (0 where
+    hair meets other faces, rising ring by ring to 1) and whether a hair face uses it."""
+    n = len(points)
+    counts = np.asarray(counts, np.int64)
+    indices = np.asarray(indices, np.int64)
+    hair_faces = np.asarray(hair_faces, bool)
+    corner_face = np.repeat(np.arange(len(counts)), counts)
+    in_hair = np.zeros(n, dtype=bool)
+    in_hair[indices[hair_faces[corner_face]]] = True
+    in_other = np.zeros(n, dtype=bool)
+    in_other[indices[~hair_faces[corner_face]]] = True
+    border = in_hair & in_other
+    if in_other.any() and in_hair.any():  # across a seam: hair vertices on other vertices
+        from scipy.spatial import cKDTree
+
+        size = float(np.linalg.norm(np.ptp(points, axis=0))) or 1.0
+        tree = cKDTree(points[in_other])
+        cand = np.flatnonzero(in_hair & ~border)
+        d, _ = tree.query(points[cand], k=1, distance_upper_bound=SEAM_TOLERANCE * size)
+        border[cand[np.isfinite(d)]] = True
+    dist = _rings(n, counts, indices, hair_faces, border, rings)
+    return np.clip(dist / (rings + 1.0), 0.0, 1.0), in_hair
+
+
 def merge_weights(
     new_indices: np.ndarray,
     new_weights: np.ndarray,
@@ -191,28 +222,10 @@ def merge_weights(
     (indices, weights) : (n, K) with K the larger influence count, heaviest first where they
         changed, rows summing to 1; vertices of no hair face keep theirs exactly (zero-padded).
     """
-    n = len(points)
     k = max(new_indices.shape[1], old_indices.shape[1])
     out_i, out_w = _pad(np.asarray(old_indices, np.int64), np.asarray(old_weights, np.float64), k)
     out_i, out_w = out_i.copy(), out_w.copy()
-    counts = np.asarray(counts, np.int64)
-    indices = np.asarray(indices, np.int64)
-    corner_face = np.repeat(np.arange(len(counts)), counts)
-    in_hair = np.zeros(n, dtype=bool)
-    in_hair[indices[hair_faces[corner_face]]] = True
-    in_other = np.zeros(n, dtype=bool)
-    in_other[indices[~hair_faces[corner_face]]] = True
-    border = in_hair & in_other
-    if in_other.any() and in_hair.any():  # across a seam: hair vertices on other vertices
-        from scipy.spatial import cKDTree
-
-        size = float(np.linalg.norm(np.ptp(points, axis=0))) or 1.0
-        tree = cKDTree(points[in_other])
-        cand = np.flatnonzero(in_hair & ~border)
-        d, _ = tree.query(points[cand], k=1, distance_upper_bound=SEAM_TOLERANCE * size)
-        border[cand[np.isfinite(d)]] = True
-    dist = _rings(n, counts, indices, np.asarray(hair_faces, bool), border, rings)
-    alpha = np.clip(dist / (rings + 1.0), 0.0, 1.0)
+    alpha, in_hair = blend_factors(points, counts, indices, hair_faces, rings)
     ni, nw = _pad(np.asarray(new_indices, np.int64), np.asarray(new_weights, np.float64), k)
     a = alpha[vertices]
     take = (a >= 1.0) & in_hair[vertices]

@@ -16,7 +16,8 @@ Evidence, strongest first:
 * the material: faces of a material whose name matches ``--match`` (a body mesh's hair);
 * the skin: faces skinned mostly to hair joints (:func:`hair_joints`: hair names such as
   ``J_Sec_Hair1_01`` or ``髪``, spring bones below the head, any non-facial joint hanging from
-  the head), and the rest of any connected piece mostly made of them;
+  the head), and the rest of any connected piece mostly made of them, or riding on the head
+  with a few of them (a scalp cap whose bangs' tips alone are skinned to hair joints);
 * the shape: a mesh riding on the head (skinned mostly to it or its hair joints) that hangs
   from it: most of its points below the head joint, reaching half the head's height below it.
 """
@@ -184,12 +185,19 @@ def pieces(facts: MeshFacts) -> np.ndarray:
     return labels[:m]
 
 
-def _grow(facts: MeshFacts, faces: np.ndarray) -> np.ndarray:
-    """``faces`` plus every connected piece more than half made of them."""
+SOME = 0.05  # a piece riding on the head with this share of hair faces is hair (a cap + bangs)
+
+
+def _grow(facts: MeshFacts, faces: np.ndarray, on_head: np.ndarray) -> np.ndarray:
+    """``faces`` plus every connected piece more than half made of them, or riding on the head
+    (``on_head``: (m,) share of its faces' skin on the head and below) with some of them: a
+    scalp cap modelled with its bangs, skinned to the head but for their tips."""
     piece = pieces(facts)
-    size = np.bincount(piece)
+    size = np.bincount(piece).astype(float)
     hair = np.bincount(piece, weights=faces.astype(float), minlength=len(size))
-    return faces | (hair[piece] > MOSTLY * size[piece])
+    head = np.bincount(piece, weights=on_head, minlength=len(size))
+    whole = (hair > MOSTLY * size) | ((head > MOSTLY * size) & (hair >= SOME * size))
+    return faces | whole[piece]
 
 
 def _joint_list(names: Sequence[str], flags: np.ndarray, share: np.ndarray, k: int = 3) -> str:
@@ -255,7 +263,8 @@ def judge(
         on_hair = _vertex_share(facts, head.hair_joints)
         by_skin = _faces_share(facts, on_hair) > MOSTLY
         if by_skin.any():
-            grown = _grow(facts, by_skin)
+            on_head = _faces_share(facts, _vertex_share(facts, head.head_joints))
+            grown = _grow(facts, by_skin, on_head)
             total = np.zeros(len(head.names))
             idx, w = facts.skin_indices, facts.skin_weights
             ok = (idx >= 0) & (idx < len(total))

@@ -23,6 +23,8 @@ examples:
   usdrig character.usda -o shot/hair_rig.usda --no-sublayer
                                              a pure override layer for a shot to stack
   usdrig character.usd --prim /Char/Geo/Bangs --prim /Char/Geo/Tail
+  usdrig shot.usda --head-joint J_Bip_C_Head  the chains hang from this joint of the shot's
+                                             character (its animation moves the hair)
   usdrig hair.obj --all --up-axis Z --units cm
   usdrig hair.mqo --mqx                      also write a Metasequoia 4 bone set (.mqx)
   usdrig character.usda --max-chains 40 --tolerance 0.5% --report rig.json
@@ -179,6 +181,19 @@ def add_rig_options(p: argparse.ArgumentParser, *, outputs: bool = False) -> Non
         help="meshes whose path or name matches (case-insensitive; default: %(default)s)",
     )
     sel.add_argument("--all", action="store_true", help="every visible mesh is hair")
+    sel.add_argument(
+        "--head-joint",
+        metavar="NAME",
+        help="the character's head joint (leaf name or joint path): the chains hang from it "
+        "(default: found by name, the file's humanoid head, or the joint the hair is skinned "
+        "to most)",
+    )
+    sel.add_argument(
+        "--own-skeleton",
+        action="store_true",
+        help="write the chains in a HairSkeleton of their own, even when the character has a "
+        "skeleton (default: appended to the character's skeleton under its head joint)",
+    )
     sel.add_argument("--time", type=float, default=None, help="time code to read points at")
     rig = p.add_argument_group("the rig")
     rig.add_argument(
@@ -407,6 +422,8 @@ def rig_kwargs(args: argparse.Namespace, params=None) -> dict:
         all_meshes=args.all,
         time_code=args.time,
         sublayer=not args.no_sublayer,
+        head_joint=args.head_joint,
+        own_skeleton=args.own_skeleton,
         dry_run=args.dry_run,
         adapter_options=_adapter_options(args),
         max_input_bytes=args.max_input_bytes,

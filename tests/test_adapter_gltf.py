@@ -71,7 +71,8 @@ def test_gltf_with_data_uri_equals_glb(tmp_path: Path) -> None:
     for name, data in files.items():
         (tmp_path / name).write_bytes(data)
     gltf = next(tmp_path / n for n in files if n.endswith(".gltf"))
-    a, b = _meshes(ha.load(tmp_path / "a.glb")), _meshes(ha.load(gltf))
+    stages = ha.load(tmp_path / "a.glb"), ha.load(gltf)  # held: prims die with their stage
+    a, b = _meshes(stages[0]), _meshes(stages[1])
     assert set(a) == set(b)
     for k in a:
         np.testing.assert_allclose(a[k].GetPointsAttr().Get(), b[k].GetPointsAttr().Get())

@@ -288,7 +288,7 @@ def mesh_facts(
     settings = read_settings(prim)
     return MeshFacts(
         path=str(prim.GetPath()),
-        names=names + mats,
+        names=names,
         own_names=own,
         points=world,
         face_counts=counts,

@@ -102,8 +102,13 @@ def read_hair_skeleton(stage: Usd.Stage, prim: Usd.Prim, source: str = "") -> Ha
     starts = np.array([a for a, _ in runs], dtype=np.int64)
     counts = np.array([k for _, k in runs], dtype=np.int64)
     rest = bind[start:, 3, :3]
-    mpu = float(UsdGeom.GetStageMetersPerUnit(stage))
-    s2w = np.asarray(UsdGeom.Xformable(prim).ComputeLocalToWorldTransform(Usd.TimeCode.Default()))
+    # The first sample of a transform (a DCC's shot authors them as samples only); metres per
+    # skeleton unit: the stage's, times the scale the Skeleton sits under (a SkelRoot in cm).
+    s2w = np.asarray(
+        UsdGeom.Xformable(prim).ComputeLocalToWorldTransform(Usd.TimeCode.EarliestTime())
+    )
+    scale = float(abs(np.linalg.det(s2w[:3, :3])) ** (1.0 / 3.0)) or 1.0
+    mpu = float(UsdGeom.GetStageMetersPerUnit(stage)) * scale
     up_world = np.array([0.0, 0.0, 1.0] if UsdGeom.GetStageUpAxis(stage) == "Z" else [0, 1.0, 0])
     down = -(up_world @ np.linalg.inv(s2w)[:3, :3])
     down /= np.linalg.norm(down)
@@ -285,7 +290,9 @@ def simulate_skeleton(
 
 def _skel_up(stage: Usd.Stage, prim: Usd.Prim) -> np.ndarray:
     up_world = np.array([0.0, 0.0, 1.0] if UsdGeom.GetStageUpAxis(stage) == "Z" else [0, 1.0, 0])
-    s2w = np.asarray(UsdGeom.Xformable(prim).ComputeLocalToWorldTransform(Usd.TimeCode.Default()))
+    s2w = np.asarray(
+        UsdGeom.Xformable(prim).ComputeLocalToWorldTransform(Usd.TimeCode.EarliestTime())
+    )
     up = up_world @ np.linalg.inv(s2w)[:3, :3]
     return up / np.linalg.norm(up)
 

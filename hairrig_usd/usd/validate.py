@@ -128,7 +128,8 @@ def skel_errors(stage: Usd.Stage) -> list[str]:
                 w = np.asarray(target.GetJointWeightsPrimvar().Get(), dtype=np.float64)
                 k = target.GetNumInfluencesPerComponent()
                 pts = mesh.GetAttribute("points").Get()
-                if len(idx) != len(w) or len(idx) != k * len(pts):
+                rigid = target.IsRigidlyDeformed()  # constant: one set for every point
+                if len(idx) != len(w) or len(idx) != k * (1 if rigid else len(pts)):
                     out.append(f"{mp}: influences do not match points x elementSize")
                     continue
                 if len(idx) and (idx.min() < 0 or idx.max() >= n):

@@ -341,10 +341,12 @@ def _author_contract(
         names.Vector3fArray,
         Vt.Vec3fArray.FromNumpy(np.ascontiguousarray(_clean(gdir), dtype=np.float32)),
     )
-    attr("hairRig:springs:radius", names.FloatArray, floats([s.radius for s in settings]))
+    # Lengths in skeleton units (a character's skeleton may sit under a scaled SkelRoot).
+    unit = 1.0 if _rigid(world_to_skel) else float(abs(np.linalg.det(rot)) ** (1.0 / 3.0))
+    attr("hairRig:springs:radius", names.FloatArray, floats([s.radius * unit for s in settings]))
     center = _clean(springs.collider_center @ rot + world_to_skel[3, :3])
     attr("hairRig:collider:center", names.Point3f, Gf.Vec3f(*map(float, center)))
-    attr("hairRig:collider:radius", names.Float, float(springs.collider_radius))
+    attr("hairRig:collider:radius", names.Float, float(springs.collider_radius * unit))
 
 
 def _relative(target: Path, start_dir: Path) -> str:
