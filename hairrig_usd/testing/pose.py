@@ -145,3 +145,53 @@ def animated(stage: Usd.Stage, times) -> tuple[dict[str, np.ndarray], dict[str, 
         {k: np.asarray(v) for k, v in joints.items()},
         {k: np.asarray(v) for k, v in points.items()},
     )
+
+
+def skinned_over_time(
+    stage: Usd.Stage, times
+) -> tuple[dict[str, np.ndarray], dict[str, tuple[str, np.ndarray]]]:
+    """Through UsdSkel with the skeletons' animations, in skeleton space: every skinned mesh's
+    points ``{mesh path: (t, n, 3)}`` and every skeleton's joint skeleton-space transforms
+    ``{skeleton path: (joint tokens, (t, j, 4, 4))}`` at each time code of ``times``."""
+    cache = UsdSkel.Cache()
+    points: dict[str, list] = {}
+    joints: dict[str, tuple[str, list]] = {}
+    for prim in stage.Traverse():
+        if not prim.IsA(UsdSkel.Root):
+            continue
+        root = UsdSkel.Root(prim)
+        cache.Populate(root, Usd.PrimDefaultPredicate)
+        for binding in cache.ComputeSkelBindings(root, Usd.PrimDefaultPredicate):
+            skel = binding.GetSkeleton()
+            query = cache.GetSkelQuery(skel)
+            assert query, "skeleton query is invalid"
+            key = str(skel.GetPrim().GetPath())
+            tokens = [str(j) for j in query.GetJointOrder()]
+            xfs = []
+            for t in times:
+                tc = Usd.TimeCode(float(t))
+                xfs.append(np.asarray(query.ComputeJointSkelTransforms(tc), dtype=np.float64))
+                skinning = query.ComputeSkinningTransforms(tc)
+                for target in binding.GetSkinningTargets():
+                    mp = target.GetPrim()
+                    pts = Vt.Vec3fArray(mp.GetAttribute("points").Get())
+                    assert target.ComputeSkinnedPoints(skinning, pts, tc), f"{mp.GetPath()}"
+                    points.setdefault(str(mp.GetPath()), []).append(np.asarray(pts, np.float64))
+            joints[key] = (tokens, xfs)
+    return (
+        {k: np.asarray(v) for k, v in points.items()},
+        {k: (t, np.asarray(x)) for k, (t, x) in joints.items()},
+    )
+
+
+def follow_error(points: np.ndarray, head: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """How far ``points`` ((t, n, 3), skeleton space, frame 0 the head at rest) stray from
+    riding rigidly on the head (``head``: (t, 4, 4) its skeleton-space transforms): per frame
+    the largest distance to where the head's motion since frame 0 carries them, and the largest
+    distance that motion carries them (the head's own displacement there)."""
+    rel = np.einsum("ij,tjk->tik", np.linalg.inv(head[0]), head)  # row vectors: p @ rel
+    p0 = points[0]
+    carried = np.einsum("ni,tij->tnj", p0, rel[:, :3, :3]) + rel[:, None, 3, :3]
+    err = np.linalg.norm(points - carried, axis=2).max(axis=1)
+    disp = np.linalg.norm(carried - p0[None], axis=2).max(axis=1)
+    return err, disp
