@@ -337,6 +337,9 @@ def prepare(
     )
     hair, choice = read.choose_hair(stage, selection, tc, name)
     character, notes = _character(choice, hair, own_skeleton)
+    if character is None:
+        hair, more = _own_layout(hair, choice, name)
+        notes += more
 
     # What the stage knows about the head: its up axis, and a head joint if a Skeleton has one.
     cp = params.chains
@@ -401,6 +404,8 @@ def prepare(
         errors = tuple(check(write.composed(layer, stage)))
         seconds["validate"] = time.perf_counter() - t0
     report = _report(result, paths, seconds)
+    if character is not None:  # the joints the rig wrote: its hair_root is the head joint
+        report["joints"] = len(result.skeleton.joints) - 1
     report["selection"] = [v.as_dict() for v in choice.verdicts]
     report["skeleton"] = _skeleton_report(result, character, choice, own_skeleton)
     asset = write.asset_file(stage)
@@ -431,6 +436,32 @@ def _character(choice, hair, own_skeleton: bool):
             "its own", "warning", prim=outside[0]))  # fmt: skip
         return None, tuple(notes)
     return c, tuple(notes)
+
+
+def _own_layout(hair, choice, source: str):
+    """The prims for a skeleton of the rig's own: one whose other faces are skinned cannot keep
+    their weights there, so a prim named as hair is rigged whole, as before (a note says so),
+    and one whose hair faces its materials or skin chose is refused (rigging all of it, a face
+    or a body, would be wrong)."""
+    out, notes = [], []
+    for hp, (_, v) in zip(hair, choice.chosen):
+        if hp.faces is None or hp.skin is None:
+            out.append(hp)
+            continue
+        if v.rule != "name":
+            raise InputError(
+                f"only {v.n_hair} of its {v.n_faces} faces are hair and the others are skinned "
+                f"to {hp.skin.skeleton}: on a skeleton of the rig's own they cannot keep their "
+                "weights (rig into the character's skeleton: drop --own-skeleton, or name the "
+                "head joint with --head-joint)",
+                file=source, prim=hp.path,
+            )  # fmt: skip
+        out.append(read.whole_prim(hp))
+        notes.append(Diagnostic(
+            "whole-mesh", f"on a skeleton of the rig's own, all {v.n_faces} faces are rigged "
+            f"({v.n_faces - v.n_hair} not hair: their weights could not be kept)", "warning",
+            prim=hp.path))  # fmt: skip
+    return out, tuple(notes)
 
 
 def _skeleton_report(rig: Rig, character, choice, own_skeleton: bool) -> dict[str, Any]:

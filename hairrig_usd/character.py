@@ -124,7 +124,7 @@ def extend(character: CharacterSkeleton, skeleton: Skeleton) -> Extended:
     for token in skeleton.joints[1:]:
         if not token.startswith(prefix):
             raise ValueError(f"rig joint {token!r} is not below {skeleton.joints[0]!r}")
-        new.append(f"{character.head_path}/{token[len(prefix):]}")
+        new.append(f"{character.head_path}/{token[len(prefix) :]}")
     bind_new = to_skeleton_space(skeleton.bind[1:], character.skel_to_world)
     bind = np.concatenate([character.bind, bind_new])
     parents = joint_of[rig_parents[1:]]

@@ -78,6 +78,8 @@ class Verdict:
     reasons: tuple[str, ...]
     faces: np.ndarray | None = None
     n_faces: int = 0
+    # What chose it: "prim", "all", "api", "name", "material", "skin" or "shape" ("" if none).
+    rule: str = ""
 
     @property
     def n_hair(self) -> int:
@@ -86,8 +88,14 @@ class Verdict:
         return self.n_faces if self.faces is None else int(np.count_nonzero(self.faces))
 
     def as_dict(self) -> dict:
-        return {"prim": self.path, "chosen": self.chosen, "faces": self.n_faces,
-                "hair_faces": self.n_hair, "reasons": list(self.reasons)}  # fmt: skip
+        return {
+            "prim": self.path,
+            "chosen": self.chosen,
+            "faces": self.n_faces,
+            "hair_faces": self.n_hair,
+            "rule": self.rule,
+            "reasons": list(self.reasons),
+        }
 
 
 @dataclass(frozen=True)
@@ -221,7 +229,7 @@ def judge(
     if facts.hidden:
         return Verdict(path, False, ("invisible or a guide",), n_faces=m)
     if facts.api:
-        return Verdict(path, True, ("HairRigAPI applied",), n_faces=m)
+        return Verdict(path, True, ("HairRigAPI applied",), n_faces=m, rule="api")
     if default_match:
         for name in facts.own_names:
             hit = _ACCESSORY.search(name)
@@ -249,8 +257,9 @@ def judge(
                     f"{int(other.sum())} face(s) of {', '.join(map(repr, left))} left out: not "
                     f"a hair material, beside {', '.join(map(repr, kept))}"
                 )
-        return _verdict(path, faces, reasons, m)
+        return _verdict(path, faces, reasons, m, "name")
     faces = np.zeros(m, dtype=bool)
+    rule = ""
     if fm is not None and mat_hair.any():
         known = fm >= 0
         by_mat = known & mat_hair[np.where(known, fm, 0)]
@@ -259,6 +268,7 @@ def judge(
             reasons.append(f"{int(by_mat.sum())} face(s) of hair material "
                            f"{', '.join(map(repr, names))}")  # fmt: skip
             faces |= by_mat
+            rule = "material"
     if head is not None and facts.skin_indices is not None and m:
         on_hair = _vertex_share(facts, head.hair_joints)
         by_skin = _faces_share(facts, on_hair) > MOSTLY
@@ -276,13 +286,15 @@ def judge(
                    if (grown & ~by_skin).any() else "")
             )  # fmt: skip
             faces |= grown
+            rule = rule or "skin"
         elif not faces.any():
             hang = _hangs(facts, head)
             if hang is not None:
                 reasons.append(hang)
                 faces[:] = True
+                rule = "shape"
     if faces.any():
-        return _verdict(path, faces, reasons, m)
+        return _verdict(path, faces, reasons, m, rule)
     why = f"no name matching --match{', no hair material' if mats else ''}"
     if head is None:
         why += ", no head joint to judge its skin by"
@@ -293,10 +305,10 @@ def judge(
     return Verdict(path, False, (why,), n_faces=m)
 
 
-def _verdict(path: str, faces: np.ndarray, reasons: list[str], m: int) -> Verdict:
+def _verdict(path: str, faces: np.ndarray, reasons: list[str], m: int, rule: str) -> Verdict:
     if not faces.any():
         return Verdict(path, False, (*reasons, "no face left"), n_faces=m)
-    return Verdict(path, True, tuple(reasons), None if faces.all() else faces, m)
+    return Verdict(path, True, tuple(reasons), None if faces.all() else faces, m, rule)
 
 
 def _hangs(facts: MeshFacts, head: HeadInfo) -> str | None:

@@ -8,7 +8,6 @@ Judged through real UsdSkel on hand-built shots (``hairrig_usd.testing.character
 from __future__ import annotations
 
 import json
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -203,8 +202,16 @@ def test_the_head_is_the_joint_the_hair_is_skinned_to_most(tmp_path):
 
     hair = make_hair(("card",), n_strands=4, seed=2)
     n = len(hair.points)
-    parts = [Part("hair", hair.points, hair.face_counts, hair.face_indices,
-                  joints=np.full((n, 1), SHOT_HEAD + 1), weights=np.ones((n, 1), np.float32))]
+    parts = [
+        Part(
+            "hair",
+            hair.points,
+            hair.face_counts,
+            hair.face_indices,
+            joints=np.full((n, 1), SHOT_HEAD + 1),
+            weights=np.ones((n, 1), np.float32),
+        )
+    ]
     extra = [(f"{SHOT_BODY[SHOT_HEAD]}/Bone_007", (0.0, 1.55, 0.0))]
     src = write_shot(tmp_path / "bones.usda", parts, extra)
     # rename the head joint so that no name says "head": the hair's skin must
@@ -270,7 +277,7 @@ def test_only_the_hair_faces_get_chains(mixed):
 
 
 def test_every_other_vertex_keeps_its_weights_exactly(mixed):
-    src, result, parts, _ = mixed
+    src, result, _, _ = mixed
     before, after = Usd.Stage.Open(str(src)), Usd.Stage.Open(str(result.output))
     for name in ("Body", "model"):
         hp = result.hair_prims[f"/Char/{name}"]
@@ -288,7 +295,7 @@ def test_every_other_vertex_keeps_its_weights_exactly(mixed):
 
 
 def test_shared_and_seam_vertices_do_not_crack(mixed):
-    src, result, parts, _ = mixed
+    _, result, parts, _ = mixed
     body = parts["Body"]
     pts = np.asarray(body.points)
     # vertices lying on one another: the scalp's edge row and the strips' copies of it

@@ -226,9 +226,11 @@ def write_shot(
         elif part.joints is not None:
             k = part.joints.shape[1]
             binding.CreateJointIndicesPrimvar(False, k).Set(
-                Vt.IntArray.FromNumpy(np.ascontiguousarray(part.joints.ravel(), np.int32)))
+                Vt.IntArray.FromNumpy(np.ascontiguousarray(part.joints.ravel(), np.int32))
+            )
             binding.CreateJointWeightsPrimvar(False, k).Set(
-                Vt.FloatArray.FromNumpy(np.ascontiguousarray(part.weights.ravel(), np.float32)))
+                Vt.FloatArray.FromNumpy(np.ascontiguousarray(part.weights.ravel(), np.float32))
+            )
         if part.subsets:
             mb = UsdShade.MaterialBindingAPI.Apply(mesh.GetPrim())
             for name, faces, material in part.subsets:

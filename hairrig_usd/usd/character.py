@@ -343,8 +343,11 @@ def pick_head(
     if head_joint is not None:
         k = find_joint(skel, head_joint)
         if k is None:
-            like = [skel.leaves[j] for j in range(len(skel.joints))
-                    if HEAD_NAME.search(skel.leaves[j]) or "head" in skel.leaves[j].lower()]
+            like = [
+                skel.leaves[j]
+                for j in range(len(skel.joints))
+                if HEAD_NAME.search(skel.leaves[j]) or "head" in skel.leaves[j].lower()
+            ]
             hint = f" (head-like joints: {', '.join(like[:5])})" if like else ""
             raise InputError(f"--head-joint {head_joint!r}: no such joint in the skeleton{hint}",
                              file=source, prim=skel.path)  # fmt: skip
@@ -468,11 +471,11 @@ def choose(
         out = []
         for r in reads:
             if r.facts is None:
-                out.append(Verdict(str(r.prim.GetPath()), True, ("named by --prim",)))
+                out.append(Verdict(str(r.prim.GetPath()), True, ("named by --prim",), rule="prim"))
                 continue
             if explicit:
                 out.append(Verdict(r.facts.path, True, ("named by --prim",),
-                                   n_faces=r.facts.n_faces))  # fmt: skip
+                                   n_faces=r.facts.n_faces, rule="prim"))  # fmt: skip
                 continue
             facts = r.facts
             if skel is None or r.skin is None or r.skin.skeleton != skel:
@@ -482,7 +485,9 @@ def choose(
                 if not facts.enabled or facts.hidden:
                     out.append(judge(facts, pattern, default, None))
                 else:
-                    out.append(Verdict(facts.path, True, ("--all",), n_faces=facts.n_faces))
+                    out.append(
+                        Verdict(facts.path, True, ("--all",), n_faces=facts.n_faces, rule="all")
+                    )
                 continue
             out.append(judge(facts, pattern, default, head))
         return out

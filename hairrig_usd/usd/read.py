@@ -225,6 +225,16 @@ def choose_hair(
     return out, choice
 
 
+def whole_prim(hp: HairPrim) -> HairPrim:
+    """``hp`` with every face of its prim (for a prim of which only some faces were hair)."""
+    if hp.whole is None:
+        return hp
+    f = hp.whole
+    mesh = HairMesh(f.path, f.points, f.face_counts, f.face_indices, hp.mesh.settings,
+                    hp.mesh.display_name)  # fmt: skip
+    return HairPrim(hp.path, mesh, hp.local_to_world, hp.instance_root, skin=hp.skin)
+
+
 def _hair_prim(r, v) -> HairPrim:
     f = r.facts
     prim = r.prim
@@ -240,8 +250,6 @@ def _hair_prim(r, v) -> HairPrim:
     used, local = np.unique(corners, return_inverse=True)
     mesh = HairMesh(f.path, f.points[used], counts[v.faces], local.reshape(-1), settings, display)
     return HairPrim(f.path, mesh, r.to_world, _instance_root(prim), v.faces, used, f, r.skin)
-
-
 
 
 def head_joint(stage: Usd.Stage) -> tuple[str, np.ndarray] | None:
