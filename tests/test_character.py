@@ -11,7 +11,7 @@ import json
 
 import numpy as np
 import pytest
-from pxr import Sdf, Usd, UsdSkel
+from pxr import Sdf, Usd, UsdSkel, Vt
 
 import hairrig_usd
 from hairrig_usd.cli import main
@@ -340,3 +340,52 @@ def test_own_skeleton_refuses_a_mixed_skinned_mesh(mixed, tmp_path, capsys):
     err = capsys.readouterr().err
     assert "cannot keep their weights" in err and "/Char/" in err
     assert not (tmp_path / "o.usda").exists()
+
+
+def test_the_preview_follows_the_shot_on_the_characters_skeleton(issue, tmp_path):
+    src, _, _, _, _ = issue
+    out = tmp_path / "rig.usda"
+    assert main([str(src), "-o", str(out), "--preview", "-q"]) == 0
+    preview = tmp_path / "shot.hairrig.preview.usda"
+    stage = Usd.Stage.Open(str(preview))
+    assert (stage.GetStartTimeCode(), stage.GetEndTimeCode()) == (1, 24)  # the shot's clock
+    skel = UsdSkel.Skeleton(stage.GetPrimAtPath("/Char/Skel"))
+    anim = UsdSkel.Animation(stage.GetPrimAtPath(
+        UsdSkel.BindingAPI(skel.GetPrim()).GetAnimationSourceRel().GetTargets()[0]))  # fmt: skip
+    assert list(anim.GetJointsAttr().Get()) == list(skel.GetJointsAttr().Get())
+    shot, _ = skinned_over_time(Usd.Stage.Open(str(src)), FRAMES)
+    pts, _ = skinned_over_time(stage, FRAMES)
+    for name in ("body", "head", "hairband"):  # the body plays the shot
+        assert np.abs(pts[f"/Char/{name}"] - shot[f"/Char/{name}"]).max() < 1e-5, name
+    hair = pts["/Char/hair_back"]
+    assert np.linalg.norm(hair[-1] - hair[0], axis=1).mean() > 0.02  # carried by the head
+
+
+def test_unskinned_hair_under_the_characters_skelroot_is_bound_to_it(tmp_path):
+    from dataclasses import replace
+
+    parts, extra, _ = issue_scene()
+    parts = [replace(p, rigid=None, joints=None, weights=None, bound=False)
+             if p.name == "hair_front" else p for p in parts]  # fmt: skip
+    src = write_shot(tmp_path / "loose.usda", parts, extra)
+    result = hairrig_usd.rig(src, validate=True)
+    assert not result.validation_errors
+    assert result.report["skeleton"]["mode"] == "character"
+    stage = Usd.Stage.Open(str(result.output))
+    binding = UsdSkel.BindingAPI(stage.GetPrimAtPath("/Char/hair_front"))
+    assert binding.GetSkeletonRel().GetTargets() == [Sdf.Path("/Char/Skel")]
+    assert binding.GetGeomBindTransformAttr().HasAuthoredValue()  # it had none
+    pb, jb = skinned_over_time(stage, FRAMES)
+    err, disp = follow_error(pb["/Char/hair_front"], jb["/Char/Skel"][1][:, SHOT_HEAD])
+    assert (err <= 0.01 * disp + 1e-6).all() and disp.max() > 0.02
+
+
+def test_broken_hair_geometry_is_still_reported_as_such(tmp_path, capsys):
+    parts, extra, _ = issue_scene()
+    src = write_shot(tmp_path / "broken.usda", parts, extra)
+    stage = Usd.Stage.Open(str(src))
+    mesh = stage.GetPrimAtPath("/Char/hair_front")
+    mesh.GetAttribute("faceVertexIndices").Set(Vt.IntArray([0, 1, 99999, 3] * 80))
+    stage.GetRootLayer().Save()
+    assert main([str(src), "-o", str(tmp_path / "o.usda"), "-q"]) == 4  # geometry, not "no hair"
+    assert "/Char/hair_front" in capsys.readouterr().err

@@ -1,6 +1,6 @@
 """VRM out: the written model read back through our own glTF adapter (hair joints, weights,
-springs), everything else kept; godette (VRM 0.x, hair inside the body mesh) with the body
-rigged whole, the only selection that reaches its hair today."""
+springs), everything else kept; godette (VRM 0.x, hair inside her face and body meshes) with the
+body rigged whole (``--prim``), and by default, where the skin says which faces are hair."""
 
 from __future__ import annotations
 
@@ -179,3 +179,40 @@ def test_godette_body_as_hair_keeps_other_weights(tmp_path, characters):
     pts1 = {n.name: n.mesh.points for n in gltf.read(out, None)[0]}
     for name in pts0:
         assert np.abs(pts1[name] - pts0[name]).max() < 1e-5
+
+
+@pytest.mark.real
+def test_godette_by_default_only_hair_vertices_change(tmp_path, characters):
+    """The default choice reaches Godette's hair inside her face and body meshes (the skin
+    says which faces): the VRM written back changes the weights of hair vertices only."""
+    godette = need(characters / "godette.vrm")
+    out = tmp_path / "godette.vrm"
+    assert main([str(godette), "-o", str(tmp_path / "g.usda"), "--vrm", str(out), "-q"]) == 0
+    result = hairrig_usd.rig(godette, dry_run=True)
+    before, bin0 = _doc(godette)
+    after, bin1 = _doc(out)
+    g0, g1 = gltf._Gltf(before, bin0, godette.parent), gltf._Gltf(after, bin1, out.parent)
+    for name in ("Face", "Body"):
+        node = before["nodes"][_node(before, name)]
+        hp = result.hair_prims[f"/godette/{name}"]
+        assert hp.faces is not None  # some of its faces, not all
+        prims = before["meshes"][node["mesh"]]["primitives"]
+        counts = [int(before["accessors"][p["attributes"]["POSITION"]]["count"]) for p in prims]
+        hair = np.zeros(sum(counts), bool)
+        hair[hp.vertices] = True
+        offset, rows = 0, {}
+        for p0, p1 in zip(before["meshes"][node["mesh"]]["primitives"],
+                          after["meshes"][node["mesh"]]["primitives"]):  # fmt: skip
+            n = int(before["accessors"][p0["attributes"]["POSITION"]]["count"])
+            key = (p0["attributes"]["JOINTS_0"], p1["attributes"]["JOINTS_0"],
+                   p0["attributes"]["WEIGHTS_0"], p1["attributes"]["WEIGHTS_0"])  # fmt: skip
+            mine = rows.setdefault(key, np.zeros(n, bool))
+            mine |= hair[offset : offset + n]  # primitives sharing accessors share rows
+            offset += n
+        changed_any = False
+        for (ja0, ja1, wa0, wa1), mine in rows.items():
+            changed = (g0.accessor(ja0) != g1.accessor(ja1)).any(axis=1) | (
+                g0.accessor(wa0) != g1.accessor(wa1)).any(axis=1)  # fmt: skip
+            assert (changed <= mine).all(), name  # no vertex but the hair's changed
+            changed_any |= bool(changed.any())
+        assert changed_any, name

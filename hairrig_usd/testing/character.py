@@ -162,6 +162,7 @@ class Part:
     joints: np.ndarray | None = None
     weights: np.ndarray | None = None
     subsets: tuple[tuple[str, np.ndarray, str], ...] = ()
+    bound: bool = True  # False: not skinned at all (no SkelBindingAPI)
 
 
 def write_shot(
@@ -217,6 +218,14 @@ def write_shot(
         mesh.CreateFaceVertexCountsAttr(Vt.IntArray.FromNumpy(np.asarray(part.counts, np.int32)))
         mesh.CreateFaceVertexIndicesAttr(Vt.IntArray.FromNumpy(np.asarray(part.indices, np.int32)))
         mesh.CreateSubdivisionSchemeAttr(UsdGeom.Tokens.none)
+        if part.subsets:
+            mb = UsdShade.MaterialBindingAPI.Apply(mesh.GetPrim())
+            for name, faces, material in part.subsets:
+                mat = UsdShade.Material.Define(stage, f"{root}/Looks/{material}")
+                sub = mb.CreateMaterialBindSubset(name, Vt.IntArray([int(f) for f in faces]))
+                UsdShade.MaterialBindingAPI.Apply(sub.GetPrim()).Bind(mat)
+        if not part.bound:
+            continue
         binding = UsdSkel.BindingAPI.Apply(mesh.GetPrim())
         binding.CreateSkeletonRel().SetTargets([skel.GetPath()])
         binding.CreateGeomBindTransformAttr(Gf.Matrix4d(1.0))
@@ -231,12 +240,6 @@ def write_shot(
             binding.CreateJointWeightsPrimvar(False, k).Set(
                 Vt.FloatArray.FromNumpy(np.ascontiguousarray(part.weights.ravel(), np.float32))
             )
-        if part.subsets:
-            mb = UsdShade.MaterialBindingAPI.Apply(mesh.GetPrim())
-            for name, faces, material in part.subsets:
-                mat = UsdShade.Material.Define(stage, f"{root}/Looks/{material}")
-                sub = mb.CreateMaterialBindSubset(name, Vt.IntArray([int(f) for f in faces]))
-                UsdShade.MaterialBindingAPI.Apply(sub.GetPrim()).Bind(mat)
     stage.GetRootLayer().Save()
     return path
 

@@ -271,6 +271,7 @@ class MeshRead:
     facts: MeshFacts
     to_world: np.ndarray  # (4, 4) its points to world: geomBind x skeleton's for a skin
     skin: SkinFacts | None
+    broken: bool = False  # points or faces unreadable: judged by name, read_mesh says why
 
 
 def mesh_facts(
@@ -395,12 +396,13 @@ def _read_geometry(prim: Usd.Prim, time: Usd.TimeCode):
         idx = np.asarray(mesh.GetFaceVertexIndicesAttr().Get(time) or [], dtype=np.int64)
     except (TypeError, ValueError):
         return None
-    if counts.ndim != 1 or idx.ndim != 1 or counts.sum() != len(idx) or (counts < 0).any():
+    if counts.ndim != 1 or idx.ndim != 1:
         return None
-    if len(idx) and (idx.min() < 0 or idx.max() >= len(pts)):
-        return None
+    # Faces that do not add up are judged by name alone (the pipeline says what is wrong).
+    ok = counts.sum() == len(idx) and not (counts < 0).any()
+    ok = ok and not (len(idx) and (idx.min() < 0 or idx.max() >= len(pts)))
     xf = np.asarray(UsdGeom.Xformable(prim).ComputeLocalToWorldTransform(time), dtype=np.float64)
-    return pts, counts, idx, xf
+    return pts, counts, idx, xf, ok
 
 
 def choose(
@@ -440,17 +442,22 @@ def choose(
         return caches[key]
 
     reads: list[MeshRead] = []
-    unreadable: list[Verdict] = []
+    empty = np.zeros(0, dtype=np.int64)
     for prim in meshes:
         geo = _read_geometry(prim, time)
-        if geo is None:
-            if explicit:  # named on purpose: read_mesh says what is wrong
-                reads.append(MeshRead(prim, None, np.eye(4), None))  # type: ignore[arg-type]
-            else:
-                unreadable.append(Verdict(str(prim.GetPath()), False,
-                                          ("points or faces unreadable: not judged",)))  # fmt: skip
+        if geo is None:  # judged by its names; if chosen, read_mesh says what is wrong
+            facts = mesh_facts(prim, time, source, np.zeros((0, 3)), empty, empty,
+                               np.zeros((0, 3)), None)  # fmt: skip
+            reads.append(MeshRead(prim, facts, np.eye(4), None, broken=True))
             continue
-        pts, counts, idx, xf = geo
+        pts, counts, idx, xf, ok = geo
+        if not ok:
+            with np.errstate(all="ignore"):
+                world = pts @ xf[:3, :3] + xf[3, :3]
+            facts = mesh_facts(prim, time, source, pts, counts, idx, world, None)
+            reads.append(MeshRead(prim, _replace(facts, materials=(), face_material=None),
+                                  xf, None))  # fmt: skip
+            continue
         skin = None
         bound = UsdSkel.BindingAPI(prim).GetInheritedSkeleton()
         sf = skels.get(str(bound.GetPath())) if bound else None
@@ -470,8 +477,14 @@ def choose(
     def verdicts(head: HeadInfo | None, skel: str | None) -> list[Verdict]:
         out = []
         for r in reads:
-            if r.facts is None:
-                out.append(Verdict(str(r.prim.GetPath()), True, ("named by --prim",), rule="prim"))
+            if r.broken and not explicit:
+                f = r.facts
+                named = next((x for x in f.names if pattern.search(x)), None)
+                if f.enabled and not f.hidden and (f.api or named or all_meshes):
+                    why = f"{named or 'HairRigAPI'!r} (points or faces unreadable)"
+                    out.append(Verdict(f.path, True, (why,), rule="name"))
+                else:
+                    out.append(Verdict(f.path, False, ("points or faces unreadable",)))
                 continue
             if explicit:
                 out.append(Verdict(r.facts.path, True, ("named by --prim",),
@@ -537,10 +550,14 @@ def choose(
         final = verdicts(info, path)
         break
     chosen = tuple((r, v) for r, v in zip(reads, final) if v.chosen)
-    return Choice(tuple(final) + tuple(unreadable), chosen, character, head_pos, tuple(notes))
+    return Choice(tuple(final), chosen, character, head_pos, tuple(notes))
+
+
+def _replace(f: MeshFacts, **kw) -> MeshFacts:
+    from dataclasses import replace
+
+    return replace(f, **kw)
 
 
 def _without_skin(f: MeshFacts) -> MeshFacts:
-    from dataclasses import replace
-
-    return replace(f, skin_indices=None, skin_weights=None)
+    return _replace(f, skin_indices=None, skin_weights=None)

@@ -218,7 +218,7 @@ def choose_hair(
         raise NoHairError(no_hair_message(stage, selection), file=source)
     out = []
     for r, v in choice.chosen:
-        if r.facts is None:  # named by --prim but unreadable: read_mesh says why
+        if r.broken:  # points or faces unreadable: read_mesh says why
             out.append(read_mesh(r.prim, time, source))
             continue
         out.append(_hair_prim(r, v))
