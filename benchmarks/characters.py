@@ -98,6 +98,7 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     if (absent := data_absent("characters", CHARACTERS)) is not None:
         return absent
+    from hairrig_usd.errors import HairRigError
     from hairrig_usd.testing.character import issue_scene, write_shot
     from hairrig_usd.testing.shots import CharacterShot, godette_shot, seedsan_shot
 
@@ -133,6 +134,14 @@ def main(argv: list[str] | None = None) -> int:
                     shot = build(t, own_skeleton=own)
                     u = _usdskel(shot)
                     b = _blender(shot, t) if has_bpy and not own else None
+                except HairRigError as exc:
+                    if not own:  # the default must rig every character
+                        failures.append(f"{label}: {exc.one_line()}")
+                        continue
+                    # a skeleton of its own cannot keep the other faces' weights: refused
+                    rows_rig.append([label, "--own-skeleton", f"refused (exit {exc.exit_code})",
+                                     exc.one_line().split(": ", 2)[-1][:60] + "..."])  # fmt: skip
+                    continue
                 except Exception as exc:  # a failed row is reported, not hidden
                     failures.append(f"{label} own={own}: {type(exc).__name__}: {exc}")
                     continue

@@ -1,9 +1,15 @@
-"""A hand-built UsdSkel character for tests: a body skeleton with an animated head, hair joints
-appended under the head joint by the skeleton contract, and a ribbon of hair on every chain.
+"""Hand-built UsdSkel characters for tests.
 
-This is the layout a rig that extends a character's own skeleton has (``hairrig:headJoint`` is
-the character's head joint, ``hairrig:hairJointsStart`` the first appended joint), written
-without the rigger so the preview can be tested against it alone.
+:func:`write_character`: a body skeleton with an animated head, hair joints appended under the
+head joint by the skeleton contract, and a ribbon of hair on every chain: the layout a rig that
+extends a character's own skeleton has (``hairrig:headJoint`` is the character's head joint,
+``hairrig:hairJointsStart`` the first appended joint), written without the rigger so the
+preview can be tested against it alone.
+
+:func:`write_shot`: a shot to rig into, as a DCC exports it: one Skeleton with a SkelAnimation
+turning the head, every mesh skinned to it; :func:`issue_scene` (issue 13's: four hair meshes
+found by name, skin and shape, two accessories) and :func:`mixed_scene` (hair faces inside
+bigger meshes) are its parts.
 """
 
 from __future__ import annotations

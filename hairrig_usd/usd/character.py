@@ -16,7 +16,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from pxr import Sdf, Usd, UsdGeom, UsdShade, UsdSkel
+from pxr import Usd, UsdGeom, UsdShade, UsdSkel
 
 from ..choose import HeadInfo, MeshFacts, Verdict, hair_joints, head_from_skin, head_height, judge
 from ..errors import InputError
@@ -179,8 +179,7 @@ def face_materials(prim: Usd.Prim, n_faces: int) -> tuple[tuple[str, ...], np.nd
             lut = np.array([k if names[k] else -1 for k in range(len(names))] or [-1], np.int64)
             return tuple(names), lut[per] if len(per) else per
     binding = UsdShade.MaterialBindingAPI(prim)
-    subsets = binding.GetMaterialBindSubsets() if prim.HasAPI(UsdShade.MaterialBindingAPI) \
-        else UsdShade.MaterialBindingAPI(prim).GetMaterialBindSubsets()  # fmt: skip
+    subsets = binding.GetMaterialBindSubsets()
     names: list[str] = []
     per = np.full(n_faces, -1, dtype=np.int64)
     for sub in subsets:
@@ -277,7 +276,6 @@ class MeshRead:
 def mesh_facts(
     prim: Usd.Prim,
     time: Usd.TimeCode,
-    source: str,
     points: np.ndarray,
     counts: np.ndarray,
     indices: np.ndarray,
@@ -374,18 +372,6 @@ def head_info(
     return HeadInfo(hair, under, skel.leaves, position, up, height)
 
 
-def match_is_default(match: str) -> bool:
-    return match == DEFAULT_MATCH
-
-
-def compile_match(match: str) -> re.Pattern[str]:
-    return match_pattern(match)
-
-
-def valid_path(path: str) -> bool:
-    return bool(Sdf.Path.IsValidPathString(path))
-
-
 def _read_geometry(prim: Usd.Prim, time: Usd.TimeCode):
     """(points, counts, indices, local_to_world) as authored, or None when they are not arrays
     of the right shape (a mesh only judged, not rigged, must not stop the run)."""
@@ -419,8 +405,8 @@ def choose(
 ) -> Choice:
     """Judge ``meshes`` (every mesh of the stage, or the ``--prim`` ones with ``explicit``)
     and find the character's skeleton and head (module notes)."""
-    pattern = compile_match(match)
-    default = match_is_default(match)
+    pattern = match_pattern(match)
+    default = match == DEFAULT_MATCH  # accessories are left out under the default rules only
     skels: dict[str, SkelFacts] = {}
     for prim in Usd.PrimRange.Stage(stage, Usd.TraverseInstanceProxies(Usd.PrimDefaultPredicate)):
         if prim.IsA(UsdSkel.Skeleton) and not is_ours(prim):
@@ -446,7 +432,7 @@ def choose(
     for prim in meshes:
         geo = _read_geometry(prim, time)
         if geo is None:  # judged by its names; if chosen, read_mesh says what is wrong
-            facts = mesh_facts(prim, time, source, np.zeros((0, 3)), empty, empty,
+            facts = mesh_facts(prim, time, np.zeros((0, 3)), empty, empty,
                                np.zeros((0, 3)), None)  # fmt: skip
             reads.append(MeshRead(prim, facts, np.eye(4), None, broken=True))
             continue
@@ -454,7 +440,7 @@ def choose(
         if not ok:
             with np.errstate(all="ignore"):
                 world = pts @ xf[:3, :3] + xf[3, :3]
-            facts = mesh_facts(prim, time, source, pts, counts, idx, world, None)
+            facts = mesh_facts(prim, time, pts, counts, idx, world, None)
             reads.append(MeshRead(prim, _replace(facts, materials=(), face_material=None),
                                   xf, None))  # fmt: skip
             continue
@@ -471,7 +457,7 @@ def choose(
             m = xf
         with np.errstate(all="ignore"):  # non-finite points are reported by the pipeline
             world = pts @ m[:3, :3] + m[3, :3]
-        reads.append(MeshRead(prim, mesh_facts(prim, time, source, pts, counts, idx, world, skin),
+        reads.append(MeshRead(prim, mesh_facts(prim, time, pts, counts, idx, world, skin),
                               m, skin))  # fmt: skip
 
     def verdicts(head: HeadInfo | None, skel: str | None) -> list[Verdict]:
@@ -514,7 +500,7 @@ def choose(
             weight[r.skin.skeleton] = weight.get(r.skin.skeleton, 0.0) + max(v.n_hair, 1)
     if not weight:
         for r, v in zip(reads, first):
-            if v.chosen and r.facts is not None:
+            if v.chosen:
                 root = skel_root_of(r.prim)
                 for path in skels:
                     if root is not None and skel_root_of(skels[path].prim) == root:
@@ -534,9 +520,7 @@ def choose(
     final = first
     for path in sorted(weight, key=lambda p: -weight[p]):
         sf = skels[path]
-        hair_skins = [(r.skin.skin.indices[np.unique(r.facts.face_indices)],
-                       r.skin.skin.weights[np.unique(r.facts.face_indices)])
-                      for r, v in zip(reads, first)
+        hair_skins = [_hair_skin(r, v) for r, v in zip(reads, first)
                       if v.chosen and r.skin is not None and r.skin.skeleton == path]  # fmt: skip
         found = pick_head(sf, head_joint, hair_skins, source)
         if found is None:
@@ -546,11 +530,21 @@ def choose(
         head, method = found
         character = character_skeleton(sf, head, method, time)
         head_pos = character.bind_world[head, 3, :3].copy()
-        info = head_info(sf, head, character, [r for r in reads if r.facts is not None], up)
+        info = head_info(sf, head, character, reads, up)
         final = verdicts(info, path)
         break
     chosen = tuple((r, v) for r, v in zip(reads, final) if v.chosen)
     return Choice(tuple(final), chosen, character, head_pos, tuple(notes))
+
+
+def _hair_skin(r: MeshRead, v: Verdict) -> tuple[np.ndarray, np.ndarray]:
+    """(indices, weights) of the skin of the vertices of a verdict's hair faces."""
+    f = r.facts
+    corners = f.face_indices
+    if v.faces is not None:
+        corners = corners[v.faces[np.repeat(np.arange(f.n_faces), f.face_counts)]]
+    used = np.unique(corners)
+    return r.skin.skin.indices[used], r.skin.skin.weights[used]
 
 
 def _replace(f: MeshFacts, **kw) -> MeshFacts:
