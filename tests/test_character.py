@@ -259,11 +259,16 @@ def mixed(tmp_path_factory):
 
 
 def _weights(stage: Usd.Stage, path: str) -> tuple[np.ndarray, np.ndarray]:
-    b = UsdSkel.BindingAPI(stage.GetPrimAtPath(path))
+    """A mesh's joint tokens (n, k) and weights (n, k), through its skel:joints if any."""
+    prim = stage.GetPrimAtPath(path)
+    b = UsdSkel.BindingAPI(prim)
     k = b.GetJointIndicesPrimvar().GetElementSize()
     idx = np.asarray(b.GetJointIndicesPrimvar().Get()).reshape(-1, k)
     w = np.asarray(b.GetJointWeightsPrimvar().Get()).reshape(-1, k)
-    return idx, w
+    order = b.GetJointsAttr().Get() if b.GetJointsAttr().HasAuthoredValue() else None
+    skel = UsdSkel.Skeleton(stage.GetPrimAtPath(b.GetSkeletonRel().GetTargets()[0]))
+    tokens = np.asarray([str(j) for j in (order or skel.GetJointsAttr().Get())], dtype=object)
+    return tokens[idx], w
 
 
 def test_only_the_hair_faces_get_chains(mixed):
@@ -279,19 +284,24 @@ def test_only_the_hair_faces_get_chains(mixed):
 def test_every_other_vertex_keeps_its_weights_exactly(mixed):
     src, result, _, _ = mixed
     before, after = Usd.Stage.Open(str(src)), Usd.Stage.Open(str(result.output))
+    n_old = len(UsdSkel.Skeleton(before.GetPrimAtPath("/Char/Skel")).GetJointsAttr().Get())
     for name in ("Body", "model"):
         hp = result.hair_prims[f"/Char/{name}"]
-        i0, w0 = _weights(before, f"/Char/{name}")
-        i1, w1 = _weights(after, f"/Char/{name}")
-        k0 = i0.shape[1]
-        hair = np.zeros(len(i0), bool)
+        j0, w0 = _weights(before, f"/Char/{name}")  # model: through its own skel:joints order
+        j1, w1 = _weights(after, f"/Char/{name}")
+        k0 = j0.shape[1]
+        hair = np.zeros(len(j0), bool)
         hair[hp.vertices] = True
         keep = ~hair
-        assert np.array_equal(i1[keep, :k0], i0[keep]) and np.array_equal(w1[keep, :k0], w0[keep])
+        # the same joints with the same weights, to the bit
+        assert (j1[keep, :k0] == j0[keep]).all() and np.array_equal(w1[keep, :k0], w0[keep])
         assert (w1[keep, k0:] == 0).all()
         assert np.abs(w1.sum(axis=1) - 1).max() < 1e-5
-        n_old = len(UsdSkel.Skeleton(before.GetPrimAtPath("/Char/Skel")).GetJointsAttr().Get())
-        assert (i1[hair] >= n_old).any()  # the hair took chains
+        new = {str(j) for j in UsdSkel.Skeleton(after.GetPrimAtPath("/Char/Skel"))
+               .GetJointsAttr().Get()[n_old:]}  # fmt: skip
+        assert any(j in new for j in j1[hair].ravel())  # the hair took chains
+    joints = UsdSkel.BindingAPI(after.GetPrimAtPath("/Char/model")).GetJointsAttr()
+    assert joints.GetResolveInfo().ValueIsBlocked()  # indices now address the whole skeleton
 
 
 def test_shared_and_seam_vertices_do_not_crack(mixed):

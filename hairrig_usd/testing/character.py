@@ -169,6 +169,7 @@ class Part:
     weights: np.ndarray | None = None
     subsets: tuple[tuple[str, np.ndarray, str], ...] = ()
     bound: bool = True  # False: not skinned at all (no SkelBindingAPI)
+    joint_order: tuple[str, ...] | None = None  # skel:joints: ``joints`` index this order
 
 
 def write_shot(
@@ -235,6 +236,8 @@ def write_shot(
         binding = UsdSkel.BindingAPI.Apply(mesh.GetPrim())
         binding.CreateSkeletonRel().SetTargets([skel.GetPath()])
         binding.CreateGeomBindTransformAttr(Gf.Matrix4d(1.0))
+        if part.joint_order is not None:
+            binding.CreateJointsAttr(Vt.TokenArray(list(part.joint_order)))
         if part.rigid is not None:
             binding.CreateJointIndicesPrimvar(True, 1).Set(Vt.IntArray([int(part.rigid)]))
             binding.CreateJointWeightsPrimvar(True, 1).Set(Vt.FloatArray([1.0]))
@@ -417,6 +420,12 @@ def mixed_scene(seed: int = 7, seam: bool = True):
     counts2 = np.concatenate([box[1], hair.face_counts])
     idx2 = np.concatenate([box[2], hair.face_indices + len(box[0])])
     joints2 = np.concatenate([np.full(len(box[0]), 2), hj])[:, None]
-    parts.append(Part("model", pts2, counts2, idx2, joints=joints2,
-                      weights=np.ones_like(joints2, np.float32)))  # fmt: skip
+    # its skin in a joint order of its own (skel:joints), as many exporters write it
+    order = [SHOT_BODY[2]] + [j for j, _ in reversed(extra)]
+    local = {SHOT_BODY.index(SHOT_BODY[2]): 0}
+    local.update({base_j + i: len(extra) - i for i in range(len(extra))})
+    joints2 = np.vectorize(local.get)(joints2).astype(np.int64)
+    w2 = np.ones_like(joints2, np.float32)
+    parts.append(Part("model", pts2, counts2, idx2, joints=joints2, weights=w2,
+                      joint_order=tuple(order)))  # fmt: skip
     return parts, extra, hair
