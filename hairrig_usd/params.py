@@ -222,6 +222,7 @@ class LockParams:
     max_slabs: int = 64  # ... and at most this many
     geodesics: str = "auto"  # "heat" (potpourri3d), "graph" (Dijkstra) or "auto"
     robust_heat: bool = True  # the heat method on an intrinsic (mollified) triangulation
+    heat_limit: int = 60_000  # "auto": heat up to this many vertices, Dijkstra above
     smooth: int = 4  # Laplacian passes over a level-set centre line (its ends stay put)
     # Locks lying on one another (layered sheets) are one when their lines run this x their
     # mean width apart or nearer (locks side by side are about one width apart).
@@ -244,6 +245,7 @@ class LockParams:
                   self.max_slabs)  # fmt: skip
         _int(self, "smooth", 0)
         _int(self, "max_bands", 1)
+        _int(self, "heat_limit", 0)
         _choice(self, "geodesics", ("auto", "heat", "graph"))
         for name in ("robust_heat", "merge_layers", "strand_lines"):
             _bool(self, name)

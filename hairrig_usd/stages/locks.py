@@ -122,11 +122,16 @@ class Geodesics:
     """Geodesic distance over a :class:`Surface` from source vertices, solver built once.
 
     ``engine``: "heat" (potpourri3d's heat method on an intrinsic triangulation, robust on
-    non-manifold soups), "graph" (Dijkstra over the edges) or "auto" (heat when potpourri3d
-    imports and can factor the surface, else graph).
+    non-manifold soups), "graph" (Dijkstra over the edges and links across them) or "auto":
+    heat up to ``heat_limit`` vertices when potpourri3d imports and can factor the surface, else
+    graph. Heat's level sets follow true geodesics across coarse triangles, where edge paths
+    zigzag (a low-poly shell grows spurious tips); on large meshes its factorisation costs far
+    more than the rest of the phase, while small triangles keep edge paths close.
     """
 
-    def __init__(self, s: Surface, engine: str = "auto", robust: bool = True):
+    def __init__(
+        self, s: Surface, engine: str = "auto", robust: bool = True, heat_limit: int = 60_000
+    ):
         self.s = s
         self.robust = robust
         self.used = np.flatnonzero(s.piece >= 0)
@@ -134,7 +139,7 @@ class Geodesics:
         self.remap[self.used] = np.arange(len(self.used))
         self.solver = None
         self.engine = "graph"
-        if engine in ("auto", "heat"):
+        if engine == "heat" or (engine == "auto" and len(self.used) <= heat_limit):
             self.solver = self._heat_solver(strict=engine == "heat")
             if self.solver is not None:
                 self.engine = "heat"
@@ -419,11 +424,15 @@ def ascent(s: Surface, d: np.ndarray) -> np.ndarray:
     a = np.concatenate([s.edges[:, 0], s.edges[:, 1]])
     b = np.concatenate([s.edges[:, 1], s.edges[:, 0]])
     slope = (d[b] - d[a]) / np.maximum(np.linalg.norm(s.points[a] - s.points[b], axis=1), 1e-300)
-    order = np.lexsort((-slope, a))
-    a, b, slope = a[order], b[order], slope[order]
-    first = np.r_[True, a[1:] != a[:-1]] & (slope > 0)
-    nxt = np.arange(len(s.points))
-    nxt[a[first]] = b[first]
+    up = slope > 0
+    a, b, slope = a[up], b[up], slope[up]
+    n = len(s.points)
+    # per vertex, the neighbour of steepest ascent: a row-wise arg-max over a sparse matrix
+    steep = sparse.csr_matrix((slope, (a, b)), shape=(n, n))
+    best = np.asarray(steep.argmax(axis=1)).ravel()
+    nxt = np.arange(n)
+    has = np.diff(steep.indptr) > 0
+    nxt[has] = best[has]
     for _ in range(64):  # pointer jumping: log2 of the longest path
         jumped = nxt[nxt]
         if np.array_equal(jumped, nxt):
@@ -737,7 +746,7 @@ def _tri_nodes(s: Surface, f: _Field) -> np.ndarray:
     return f.slabs.pair_node[first + at - lo]
 
 
-def _territories(s: Surface, f: _Field, small: np.ndarray) -> np.ndarray:
+def _territories(s: Surface, f: _Field, small: np.ndarray, tri_node: np.ndarray) -> np.ndarray:
     """(t,) int lock of each triangle (-2: rides rigidly, a small piece).
 
     A triangle below one tip only is that tip's; one in a shared part goes to the tip steepest
@@ -745,7 +754,7 @@ def _territories(s: Surface, f: _Field, small: np.ndarray) -> np.ndarray:
     """
     lock_of = np.full(f.slabs.n, -1, dtype=np.int64)
     lock_of[f.tips] = np.arange(len(f.tips))
-    own = f.owner[_tri_nodes(s, f)]
+    own = f.owner[tri_node]
     tri_lock = np.where(own >= 0, lock_of[np.maximum(own, 0)], -1)
     tri_lock[small[s.tri_piece]] = -2
     if not (tri_lock == -1).any():
@@ -1027,16 +1036,17 @@ def find_locks(
             s, head, params.root_band, s.tris[caps[s.tri_piece]], touch, growers
         )
     small = _piece_sizes(s) < params.min_piece * diag
-    geo = Geodesics(s, params.geodesics, params.robust_heat)
+    geo = Geodesics(s, params.geodesics, params.robust_heat, params.heat_limit)
     f = _field(s, geo, sources, params, diag)
     again = _reroot(s, f, sources, head, params.split_margin)
     if not np.array_equal(again, sources):
         f = _field(s, geo, again, params, diag)
     # the scalp's radius: the root regions lie on it
     scalp = float(np.median(np.linalg.norm(s.points[again] - head.center, axis=1)))
-    cap_tri = wrapping(s, f, head, scalp)[_tri_nodes(s, f)]
-    tri_lock = _territories(s, f, small)
-    cen, spread, on_cap, bounds, _ = _stations(s, f, tri_lock, len(f.tips), cap_tri)
+    tri_node = _tri_nodes(s, f)
+    cap_tri = wrapping(s, f, head, scalp)[tri_node]
+    tri_lock = _territories(s, f, small, tri_node)
+    cen, spread, on_cap, bounds, row_slab = _stations(s, f, tri_lock, len(f.tips), cap_tri)
     # a bare bowl under the hair rides rigidly, as do small pieces: their locks are dropped
     bowls = caps & _bowls(s, f, head, caps, cen, bounds)
     cap_q[s.tri_quad[bowls[s.tri_piece]]] = True
@@ -1044,7 +1054,13 @@ def find_locks(
     renum = np.where(keep_tip, np.cumsum(keep_tip) - 1, -2)
     tri_lock = np.where(tri_lock >= 0, renum[np.maximum(tri_lock, 0)], tri_lock)
     tip_nodes = f.tips[keep_tip]
-    cen, spread, on_cap, bounds, row_slab = _stations(s, f, tri_lock, len(tip_nodes), cap_tri)
+    # the kept locks' rows of the cross-sections, renumbered
+    rows = np.concatenate(
+        [np.arange(bounds[k], bounds[k + 1]) for k in np.flatnonzero(keep_tip)] + [np.zeros(0, int)]
+    )
+    lengths = np.diff(bounds)[keep_tip]
+    bounds = np.concatenate([[0], np.cumsum(lengths)])
+    cen, spread, on_cap, row_slab = cen[rows], spread[rows], on_cap[rows], row_slab[rows]
 
     # a lock whose own branch starts at its piece's root region, beside another, is split there
     start = np.full(f.slabs.n, np.iinfo(np.int64).max)
