@@ -45,9 +45,10 @@ DROP_FACTOR = 3.0  # a merge keeps both strands' motion on their mean line; a dr
 
 
 def chain_joints(
-    line: np.ndarray, params: ChainParams, diag: float
+    line: np.ndarray, params: ChainParams, diag: float, width: float = 0.0
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Joints for one root-first centre line under the level-of-detail settings.
+    """Joints for one root-first centre line under the level-of-detail settings (``width``:
+    the lock's width across, for a tolerance given as a share of it).
 
     Returns joint positions (j, 3) float and their arc-length positions along ``line`` (j,).
     """
@@ -58,7 +59,7 @@ def chain_joints(
         p = line[:1]
         return np.vstack([p, p + [0.0, -1e-3 * diag, 0.0]]), np.array([0.0, 1e-3 * diag])
     bone_length = resolve_length(params.bone_length, diag)
-    tolerance, longest = joint_spacing(params, diag)
+    tolerance, longest = joint_spacing(params, diag, width)
     pts, at = line, cum
     if bone_length:
         n = max(1, int(round(total / bone_length)))
@@ -104,7 +105,7 @@ def _make_chain(
     quads: np.ndarray,
 ) -> Chain:
     line = polyline.drop_repeats(np.asarray(line, dtype=float), 1e-9 * diag)
-    joints, at = chain_joints(line, params, diag)
+    joints, at = chain_joints(line, params, diag, width)
     return Chain(
         mesh=mesh,
         kind=kind,
