@@ -1000,6 +1000,161 @@ def _strand_locks(
     ]
 
 
+@dataclass(frozen=True)
+class _Paper:
+    """The paper's strands of one mesh, indexed for asking whether a lock is exactly some."""
+
+    strands: list[Strand]
+    quad_strand: np.ndarray  # (q,) int strand of each quad, -1 for none
+    strand_sheet: np.ndarray  # (n,) int card (belt sheet) of each strand, -1 for none
+    strand_size: np.ndarray  # (n,) int quads of each strand
+
+    @classmethod
+    def of(cls, n_quads: int, strands: list[Strand], sheets: tuple[tuple[int, ...], ...]):
+        quad_strand = np.full(n_quads, -1, dtype=np.int64)
+        for i, st in enumerate(strands):
+            if st.quads is not None and len(st.quads):
+                quad_strand[st.quads] = i
+        belt_sheet = {b: k for k, group in enumerate(sheets) for b in group}
+        sheet = [belt_sheet.get(st.belts[0], -1) if st.belts else -1 for st in strands]
+        size = np.bincount(quad_strand[quad_strand >= 0], minlength=len(strands))
+        return cls(strands, quad_strand, np.asarray(sheet, dtype=np.int64), size)
+
+    def clean(self, q: np.ndarray) -> list[Strand]:
+        """The strands quads ``q`` are exactly, with a line to follow (see _clean_strands)."""
+        found = _clean_strands(
+            q, self.strands, self.quad_strand, self.strand_sheet, self.strand_size
+        )
+        return [st for st in found if len(st.centerline) >= 2]
+
+
+def _roots_and_caps(s: Surface, head: Head, params: LockParams, diag: float):
+    """Each piece's root region and how it was found, and which pieces are scalp caps: a bowl
+    other pieces grow from, which those pieces then start on (locks lying on it do not)."""
+    sources, methods = root_sources(s, head, params.root_band)
+    touch = params.touch * diag
+    caps, growers = find_cap_pieces(s, sources, head, touch)
+    if caps.any():
+        sources, methods = root_sources(
+            s, head, params.root_band, s.tris[caps[s.tri_piece]], touch, growers
+        )
+    return sources, methods, caps
+
+
+def _lock_lines(
+    s: Surface,
+    f: _Field,
+    quads: QuadMesh,
+    head: Head,
+    params: LockParams,
+    sheet_max_aspect: float,
+    tip_nodes: np.ndarray,
+    tri_lock: np.ndarray,
+    lock_quads: np.ndarray,
+    rows: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray],
+    methods: list[str],
+) -> dict[int, list[tuple[str, np.ndarray, np.ndarray, np.ndarray]]]:
+    """Per piece, each lock's (root method, centre line, widths, quads), root first.
+
+    ``rows``: the locks' cross-section stations (centroids, half widths, on a cap, bounds per
+    lock, slab). Below a cap a lock's line starts ``cap_lead`` lock widths above where it leaves
+    it, as a rigger roots bangs at the hairline, not the crown; a lock wider than
+    ``sheet_max_aspect`` x its length gives evenly spaced bands.
+    """
+    cen, spread, on_cap, bounds, row_slab = rows
+    # a lock whose own branch starts at its piece's root region, beside another, is split there
+    start = np.full(f.slabs.n, np.iinfo(np.int64).max)
+    owned = f.owner >= 0
+    np.minimum.at(start, f.owner[owned], f.slabs.slab[owned])
+    per_piece = np.bincount(f.node_piece[tip_nodes], minlength=s.n_pieces)
+    found: dict[int, list[tuple[str, np.ndarray, np.ndarray, np.ndarray]]] = {}
+    for k, tip in enumerate(tip_nodes):  # locks: tens to hundreds
+        a, b = bounds[k], bounds[k + 1]
+        q = np.flatnonzero(lock_quads == k)
+        if b - a < 2 or len(q) == 0:
+            continue
+        piece = int(f.node_piece[tip])
+        method = methods[piece]
+        if per_piece[piece] >= 2 and start[tip] <= 1 and method == "head distance":
+            method = "split at the scalp"
+        free = np.flatnonzero(~on_cap[a:b])
+        if len(free) == 0:
+            continue
+        lead = int(np.ceil(params.cap_lead * 2.0 * spread[a + free[0]] / f.step[piece]))
+        a = a + max(int(free[0]) - lead, 0)
+        if b - a < 2:
+            continue
+        # centroids of coarse or irregular triangles wobble about the axis: smooth them
+        line = polyline.smooth(cen[a:b], params.smooth)
+        widths = 2.0 * spread[a:b]
+        n = sheet_chain_count(
+            float(np.median(widths)), polyline.length(line), sheet_max_aspect, params.max_bands
+        )
+        if n == 1:
+            found.setdefault(piece, []).append((method, line, widths, q))
+            continue
+        for band_line, band_w, band_q in _bands(
+            s, f, quads, tri_lock, k, row_slab[a:b], n, head, q, params.smooth
+        ):
+            found.setdefault(piece, []).append((method, band_line, band_w, band_q))
+    return found
+
+
+def _with_evidence(found, quads: QuadMesh, paper: _Paper | None) -> tuple[list[Lock], dict]:
+    """The locks, each on the paper's exact strand lines where it is exactly some, else on its
+    level-set line; and how many lines came from each."""
+    locks: list[Lock] = []
+    evidence: dict[str, int] = {}
+
+    def add(new: list[Lock], how: str) -> None:
+        evidence[how] = evidence.get(how, 0) + len(new)
+        locks.extend(new)
+
+    clean = paper.clean if paper is not None else (lambda q: [])
+    for piece, items in found.items():
+        # A piece that is exactly the paper's strands (one pillar, the bands of a card) and is
+        # not split at its root takes their lines, however many free ends its level sets have
+        # (the corners of a wide card's edge).
+        whole = np.concatenate([q for *_, q in items])
+        split = any(m == "split at the scalp" for m, *_ in items)
+        strands = clean(whole) if len(items) >= 2 and not split else []
+        if strands:
+            root = max(items, key=lambda it: len(it[3]))[1][0]
+            add(_strand_locks(quads, whole, root, strands, piece, items[0][0]), "strand lines")
+            continue
+        for method, line, widths, q in items:
+            strands = clean(q)
+            if strands:
+                add(_strand_locks(quads, q, line[0], strands, piece, method), "strand lines")
+            else:
+                add([Lock("lock", piece, line, widths, q, method)], "level sets")
+    return locks, evidence
+
+
+def _report(params: LockParams, n_small: int, n_cap: int) -> tuple[Diagnostic, ...]:
+    diags = []
+    if n_small:
+        diags.append(
+            Diagnostic(
+                "small-pieces",
+                f"{n_small} piece(s) smaller than {params.min_piece:.0%} of the hair ride "
+                "rigidly on the head",
+                "info",
+                count=n_small,
+            )
+        )
+    if n_cap:
+        diags.append(
+            Diagnostic(
+                "scalp-cap",
+                f"{n_cap} quad(s) of a scalp cap ride rigidly on the head",
+                "info",
+                count=n_cap,
+            )
+        )
+    return tuple(diags)
+
+
 def find_locks(
     quads: QuadMesh,
     strands: list[Strand],
@@ -1021,20 +1176,10 @@ def find_locks(
     nq = quads.n_quads
     keep = np.ones(nq, dtype=bool) if exclude is None else ~np.asarray(exclude, bool)
     s = surface(quads, keep)
-    cap_q = np.zeros(nq, dtype=bool)
     if s.n_pieces == 0:
-        return Locks(
-            (), np.full(nq, -1, np.int64), np.full(nq, -1, np.int64), np.zeros(0, np.int64)
-        )
-    sources, methods = root_sources(s, head, params.root_band)
-    # a bowl other pieces grow from is a scalp cap: what touches it starts there
-    touch = params.touch * diag
-    caps, growers = find_cap_pieces(s, sources, head, touch)
-    if caps.any():
-        # what grows from a cap starts where it touches it (locks lying on it do not)
-        sources, methods = root_sources(
-            s, head, params.root_band, s.tris[caps[s.tri_piece]], touch, growers
-        )
+        none = np.full(nq, -1, np.int64)
+        return Locks((), none, none, np.zeros(0, np.int64))
+    sources, methods, caps = _roots_and_caps(s, head, params, diag)
     small = _piece_sizes(s) < params.min_piece * diag
     geo = Geodesics(s, params.geodesics, params.robust_heat, params.heat_limit)
     f = _field(s, geo, sources, params, diag)
@@ -1047,143 +1192,41 @@ def find_locks(
     cap_tri = wrapping(s, f, head, scalp)[tri_node]
     tri_lock = _territories(s, f, small, tri_node)
     cen, spread, on_cap, bounds, row_slab = _stations(s, f, tri_lock, len(f.tips), cap_tri)
+
     # a bare bowl under the hair rides rigidly, as do small pieces: their locks are dropped
     bowls = caps & _bowls(s, f, head, caps, cen, bounds)
+    cap_q = np.zeros(nq, dtype=bool)
     cap_q[s.tri_quad[bowls[s.tri_piece]]] = True
     keep_tip = ~(small | bowls)[f.node_piece[f.tips]]
     renum = np.where(keep_tip, np.cumsum(keep_tip) - 1, -2)
     tri_lock = np.where(tri_lock >= 0, renum[np.maximum(tri_lock, 0)], tri_lock)
-    tip_nodes = f.tips[keep_tip]
-    # the kept locks' rows of the cross-sections, renumbered
-    rows = np.concatenate(
+    kept = np.concatenate(
         [np.arange(bounds[k], bounds[k + 1]) for k in np.flatnonzero(keep_tip)] + [np.zeros(0, int)]
     )
-    lengths = np.diff(bounds)[keep_tip]
-    bounds = np.concatenate([[0], np.cumsum(lengths)])
-    cen, spread, on_cap, row_slab = cen[rows], spread[rows], on_cap[rows], row_slab[rows]
-
-    # a lock whose own branch starts at its piece's root region, beside another, is split there
-    start = np.full(f.slabs.n, np.iinfo(np.int64).max)
-    owned = f.owner >= 0
-    np.minimum.at(start, f.owner[owned], f.slabs.slab[owned])
-    per_piece = np.bincount(f.node_piece[tip_nodes], minlength=s.n_pieces)
-
-    quad_strand = np.full(nq, -1, dtype=np.int64)
-    for i, st in enumerate(strands):
-        if st.quads is not None and len(st.quads):
-            quad_strand[st.quads] = i
-    belt_sheet = {b: k for k, group in enumerate(sheets) for b in group}
-    strand_sheet = np.array(
-        [belt_sheet.get(st.belts[0], -1) if st.belts else -1 for st in strands], dtype=np.int64
-    )
-    strand_size = np.bincount(quad_strand[quad_strand >= 0], minlength=len(strands))
-    quad_piece = np.full(nq, -1, dtype=np.int64)
-    quad_piece[s.tri_quad] = s.tri_piece
-    quad_lock = np.full(nq, -1, dtype=np.int64)
+    bounds = np.concatenate([[0], np.cumsum(np.diff(bounds)[keep_tip])])
+    rows = (cen[kept], spread[kept], on_cap[kept], bounds, row_slab[kept])
     # a cap the locks hang from rides rigidly; each lock owns its part below it
-    tq = np.full(nq, -1, dtype=np.int64)
-    np.maximum.at(tq, s.tri_quad, np.where(cap_tri, -2, tri_lock))  # a quad's 2 triangles
-    found: dict[int, list[tuple[str, np.ndarray, np.ndarray, np.ndarray]]] = {}
-    for k, tip in enumerate(tip_nodes):  # locks: tens to hundreds
-        a, b = bounds[k], bounds[k + 1]
-        q = np.flatnonzero(tq == k)
-        if b - a < 2 or len(q) == 0:
-            continue
-        piece = int(f.node_piece[tip])
-        method = methods[piece]
-        if per_piece[piece] >= 2 and start[tip] <= 1 and method == "head distance":
-            method = "split at the scalp"
-        # Below a cap, the lock's chain starts a lock's width above where it leaves it, as a
-        # rigger roots bangs at the hairline, not at the crown; the cap itself stays rigid.
-        free = np.flatnonzero(~on_cap[a:b])
-        if len(free) == 0:
-            continue
-        lead = int(np.ceil(params.cap_lead * 2.0 * spread[a + free[0]] / f.step[piece]))
-        a = a + max(int(free[0]) - lead, 0)
-        if b - a < 2:
-            continue
-        # centroids of coarse or irregular triangles wobble about the axis: smooth them
-        line = polyline.smooth(cen[a:b], params.smooth)
-        widths = 2.0 * spread[a:b]
-        n = sheet_chain_count(
-            float(np.median(widths)), polyline.length(line), sheet_max_aspect, params.max_bands
-        )
-        if n == 1:
-            found.setdefault(piece, []).append((method, line, widths, q))
-            continue
-        # a lock wide for its length (a cape of hair): evenly spaced chains across it
-        for band_line, band_w, band_q in _bands(
-            s, f, quads, tri_lock, k, row_slab[a:b], n, head, q, params.smooth
-        ):
-            found.setdefault(piece, []).append((method, band_line, band_w, band_q))
-
-    locks: list[Lock] = []
-    evidence: dict[str, int] = {}
-
-    def clean(q: np.ndarray) -> list[Strand]:
-        if not params.strand_lines:
-            return []
-        return [
-            st
-            for st in _clean_strands(q, strands, quad_strand, strand_sheet, strand_size)
-            if len(st.centerline) >= 2
-        ]  # fmt: skip
-
-    def add(new: list[Lock], how: str) -> None:
-        for lk in new:
-            evidence[how] = evidence.get(how, 0) + 1
-            quad_lock[lk.quads] = len(locks)
-            locks.append(lk)
-
-    for piece, items in found.items():
-        # A piece that is exactly the paper's strands (one pillar, the bands of a card) and is
-        # not split at its root takes their lines, however many free ends its level sets have
-        # (the corners of a wide card's edge).
-        whole = np.concatenate([q for *_, q in items])
-        split = any(m == "split at the scalp" for m, *_ in items)
-        paper = clean(whole) if len(items) >= 2 and not split else []
-        if paper:
-            root = max(items, key=lambda it: len(it[3]))[1][0]
-            add(_strand_locks(quads, whole, root, paper, piece, items[0][0]), "strand lines")
-            continue
-        for method, line, widths, q in items:
-            paper = clean(q)
-            if paper:
-                add(_strand_locks(quads, q, line[0], paper, piece, method), "strand lines")
-            else:
-                add([Lock("lock", piece, line, widths, q, method)], "level sets")
+    lock_quads = np.full(nq, -1, dtype=np.int64)
+    np.maximum.at(lock_quads, s.tri_quad, np.where(cap_tri, -2, tri_lock))  # 2 triangles a quad
+    found = _lock_lines(
+        s, f, quads, head, params, sheet_max_aspect, f.tips[keep_tip], tri_lock, lock_quads,
+        rows, methods,
+    )  # fmt: skip
+    paper = _Paper.of(nq, strands, sheets) if params.strand_lines else None
+    locks, evidence = _with_evidence(found, quads, paper)
     layered = len(locks)
     if params.merge_layers:
         locks = merge_layers(locks, quads, params.layer_closeness)
-        quad_lock[:] = -1
-        for k, lk in enumerate(locks):
-            quad_lock[lk.quads] = k
     layered -= len(locks)
-    n_small = int(small.sum())
-    diags: list[Diagnostic] = []
-    if n_small:
-        diags.append(
-            Diagnostic(
-                "small-pieces",
-                f"{n_small} piece(s) smaller than {params.min_piece:.0%} of the hair ride "
-                "rigidly on the head",
-                "info",
-                count=n_small,
-            )
-        )
-    if bowls.any():
-        diags.append(
-            Diagnostic(
-                "scalp-cap",
-                f"{int(cap_q.sum())} quad(s) of a scalp cap ride rigidly on the head",
-                "info",
-                count=int(cap_q.sum()),
-            )
-        )
+    quad_lock = np.full(nq, -1, dtype=np.int64)
+    for k, lk in enumerate(locks):
+        quad_lock[lk.quads] = k
+    quad_piece = np.full(nq, -1, dtype=np.int64)
+    quad_piece[s.tri_quad] = s.tri_piece
     stats = {
         "locks": len(locks),
         "pieces": s.n_pieces,
-        "small_pieces": n_small,
+        "small_pieces": int(small.sum()),
         "cap_pieces": int(bowls.sum()),
         "caps_with_locks": int((caps & ~bowls).sum()),
         "cap_quads": int(cap_q.sum()),
@@ -1193,4 +1236,5 @@ def find_locks(
         "geodesics": geo.engine,
     }
     stats.update({f"line: {k}": v for k, v in evidence.items()})
-    return Locks(tuple(locks), quad_lock, quad_piece, np.flatnonzero(cap_q), stats, tuple(diags))
+    diags = _report(params, int(small.sum()), int(cap_q.sum()))
+    return Locks(tuple(locks), quad_lock, quad_piece, np.flatnonzero(cap_q), stats, diags)
