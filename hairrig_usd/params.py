@@ -258,9 +258,7 @@ class ChainParams:
     # The bone count is set by accuracy: joints are kept in order of significance while the
     # chain strays more than ``tolerance`` from the lock's centre line (None: keep them all),
     # and no bone is longer than ``max_bone_length``, so long locks still bend. "auto" is
-    # AUTO_TOLERANCE of the hair's size but at most AUTO_TOLERANCE_WIDTH of the lock's width
-    # (the chain stays inside its lock) and AUTO_MAX_BONE, unless ``bone_length`` asks for
-    # even bones instead.
+    # AUTO_TOLERANCE / AUTO_MAX_BONE, unless ``bone_length`` asks for even bones instead.
     tolerance: float | str | None = "auto"  # largest chain-to-centre-line deviation
     max_bone_length: float | str | None = "auto"
     bone_length: float | str | None = None  # resample joints to this spacing
@@ -298,24 +296,16 @@ class ChainParams:
 
 
 AUTO_TOLERANCE = "1%"
-AUTO_TOLERANCE_WIDTH = 0.5
 AUTO_MAX_BONE = "15%"
 
 
-def joint_spacing(
-    params: ChainParams, diag: float, width: float = 0.0
-) -> tuple[float | None, float | None]:
-    """The tolerance and longest bone of ``params`` in scene units (None: not applied) for a lock
-    ``width`` across."""
+def joint_spacing(params: ChainParams, diag: float) -> tuple[float | None, float | None]:
+    """The tolerance and longest bone of ``params`` in scene units (None: not applied)."""
     even = params.bone_length is not None
     tol = params.tolerance
     longest = params.max_bone_length
     if tol == "auto":
-        tol = None
-        if not even:
-            tol = resolve_length(AUTO_TOLERANCE, diag)
-            if width > 0:
-                tol = min(tol, AUTO_TOLERANCE_WIDTH * width)
+        tol = None if even else AUTO_TOLERANCE
     if longest == "auto":
         longest = None if even else AUTO_MAX_BONE
     return resolve_length(tol, diag), resolve_length(longest, diag)

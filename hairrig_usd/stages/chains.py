@@ -45,10 +45,9 @@ DROP_FACTOR = 3.0  # a merge keeps both strands' motion on their mean line; a dr
 
 
 def chain_joints(
-    line: np.ndarray, params: ChainParams, diag: float, width: float = 0.0
+    line: np.ndarray, params: ChainParams, diag: float
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Joints for one root-first centre line under the level-of-detail settings (``width``:
-    the lock's width across, for a tolerance given as a share of it).
+    """Joints for one root-first centre line under the level-of-detail settings.
 
     Returns joint positions (j, 3) float and their arc-length positions along ``line`` (j,).
     """
@@ -59,7 +58,7 @@ def chain_joints(
         p = line[:1]
         return np.vstack([p, p + [0.0, -1e-3 * diag, 0.0]]), np.array([0.0, 1e-3 * diag])
     bone_length = resolve_length(params.bone_length, diag)
-    tolerance, longest = joint_spacing(params, diag, width)
+    tolerance, longest = joint_spacing(params, diag)
     pts, at = line, cum
     if bone_length:
         n = max(1, int(round(total / bone_length)))
@@ -105,7 +104,7 @@ def _make_chain(
     quads: np.ndarray,
 ) -> Chain:
     line = polyline.drop_repeats(np.asarray(line, dtype=float), 1e-9 * diag)
-    joints, at = chain_joints(line, params, diag, width)
+    joints, at = chain_joints(line, params, diag)
     return Chain(
         mesh=mesh,
         kind=kind,

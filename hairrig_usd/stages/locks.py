@@ -1053,12 +1053,14 @@ def _lock_lines(
     lock_quads: np.ndarray,
     rows: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray],
     methods: list[str],
+    min_length: float,
 ) -> dict[int, list[tuple[str, np.ndarray, np.ndarray, np.ndarray]]]:
     """Per piece, each lock's (root method, centre line, widths, quads), root first.
 
     ``rows``: the locks' cross-section stations (centroids, half widths, on a cap, bounds per
     lock, slab). Below a cap a lock's line starts ``cap_lead`` lock widths above where it leaves
-    it, as a rigger roots bangs at the hairline, not the crown; a lock wider than
+    it, as a rigger roots bangs at the hairline, not the crown, and a lock that hangs less than
+    ``min_length`` below it is none (the cap's rim rides with the cap); a lock wider than
     ``sheet_max_aspect`` x its length gives evenly spaced bands.
     """
     cen, spread, on_cap, bounds, row_slab = rows
@@ -1078,8 +1080,8 @@ def _lock_lines(
         if per_piece[piece] >= 2 and start[tip] <= 1 and method == "head distance":
             method = "split at the scalp"
         free = np.flatnonzero(~on_cap[a:b])
-        if len(free) == 0:
-            continue
+        if len(free) == 0 or polyline.length(cen[a + free[0] : b]) < min_length:
+            continue  # it does not hang from the cap (its rim): it rides with it
         lead = int(np.ceil(params.cap_lead * 2.0 * spread[a + free[0]] / f.step[piece]))
         a = a + max(int(free[0]) - lead, 0)
         if b - a < 2:
@@ -1210,7 +1212,7 @@ def find_locks(
     np.maximum.at(lock_quads, s.tri_quad, np.where(cap_tri, -2, tri_lock))  # 2 triangles a quad
     found = _lock_lines(
         s, f, quads, head, params, sheet_max_aspect, f.tips[keep_tip], tri_lock, lock_quads,
-        rows, methods,
+        rows, methods, params.min_length * diag,
     )  # fmt: skip
     paper = _Paper.of(nq, strands, sheets) if params.strand_lines else None
     locks, evidence = _with_evidence(found, quads, paper)
