@@ -1112,20 +1112,28 @@ def _with_evidence(found, quads: QuadMesh, paper: _Paper | None) -> tuple[list[L
         evidence[how] = evidence.get(how, 0) + len(new)
         locks.extend(new)
 
-    clean = paper.clean if paper is not None else (lambda q: [])
+    def clean(q: np.ndarray, length: float) -> list[Strand]:
+        """The paper's strands quads ``q`` are exactly, when each runs the lock's ``length``
+        (belts running across a strip make short strands: their lines are no lock's)."""
+        found = paper.clean(q) if paper is not None else []
+        if any(polyline.length(st.centerline) < 0.7 * length for st in found):
+            return []
+        return found
+
     for piece, items in found.items():
         # A piece that is exactly the paper's strands (one pillar, the bands of a card) and is
         # not split at its root takes their lines, however many free ends its level sets have
         # (the corners of a wide card's edge).
         whole = np.concatenate([q for *_, q in items])
         split = any(m == "split at the scalp" for m, *_ in items)
-        strands = clean(whole) if len(items) >= 2 and not split else []
+        longest = max(polyline.length(it[1]) for it in items)
+        strands = clean(whole, longest) if len(items) >= 2 and not split else []
         if strands:
             root = max(items, key=lambda it: len(it[3]))[1][0]
             add(_strand_locks(quads, whole, root, strands, piece, items[0][0]), "strand lines")
             continue
         for method, line, widths, q in items:
-            strands = clean(q)
+            strands = clean(q, polyline.length(line))
             if strands:
                 add(_strand_locks(quads, q, line[0], strands, piece, method), "strand lines")
             else:
