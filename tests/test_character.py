@@ -399,3 +399,34 @@ def test_broken_hair_geometry_is_still_reported_as_such(tmp_path, capsys):
     stage.GetRootLayer().Save()
     assert main([str(src), "-o", str(tmp_path / "o.usda"), "-q"]) == 4  # geometry, not "no hair"
     assert "/Char/hair_front" in capsys.readouterr().err
+
+
+def test_an_mmd_style_obj_gets_chains_for_its_hair_material_only(tmp_path):
+    """One object of a body and hair told apart by material alone (an MMD/PMX export): no
+    skeleton, so a HairSkeleton of the rig's own; the body's vertices ride on its hair_root
+    (they had no skin to keep) and never move with a chain."""
+    from hairrig_usd.testing.synth import make_hair
+
+    hair = make_hair(("ribbon",), n_strands=3, seed=9)
+    box = np.array([[x, y, z] for x in (-0.1, 0.1) for y in (1.0, 1.4) for z in (-0.1, 0.1)])
+    quads = [(1, 3, 2, 0), (5, 4, 6, 7), (1, 0, 4, 5), (3, 7, 6, 2), (2, 6, 4, 0), (3, 1, 5, 7)]
+    lines = [f"v {x:.6f} {y:.6f} {z:.6f}" for x, y, z in np.concatenate([box, hair.points])]
+    lines += ["o model", "usemtl skin"]
+    lines += ["f " + " ".join(str(i + 1) for i in q) for q in quads]
+    lines.append("usemtl 髪")
+    offsets = np.concatenate([[0], np.cumsum(hair.face_counts)])
+    for f in range(hair.n_faces):
+        corners = hair.face_indices[offsets[f] : offsets[f + 1]] + len(box)
+        lines.append("f " + " ".join(str(int(i) + 1) for i in corners))
+    src = tmp_path / "model.obj"
+    src.write_text("\n".join(lines) + "\n", encoding="utf-8")
+    result = hairrig_usd.rig(src, validate=True)
+    assert not result.validation_errors
+    (v,) = [x for x in result.report["selection"] if x["chosen"]]
+    assert v["hair_faces"] == hair.n_faces and "hair material '髪'" in v["reasons"][0]
+    assert result.report["skeleton"]["mode"] == "own"
+    view = open_rig(Usd.Stage.Open(result.layer))
+    rest = pose(view, {})
+    (mesh,) = rest
+    moved = np.linalg.norm(pose(view, {1: ((1.0, 0.0, 0.0), 40.0)})[mesh] - rest[mesh], axis=1)
+    assert moved[len(box) :].max() > 0.02 and moved[: len(box)].max() < 1e-9
