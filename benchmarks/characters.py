@@ -75,7 +75,6 @@ def _blender(shot, tmp: Path) -> dict:
     heads = arrays["head"]
     rel = np.einsum("fij,jk->fik", heads, np.linalg.inv(heads[0]))
     worst = 0.0
-    hair_objects = {p.rsplit("/", 1)[-1] for p in shot.result.prims}
     for mesh, r in rows.items():
         pts = arrays[f"points:{mesh.rsplit('/', 1)[-1]}"].astype(np.float64)
         p0 = pts[0][r]
@@ -84,11 +83,18 @@ def _blender(shot, tmp: Path) -> dict:
         disp = np.linalg.norm(carried - p0[None], axis=2).max(axis=1)
         ok = disp > 1e-9 * disp.max()
         worst = max(worst, float((err[ok] / disp[ok]).max()))
-    body = max(
-        float(np.abs(v - arrays[k]).max())
-        for k, v in plain.items()
-        if k.startswith("points:") and k[7:] not in hair_objects
-    )
+    body = 0.0  # every vertex that is not hair, whole meshes and the rest of mixed ones
+    hair_of = {p.rsplit("/", 1)[-1]: shot.result.hair_prims[p] for p in shot.result.prims}
+    for k, v in plain.items():
+        if not k.startswith("points:"):
+            continue
+        hp = hair_of.get(k[7:])
+        keep = np.arange(v.shape[1])
+        if hp is not None:
+            if hp.vertices is None:
+                continue
+            keep = np.setdiff1d(keep, hp.vertices)
+        body = max(body, float(np.abs(v[:, keep] - arrays[k][:, keep]).max()))
     return {"armatures": len(info["armatures"]), "follow": worst, "body_diff": body}
 
 

@@ -178,11 +178,21 @@ def _objects(shot: Shot) -> dict[str, str]:
 @pytest.mark.skipif(not HAS_BPY, reason="bpy (Blender as a module) is not installed")
 def test_blender_plays_the_hair_with_the_head(character, blender_runs):
     (_, plain), (_, rigged) = blender_runs(character)
-    # every object that is not hair moves exactly as in the shot without the rig
-    hair_objects = set(_objects(character).values())
+    # every vertex that is not hair moves exactly as in the shot without the rig
+    hair_of = {o: character.result.hair_prims[p] for p, o in _objects(character).items()}
+    compared = 0
     for key, pts in plain.items():
-        if key.startswith("points:") and key[7:] not in hair_objects:
-            assert np.array_equal(pts, rigged[key]), key
+        if not key.startswith("points:"):
+            continue
+        hp = hair_of.get(key[7:])
+        keep = np.arange(pts.shape[1])
+        if hp is not None:
+            if hp.vertices is None:
+                continue
+            keep = np.setdiff1d(keep, hp.vertices)  # the rest of a mesh with hair inside
+        assert np.array_equal(pts[:, keep], rigged[key][:, keep]), key
+        compared += len(keep)
+    assert compared > 1000
     _, b = character.stages()
     pb, _ = skinned_over_time(b, [1])
     rows = root_rows(character, pb)
