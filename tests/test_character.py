@@ -430,3 +430,9 @@ def test_an_mmd_style_obj_gets_chains_for_its_hair_material_only(tmp_path):
     (mesh,) = rest
     moved = np.linalg.norm(pose(view, {1: ((1.0, 0.0, 0.0), 40.0)})[mesh] - rest[mesh], axis=1)
     assert moved[len(box) :].max() > 0.02 and moved[: len(box)].max() < 1e-9
+
+
+def test_rigging_a_shot_that_has_the_rig_in_it_is_refused(issue, tmp_path, capsys):
+    _, out, _, _, _ = issue
+    assert main([str(out), "-o", str(tmp_path / "twice.usda"), "-q"]) == 2
+    assert "already carries hair chains" in capsys.readouterr().err

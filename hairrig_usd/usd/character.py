@@ -1,5 +1,5 @@
 """A character's skeleton, skins and materials as the stage holds them, and the choice of its
-hair with reasons (:mod:`hairrig_usd.choose` judges; this module reads).
+hair with reasons (:mod:`hairrig_usd.choice` judges; this module reads).
 
 The character's skeleton is the Skeleton the chosen hair is bound to (or, for unskinned hair,
 one under the SkelRoot holding it); its head joint is, in order: ``--head-joint NAME`` (a leaf
@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 from pxr import Usd, UsdGeom, UsdShade, UsdSkel
 
-from ..choose import HeadInfo, MeshFacts, Verdict, hair_joints, head_from_skin, head_height, judge
+from ..choice import HeadInfo, MeshFacts, Verdict, hair_joints, head_from_skin, head_height, judge
 from ..errors import InputError
 from ..naming import DEFAULT_MATCH, match_pattern
 from ..types import CharacterSkeleton, Skin
@@ -528,6 +528,12 @@ def choose(
                          f"hair's skin); the rig gets a skeleton of its own")  # fmt: skip
             continue
         head, method = found
+        if sf.prim.GetCustomDataByKey("hairrig:extendedBy"):
+            raise InputError(
+                "this skeleton already carries hair chains from hairrig_usd (a rig layer is "
+                "composed in): rig the shot without it, and the new layer replaces the old",
+                file=source, prim=path,
+            )  # fmt: skip
         character = character_skeleton(sf, head, method, time)
         head_pos = character.bind_world[head, 3, :3].copy()
         info = head_info(sf, head, character, reads, up)

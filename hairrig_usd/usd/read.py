@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 from pxr import Sdf, Usd, UsdGeom
 
-from ..choose import MeshFacts
+from ..choice import MeshFacts
 from ..errors import InputError, NoHairError
 from ..limits import DEFAULT_MAX_INPUT_BYTES
 from ..naming import DEFAULT_MATCH, USD_SUFFIXES
@@ -203,7 +203,7 @@ def choose_hair(
 ) -> tuple[list[HairPrim], Choice]:
     """The hair prims, in order: named prims (every face); else prims with HairRigAPI, meshes
     matching the regex (or every mesh with ``all_meshes``) and the hair the asset's materials,
-    skin and shape say (:mod:`hairrig_usd.choose`), leaving out invisible and guide prims,
+    skin and shape say (:mod:`hairrig_usd.choice`), leaving out invisible and guide prims,
     prims whose ``hairRig:enabled`` is false and accessories; with the character's skeleton
     and head (:mod:`.character`). NoHairError when nothing is chosen."""
     explicit = bool(selection.prims)
