@@ -211,9 +211,14 @@ def main(argv: list[str] | None = None) -> int:
         print(f"usdrig batch: error: {exc.one_line()}", file=sys.stderr)
         return exc.exit_code
     display = _Display(args.verbose, args.quiet)
-    from .batch import rig_many
+    from .batch import _dask, rig_many
 
     try:
+        _dask()  # its import sets tornado's loggers up, so quieten them after it
+        # a Ctrl-C inside one of distributed's blocking calls makes tornado log a NameError
+        # traceback from distributed's own cancel callback (2026.11): not the batch's failure
+        for name in ("tornado", "tornado.application"):
+            logging.getLogger(name).setLevel(max(floor, logging.getLogger(name).level))
         result = rig_many(
             args.inputs,
             args.out_dir,

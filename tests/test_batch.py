@@ -97,11 +97,25 @@ def cluster(tmp_path_factory):
             p.wait(timeout=20)
         except subprocess.TimeoutExpired:
             p.kill()
+            p.wait()
 
 
-def _wait_workers(address: str, n: int = 2) -> None:
+def _wait_workers(address: str, n: int = 2, quiet: float = 1.0) -> None:
+    """Wait for ``n`` idle workers whose set has not changed for ``quiet`` seconds: a worker
+    the last test killed or restarted may still be leaving or coming back, and a task sent to
+    it would die without ever starting."""
+    deadline = time.monotonic() + 120
     with distributed.Client(address, timeout="30s") as c:
         c.wait_for_workers(n, timeout=90)
+        seen, since = None, time.monotonic()
+        while True:
+            assert time.monotonic() < deadline, "workers did not settle"
+            workers = frozenset(c.scheduler_info()["workers"])
+            if workers != seen or any(c.processing().values()):
+                seen, since = workers, time.monotonic()
+            elif len(workers) >= n and time.monotonic() - since >= quiet:
+                return
+            time.sleep(0.1)
 
 
 def test_batch_on_a_scheduler_matches_single_runs(cluster, tmp_path):
@@ -345,6 +359,7 @@ def test_a_task_that_kills_its_worker_twice_fails_alone_with_class_7(cluster, tm
     _asset(lib / "killer.usda", 2, n_strands=40)
     others = [_asset(lib / f"a{i}.usda", i) for i in range(3)]
     kills: list[int] = []
+    _wait_workers(cluster)  # the timeout test's restart may still be under way
 
     def kill_each_start(p) -> None:
         if p.kind == "start" and p.job.rel == "killer.usda":
