@@ -85,10 +85,12 @@ def point_segment_distance(points: np.ndarray, line: np.ndarray) -> tuple[np.nda
     for k in (8, 64, 512):  # widen the search only for the points that need it
         if k >= segs or len(todo) == 0:
             break
-        md, cand = tree.query(points[todo], k=k)  # (m, k)
-        ap = points[todo][:, None, :] - a[cand]
-        abc = ab[cand]
-        t = np.clip(np.einsum("nkj,nkj->nk", ap, abc) / denom[cand], 0.0, 1.0)
+        pt = points[todo]
+        md, cand = tree.query(pt, k=k)  # (m, k)
+        # np.take gathers rows faster than fancy indexing (the same contiguous arrays)
+        ap = pt[:, None, :] - np.take(a, cand, axis=0)
+        abc = np.take(ab, cand, axis=0)
+        t = np.clip(np.einsum("nkj,nkj->nk", ap, abc) / np.take(denom, cand), 0.0, 1.0)
         diff = ap - t[..., None] * abc
         d2 = np.einsum("nkj,nkj->nk", diff, diff)
         best = np.argmin(d2, axis=1)

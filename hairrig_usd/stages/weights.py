@@ -205,6 +205,20 @@ def _positions(chain: Chain, pts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return t, d
 
 
+def _quantile(x: np.ndarray, q: float) -> float:
+    """``np.quantile(x, q)`` (linear method, same arithmetic) of a non-empty (n,) float array
+    without NaNs, from a partition: ``np.quantile`` costs 20 times more on a small array."""
+    n = len(x)
+    vi = (n - 1) * q
+    lo = min(int(np.floor(vi)), n - 1)
+    hi = min(lo + 1, n - 1)
+    part = np.partition(x, (lo, hi))
+    a, b = float(part[lo]), float(part[hi])
+    g = vi - lo if lo < n - 1 else 1.0  # numpy's weight when the index is the last one
+    diff = b - a
+    return b - diff * (1.0 - g) if g >= 0.5 else a + diff * g
+
+
 def compute_weights(
     quads: QuadMesh, chains: Chains, starts: list[int], params: WeightParams
 ) -> Weights:
@@ -222,18 +236,19 @@ def compute_weights(
         referenced = total > 0
         share = sparse.diags(1.0 / np.maximum(total, 1.0)) @ counts  # (n, chains + 1)
         share = share.tocsc()
-        rig = share[:, 0].tocoo()
-        rows_all.append(rig.row)
-        cols_all.append(np.full(len(rig.row), RIGID_JOINT))
-        vals_all.append(rig.data)
+        # Columns straight from the CSC arrays (rows in stored order, as slicing gives them):
+        # slicing one column out of a sparse matrix costs a millisecond each.
+        ptr, rows_of, frac_of = share.indptr, share.indices, share.data
+        rows_all.append(rows_of[ptr[0] : ptr[1]])
+        cols_all.append(np.full(ptr[1] - ptr[0], RIGID_JOINT))
+        vals_all.append(frac_of[ptr[0] : ptr[1]])
         for c, chain in enumerate(chains.chains):  # one vectorised block per chain
-            col = share[:, c + 1].tocoo()
-            verts, frac = col.row, col.data
+            verts, frac = rows_of[ptr[c + 1] : ptr[c + 2]], frac_of[ptr[c + 1] : ptr[c + 2]]
             if len(verts) == 0:
                 continue
             pts = quads.points[verts]
             t, off = _positions(chain, pts)
-            offset = max(0.5 * float(chain.width), float(np.quantile(off, 0.9)))
+            offset = max(0.5 * float(chain.width), _quantile(off, 0.9))
             bi, w = banded_weights(chain, t, params, offset)  # (v, BAND) each
             vi, col = np.nonzero(w > 1e-7)  # a trace of a far joint is no influence
             rows_all.append(verts[vi])
