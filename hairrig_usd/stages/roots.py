@@ -119,14 +119,18 @@ def estimate_head_center(
         ends = ends[np.arange(len(ends)), upper][:, None, :]  # (s, 1, 3): the root ends
 
     def score(c: np.ndarray) -> np.ndarray:
-        r, _ = tree.query(c)
-        d = np.linalg.norm(c[:, None, None, :] - ends[None], axis=3).min(axis=2)  # (c, s)
-        gap = np.median(np.abs(d - r[:, None]), axis=1)
-        out = r - 2.0 * gap
-        if hull is not None:
-            out = np.where(_inside(hull, c), out, -np.inf)
+        # only candidates inside the hair's hull and outside every hair ball can score: the
+        # others are not looked at (row by row, the same numbers as scoring all)
+        ok = _inside(hull, c) if hull is not None else np.ones(len(c), dtype=bool)
         for solid in inner:  # hair balls: few
-            out = np.where(_inside(solid, c), -np.inf, out)
+            ok &= ~_inside(solid, c)
+        out = np.full(len(c), -np.inf)
+        if ok.any():
+            c = c[ok]
+            r, _ = tree.query(c)
+            d = _nearest_end(c, ends)  # (c, s)
+            gap = np.median(np.abs(d - r[:, None]), axis=1)
+            out[ok] = r - 2.0 * gap
         return out
 
     size = np.maximum(hi - lo, 1e-12)
@@ -142,6 +146,26 @@ def estimate_head_center(
         half = half / (steps - 1) * 2.0
         centre = best
     return best
+
+
+def _nearest_end(c: np.ndarray, ends: np.ndarray) -> np.ndarray:
+    """Distance from each candidate ``c`` ((m, 3) float) to the nearer end of each strand
+    (``ends`` (s, e, 3) float): (m, s) float. Coordinate by coordinate, the same sums as
+    ``np.linalg.norm(c[:, None, None] - ends[None], axis=3).min(axis=2)`` without its
+    (m, s, e, 3) temporaries."""
+    out = None
+    for k in range(ends.shape[1]):
+        dx = c[:, 0, None] - ends[None, :, k, 0]
+        dy = c[:, 1, None] - ends[None, :, k, 1]
+        dz = c[:, 2, None] - ends[None, :, k, 2]
+        dx *= dx
+        dy *= dy
+        dz *= dz
+        dx += dy
+        dx += dz
+        d = np.sqrt(dx, out=dx)
+        out = d if out is None else np.minimum(out, d, out=out)
+    return out
 
 
 def hull_planes(points: np.ndarray) -> tuple[np.ndarray, float] | None:
@@ -259,16 +283,6 @@ def is_bowl(points: np.ndarray, tris: np.ndarray, center: np.ndarray) -> bool:
     return _footprint_fill(points, tris, center) >= 0.7
 
 
-def _vertex_areas(q: QuadMesh) -> np.ndarray:
-    """(points,) float: a quarter of the area of each quad, given to each of its corners."""
-    out = np.zeros(len(q.points))
-    if q.n_quads:
-        p = q.points[q.quads]
-        a = 0.5 * np.linalg.norm(np.cross(p[:, 2] - p[:, 0], p[:, 3] - p[:, 1]), axis=1)
-        np.add.at(out, q.quads.ravel(), np.repeat(a / 4.0, 4))
-    return out
-
-
 def locate_head(
     quads: list[QuadMesh],
     strands: list[list[Strand]],
@@ -294,7 +308,4 @@ def locate_head(
     ends = np.array(
         [(s.centerline[0], s.centerline[-1]) for ss in strands for s in ss if not s.bit]
     ).reshape(-1, 2, 3)
-    w = np.concatenate([_vertex_areas(q) for q in quads])
-    if w.sum() <= 0:
-        w = None
-    return Head(estimate_head_center(ends, pts, u, w, solids=solids), u, "estimated from the hair")
+    return Head(estimate_head_center(ends, pts, u, solids=solids), u, "estimated from the hair")
