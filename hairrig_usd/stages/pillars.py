@@ -32,6 +32,8 @@ The user's mesh is never changed; added edges and interpolated node faces live o
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components, dijkstra
@@ -333,45 +335,49 @@ def _rails(quads: QuadMesh, belts: Belts):
     return inst_belt, inst_station, L, R, start, ks
 
 
-def _unique_rows(a: np.ndarray, return_counts: bool = False):
-    """Sorted unique rows of a 2D int array, far faster than ``np.unique(axis=0)``.
+def _unique_rows(cols, return_counts: bool = False):
+    """Sorted unique rows of the integer columns ``cols`` (equal-length 1-D arrays), far faster
+    than ``np.unique(axis=0)``: a tuple of columns (and the count of each row).
 
     Rows are packed into one int64 key (mixed radix over the columns' ranges) when it fits,
     else sorted with ``lexsort``.
     """
-    a = np.asarray(a, dtype=np.int64)
-    if len(a) == 0:
-        return (a, np.zeros(0, dtype=np.int64)) if return_counts else a
-    lo = a.min(axis=0)
-    span = a.max(axis=0) - lo + 1
-    if float(np.prod(span.astype(np.float64))) < 2.0**62:
-        radix = np.r_[np.cumprod(span[::-1])[::-1][1:], 1]
-        key = (a - lo) @ radix
+    cols = [np.asarray(c, dtype=np.int64) for c in cols]
+    if len(cols[0]) == 0:
+        out = tuple(np.zeros(0, dtype=np.int64) for _ in cols)
+        return (out, np.zeros(0, dtype=np.int64)) if return_counts else out
+    lo = [int(c.min()) for c in cols]
+    span = [int(c.max()) - low + 1 for c, low in zip(cols, lo, strict=True)]
+    if math.prod(span) < 2**62:
+        radix = [1] * len(cols)
+        for k in range(len(cols) - 2, -1, -1):
+            radix[k] = radix[k + 1] * span[k + 1]
+        key = (cols[0] - lo[0]) * radix[0]
+        for c, low, r in zip(cols[1:], lo[1:], radix[1:], strict=True):
+            key += (c - low) * r
         uk, counts = np.unique(key, return_counts=True)
-        out = (uk[:, None] // radix) % span + lo
+        out = tuple((uk // r) % sp + low for r, sp, low in zip(radix, span, lo, strict=True))
         return (out, counts) if return_counts else out
-    order = np.lexsort(a.T[::-1])
-    b = a[order]
-    first = np.r_[True, (b[1:] != b[:-1]).any(axis=1)]
-    out = b[first]
+    order = np.lexsort(cols[::-1])
+    b = [c[order] for c in cols]
+    first = np.ones(len(order), dtype=bool)
+    first[1:] = np.any([c[1:] != c[:-1] for c in b], axis=0)
+    out = tuple(c[first] for c in b)
     if return_counts:
-        return out, np.diff(np.r_[np.nonzero(first)[0], len(b)])
+        return out, np.diff(np.r_[np.nonzero(first)[0], len(order)])
     return out
 
 
 def _group_pairs(keys: np.ndarray, vals: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Pairs of ``vals`` sharing a key that occurs exactly twice."""
+    """Pairs of ``vals`` sharing a key that occurs exactly twice; ``keys`` sorted."""
     if len(keys) == 0:
         e = np.zeros(0, dtype=np.int64)
         return e, e
-    order = np.argsort(keys, kind="stable")
-    k = keys[order]
-    v = vals[order]
-    first = np.r_[True, k[1:] != k[:-1]]
+    first = np.r_[True, keys[1:] != keys[:-1]]
     grp = np.cumsum(first) - 1
     cnt = np.bincount(grp)
     i = np.nonzero(first & (cnt[grp] == 2))[0]
-    return v[i], v[i + 1]
+    return vals[i], vals[i + 1]
 
 
 class _Loops:
@@ -420,15 +426,14 @@ def _node_loops(L, R, inst_station, ks_inst, n_points):
             key_l.append(v * n_points + w)
     slot = np.concatenate(slot_l)
     skey = np.concatenate(key_l)
-    rows = _unique_rows(np.c_[skey, slot]) if len(slot) else np.zeros((0, 2), np.int64)
-    s1, s2 = _group_pairs(rows[:, 0], rows[:, 1])
+    s1, s2 = _group_pairs(*_unique_rows((skey, slot)))  # rows sorted by key
     keep = (s1 // 2) != (s2 // 2)
     s1, s2 = s1[keep], s2[keep]
-    pr = _unique_rows(np.c_[np.minimum(s1, s2), np.maximum(s1, s2)]).reshape(-1, 2)
-    cnt = np.bincount(pr.ravel(), minlength=2 * U)
+    p0, p1 = _unique_rows((np.minimum(s1, s2), np.maximum(s1, s2)))
+    cnt = np.bincount(np.r_[p0, p1], minlength=2 * U)
     partner = np.full(2 * U, -1, dtype=np.int64)
-    partner[pr[:, 0]] = pr[:, 1]
-    partner[pr[:, 1]] = pr[:, 0]
+    partner[p0] = p1
+    partner[p1] = p0
     good = cnt == 1
     elig = good[0::2] & good[1::2]
     p0 = partner[0::2] // 2
@@ -480,8 +485,8 @@ def _node_loops(L, R, inst_station, ks_inst, n_points):
     closed = np.ones(nloop, dtype=bool)
     if nloop:
         closed &= cur_v == ring_v[off[:-1]]
-        pairs = _unique_rows(np.c_[loop_of, ring_v])
-        closed &= np.bincount(pairs[:, 0], minlength=nloop) == lens
+        loop_v = _unique_rows((loop_of, ring_v))[0]
+        closed &= np.bincount(loop_v, minlength=nloop) == lens
         closed &= np.bincount(loop_of, weights=(ring_e < 0), minlength=nloop) == 0
     if not closed.all():
         keep_l = closed[loop_of]
@@ -528,7 +533,8 @@ def _link_loops(loops: _Loops, E, L, inst_belt, inst_station):
     swap = l1 > l2
     l1, l2 = np.where(swap, l2, l1), np.where(swap, l1, l2)
     tau = np.where(swap & (sig == 1), (-tau) % nn, tau)
-    rows, votes = _unique_rows(np.c_[l1, l2, sig, tau, gap], return_counts=True)
+    cols, votes = _unique_rows((l1, l2, sig, tau, gap), return_counts=True)
+    rows = np.stack(cols, axis=1)
     # The most voted transform per loop pair.
     order = np.lexsort((-votes, rows[:, 1], rows[:, 0]))
     rows = rows[order]
@@ -641,6 +647,7 @@ def find_pillars(quads: QuadMesh, belts: Belts, params: PillarParams | None = No
     corner_v = Qall.ravel()
     vq_order = np.argsort(corner_v, kind="stable")
     vq_start = np.searchsorted(corner_v[vq_order], np.arange(len(pts) + 1))
+    mark = np.zeros(len(pts), dtype=np.int8)  # scratch of the cone test
 
     # --- per bundle: partition and node faces -------------------------------------------------
     loop_area, loop_centre, loop_rmax = _loop_shapes(pts, loops.ring_v, loops.off)
@@ -662,7 +669,7 @@ def find_pillars(quads: QuadMesh, belts: Belts, params: PillarParams | None = No
         epos = np.where(sig[lps, None] == 1, ringpos, (ringpos - 1) % n)
         edges = loops.ring_e[loops.off[lps, None] + epos]  # edge j joins vertex j and j + 1
         tip = [
-            _cone_tip(verts[k], verts[k2] if len(lps) > 1 else None, Qall, vq_order, vq_start)
+            _cone_tip(verts[k], verts[k2] if len(lps) > 1 else None, Qall, vq_order, vq_start, mark)
             for k, k2 in ((0, 1), (-1, -2))
         ]
         if len(lps) < 2 and tip[0] is None and tip[1] is None:
@@ -830,13 +837,13 @@ def _break_cycles(links: np.ndarray, nloop: int) -> np.ndarray:
     return links[keep]
 
 
-def _cone_tip(ring, inner, Q, vq_order, vq_start) -> int | None:
+def _cone_tip(ring, inner, Q, vq_order, vq_start, mark) -> int | None:
     """The apex of a cone of faces closing a bundle end beyond ``ring``, or None.
 
     The faces beyond the end ring (touching it, but not the tube's faces between ``ring`` and
     the next loop ``inner``) must touch every ring vertex and have exactly one vertex off the
     ring: a fan into one vertex, whether its triangles are trapezoids of the belts or were paired
-    into quads of their own.
+    into quads of their own. ``mark``: (points,) int8 scratch, all zero (and left so).
     """
     if inner is None:
         return None
@@ -844,11 +851,14 @@ def _cone_tip(ring, inner, Q, vq_order, vq_start) -> int | None:
     idx = np.repeat(vq_start[ring], cnt) + (
         np.arange(cnt.sum()) - np.repeat(np.cumsum(cnt) - cnt, cnt)
     )
-    faces = np.unique(vq_order[idx] // 4)
-    V = Q[faces]
-    in_ring = np.isin(V, ring)
-    tube = (in_ring | np.isin(V, inner)).all(axis=1)
-    V, in_ring = V[~tube], in_ring[~tube]
+    V = Q[vq_order[idx] // 4]  # a quad touching the ring in k corners comes k times: harmless
+    mark[inner] = 2
+    mark[ring] = 1
+    mv = mark[V]
+    mark[inner] = 0
+    mark[ring] = 0
+    beyond = (mv == 0).any(axis=1)  # not a tube face: a corner on neither loop
+    V, in_ring = V[beyond], mv[beyond] == 1
     if len(V) == 0:
         return None
     off = np.unique(V[~in_ring])
@@ -934,8 +944,9 @@ def _absorb_caps(quads, belts, belt_pillar, pillars, ends, passes: int = 4):
         np.minimum.at(bmin, fb, emin)
         bad |= (bmax < 0) | (bmin != bmax)
         # Ring vertices touched: at least two distinct per belt.
-        rv = _unique_rows(np.c_[np.repeat(fb, 4), V.ravel()][on_ring.ravel()])
-        touch = np.bincount(rv[:, 0], minlength=nb) if len(rv) else np.zeros(nb, np.int64)
+        flat_on = on_ring.ravel()
+        rv = _unique_rows((np.repeat(fb, 4)[flat_on], V.ravel()[flat_on]))[0]
+        touch = np.bincount(rv, minlength=nb) if len(rv) else np.zeros(nb, np.int64)
         bad |= touch < 2
         eb = np.maximum(bmax, 0)
         dist = np.linalg.norm(pts[V] - centre[eb[fb]][:, None, :], axis=2).max(axis=1)
