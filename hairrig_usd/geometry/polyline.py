@@ -14,8 +14,16 @@ _BLOCK = 1 << 21  # largest (points x segments) block projected at once
 
 def arc_length(line: np.ndarray) -> np.ndarray:
     """Cumulative length along ``line`` ((s, 3) float), starting at 0: (s,) float."""
-    seg = np.linalg.norm(np.diff(line, axis=0), axis=1)
-    return np.concatenate([[0.0], np.cumsum(seg)])
+    line = np.asarray(line)
+    d = line[1:] - line[:-1]
+    if d.dtype.kind != "f":
+        d = d.astype(float)
+    out = np.zeros(max(len(line), 1))
+    if len(d):
+        # np.linalg.norm(d, axis=1)'s own arithmetic without its Python overhead (this runs on
+        # thousands of short lines); summed in d's precision, as before
+        out[1:] = np.cumsum(np.sqrt(np.add.reduce(d * d, axis=1)))
+    return out
 
 
 def length(line: np.ndarray) -> float:
@@ -110,17 +118,23 @@ def point_segment_distance(points: np.ndarray, line: np.ndarray) -> tuple[np.nda
 
 def point_at(line: np.ndarray, at: np.ndarray) -> np.ndarray:
     """Points at arc-length positions ``at`` ((k,) float) along ``line``: (k, 3) float."""
-    cum = arc_length(line)
-    at = np.asarray(at, dtype=float)
-    return np.stack([np.interp(at, cum, line[:, k]) for k in range(3)], axis=1)
+    return _point_at(line, arc_length(line), np.asarray(at, dtype=float))
+
+
+def _point_at(line: np.ndarray, cum: np.ndarray, at: np.ndarray) -> np.ndarray:
+    out = np.empty((len(at), 3))
+    for k in range(3):
+        out[:, k] = np.interp(at, cum, line[:, k])
+    return out
 
 
 def at_fractions(line: np.ndarray, fractions: np.ndarray) -> np.ndarray:
     """Points at fractions (0 = first point, 1 = last) of ``line``'s length: (k, 3) float."""
-    total = length(line)
+    cum = arc_length(line)
+    total = float(cum[-1]) if len(line) > 1 else 0.0
     if total <= 0:
         return np.repeat(np.asarray(line[:1], dtype=float), len(fractions), axis=0)
-    return point_at(line, np.asarray(fractions, dtype=float) * total)
+    return _point_at(line, cum, np.asarray(fractions, dtype=float) * total)
 
 
 def _segment_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -217,8 +231,9 @@ def mean_line(lines: list[np.ndarray], weights: np.ndarray | None = None, sample
 
     ``samples`` defaults to the most points any of the lines has.
     """
-    k = samples or max(len(x) for x in lines)
-    f = np.linspace(0.0, 1.0, max(k, 2))
+    k = max(samples or max(len(x) for x in lines), 2)
+    f = np.arange(k, dtype=float) * (1.0 / (k - 1))  # np.linspace(0, 1, k), its arithmetic
+    f[-1] = 1.0
     w = np.ones(len(lines)) if weights is None else np.asarray(weights, dtype=float)
     acc = np.zeros((len(f), 3))
     for wi, line in zip(w, lines):

@@ -14,6 +14,7 @@ Closed round pieces such as hair balls (:func:`round_pieces`) get a single bone 
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -41,6 +42,8 @@ class Strand:
 
 def _bands(widths: np.ndarray, n: int) -> list[np.ndarray]:
     """Split belts (widths in order across a card) into ``n`` contiguous bands of equal width."""
+    if n == 1 and len(widths):  # widths are finite lengths: every belt is in band 0
+        return [np.arange(len(widths))]
     edges = np.concatenate([[0.0], np.cumsum(widths)])
     mids = 0.5 * (edges[:-1] + edges[1:]) / max(edges[-1], 1e-300)
     band = np.minimum((mids * n).astype(int), n - 1)
@@ -95,7 +98,7 @@ def _pillar_strands(
         if len(members) > 1 and order is not None:
             glines = _aligned([lines[i] for i in order])
             gw = widths[order]
-            long = float(np.median([polyline.length(x) for x in glines]))
+            long = _median([polyline.length(x) for x in glines])
             n = sheet_chain_count(float(gw.sum()), long, max_aspect, len(order))
             for band in _bands(gw, n):
                 idx = [order[k] for k in band]
@@ -144,10 +147,23 @@ def _aligned(lines: list[np.ndarray]) -> list[np.ndarray]:
     out = [lines[0]]
     for line in lines[1:]:
         ref = out[-1]
-        same = np.linalg.norm(line[0] - ref[0]) + np.linalg.norm(line[-1] - ref[-1])
-        flip = np.linalg.norm(line[-1] - ref[0]) + np.linalg.norm(line[0] - ref[-1])
+        same = _dist(line[0], ref[0]) + _dist(line[-1], ref[-1])
+        flip = _dist(line[-1], ref[0]) + _dist(line[0], ref[-1])
         out.append(line[::-1] if flip < same else line)
     return out
+
+
+def _dist(a: np.ndarray, b: np.ndarray) -> float:
+    """``np.linalg.norm(a - b)`` of two points (its arithmetic: the root of a dot product)."""
+    d = a - b
+    return math.sqrt(d.dot(d))
+
+
+def _median(x) -> float:
+    """``np.median`` of a short non-empty sequence of floats (no NaNs), without its overhead."""
+    v = sorted(float(a) for a in x)
+    n = len(v)
+    return v[n // 2] if n % 2 else (v[n // 2 - 1] + v[n // 2]) / 2.0
 
 
 @dataclass(frozen=True)
@@ -179,7 +195,10 @@ def _belt_geometry(points: np.ndarray, belts: Belts) -> _BeltGeometry:
     lo = first + (count - 1) // 2
     hi = first + count // 2
     width = 0.5 * (el[order][lo] + el[order][hi])
-    return _BeltGeometry(np.split(centre, cut), np.split(el, cut), width, length)
+    bounds = list(zip(first.tolist(), (first + count).tolist(), strict=True))
+    return _BeltGeometry(
+        [centre[a:b] for a, b in bounds], [el[a:b] for a, b in bounds], width, length
+    )
 
 
 def find_strands(
@@ -197,43 +216,48 @@ def find_strands(
     out.extend(_pillar_strands(quads, belts, pillars, sheet_max_aspect))
     for p in pillars.pillars:
         used[list(p.belts)] = True
+    # per belt as Python numbers: the loops below look them up one belt at a time
+    e_first = [float(e[0]) for e in geo.edges]
+    e_last = [float(e[-1]) for e in geo.edges]
+    belt_len = geo.length.tolist()
+    is_used = used.tolist()
     for sheet in belts.sheets:
-        if used[list(sheet)].any():
+        if any(is_used[b] for b in sheet):
             continue
-        used[list(sheet)] = True
+        for b in sheet:
+            is_used[b] = True
         # neighbouring belts of one card may run opposite ways: align each with its neighbour
         lines = _aligned([geo.lines[b] for b in sheet])
         widths = geo.width[list(sheet)]
-        long = float(np.median(geo.length[list(sheet)]))
+        long = _median([belt_len[b] for b in sheet])
         n_chains = sheet_chain_count(float(widths.sum()), long, sheet_max_aspect, len(sheet))
         for g in _bands(widths, n_chains):
             member = tuple(sheet[i] for i in g)
-            line = (
-                lines[g[0]] if len(g) == 1 else polyline.mean_line([lines[i] for i in g], widths[g])
-            )
-            ew = np.sum([geo.edges[b][[0, -1]] for b in member], axis=0)
+            wg = widths[g]
+            line = lines[g[0]] if len(g) == 1 else polyline.mean_line([lines[i] for i in g], wg)
+            ew0 = ew1 = 0.0
+            for b in member:  # summed in order, as np.sum over the belts does
+                ew0 += e_first[b]
+                ew1 += e_last[b]
             out.append(
                 Strand(
                     "sheet" if len(member) > 1 else "belt",
                     member,
                     line,
-                    float(widths[g].sum()),
-                    end_widths=(float(ew[0]), float(ew[1])),
+                    float(wg.sum()),
+                    end_widths=(ew0, ew1),
                 )
             )
-    for b in np.flatnonzero(~used):
-        el = geo.edges[b]
-        out.append(
-            Strand(
-                "belt", (int(b),), geo.lines[b], float(geo.width[b]),
-                end_widths=(float(el[0]), float(el[-1])),
-            )
-        )  # fmt: skip
+    width = geo.width.tolist()
+    for b in np.flatnonzero(~np.array(is_used, dtype=bool)).tolist():
+        out.append(Strand("belt", (b,), geo.lines[b], width[b], end_widths=(e_first[b], e_last[b])))
     result = []
+    blist = belts.belts
     for s in out:
-        q = np.concatenate([belts.belts[b].faces for b in s.belts])
-        closed = len(s.belts) == 1 and belts.belts[s.belts[0]].closed
-        length = float(geo.length[s.belts[0]]) if s.kind == "belt" else s.length
+        q = blist[s.belts[0]].faces if len(s.belts) == 1 else None
+        q = np.concatenate([blist[b].faces for b in s.belts]) if q is None else q.copy()
+        closed = len(s.belts) == 1 and blist[s.belts[0]].closed
+        length = belt_len[s.belts[0]] if s.kind == "belt" else s.length
         reason = (
             "ring"
             if closed
@@ -244,15 +268,10 @@ def find_strands(
             else ""
         )
         result.append(
-            _with(s, quads=np.asarray(q, dtype=np.int64), bit=bool(reason), reason=reason)
-        )
+            Strand(s.kind, s.belts, s.centerline, s.width, np.asarray(q, dtype=np.int64),
+                   s.end_widths, bool(reason), reason)
+        )  # fmt: skip
     return result
-
-
-def _with(s: Strand, **kw) -> Strand:
-    from dataclasses import replace
-
-    return replace(s, **kw)
 
 
 def _solidity(points: np.ndarray, quads: np.ndarray) -> float:
