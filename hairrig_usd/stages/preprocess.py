@@ -725,9 +725,13 @@ def _near_triangles(
         vi = np.flatnonzero(used)
         # cells + 1 so the neighbours of cell 0 stay >= 0; nc bounds every packed coordinate
         vc = (vcell[vi] >> shift) + 1
-        qc = ((qcell >> shift) + 1)[:, None, :] + offs[None]
-        nc = np.maximum(vc.max(axis=0), qc.reshape(-1, 3).max(axis=0)) + 1
-        qkeys = np.unique((qc[..., 0] * nc[1] + qc[..., 1]) * nc[2] + qc[..., 2])
+        qb = (qcell >> shift) + 1
+        nc = np.maximum(vc.max(axis=0), qb.max(axis=0) + 1) + 1  # the neighbours' cells too
+        # keys are linear in the cell: the keys of q's cells and their neighbours are the
+        # distinct keys of its cells plus the 27 offsets' keys (far fewer than 27 per point)
+        base = np.unique((qb[:, 0] * nc[1] + qb[:, 1]) * nc[2] + qb[:, 2])
+        shifts = (offs[:, 0] * nc[1] + offs[:, 1]) * nc[2] + offs[:, 2]
+        qkeys = np.unique((base[:, None] + shifts[None, :]).ravel())
         vkeys = (vc[:, 0] * nc[1] + vc[:, 1]) * nc[2] + vc[:, 2]
         at = np.minimum(np.searchsorted(qkeys, vkeys), len(qkeys) - 1)
         vnear = np.zeros(len(pb), dtype=bool)
