@@ -139,6 +139,9 @@ def find_belts(quads: QuadMesh, params: BeltParams) -> Belts:
 
     st = starts.tolist()
     cl = closed.tolist()
+    # read-only once here, so each belt's slices are read-only views and need no freezing
+    flat_f.flags.writeable = False
+    node_edges.flags.writeable = False
     belts = tuple(
         Belt(flat_f[st[b] : st[b + 1]], node_edges[st[b] + b : st[b + 1] + b + 1], cl[b])
         for b in range(nb)
@@ -548,16 +551,17 @@ def _find_sheets(
     _, label = connected_components(graph, directed=False)
     n_nodes = np.bincount(label, minlength=label.max() + 1)
     n_links = np.bincount(label[ea_], minlength=label.max() + 1)
-    # Any side contact at all between two belts (to spot a tube closed by a weak link).
-    touching = set((np.minimum(b0, b1) * nb + np.maximum(b0, b1)).tolist())
-
     neighbours: dict[int, list[int]] = {}
     for x, y in zip(ea_.tolist(), eb_.tolist(), strict=True):
         neighbours.setdefault(x, []).append(y)
         neighbours.setdefault(y, []).append(x)
-    sheets = []
+    # the members of every component, ascending, from one stable sort
+    by_label = np.argsort(label, kind="stable")
+    first = np.searchsorted(label[by_label], np.arange(label.max() + 2)).tolist()
+    by_label = by_label.tolist()
+    paths = []
     for comp in np.flatnonzero((n_nodes >= 2) & (n_links == n_nodes - 1)).tolist():
-        members = np.flatnonzero(label == comp).tolist()
+        members = by_label[first[comp] : first[comp + 1]]
         ends = [m for m in members if len(neighbours[m]) == 1]
         start = min(ends)
         path = [start]
@@ -566,10 +570,16 @@ def _find_sheets(
             nxt = next(n for n in neighbours[cur] if n != prev)
             path.append(nxt)
             prev, cur = cur, nxt
-        lo, hi = min(path[0], path[-1]), max(path[0], path[-1])
-        if len(path) > 2 and lo * nb + hi in touching:
-            continue  # the ends touch too: a tube, not a card
-        sheets.append(tuple(path))
+        paths.append(path)
+    # Any side contact at all between two belts (to spot a tube closed by a weak link): the
+    # ends of a path of three or more touching make a tube, not a card.
+    touching = np.unique(np.minimum(b0, b1) * nb + np.maximum(b0, b1))
+    ends_key = np.array(
+        [min(p[0], p[-1]) * nb + max(p[0], p[-1]) if len(p) > 2 else -1 for p in paths],
+        dtype=np.int64,
+    )
+    tube = np.isin(ends_key, touching)
+    sheets = [tuple(p) for p, t in zip(paths, tube.tolist(), strict=True) if not t]
     sheets.sort()
     return tuple(sheets)
 
