@@ -61,6 +61,20 @@ def _project_brute(points, a, ab, denom, cum, seg_len):
     return dist, pos
 
 
+def _nearest_of(points, cand, a, ab, denom):
+    """Of the segments ``cand`` ((n, k) int) of each point, the nearest: distance, its
+    parameter along that segment and the segment ((n,) each)."""
+    # np.take gathers rows faster than fancy indexing (the same contiguous arrays)
+    ap = points[:, None, :] - np.take(a, cand, axis=0)
+    abc = np.take(ab, cand, axis=0)
+    t = np.clip(np.einsum("nkj,nkj->nk", ap, abc) / np.take(denom, cand), 0.0, 1.0)
+    diff = ap - t[..., None] * abc
+    d2 = np.einsum("nkj,nkj->nk", diff, diff)
+    best = np.argmin(d2, axis=1)
+    rows = np.arange(len(points))
+    return np.sqrt(d2[rows, best]), t[rows, best], cand[rows, best]
+
+
 def point_segment_distance(points: np.ndarray, line: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Distance from each point to ``line`` and the arc-length position of its nearest point.
 
@@ -89,27 +103,27 @@ def point_segment_distance(points: np.ndarray, line: np.ndarray) -> tuple[np.nda
     tree = cKDTree(mid)
     dist = np.empty(n)
     pos = np.empty(n)
-    todo = np.arange(n)
+    # A first look at the four segments with the nearest midpoints settles most points: the
+    # others' midpoints are beyond the fifth nearest, so at least (that - half) away. A point
+    # nearer than that by a margin far above rounding has its answer among the four, the same
+    # one the wider searches below give (they try these four first, in this order).
+    md, cand = tree.query(points, k=5)
+    d, t, sg = _nearest_of(points, cand[:, :4], a, ab, denom)
+    sure = d < (md[:, 4] - half) * (1.0 - 1e-9)
+    dist[sure] = d[sure]
+    pos[sure] = cum[sg[sure]] + t[sure] * seg_len[sg[sure]]
+    todo = np.flatnonzero(~sure)
     for k in (8, 64, 512):  # widen the search only for the points that need it
         if k >= segs or len(todo) == 0:
             break
         pt = points[todo]
         md, cand = tree.query(pt, k=k)  # (m, k)
-        # np.take gathers rows faster than fancy indexing (the same contiguous arrays)
-        ap = pt[:, None, :] - np.take(a, cand, axis=0)
-        abc = np.take(ab, cand, axis=0)
-        t = np.clip(np.einsum("nkj,nkj->nk", ap, abc) / np.take(denom, cand), 0.0, 1.0)
-        diff = ap - t[..., None] * abc
-        d2 = np.einsum("nkj,nkj->nk", diff, diff)
-        best = np.argmin(d2, axis=1)
-        rows = np.arange(len(todo))
-        d = np.sqrt(d2[rows, best])
-        sg = cand[rows, best]
+        d, t, sg = _nearest_of(pt, cand, a, ab, denom)
         # a segment not tried has its midpoint beyond the k-th, so it is at least (that
         # distance - half the longest segment) away
         sure = d <= md[:, -1] - half
         dist[todo[sure]] = d[sure]
-        pos[todo[sure]] = cum[sg[sure]] + t[rows, best][sure] * seg_len[sg[sure]]
+        pos[todo[sure]] = cum[sg[sure]] + t[sure] * seg_len[sg[sure]]
         todo = todo[~sure]
     if len(todo):
         dist[todo], pos[todo] = _project_brute(points[todo], a, ab, denom, cum, seg_len)
