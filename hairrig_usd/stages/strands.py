@@ -293,6 +293,25 @@ def _solidity(points: np.ndarray, quads: np.ndarray) -> float:
     return vol / hull if hull > 0 else 0.0
 
 
+def _quad_components(q: np.ndarray, nv: int) -> np.ndarray:
+    """Connected component of each quad ((q, 4) int over ``nv`` vertices), quads joined by a
+    shared vertex, numbered in the order of each component's first quad (as
+    ``connected_components`` numbers the quad-by-quad graph): from the vertex graph of the
+    quads' sides, far smaller than the quad-by-quad one."""
+    e0, e1 = q[:, :3].ravel(), q[:, 1:].ravel()
+    graph = sparse.coo_matrix((np.ones(len(e0), dtype=np.int8), (e0, e1)), shape=(nv, nv))
+    from scipy.sparse.csgraph import connected_components
+
+    _, vlab = connected_components(graph, directed=False)
+    ql = vlab[q[:, 0]]
+    first = np.full(int(vlab.max()) + 1, len(ql), dtype=np.int64)
+    np.minimum.at(first, ql, np.arange(len(ql)))
+    used = np.flatnonzero(first < len(ql))
+    rank = np.full(len(first), -1, dtype=np.int64)
+    rank[used[np.argsort(first[used], kind="stable")]] = np.arange(len(used))
+    return rank[ql]
+
+
 def round_pieces(quads: QuadMesh, strands: list[Strand]) -> tuple[np.ndarray, list[np.ndarray]]:
     """The closed round pieces of one mesh (see :func:`round_blobs`).
 
@@ -303,22 +322,22 @@ def round_pieces(quads: QuadMesh, strands: list[Strand]) -> tuple[np.ndarray, li
     out = np.full(n, -1, dtype=np.int64)
     if quads.n_quads == 0 or n == 0:
         return out, []
-    from scipy.sparse.csgraph import connected_components
-
     q = quads.quads
     nv = len(quads.points)
-    rows = np.repeat(np.arange(quads.n_quads), 4)
-    inc = sparse.csr_matrix((np.ones(len(rows)), (rows, q.ravel())), shape=(quads.n_quads, nv))
-    _, lab = connected_components(inc @ inc.T, directed=False)
+    lab = _quad_components(q, nv)
     # boundary edges: edges used by exactly one quad (repeated corners of a tip are no edge)
-    e = np.stack([q, np.roll(q, -1, axis=1)], axis=-1).reshape(-1, 2)
+    e0, e1 = q.ravel(), np.roll(q, -1, axis=1).ravel()
     el = np.repeat(lab, 4)
-    ok = e[:, 0] != e[:, 1]
-    e, el = np.sort(e[ok], axis=1), el[ok]
-    key = e[:, 0] * nv + e[:, 1]
-    _, inv, cnt = np.unique(key, return_inverse=True, return_counts=True)
+    ok = e0 != e1
+    e0, e1, el = e0[ok], e1[ok], el[ok]
+    key = np.minimum(e0, e1) * nv + np.maximum(e0, e1)
+    order = np.argsort(key)
+    sk = key[order]
+    once = np.ones(len(sk), dtype=bool)  # a key unlike both sorted neighbours occurs once
+    once[1:] &= sk[1:] != sk[:-1]
+    once[:-1] &= sk[:-1] != sk[1:]
     open_comp = np.zeros(lab.max() + 1, dtype=bool)
-    open_comp[el[cnt[inv] == 1]] = True
+    open_comp[el[order[once]]] = True
     piece = np.full(lab.max() + 1, -1, dtype=np.int64)
     pieces: list[np.ndarray] = []
     for c in np.flatnonzero(~open_comp):  # closed pieces only: few
