@@ -100,7 +100,7 @@ def _cdt_triangle(pts: np.ndarray, seg: np.ndarray) -> np.ndarray:
     # a node loop folded flat by its projection gives: refuse them here.
     if (seg[:, 0] == seg[:, 1]).any():
         raise ValueError("a segment joins a point to itself")
-    if len(np.unique(pts, axis=0)) != len(pts):
+    if _has_repeats(pts):
         raise ValueError("points2d has repeated points")
     # Q: quiet (Triangle writes to stdout otherwise).
     out = tr.triangulate({"vertices": pts, "segments": seg}, "pQ")
@@ -108,6 +108,13 @@ def _cdt_triangle(pts: np.ndarray, seg: np.ndarray) -> np.ndarray:
         raise ValueError("triangle added Steiner points: the segments cross or touch")
     tri = np.asarray(out.get("triangles", np.zeros((0, 3))), dtype=np.int64).reshape(-1, 3)
     return _ccw(pts, tri)
+
+
+def _has_repeats(pts: np.ndarray) -> bool:
+    """Whether two rows of finite ``(n, 2)`` points are equal (as ``np.unique(axis=0)`` counts
+    them, by value), from one lexicographic sort."""
+    s = pts[np.lexsort((pts[:, 1], pts[:, 0]))]
+    return bool(((s[1:, 0] == s[:-1, 0]) & (s[1:, 1] == s[:-1, 1])).any())
 
 
 def _ccw(pts: np.ndarray, tri: np.ndarray) -> np.ndarray:

@@ -198,7 +198,7 @@ def partition_loop(
     """
     P = np.asarray(points2d, dtype=np.float64)
     n = len(P)
-    seg = np.c_[np.arange(n), (np.arange(n) + 1) % n]
+    seg = np.stack([np.arange(n), (np.arange(n) + 1) % n], axis=1)
     tri = cdt(P, seg, engine=engine)
     if len(tri) == 0:
         raise ValueError("empty triangulation")
@@ -260,19 +260,27 @@ def partition_loop(
         adj[r].pop(s, None)
 
     tol = 1e-12
+    # A pair's gain changes only when one of the two regions merges: keep it until then.
+    gains: dict[tuple[int, int], float] = {}
     while True:
         best, pair = tol, None
         for r, nbrs in adj.items():
-            qr = q_of(r)
             for s in nbrs:
                 if s <= r:
                     continue
-                gain = q_union(r, s) - merge_ratio * max(qr, q_of(s))
+                gain = gains.get((r, s))
+                if gain is None:
+                    gain = q_union(r, s) - merge_ratio * max(q_of(r), q_of(s))
+                    gains[(r, s)] = gain
                 if gain > best:
                     best, pair = gain, (r, s)
         if pair is None:
             break
-        merge(*pair)
+        r, s = pair
+        for u in (*adj[r], *adj[s]):
+            gains.pop((min(r, u), max(r, u)), None)
+            gains.pop((min(s, u), max(s, u)), None)
+        merge(r, s)
 
     # Clean-up: no region stays too far from a disc or without a belt of its own.
     while len(reg_area) > 1:
@@ -615,7 +623,7 @@ def find_pillars(quads: QuadMesh, belts: Belts, params: PillarParams | None = No
     station = np.rint(dist).astype(np.int64)
 
     # Canonical vertex order of every loop: compose link transforms from the bundle's start.
-    tf = {(int(r[0]), int(r[1])): (int(r[2]), int(r[3])) for r in links}
+    tf = {(r[0], r[1]): (r[2], r[3]) for r in links[:, :4].tolist()}
     sig = np.ones(nloop, dtype=np.int64)
     tau = np.zeros(nloop, dtype=np.int64)
     nl = loops.n
