@@ -246,7 +246,7 @@ def compute_weights(
             verts, frac = rows_of[ptr[c + 1] : ptr[c + 2]], frac_of[ptr[c + 1] : ptr[c + 2]]
             if len(verts) == 0:
                 continue
-            pts = quads.points[verts]
+            pts = np.take(quads.points, verts, axis=0)
             t, off = _positions(chain, pts)
             offset = max(0.5 * float(chain.width), _quantile(off, 0.9))
             bi, w = banded_weights(chain, t, params, offset)  # (v, BAND) each
