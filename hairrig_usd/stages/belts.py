@@ -251,7 +251,8 @@ def _preferred_axis(
     length = np.bincount(label, weights=lengths.reshape(-1), minlength=n_comp)
     ring = n_edges >= n_nodes
     # Strip ends on the mesh boundary: node (f, a) owns slots a and a + 2.
-    free = (partner.reshape(nq, 2, 2) == BOUNDARY).sum(axis=1).reshape(-1)  # [f, a]
+    bnd = (partner == BOUNDARY).reshape(nq, 2, 2)
+    free = (bnd[:, 0].astype(np.int64) + bnd[:, 1]).reshape(-1)  # [f, a]
     to_boundary = np.bincount(label, weights=free, minlength=n_comp) > 0
     own = label[2 * np.arange(nq) + axis]
     other = label[2 * np.arange(nq) + (axis ^ 1)]
@@ -442,7 +443,7 @@ def _node_edges(
     """
     nq = flat_f.shape[0]
     nb = starts.shape[0] - 1
-    q = qd[flat_f]
+    q = np.take(qd, flat_f, axis=0)
     s = flat_s
     ent0 = q[np.arange(nq), s]
     ent1 = q[np.arange(nq), (s + 1) & 3]
@@ -520,11 +521,18 @@ def _find_sheets(
     # Pairs sharing one alignment (direction, offset) per (belt, side, neighbour).
     k1 = (ba * 2 + side_a) * nb + bb
     k2 = offset * 2 + same
-    order = np.lexsort((k2, k1))
-    k1s, k2s = k1[order], k2[order]
-    run = np.flatnonzero(np.r_[True, (k1s[1:] != k1s[:-1]) | (k2s[1:] != k2s[:-1])])
-    run_n = np.diff(np.r_[run, k1s.shape[0]])
-    run_k1 = k1s[run]
+    lo2 = int(k2.min())
+    span2 = int(k2.max()) - lo2 + 1
+    if (int(k1.max()) + 1) * span2 < 2**62:  # one sorted key for the (k1, k2) runs
+        key = np.sort(k1 * span2 + (k2 - lo2))
+        run = np.flatnonzero(np.r_[True, key[1:] != key[:-1]])
+        run_k1 = key[run] // span2
+    else:
+        order = np.lexsort((k2, k1))
+        k1s, k2s = k1[order], k2[order]
+        run = np.flatnonzero(np.r_[True, (k1s[1:] != k1s[:-1]) | (k2s[1:] != k2s[:-1])])
+        run_k1 = k1s[run]
+    run_n = np.diff(np.r_[run, k1.shape[0]])
     grp = np.flatnonzero(np.r_[True, run_k1[1:] != run_k1[:-1]])
     aligned = np.maximum.reduceat(run_n, grp)
     gk1 = run_k1[grp]
