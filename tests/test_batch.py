@@ -29,9 +29,10 @@ except ImportError:  # pragma: no cover
 KINDS = (("ribbon",), ("card",), ("tube",), ("ribbon", "tube"))
 
 
-def _asset(path: Path, i: int, n_strands: int = 3) -> Path:
+def _asset(path: Path, i: int, n_strands: int = 3, segments: int = 10) -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
-    return write_stage(path, make_hair(KINDS[i % len(KINDS)], n_strands=n_strands, seed=i))
+    hair = make_hair(KINDS[i % len(KINDS)], n_strands=n_strands, seed=i, segments=segments)
+    return write_stage(path, hair)
 
 
 def _no_hair(path: Path) -> Path:
@@ -342,7 +343,9 @@ def test_a_task_that_kills_its_worker_twice_fails_alone_with_class_7(cluster, tm
     from hairrig_usd import rig_many
 
     lib = tmp_path / "lib"
-    _asset(lib / "killer.usda", 2, n_strands=40)
+    # long enough (about a second) to still be rigging when the kill sent on its start event
+    # arrives: a rig of a few tenths of a second can finish first and count as rigged
+    _asset(lib / "killer.usda", 2, n_strands=40, segments=60)
     others = [_asset(lib / f"a{i}.usda", i) for i in range(3)]
     kills: list[int] = []
 
