@@ -14,8 +14,16 @@ _BLOCK = 1 << 21  # largest (points x segments) block projected at once
 
 def arc_length(line: np.ndarray) -> np.ndarray:
     """Cumulative length along ``line`` ((s, 3) float), starting at 0: (s,) float."""
-    seg = np.linalg.norm(np.diff(line, axis=0), axis=1)
-    return np.concatenate([[0.0], np.cumsum(seg)])
+    line = np.asarray(line)
+    d = line[1:] - line[:-1]
+    if d.dtype.kind != "f":
+        d = d.astype(float)
+    out = np.zeros(max(len(line), 1))
+    if len(d):
+        # np.linalg.norm(d, axis=1)'s own arithmetic without its Python overhead (this runs on
+        # thousands of short lines); summed in d's precision, as before
+        out[1:] = np.cumsum(np.sqrt(np.add.reduce(d * d, axis=1)))
+    return out
 
 
 def length(line: np.ndarray) -> float:
@@ -53,6 +61,20 @@ def _project_brute(points, a, ab, denom, cum, seg_len):
     return dist, pos
 
 
+def _nearest_of(points, cand, a, ab, denom):
+    """Of the segments ``cand`` ((n, k) int) of each point, the nearest: distance, its
+    parameter along that segment and the segment ((n,) each)."""
+    # np.take gathers rows faster than fancy indexing (the same contiguous arrays)
+    ap = points[:, None, :] - np.take(a, cand, axis=0)
+    abc = np.take(ab, cand, axis=0)
+    t = np.clip(np.einsum("nkj,nkj->nk", ap, abc) / np.take(denom, cand), 0.0, 1.0)
+    diff = ap - t[..., None] * abc
+    d2 = np.einsum("nkj,nkj->nk", diff, diff)
+    best = np.argmin(d2, axis=1)
+    rows = np.arange(len(points))
+    return np.sqrt(d2[rows, best]), t[rows, best], cand[rows, best]
+
+
 def point_segment_distance(points: np.ndarray, line: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Distance from each point to ``line`` and the arc-length position of its nearest point.
 
@@ -81,25 +103,27 @@ def point_segment_distance(points: np.ndarray, line: np.ndarray) -> tuple[np.nda
     tree = cKDTree(mid)
     dist = np.empty(n)
     pos = np.empty(n)
-    todo = np.arange(n)
+    # A first look at the four segments with the nearest midpoints settles most points: the
+    # others' midpoints are beyond the fifth nearest, so at least (that - half) away. A point
+    # nearer than that by a margin far above rounding has its answer among the four, the same
+    # one the wider searches below give (they try these four first, in this order).
+    md, cand = tree.query(points, k=5)
+    d, t, sg = _nearest_of(points, cand[:, :4], a, ab, denom)
+    sure = d < (md[:, 4] - half) * (1.0 - 1e-9)
+    dist[sure] = d[sure]
+    pos[sure] = cum[sg[sure]] + t[sure] * seg_len[sg[sure]]
+    todo = np.flatnonzero(~sure)
     for k in (8, 64, 512):  # widen the search only for the points that need it
         if k >= segs or len(todo) == 0:
             break
-        md, cand = tree.query(points[todo], k=k)  # (m, k)
-        ap = points[todo][:, None, :] - a[cand]
-        abc = ab[cand]
-        t = np.clip(np.einsum("nkj,nkj->nk", ap, abc) / denom[cand], 0.0, 1.0)
-        diff = ap - t[..., None] * abc
-        d2 = np.einsum("nkj,nkj->nk", diff, diff)
-        best = np.argmin(d2, axis=1)
-        rows = np.arange(len(todo))
-        d = np.sqrt(d2[rows, best])
-        sg = cand[rows, best]
+        pt = points[todo]
+        md, cand = tree.query(pt, k=k)  # (m, k)
+        d, t, sg = _nearest_of(pt, cand, a, ab, denom)
         # a segment not tried has its midpoint beyond the k-th, so it is at least (that
         # distance - half the longest segment) away
         sure = d <= md[:, -1] - half
         dist[todo[sure]] = d[sure]
-        pos[todo[sure]] = cum[sg[sure]] + t[rows, best][sure] * seg_len[sg[sure]]
+        pos[todo[sure]] = cum[sg[sure]] + t[sure] * seg_len[sg[sure]]
         todo = todo[~sure]
     if len(todo):
         dist[todo], pos[todo] = _project_brute(points[todo], a, ab, denom, cum, seg_len)
@@ -108,17 +132,23 @@ def point_segment_distance(points: np.ndarray, line: np.ndarray) -> tuple[np.nda
 
 def point_at(line: np.ndarray, at: np.ndarray) -> np.ndarray:
     """Points at arc-length positions ``at`` ((k,) float) along ``line``: (k, 3) float."""
-    cum = arc_length(line)
-    at = np.asarray(at, dtype=float)
-    return np.stack([np.interp(at, cum, line[:, k]) for k in range(3)], axis=1)
+    return _point_at(line, arc_length(line), np.asarray(at, dtype=float))
+
+
+def _point_at(line: np.ndarray, cum: np.ndarray, at: np.ndarray) -> np.ndarray:
+    out = np.empty((len(at), 3))
+    for k in range(3):
+        out[:, k] = np.interp(at, cum, line[:, k])
+    return out
 
 
 def at_fractions(line: np.ndarray, fractions: np.ndarray) -> np.ndarray:
     """Points at fractions (0 = first point, 1 = last) of ``line``'s length: (k, 3) float."""
-    total = length(line)
+    cum = arc_length(line)
+    total = float(cum[-1]) if len(line) > 1 else 0.0
     if total <= 0:
         return np.repeat(np.asarray(line[:1], dtype=float), len(fractions), axis=0)
-    return point_at(line, np.asarray(fractions, dtype=float) * total)
+    return _point_at(line, cum, np.asarray(fractions, dtype=float) * total)
 
 
 def _segment_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -215,8 +245,9 @@ def mean_line(lines: list[np.ndarray], weights: np.ndarray | None = None, sample
 
     ``samples`` defaults to the most points any of the lines has.
     """
-    k = samples or max(len(x) for x in lines)
-    f = np.linspace(0.0, 1.0, max(k, 2))
+    k = max(samples or max(len(x) for x in lines), 2)
+    f = np.arange(k, dtype=float) * (1.0 / (k - 1))  # np.linspace(0, 1, k), its arithmetic
+    f[-1] = 1.0
     w = np.ones(len(lines)) if weights is None else np.asarray(weights, dtype=float)
     acc = np.zeros((len(f), 3))
     for wi, line in zip(w, lines):

@@ -139,6 +139,9 @@ def find_belts(quads: QuadMesh, params: BeltParams) -> Belts:
 
     st = starts.tolist()
     cl = closed.tolist()
+    # read-only once here, so each belt's slices are read-only views and need no freezing
+    flat_f.flags.writeable = False
+    node_edges.flags.writeable = False
     belts = tuple(
         Belt(flat_f[st[b] : st[b + 1]], node_edges[st[b] + b : st[b + 1] + b + 1], cl[b])
         for b in range(nb)
@@ -161,7 +164,7 @@ def _transitions(
     core lengths (as :func:`hairrig_usd.geometry.quads.face_cores`); and the smooth steps
     across manifold edges as ``(2, k)`` state pairs, each once."""
     nq = qd.shape[0]
-    corners = pts[qd]  # (q, 4, 3)
+    corners = np.take(pts, qd, axis=0)  # (q, 4, 3); np.take gathers rows 5x faster
     mid = 0.5 * (corners + np.roll(corners, -1, axis=1))
     # Core leaving through slot k: from the opposite slot's midpoint to slot k's.
     core = mid[:, 2:4] - mid[:, 0:2]  # (q, 2, 3): cores 0 and 1, leaving by slots 2 and 3
@@ -184,8 +187,10 @@ def _transitions(
 
     def smooth(sa: np.ndarray, sb: np.ndarray) -> np.ndarray:
         """Is the step between slots ``sa`` and ``sb`` smooth (either way: it is symmetric)?"""
-        turn = -np.einsum("ij,ij->i", out_dir[sa], out_dir[sb])
-        fold = np.einsum("ij,ij->i", normals[sa >> 2], normals[sb >> 2])
+        turn = -np.einsum("ij,ij->i", np.take(out_dir, sa, axis=0), np.take(out_dir, sb, axis=0))
+        fold = np.einsum(
+            "ij,ij->i", np.take(normals, sa >> 2, axis=0), np.take(normals, sb >> 2, axis=0)
+        )
         # Shared edge walked in opposite directions = consistent winding; else flip a normal.
         fold = np.where(first[sa] == second[sb], fold, -fold)
         return enterable[sa] & enterable[sb] & (turn >= cos_turn) & (fold >= cos_fold)
@@ -246,7 +251,8 @@ def _preferred_axis(
     length = np.bincount(label, weights=lengths.reshape(-1), minlength=n_comp)
     ring = n_edges >= n_nodes
     # Strip ends on the mesh boundary: node (f, a) owns slots a and a + 2.
-    free = (partner.reshape(nq, 2, 2) == BOUNDARY).sum(axis=1).reshape(-1)  # [f, a]
+    bnd = (partner == BOUNDARY).reshape(nq, 2, 2)
+    free = (bnd[:, 0].astype(np.int64) + bnd[:, 1]).reshape(-1)  # [f, a]
     to_boundary = np.bincount(label, weights=free, minlength=n_comp) > 0
     own = label[2 * np.arange(nq) + axis]
     other = label[2 * np.arange(nq) + (axis ^ 1)]
@@ -437,7 +443,7 @@ def _node_edges(
     """
     nq = flat_f.shape[0]
     nb = starts.shape[0] - 1
-    q = qd[flat_f]
+    q = np.take(qd, flat_f, axis=0)
     s = flat_s
     ent0 = q[np.arange(nq), s]
     ent1 = q[np.arange(nq), (s + 1) & 3]
@@ -515,11 +521,18 @@ def _find_sheets(
     # Pairs sharing one alignment (direction, offset) per (belt, side, neighbour).
     k1 = (ba * 2 + side_a) * nb + bb
     k2 = offset * 2 + same
-    order = np.lexsort((k2, k1))
-    k1s, k2s = k1[order], k2[order]
-    run = np.flatnonzero(np.r_[True, (k1s[1:] != k1s[:-1]) | (k2s[1:] != k2s[:-1])])
-    run_n = np.diff(np.r_[run, k1s.shape[0]])
-    run_k1 = k1s[run]
+    lo2 = int(k2.min())
+    span2 = int(k2.max()) - lo2 + 1
+    if (int(k1.max()) + 1) * span2 < 2**62:  # one sorted key for the (k1, k2) runs
+        key = np.sort(k1 * span2 + (k2 - lo2))
+        run = np.flatnonzero(np.r_[True, key[1:] != key[:-1]])
+        run_k1 = key[run] // span2
+    else:
+        order = np.lexsort((k2, k1))
+        k1s, k2s = k1[order], k2[order]
+        run = np.flatnonzero(np.r_[True, (k1s[1:] != k1s[:-1]) | (k2s[1:] != k2s[:-1])])
+        run_k1 = k1s[run]
+    run_n = np.diff(np.r_[run, k1.shape[0]])
     grp = np.flatnonzero(np.r_[True, run_k1[1:] != run_k1[:-1]])
     aligned = np.maximum.reduceat(run_n, grp)
     gk1 = run_k1[grp]
@@ -548,16 +561,17 @@ def _find_sheets(
     _, label = connected_components(graph, directed=False)
     n_nodes = np.bincount(label, minlength=label.max() + 1)
     n_links = np.bincount(label[ea_], minlength=label.max() + 1)
-    # Any side contact at all between two belts (to spot a tube closed by a weak link).
-    touching = set((np.minimum(b0, b1) * nb + np.maximum(b0, b1)).tolist())
-
     neighbours: dict[int, list[int]] = {}
     for x, y in zip(ea_.tolist(), eb_.tolist(), strict=True):
         neighbours.setdefault(x, []).append(y)
         neighbours.setdefault(y, []).append(x)
-    sheets = []
+    # the members of every component, ascending, from one stable sort
+    by_label = np.argsort(label, kind="stable")
+    first = np.searchsorted(label[by_label], np.arange(label.max() + 2)).tolist()
+    by_label = by_label.tolist()
+    paths = []
     for comp in np.flatnonzero((n_nodes >= 2) & (n_links == n_nodes - 1)).tolist():
-        members = np.flatnonzero(label == comp).tolist()
+        members = by_label[first[comp] : first[comp + 1]]
         ends = [m for m in members if len(neighbours[m]) == 1]
         start = min(ends)
         path = [start]
@@ -566,10 +580,16 @@ def _find_sheets(
             nxt = next(n for n in neighbours[cur] if n != prev)
             path.append(nxt)
             prev, cur = cur, nxt
-        lo, hi = min(path[0], path[-1]), max(path[0], path[-1])
-        if len(path) > 2 and lo * nb + hi in touching:
-            continue  # the ends touch too: a tube, not a card
-        sheets.append(tuple(path))
+        paths.append(path)
+    # Any side contact at all between two belts (to spot a tube closed by a weak link): the
+    # ends of a path of three or more touching make a tube, not a card.
+    touching = np.unique(np.minimum(b0, b1) * nb + np.maximum(b0, b1))
+    ends_key = np.array(
+        [min(p[0], p[-1]) * nb + max(p[0], p[-1]) if len(p) > 2 else -1 for p in paths],
+        dtype=np.int64,
+    )
+    tube = np.isin(ends_key, touching)
+    sheets = [tuple(p) for p, t in zip(paths, tube.tolist(), strict=True) if not t]
     sheets.sort()
     return tuple(sheets)
 
