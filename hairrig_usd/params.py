@@ -316,11 +316,15 @@ class WeightParams:
     max_influences: int = 4
     blend: float = 1.0  # fraction of the child bone over which a joint hands over to it
     min_blend_widths: float = 5.0  # ... but a tube over at least this many thicknesses
+    # below a rigid scalp cap, a lock's skin passes from the cap to its chain over this many
+    # lock widths (0: at once, by the quads' shares)
+    cap_blend: float = 1.0
 
     def __post_init__(self) -> None:
         _int(self, "max_influences", 1)
         _real(self, "blend", 0, above=True)
         _real(self, "min_blend_widths", 0)
+        _real(self, "cap_blend", 0)
 
 
 @dataclass(frozen=True)

@@ -194,9 +194,11 @@ class Lock:
     widths: np.ndarray  # (s,) float
     quads: np.ndarray  # (k,) int quads it owns
     root_method: str  # how its root region was found
+    # where it leaves the scalp cap it hangs from (its line starts up on the cap), or None
+    cap_edge: np.ndarray | None = None  # (3,) float
 
     def __post_init__(self) -> None:
-        _freeze(self, "line", "widths", "quads")
+        _freeze(self, "line", "widths", "quads", "cap_edge")
 
     @property
     def width(self) -> float:
@@ -234,6 +236,9 @@ class Chain:
     width: float = 0.0  # across the strand (tube diameter, card width)
     root_method: str = ""  # how its root end was chosen
     quads: np.ndarray | None = None  # (k,) int64 quads of its mesh it owns
+    # arc position along ``line`` where its lock leaves the rigid scalp cap it hangs from
+    # (its skin is held on the cap there and handed to the chain below), or None
+    hold_at: float | None = None
 
     def __post_init__(self) -> None:
         _freeze(self, "joints", "line", "joint_at", "quads")

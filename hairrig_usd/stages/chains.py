@@ -102,9 +102,13 @@ def _make_chain(
     width: float,
     method: str,
     quads: np.ndarray,
+    cap_edge: np.ndarray | None = None,
 ) -> Chain:
     line = polyline.drop_repeats(np.asarray(line, dtype=float), 1e-9 * diag)
     joints, at = chain_joints(line, params, diag)
+    hold_at = None
+    if cap_edge is not None and len(line) >= 2:
+        hold_at = float(polyline.point_segment_distance(np.asarray(cap_edge)[None], line)[1][0])
     return Chain(
         mesh=mesh,
         kind=kind,
@@ -116,6 +120,7 @@ def _make_chain(
         width=float(width),
         root_method=method,
         quads=np.asarray(quads, dtype=np.int64),
+        hold_at=hold_at,
     )
 
 
@@ -236,7 +241,7 @@ def lock_chains(
         c = len(chains)
         chains.append(
             _make_chain(mesh_index, lk.kind, (), lk.line, params, diag, f"{label}_{c}",
-                        lk.width, lk.root_method, lk.quads)
+                        lk.width, lk.root_method, lk.quads, lk.cap_edge)
         )  # fmt: skip
         quad_chain[lk.quads] = c
         methods[lk.root_method] = methods.get(lk.root_method, 0) + 1

@@ -950,7 +950,8 @@ def merge_layers(locks: list[Lock], quads: QuadMesh, closeness: float) -> list[L
         widths = np.interp(
             np.linspace(0, 1, len(line)), np.linspace(0, 1, len(longest.widths)), longest.widths
         )
-        out.append(Lock("lock", longest.piece, line, widths, q, longest.root_method))
+        edge = next((lk.cap_edge for lk in members if lk.cap_edge is not None), None)
+        out.append(Lock("lock", longest.piece, line, widths, q, longest.root_method, edge))
     return out
 
 
@@ -978,6 +979,7 @@ def _strand_locks(
     paper: list[Strand],
     piece: int,
     method: str,
+    cap_edge: np.ndarray | None = None,
 ) -> list[Lock]:
     """Locks along the paper's strands ``paper`` covering quads ``q``, each line rooted at its
     end nearer ``root``; quads of none of them go to the nearest one."""
@@ -994,7 +996,7 @@ def _strand_locks(
         dist = [polyline.point_segment_distance(centre, c)[0] for c in lines]
         band[band < 0] = np.argmin(np.stack(dist), axis=0)
     return [
-        Lock(st.kind, piece, c, np.full(len(c), st.width), q[band == j], method)
+        Lock(st.kind, piece, c, np.full(len(c), st.width), q[band == j], method, cap_edge)
         for j, (st, c) in enumerate(zip(paper, lines))
         if (band == j).any()
     ]
@@ -1054,8 +1056,8 @@ def _lock_lines(
     rows: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray],
     methods: list[str],
     min_length: float,
-) -> dict[int, list[tuple[str, np.ndarray, np.ndarray, np.ndarray]]]:
-    """Per piece, each lock's (root method, centre line, widths, quads), root first.
+) -> dict[int, list[tuple[str, np.ndarray, np.ndarray, np.ndarray, np.ndarray | None]]]:
+    """Per piece, each lock's (root method, centre line, widths, quads, cap edge), root first.
 
     ``rows``: the locks' cross-section stations (centroids, half widths, on a cap, bounds per
     lock, slab). Below a cap a lock's line starts ``cap_lead`` lock widths above where it leaves
@@ -1069,7 +1071,7 @@ def _lock_lines(
     owned = f.owner >= 0
     np.minimum.at(start, f.owner[owned], f.slabs.slab[owned])
     per_piece = np.bincount(f.node_piece[tip_nodes], minlength=s.n_pieces)
-    found: dict[int, list[tuple[str, np.ndarray, np.ndarray, np.ndarray]]] = {}
+    found: dict[int, list[tuple[str, np.ndarray, np.ndarray, np.ndarray, np.ndarray | None]]] = {}
     for k, tip in enumerate(tip_nodes):  # locks: tens to hundreds
         a, b = bounds[k], bounds[k + 1]
         q = np.flatnonzero(lock_quads == k)
@@ -1083,6 +1085,7 @@ def _lock_lines(
         if len(free) == 0 or polyline.length(cen[a + free[0] : b]) < min_length:
             continue  # it does not hang from the cap (its rim): it rides with it
         lead = int(np.ceil(params.cap_lead * 2.0 * spread[a + free[0]] / f.step[piece]))
+        edge = cen[a + free[0]].copy() if free[0] > 0 else None  # where it leaves the cap
         a = a + max(int(free[0]) - lead, 0)
         if b - a < 2:
             continue
@@ -1093,12 +1096,12 @@ def _lock_lines(
             float(np.median(widths)), polyline.length(line), sheet_max_aspect, params.max_bands
         )
         if n == 1:
-            found.setdefault(piece, []).append((method, line, widths, q))
+            found.setdefault(piece, []).append((method, line, widths, q, edge))
             continue
         for band_line, band_w, band_q in _bands(
             s, f, quads, tri_lock, k, row_slab[a:b], n, head, q, params.smooth
         ):
-            found.setdefault(piece, []).append((method, band_line, band_w, band_q))
+            found.setdefault(piece, []).append((method, band_line, band_w, band_q, edge))
     return found
 
 
@@ -1124,20 +1127,23 @@ def _with_evidence(found, quads: QuadMesh, paper: _Paper | None) -> tuple[list[L
         # A piece that is exactly the paper's strands (one pillar, the bands of a card) and is
         # not split at its root takes their lines, however many free ends its level sets have
         # (the corners of a wide card's edge).
-        whole = np.concatenate([q for *_, q in items])
+        whole = np.concatenate([it[3] for it in items])
         split = any(m == "split at the scalp" for m, *_ in items)
         longest = max(polyline.length(it[1]) for it in items)
         strands = clean(whole, longest) if len(items) >= 2 and not split else []
         if strands:
-            root = max(items, key=lambda it: len(it[3]))[1][0]
-            add(_strand_locks(quads, whole, root, strands, piece, items[0][0]), "strand lines")
+            main = max(items, key=lambda it: len(it[3]))
+            add(
+                _strand_locks(quads, whole, main[1][0], strands, piece, items[0][0], main[4]),
+                "strand lines",
+            )
             continue
-        for method, line, widths, q in items:
+        for method, line, widths, q, edge in items:
             strands = clean(q, polyline.length(line))
             if strands:
-                add(_strand_locks(quads, q, line[0], strands, piece, method), "strand lines")
+                add(_strand_locks(quads, q, line[0], strands, piece, method, edge), "strand lines")
             else:
-                add([Lock("lock", piece, line, widths, q, method)], "level sets")
+                add([Lock("lock", piece, line, widths, q, method, edge)], "level sets")
     return locks, evidence
 
 

@@ -219,6 +219,30 @@ def _quantile(x: np.ndarray, q: float) -> float:
     return b - diff * (1.0 - g) if g >= 0.5 else a + diff * g
 
 
+def cap_hold(
+    chain: Chain, t: np.ndarray, pts: np.ndarray, rim: np.ndarray, params: WeightParams
+) -> np.ndarray | None:
+    """How much of each of a chain's vertices (positions ``t`` along it, points ``pts``) stays
+    with the rigid cap its lock hangs from, (v,) float in [0, 1]; None when it hangs from none.
+
+    A chain below a cap starts up on the cap (where a rigger roots a bang), so turning its first
+    joint would swing the cap's rim with it. The rim, ``rim`` (v,) bool (its vertices shared
+    with the cap's quads, near where the lock leaves it), is held; below it the skin passes to
+    the chain over ``cap_blend`` lock widths, measured from the nearest rim vertex, so a rim
+    cut across the lock at a slant is held all along it.
+    """
+    if chain.hold_at is None or params.cap_blend <= 0 or len(t) == 0:
+        return None
+    span = float(params.cap_blend) * max(float(chain.width), 1e-30)
+    rim = rim & (t <= chain.hold_at + span)
+    if rim.any():
+        _, near = cKDTree(pts[rim]).query(pts)
+        start = t[rim][near]
+    else:
+        start = np.full(len(t), float(chain.hold_at))
+    return 1.0 - _ramp((t - start) / span)
+
+
 def compute_weights(
     quads: QuadMesh, chains: Chains, starts: list[int], params: WeightParams
 ) -> Weights:
@@ -242,6 +266,8 @@ def compute_weights(
         rows_all.append(rows_of[ptr[0] : ptr[1]])
         cols_all.append(np.full(ptr[1] - ptr[0], RIGID_JOINT))
         vals_all.append(frac_of[ptr[0] : ptr[1]])
+        on_rigid = np.zeros(n, dtype=bool)
+        on_rigid[rows_of[ptr[0] : ptr[1]]] = True
         for c, chain in enumerate(chains.chains):  # one vectorised block per chain
             verts, frac = rows_of[ptr[c + 1] : ptr[c + 2]], frac_of[ptr[c + 1] : ptr[c + 2]]
             if len(verts) == 0:
@@ -250,6 +276,12 @@ def compute_weights(
             t, off = _positions(chain, pts)
             offset = max(0.5 * float(chain.width), _quantile(off, 0.9))
             bi, w = banded_weights(chain, t, params, offset)  # (v, BAND) each
+            hold = cap_hold(chain, t, pts, on_rigid[verts], params)
+            if hold is not None:
+                w = w * (1.0 - hold)[:, None]
+                rows_all.append(verts)
+                cols_all.append(np.full(len(verts), RIGID_JOINT))
+                vals_all.append(hold * frac)
             vi, col = np.nonzero(w > 1e-7)  # a trace of a far joint is no influence
             rows_all.append(verts[vi])
             cols_all.append(starts[c] + bi[vi, col])
