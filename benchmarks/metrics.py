@@ -751,6 +751,7 @@ def recall_summary(rows: Sequence[dict]) -> dict:
         else float("nan"),
     }
 
+
 # ----------------------------------------------------------------------------- realistic locks
 
 

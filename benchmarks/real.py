@@ -2,9 +2,11 @@
 
 Every model in the folder (each ``<name>.hair.obj`` with its ``<name>.hair_bones.json``) is
 turned into a ``.usda`` once through the project's OBJ adapter and rigged by ``usdrig <usda>
---all`` in a fresh process, in four ways: the default; with ``--head-center`` at the authored
-head bone (where the data gives it); with ``--max-chains`` equal to the authored chain count; and
-skeletor's wavefront skeleton as a peer.
+--all`` in a fresh process, in five ways: the default; with ``--head-center`` at the authored
+head bone (where the data gives it; a head bone sits low in the head, so this is the wrong
+point taken literally); with ``--head-near`` there (the estimate searched round it); with
+``--max-chains`` equal to the authored chain count; and skeletor's wavefront skeleton as a
+peer.
 
 What counts, as issue 12 defines it: each authored root-to-leaf path is one chain. Its leading
 joints farther than 5% of the hair's diagonal from every hair surface (a VRM ``HairRoot`` inside
@@ -50,7 +52,7 @@ UNITS = {"godette": ("Y", 1.0), "seedsan": ("Z", 0.01)}
 MMD = ("Y", 0.08)
 SMOKE = ("pmca_sample3",)
 PICTURES = ROOT / "benchmarks" / "results" / "real"
-VARIANTS = ("default", "head", "budget", "skeletor")
+VARIANTS = ("default", "head", "near", "budget", "skeletor")
 
 
 @dataclass(frozen=True)
@@ -166,6 +168,8 @@ def _run(model: Model, variant: str, usda: Path, work: Path, pts, meshes, judged
         extra = ["--all"]
         if variant == "head":
             extra += ["--head-center=" + ",".join(f"{v:.6g}" for v in model.head)]
+        if variant == "near":
+            extra += ["--head-near=" + ",".join(f"{v:.6g}" for v in model.head)]
         if variant == "budget":
             extra += ["--max-chains", str(n_auth)]
         rep = run_rigger(usda, out, work / f"{model.name}.{variant}.report.json", extra)
@@ -210,7 +214,7 @@ def main(argv: list[str] | None = None) -> int:
                 "authored_joints": n_joints,
                 "judged_authored": int(sum(j.judged for j in judged)),
             }
-            if variant == "head" and model.head is None:
+            if variant in ("head", "near") and model.head is None:
                 entry["skipped"] = "no head bone in the data"
             else:
                 try:
@@ -284,7 +288,7 @@ def report(results: list[dict], variants: list[str]) -> str:
         rows.append(row(r["model"], r["variant"], {**r, "judged": r.get("judged", 0)}))
     for v in variants:
         mine = [r for r in results if r["variant"] == v]
-        if v == "head":  # where the data has no head bone, the default run stands in
+        if v in ("head", "near"):  # where the data has no head bone, the default run stands in
             have = {r["model"] for r in mine if "recall_5" in r}
             mine = mine + [
                 r for r in results if r["variant"] == "default" and r["model"] not in have

@@ -203,6 +203,13 @@ def add_rig_options(p: argparse.ArgumentParser, *, outputs: bool = False) -> Non
         help="world point inside the head; roots are the strand ends nearest it",
     )
     rig.add_argument(
+        "--head-near",
+        type=_vec3,
+        metavar="X,Y,Z",
+        help="roughly where the head is (a head bone, a guess): its centre is estimated from "
+        "the hair within a quarter of the hair's size of this point",
+    )
+    rig.add_argument(
         "--tolerance",
         type=_length,
         metavar="LEN",
@@ -378,6 +385,7 @@ def _params(args: argparse.Namespace):
         params.chains,
         **given,
         head_center=args.head_center,
+        head_near=args.head_near,
         bone_length=args.bone_length,
         max_joints=args.max_joints,
         max_chains=args.max_chains,

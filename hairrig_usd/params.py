@@ -22,6 +22,7 @@ _OPTIONS = {
     "PillarParams.enabled": "--no-pillars",
     "PillarParams.engine": "--pillar-engine",
     "ChainParams.head_center": "--head-center",
+    "ChainParams.head_near": "--head-near",
     "ChainParams.tolerance": "--tolerance",
     "ChainParams.max_bone_length": "--max-bone-length",
     "ChainParams.bone_length": "--bone-length",
@@ -254,6 +255,8 @@ class LockParams:
 @dataclass(frozen=True)
 class ChainParams:
     head_center: tuple[float, float, float] | None = None  # world; None = estimate
+    # roughly where the head is (a head bone, a guess): the estimate searches around it
+    head_near: tuple[float, float, float] | None = None
     # Lengths a user sets are scene units, or a string "N%" of the hair's bounding-box diagonal.
     # The bone count is set by accuracy: joints are kept in order of significance while the
     # chain strays more than ``tolerance`` from the lock's centre line (None: keep them all),
@@ -280,6 +283,9 @@ class ChainParams:
 
     def __post_init__(self) -> None:
         _point(self, "head_center")
+        _point(self, "head_near")
+        if self.head_center is not None and self.head_near is not None:
+            _fail(self, "head_near", "cannot be given with --head-center", self.head_near)
         _length(self, "tolerance", auto=True)
         _length(self, "max_bone_length", auto=True)
         _length(self, "bone_length")

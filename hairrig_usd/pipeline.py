@@ -120,7 +120,7 @@ def run(meshes: Sequence[HairMesh], params: RigParams | None = None) -> Rig:
     head = locate_head(
         [w.quads for w in work], [w.strands for w in work], cp.head_center,
         [w.mesh.settings.root_hint for w in work], cp.head_joint, cp.head_joint_name, cp.up,
-        _solids(work, diag),
+        _solids(work, diag), cp.head_near,
     )  # fmt: skip
     _share([w.seconds for w in work], "locks", time.perf_counter() - t0, usable)
 
@@ -195,7 +195,7 @@ def _solids(work: list[_Mesh], diag: float) -> list[np.ndarray]:
 
 
 def _cut_locks(work: list[_Mesh], head: Head, params: RigParams, diag: float) -> None:
-    given = params.chains.head_center is not None
+    given = params.chains.head_center is not None or params.chains.head_near is not None
     for w in work:
         balls = np.zeros(w.quads.n_quads, dtype=bool)
         for pq in w.balls:

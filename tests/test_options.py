@@ -62,6 +62,7 @@ def test_every_numeric_option_is_covered_below():
 NEGATIVE = {
     "--time": ("-1e3", 0),
     "--head-center": ("-1,-2,-3", 0),
+    "--head-near": ("-1,-2,-3", 0),
     "--tolerance": ("-0.5%", "must be positive"),
     "--bone-length": ("-.1", "must be positive"),
     "--max-bone-length": ("-2%", "must be positive"),

@@ -11,6 +11,7 @@ from pxr import Usd
 
 import hairrig_usd
 from hairrig_usd import pipeline
+from hairrig_usd.errors import UsageError
 from hairrig_usd.params import ChainParams, RigParams
 from hairrig_usd.stages.roots import Head, estimate_head_center
 from hairrig_usd.testing.shapes import head_of_hair, write_usd
@@ -87,6 +88,24 @@ def test_head_center_option_wins(tmp_path: Path):
     assert result.rig.root_method == "head-center option"
     assert np.allclose(result.rig.head_center, hair.head_center)
     _assert_roots_right(result.rig, hair)
+
+
+def test_head_near_is_searched_round_not_taken(tmp_path: Path):
+    """``--head-near`` at a head bone (low in the head): the centre is estimated within a
+    quarter of the hair's diagonal of it, nearer the true centre than the bone, and wins over
+    a skeleton's head joint in the stage."""
+    hair = head_of_hair()
+    bone = hair.head_center - [0.0, 0.09, 0.03]
+    path = write_usd(tmp_path / "h.usda", hair, skeleton_head=hair.head_center + 0.5)
+    result = hairrig_usd.rig(path, params=RigParams(chains=ChainParams(head_near=tuple(bone))))
+    got = np.asarray(result.rig.head_center)
+    assert result.rig.root_method.startswith("estimated")
+    diag = float(np.linalg.norm(np.ptp(hair.points, axis=0)))
+    assert np.abs(got - bone).max() <= 0.25 * diag + 1e-9
+    assert np.linalg.norm(got - hair.head_center) < 0.5 * np.linalg.norm(bone - hair.head_center)
+    _assert_roots_right(result.rig, hair)
+    with pytest.raises(UsageError, match="head_near"):
+        ChainParams(head_center=(0.0, 0.0, 0.0), head_near=(0.0, 0.0, 0.0))
 
 
 def test_head_joint_of_a_skeleton_in_the_stage(tmp_path: Path):

@@ -960,7 +960,7 @@ def refit_on_caps(
 ) -> Head | None:
     """A head estimated from the hair, refitted as the sphere through the bare scalp caps found
     under it (None when the head was not estimated or no cap was found)."""
-    if head.method != "estimated from the hair":
+    if not head.method.startswith("estimated"):
         return None
     pts = [q.points[np.unique(q.quads[lk.cap_quads])] for q, lk in zip(quads, locks)]
     pts = np.concatenate(pts + [np.zeros((0, 3))])

@@ -1,12 +1,14 @@
 """Where the head is, and how root-like a point is (paper §3.2 (4)).
 
-**The head.** Hints come first, in order: the ``--head-center`` option, the prims'
-``HairRigAPI`` root hints (a prim's own hint is also that prim's head), a head joint of a
-Skeleton already in the stage (moved up from it halfway into the hair above: a head joint sits
-at the top of the neck). Otherwise the centre is estimated from the hair: hair never passes
-through the head and grows from its surface, so the head is the large ball empty of hair, inside
-the hair's convex hull, on whose surface the strands' root ends lie; with an up axis the root
-end of a strand is its upper end, since hair hangs from the head
+**The head.** Hints come first, in order: the ``--head-center`` option (taken as given), the
+``--head-near`` option (a head bone or a guess: the estimate below, searched only within a
+quarter of the hair's diagonal of it), the prims' ``HairRigAPI`` root hints (a prim's own hint
+is also that prim's head), a head joint of a Skeleton already in the stage (moved up from it
+halfway into the hair above: a head joint sits at the top of the neck). Otherwise the centre is
+estimated from the hair: hair never passes through the head and grows from its surface, so the
+head is the large ball empty of hair, inside the hair's convex hull, on whose surface the
+strands' root ends lie; with an up axis the root end of a strand is its upper end, since hair
+hangs from the head
 (:func:`estimate_head_center`). A bare scalp cap found under the hair later refines an estimate:
 the centre of the sphere through it (:func:`~hairrig_usd.stages.locks.refit_on_caps`).
 
@@ -75,6 +77,7 @@ def estimate_head_center(
     max_points: int = 20000,
     max_strands: int = 400,
     solids: list[np.ndarray] | None = None,
+    around: tuple[np.ndarray, float] | None = None,
 ) -> np.ndarray:
     """Estimate the head centre from the strands' two ends and the hair's points.
 
@@ -91,7 +94,9 @@ def estimate_head_center(
     below the head (only tails, a curtain of ribbons) does not pass for it. ``weights`` are
     accepted for callers that have them. ``solids``: vertices ((k, 3) float each) of closed
     pieces of hair (hair balls): the empty space inside one is not the head, so no candidate
-    inside their hulls counts.
+    inside their hulls counts. ``around`` (point, radius): search only the cube of that
+    half-size round the point (a head bone, a guess), and return the point when nothing
+    there scores.
     """
     from scipy.spatial import cKDTree
 
@@ -135,6 +140,9 @@ def estimate_head_center(
 
     size = np.maximum(hi - lo, 1e-12)
     centre, half = 0.5 * (lo + hi), 0.5 * size
+    if around is not None:
+        centre = np.asarray(around[0], dtype=float)
+        half = np.full(3, max(float(around[1]), 1e-12))
     best = centre
     for steps in (16, 7, 7):
         axes = [np.linspace(centre[k] - half[k], centre[k] + half[k], steps) for k in range(3)]
@@ -292,20 +300,28 @@ def locate_head(
     head_joint_name: str | None = None,
     up: tuple[float, float, float] | None = None,
     solids: list[np.ndarray] | None = None,
+    head_near: tuple[float, float, float] | None = None,
+    near_radius: float = 0.25,
 ) -> Head:
     """The head centre by the hints in order (see the module notes), else estimated
-    (``solids``: vertices of closed round pieces, see :func:`estimate_head_center`)."""
+    (``solids``: vertices of closed round pieces, see :func:`estimate_head_center`).
+    ``head_near``: estimated within ``near_radius`` x the hair's diagonal of that point."""
     u = None if up is None else _unit(np.asarray(up, dtype=float))
     pts = np.concatenate([q.points for q in quads])
     hints = [h for h in prim_hints if h is not None]
     if head_center is not None:
         return Head(np.asarray(head_center, dtype=float), u, "head-center option")
+    ends = np.array(
+        [(s.centerline[0], s.centerline[-1]) for ss in strands for s in ss if not s.bit]
+    ).reshape(-1, 2, 3)
+    if head_near is not None:
+        diag = float(np.linalg.norm(np.ptp(pts, axis=0)))
+        near = np.asarray(head_near, dtype=float)
+        c = estimate_head_center(ends, pts, u, solids=solids, around=(near, near_radius * diag))
+        return Head(c, u, "estimated near the head-near option")
     if hints:
         return Head(np.mean(np.asarray(hints, float), axis=0), u, "HairRigAPI rootHint")
     if head_joint is not None:
         name = f" {head_joint_name}" if head_joint_name else ""
         return Head(head_below_joint(np.asarray(head_joint, float), pts, u), u, f"head joint{name}")
-    ends = np.array(
-        [(s.centerline[0], s.centerline[-1]) for ss in strands for s in ss if not s.bit]
-    ).reshape(-1, 2, 3)
     return Head(estimate_head_center(ends, pts, u, solids=solids), u, "estimated from the hair")

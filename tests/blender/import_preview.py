@@ -12,8 +12,12 @@ def main(layer: str, out: str) -> None:
     bpy.ops.wm.usd_import(filepath=layer, import_skeletons=True)
     scene = bpy.context.scene
     arms = [o for o in bpy.data.objects if o.type == "ARMATURE"]
-    report = {"armatures": [a.name for a in arms], "frame_start": scene.frame_start,
-              "frame_end": scene.frame_end, "frames": {}}
+    report = {
+        "armatures": [a.name for a in arms],
+        "frame_start": scene.frame_start,
+        "frame_end": scene.frame_end,
+        "frames": {},
+    }
     if arms:
         arm = arms[0]
         report["action"] = bool(arm.animation_data and arm.animation_data.action)
