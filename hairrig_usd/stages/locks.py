@@ -917,18 +917,26 @@ def merge_layers(locks: list[Lock], quads: QuadMesh, closeness: float) -> list[L
     who = who[who[:, 0] != who[:, 1]]
     lock_pairs, hits = np.unique(np.sort(who, axis=1), axis=0, return_counts=True)
     pairs = lock_pairs[hits >= 4]
-    good = []
-    for i, j in pairs:  # neighbouring locks: a few per lock
-        if locks[i].kind == "blob" or locks[j].kind == "blob":
-            continue
-        tol = closeness * 0.5 * (width[i] + width[j])
-        for a, b in ((i, j), (j, i)):
-            d, at = polyline.point_segment_distance(samples[a], locks[b].line)
-            inside = (at > 0) & (at < length[b])
-            beside = (d <= tol) & inside
-            if beside.mean() >= 0.6 and at[beside][-1] > at[beside][0]:
-                good.append((i, j))
-                break
+    blob = np.array([lk.kind == "blob" for lk in locks])
+    pairs = pairs[~(blob[pairs[:, 0]] | blob[pairs[:, 1]])]
+    # both directions of every pair, a's samples against b's line: one projection per line b
+    ab = np.concatenate([pairs, pairs[:, ::-1]])
+    ok = np.zeros(len(ab), dtype=bool)
+    order = np.argsort(ab[:, 1], kind="stable")
+    cuts = np.flatnonzero(np.diff(ab[order, 1])) + 1
+    for rows in np.split(order, cuts) if len(order) else []:  # lines with a neighbour
+        b = int(ab[rows[0], 1])
+        a = ab[rows, 0]
+        d, at = polyline.point_segment_distance(samples[a].reshape(-1, 3), locks[b].line)
+        d, at = d.reshape(len(a), -1), at.reshape(len(a), -1)
+        tol = closeness * 0.5 * (width[a] + width[b])
+        beside = (d <= tol[:, None]) & (at > 0) & (at < length[b])
+        # the same way: the first and last points beside it run along it from root to tip
+        first = np.argmax(beside, axis=1)
+        last = beside.shape[1] - 1 - np.argmax(beside[:, ::-1], axis=1)
+        k = np.arange(len(a))
+        ok[rows] = (beside.mean(axis=1) >= 0.6) & (at[k, last] > at[k, first])
+    good = pairs[ok[: len(pairs)] | ok[len(pairs) :]].tolist()
     if not good:
         return locks
     g = np.asarray(good)
