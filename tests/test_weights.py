@@ -196,37 +196,39 @@ def test_hand_over_keeps_the_root_side_at_any_width():
         assert np.abs(np.diff(w, axis=0)).max() < 0.1
 
 
-def _cap_swings(tmp_path: Path, params: RigParams | None) -> tuple[list[float], list[float]]:
-    """A fused cap with bangs and side locks (one surface, as a VRM exports it), rigged and
-    posed through UsdSkel: for every chain turned 40 degrees at its first joint, the largest
-    move of a cap vertex and of its own lock's tip, over its lock's length."""
+def _rigid_swings(
+    tmp_path: Path, style: str, rigid_kind: str, params: RigParams | None = None
+) -> tuple[list[float], list[float]]:
+    """A realistic head of ``style`` (one surface, as a VRM exports it), rigged and posed
+    through UsdSkel: for every chain turned 40 degrees at its first joint, the largest move of a
+    vertex of the rigid part (``rigid_kind``: the scalp cap, the twin tails' band) and of its
+    own lock's tip, over its lock's length."""
     from hairrig_usd.testing import realistic as R
     from hairrig_usd.testing.usdstage import write_realistic_stage
 
-    hair = R.make_head("cap_bangs", 0, space="vrm", defects=R.EXPORT, n_locks=8)
-    src = write_realistic_stage(tmp_path / "cap.usda", hair)
-    out = hairrig_usd.rig(src, tmp_path / "cap.hairrig.usda", params=params, all_meshes=True)
+    hair = R.make_head(style, 0, space="vrm", defects=R.EXPORT, n_locks=8)
+    src = write_realistic_stage(tmp_path / "h.usda", hair)
+    out = hairrig_usd.rig(src, tmp_path / "h.hairrig.usda", params=params, all_meshes=True)
     view = open_rig(out.output)
-    (mesh,) = view.meshes
-    (prim,) = [p for p in hair.prims if mesh.endswith("/" + p.name)]
-    lo, hi = prim.vertices
-    vlock = hair.vertex_lock()[lo:hi]
-    rest = view.rest_world[mesh]
-    cap = np.isin(vlock, [i for i, lk in enumerate(hair.locks) if lk.kind == "cap"])
-    assert cap.sum() > 100
-    cap_moves, tip_moves = [], []
+    prims = {m: next(p for p in hair.prims if m.endswith("/" + p.name)) for m in view.meshes}
+    vlock = np.concatenate([hair.vertex_lock()[slice(*p.vertices)] for p in prims.values()])
+    rest = np.concatenate([view.rest_world[m] for m in prims])
+    rigid = np.isin(vlock, [i for i, lk in enumerate(hair.locks) if lk.kind == rigid_kind])
+    assert rigid.sum() > 100
+    rigid_moves, tip_moves = [], []
     for chain in _chains(view):
         moved = {}
         for axis in ((1.0, 0.0, 0.0), (0.0, 0.0, 1.0)):
-            d = np.linalg.norm(pose(view, {chain[0]: (axis, 40.0)})[mesh] - rest, axis=1)
+            posed = pose(view, {chain[0]: (axis, 40.0)})
+            d = np.linalg.norm(np.concatenate([posed[m] for m in prims]) - rest, axis=1)
             if d.max() > moved.get("max", -1):
                 moved = {"max": d.max(), "d": d}
         d = moved["d"]
-        own = np.bincount(vlock[~cap], weights=d[~cap], minlength=len(hair.locks)).argmax()
+        own = np.bincount(vlock[~rigid], weights=d[~rigid], minlength=len(hair.locks)).argmax()
         length = hair.locks[own].length
-        cap_moves.append(float(d[cap].max()) / length)
+        rigid_moves.append(float(d[rigid].max()) / length)
         tip_moves.append(float(d[vlock == own].max()) / length)
-    return cap_moves, tip_moves
+    return rigid_moves, tip_moves
 
 
 def test_a_lock_below_a_scalp_cap_swings_without_pulling_the_cap(tmp_path):
@@ -234,9 +236,20 @@ def test_a_lock_below_a_scalp_cap_swings_without_pulling_the_cap(tmp_path):
     and the skin passes to the chain a lock width below it, so turning a bang moves no cap
     vertex by 1% of the bang, while the bang itself swings. Without the hand-over
     (``cap_blend=0``) the rim is shared half and half and follows the bang."""
-    held, tips = _cap_swings(tmp_path / "held", None)
+    held, tips = _rigid_swings(tmp_path / "held", "cap_bangs", "cap")
     assert len(held) >= 4
     assert max(held) < 0.01, held
     assert min(tips) > 0.3, tips
-    shared, _ = _cap_swings(tmp_path / "shared", RigParams(weights=WeightParams(cap_blend=0.0)))
+    no_blend = RigParams(weights=WeightParams(cap_blend=0.0))
+    shared, _ = _rigid_swings(tmp_path / "shared", "cap_bangs", "cap", no_blend)
     assert max(shared) > 0.05, shared
+
+
+def test_twin_tails_swing_without_the_band_over_the_head(tmp_path):
+    """Twin tails swept as one surface with the band joining them over the head: the band lies
+    on the scalp and rides with the head, each tail's chain starts where it leaves the scalp,
+    so turning a tail moves no band vertex by 1% of the tail."""
+    band, tips = _rigid_swings(tmp_path, "twin_tails", "tail_patch")
+    assert len(band) == 2
+    assert max(band) < 0.01, band
+    assert min(tips) > 0.3, tips

@@ -690,7 +690,13 @@ def _bowls(
 
 
 def wrapping(
-    s: Surface, f: _Field, head: Head, scalp: float, spread: float = 0.5, near: float = 1.3
+    s: Surface,
+    f: _Field,
+    head: Head,
+    scalp: float,
+    spread: float = 0.5,
+    near: float = 1.3,
+    band: float = 1.05,
 ) -> np.ndarray:
     """(n,) bool: nodes that are part of a cap the locks hang from.
 
@@ -730,10 +736,37 @@ def wrapping(
         for nodes in reversed(levels):  # root first: a wide part below a cap continues it
             below = nodes[wide[nodes] & ~out[nodes] & (f.parent[nodes] >= 0)]
             out[below] = out[f.parent[below]]
+    out |= _band(f, median_r <= band * scalp, wide, levels)
     for nodes in levels:
         kids = nodes[out[nodes] & (f.parent[nodes] >= 0)]
         out[f.parent[kids]] = True
     return out
+
+
+def _band(f: _Field, hug: np.ndarray, wide: np.ndarray, levels: list[np.ndarray]) -> np.ndarray:
+    """(n,) bool: nodes of a narrow band lying on the scalp with its root region in its middle
+    (a band over the head joining twin tails): the nodes reached from the root region through
+    cross-sections that hug the scalp (``hug``), in pieces whose locks part at the root region
+    and that have no ``wide`` ring (bangs part on their cap, and hug the forehead below it). A
+    lock that leaves the scalp at once (an ahoge) has no such run, fingers fork down their
+    trunk, and one lock alone parts from nothing."""
+    sl = f.slabs
+    on = np.zeros(sl.n, dtype=bool)
+    for nodes in reversed(levels):  # root first
+        top = f.parent[nodes] < 0
+        on[nodes[top]] = hug[nodes[top]]
+        kids = nodes[~top]
+        on[kids] = hug[kids] & on[f.parent[kids]]
+    child = np.flatnonzero((f.parent >= 0) & (f.count > 0))
+    branches = np.bincount(f.parent[child], minlength=sl.n)
+    # ... right at the root region, which lies between them (fingers fork down their trunk)
+    parting = on & (branches >= 2) & (sl.slab <= 3)
+    # a cap is wide over several levels; a band only where its two sides part
+    w = np.unique(np.c_[f.node_piece[wide], sl.slab[wide]], axis=0)
+    levels_wide = np.bincount(w[:, 0], minlength=int(f.node_piece.max(initial=0)) + 1)
+    band = np.unique(f.node_piece[parting])
+    band = band[levels_wide[band] < 3]
+    return on & np.isin(f.node_piece, band)
 
 
 def _tri_nodes(s: Surface, f: _Field) -> np.ndarray:
