@@ -226,17 +226,27 @@ def test_bits_follow_their_strand_and_loose_bits_ride_rigidly():
     assert qc[len(quads) + 1] == -1  # the scrap rides on the hair root joint
 
 
-def test_a_lock_over_the_crown_splits_at_the_top():
+def test_a_lock_over_the_crown_hangs_from_where_it_leaves_the_scalp():
+    """A tube lying over the crown and hanging down both sides: one chain each side, split at
+    the top of the piece, each starting where its side leaves the scalp (a couple of widths up
+    on it), the part lying on the scalp riding with the head as a band does."""
     th = np.linspace(-1.2, 1.2, 25)
     r = 0.11
     arch = HEAD_CENTER + np.stack([r * np.sin(th), r * np.cos(th), 0 * th], 1)
-    pts, quads = tube(arch, 0.004, 6)
+    drop = np.linspace(0.0, 0.15, 16)[1:, None] * np.array([0.0, -1.0, 0.0])
+    path = np.concatenate([(arch[0] + drop)[::-1], arch, arch[-1] + drop])
+    pts, quads = tube(path, 0.004, 6)
     rig = _run([_mesh(pts, quads)], head_center=HEAD)
     assert len(rig.chains) == 2
+    leave = abs(arch[0, 0] - HEAD_CENTER[0])  # where each side leaves the scalp, across
     for c in rig.chains:
         assert c.root_method == "split at the scalp"
-        assert c.joints[0][1] > c.joints[-1][1]  # rooted at the top, hanging down each side
-        assert abs(c.joints[0][0]) < 0.02
+        assert c.joints[0][1] > c.joints[-1][1]  # rooted up, hanging down its side
+        assert 0.5 * leave < abs(c.joints[0][0] - HEAD_CENTER[0]) <= leave + 1e-6
+        assert c.joints[-1][1] < arch[0, 1] - 0.1  # down to the free end
+    top = np.flatnonzero(np.abs(pts[:, 0] - HEAD_CENTER[0]) < 0.03)
+    w = rig.meshes[0].weights
+    assert np.all(w.indices[top, 0] == 0) and np.allclose(w.weights[top, 0], 1.0)
 
 
 # ----------------------------------------------------------------------------- frames, names
