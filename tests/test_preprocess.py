@@ -321,6 +321,8 @@ def test_small_loose_part_on_the_surface_is_removed_a_far_one_kept():
 
 
 def test_matching_is_near_optimal_against_networkx():
+    # the matching maximises the pair count first: its weight is held against the heaviest
+    # maximum-cardinality matching (random weights, unrelated to the shapes, are the hard case)
     nx = pytest.importorskip("networkx")
     rng = np.random.default_rng(11)
     ratios = []
@@ -339,24 +341,135 @@ def test_matching_is_near_optimal_against_networkx():
         g = nx.Graph()
         for (a, b), wi in zip(pairs.tolist(), w, strict=True):
             g.add_edge(a, b, weight=wi)
-        best = nx.max_weight_matching(g)
+        best = nx.max_weight_matching(g, maxcardinality=True)
         opt = sum(g[a][b]["weight"] for a, b in best)
         ratios.append(ours / opt)
-        # a matching: symmetric, no node twice
+        # a matching: symmetric, no node twice, as many pairs as the optimum
         m = mate >= 0
         assert np.all(mate[mate[m]] == np.flatnonzero(m))
+        assert m.sum() == 2 * len(best)
         del u, v, edges
-    assert min(ratios) > 0.9
+    assert min(ratios) > 0.85
     assert np.mean(ratios) > 0.95
 
 
 def test_matching_beats_first_come_greedy():
     # path a-b-c-d: weights 0.6, 1.0, 0.6. Sorted greedy takes b-c (1.0); augmenting finds a-b, c-d
-    mate, info = match_pairs(4, np.array([0, 1, 2]), np.array([1, 2, 3]), np.array([0.6, 1.0, 0.6]))
+    a, b = np.array([0, 1, 2]), np.array([1, 2, 3])
+    mate, info = match_pairs(4, a, b, np.array([0.6, 1.0, 0.6]))
+    assert mate.tolist() == [1, 0, 3, 2]
+    assert info["augmented"] == 1 and info["augmented_search"] == 0
+    # 0.4, 1.0, 0.4: two pairs still beat one (the pair count comes first) ...
+    mate, info = match_pairs(4, a, b, np.array([0.4, 1.0, 0.4]))
     assert mate.tolist() == [1, 0, 3, 2]
     assert info["augmented"] == 1
-    mate, _ = match_pairs(4, np.array([0, 1, 2]), np.array([1, 2, 3]), np.array([0.4, 1.0, 0.4]))
+    # ... unless only augmentations that gain weight are asked for
+    mate, _ = match_pairs(4, a, b, np.array([0.4, 1.0, 0.4]), max_cardinality=False)
     assert mate.tolist() == [-1, 2, 1, -1]
+
+
+def test_matching_finds_an_augmenting_path_through_an_odd_cycle():
+    # 0=1 and 3=4 are taken first; 2 and 5 are left. The only augmenting path, 2-1=0-4=3-5,
+    # runs through the triangle 0-3-4 the other way round from the edge 5-3: a search that labels
+    # each node once (no blossoms) misses it from both ends
+    e = np.array([[0, 1], [3, 4], [0, 3], [0, 4], [1, 2], [1, 5], [3, 5]])
+    w = np.array([1.0, 0.9, 0.5, 0.3, 0.2, 0.2, 0.2])
+    mate, info = match_pairs(6, e[:, 0], e[:, 1], w)
+    assert mate.tolist() == [4, 2, 1, 5, 0, 3]
+    assert info["augmented_search"] == 1
+    mate, _ = match_pairs(6, e[:, 0], e[:, 1], w, max_cardinality=False)
+    assert mate.tolist() == [1, 0, -1, 4, 3, -1]
+
+
+def _is_matching(mate, e0, e1) -> bool:
+    m = np.flatnonzero(mate >= 0)
+    edges = set(zip(np.minimum(e0, e1).tolist(), np.maximum(e0, e1).tolist()))
+    return bool(np.all(mate[mate[m]] == m)) and all(
+        (min(a, b), max(a, b)) in edges for a, b in zip(m.tolist(), mate[m].tolist())
+    )
+
+
+def _random_triangle_mesh(kind: str, rng):
+    """(face_counts, face_indices) of a triangulated strip, card or tube, or of a Delaunay mesh."""
+    if kind == "irregular":
+        from scipy.spatial import Delaunay
+
+        t = Delaunay(rng.uniform(0, 1, (int(rng.integers(5, 120)), 2))).simplices
+        return np.full(len(t), 3), t.ravel()
+    if kind == "tube":
+        _, quads = mg.tube(int(rng.integers(3, 12)), int(rng.integers(2, 12)))
+    else:
+        lo, hi = ((1, 6), (2, 20)) if kind == "strip" else ((4, 12), (4, 12))
+        _, quads = mg.grid_strip(int(rng.integers(*lo)), int(rng.integers(*hi)))
+    counts, idx, _ = mg.triangulate(quads, rng)
+    return counts, idx
+
+
+@pytest.mark.parametrize("kind", ["strip", "card", "tube", "irregular"])
+def test_matching_has_as_many_pairs_as_networkx_on_random_meshes(kind):
+    # exact maximum matchings of triangle adjacency graphs, some candidates removed (pairing
+    # rules reject them), random weights with and without ties
+    nx = pytest.importorskip("networkx")
+    rng = np.random.default_rng(["strip", "card", "tube", "irregular"].index(kind))
+    searched = 0
+    for _ in range(40):
+        counts, idx = _random_triangle_mesh(kind, rng)
+        pairs, _ = topology.face_adjacency(counts, idx)
+        pairs = pairs[rng.random(len(pairs)) >= rng.choice([0.0, 0.1, 0.3, 0.5])]
+        if rng.random() < 0.7:
+            w = rng.uniform(0.1, 1.0, len(pairs))
+        else:
+            w = rng.integers(1, 3, len(pairs)).astype(float)
+        mate, info = match_pairs(len(counts), pairs[:, 0], pairs[:, 1], w)
+        assert _is_matching(mate, pairs[:, 0], pairs[:, 1])
+        g = nx.Graph()
+        g.add_edges_from(pairs.tolist())
+        assert np.sum(mate >= 0) == 2 * len(nx.max_weight_matching(g, maxcardinality=True))
+        assert info["search_exhausted"] == 0
+        searched += info["searched"]
+    assert searched > 0  # the long augmenting paths were needed
+
+
+def test_blossom_search_gives_maximum_matchings_of_general_graphs():
+    # the search alone, from empty or greedy matchings, on random graphs full of odd cycles
+    nx = pytest.importorskip("networkx")
+    rng = np.random.default_rng(5)
+    for i in range(150):
+        n = int(rng.integers(2, 40))
+        s = int(rng.integers(1 << 30))
+        if i % 3 == 0:
+            g = nx.random_regular_graph(3, 2 * (n // 2 + 2), seed=s)
+        else:
+            g = nx.gnp_random_graph(n, rng.choice([0.05, 0.1, 0.2]), seed=s)
+        n = g.number_of_nodes()
+        e = np.array(g.edges(), dtype=np.int64).reshape(-1, 2)
+        ends, other = np.r_[e[:, 0], e[:, 1]], np.r_[e[:, 1], e[:, 0]]
+        o = np.argsort(ends, kind="stable")
+        start = np.searchsorted(ends[o], np.arange(n + 1)).tolist()
+        mate = [-1] * n
+        if i % 2:
+            for a, b in e[rng.permutation(len(e))].tolist():
+                if mate[a] < 0 and mate[b] < 0:
+                    mate[a], mate[b] = b, a
+        pre._blossom_searches(mate, start, other[o].tolist(), list(range(n)), 10**9)
+        mate = np.array(mate)
+        assert _is_matching(mate, e[:, 0], e[:, 1])
+        assert np.sum(mate >= 0) == 2 * len(nx.max_weight_matching(g, maxcardinality=True))
+
+
+def test_matching_stays_valid_when_the_search_budget_runs_out():
+    rng = np.random.default_rng(3)
+    counts, idx = _random_triangle_mesh("card", rng)
+    pairs, _ = topology.face_adjacency(counts, idx)
+    pairs = pairs[rng.random(len(pairs)) >= 0.3]
+    w = rng.uniform(0.1, 1.0, len(pairs))
+    full, info = match_pairs(len(counts), pairs[:, 0], pairs[:, 1], w)
+    assert info["searched"] > 1 and not info["search_exhausted"]
+    for budget in (0, 5, 50):
+        mate, info = match_pairs(len(counts), pairs[:, 0], pairs[:, 1], w, search_budget=budget)
+        assert info["search_exhausted"] == 1
+        assert _is_matching(mate, pairs[:, 0], pairs[:, 1])
+        assert np.sum(mate >= 0) <= np.sum(full >= 0)
 
 
 def test_pair_scores_of_known_shapes():

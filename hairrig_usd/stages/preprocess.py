@@ -11,8 +11,9 @@ The steps, all vectorised over faces:
    collapsed in rounds of independent edges, while the surface stays within
    ``max_hausdorff * diag`` of the input.
 4. *Quads*: input quads stay; n-gons are cut into a ladder of quads along their long direction;
-   triangles are paired across shared edges by a maximum-weight matching on a score of
-   rectangularity and planarity; each leftover triangle becomes a trapezoid ``(a, b, t, t)``.
+   triangles are paired across shared edges by a maximum-cardinality matching that takes the
+   best pairs first (a score of rectangularity and planarity); each leftover triangle becomes a
+   trapezoid ``(a, b, t, t)``.
    Pairing and trapezoids never move a point.
 
 The Hausdorff deviation of the result from the input is always reported in ``stats``.
@@ -21,7 +22,7 @@ The Hausdorff deviation of the result from the input is always reported in ``sta
 from __future__ import annotations
 
 import numpy as np
-from scipy.sparse import coo_matrix
+from scipy.sparse import coo_matrix, csr_matrix
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
@@ -464,34 +465,61 @@ def match_pairs(
     *,
     max_rounds: int = 64,
     augment_passes: int = 8,
+    max_cardinality: bool = True,
+    search_budget: int | None = None,
 ) -> tuple[np.ndarray, dict[str, int]]:
-    """Approximate maximum-weight matching of a graph of small degree (triangle adjacency).
+    """Maximum-cardinality matching, heavy pairs first, of a small-degree graph (triangles).
 
-    Rounds of *locally dominant* edges (an edge heavier than every other edge at both its ends,
-    ties broken by edge order) match exactly what a globally sorted greedy would, but each round
-    is one vectorised pass; after ``max_rounds`` the few edges left are matched by the sorted
-    greedy itself. Then augmenting passes look for an unmatched node ``u`` next to a matched pair
-    ``x-y`` whose ``y`` is next to another unmatched node ``w``: ``u-x, y-w`` replaces ``x-y`` when
-    the total weight grows (and the pair count always does); conflicting moves are resolved by
-    the same dominance rule.
+    1. Rounds of *locally dominant* edges (an edge heavier than every other edge at both its
+       ends, ties broken by edge order) match exactly what a globally sorted greedy would, but
+       each round is one vectorised pass; after ``max_rounds`` the few edges left are matched by
+       the sorted greedy itself.
+    2. Vectorised augmenting passes look for an unmatched node ``u`` next to a matched pair
+       ``x-y`` whose ``y`` is next to another unmatched node ``w``: ``u-x, y-w`` replaces ``x-y``
+       when the total weight grows (and the pair count always does); conflicting moves are
+       resolved by the same dominance rule on the gain.
+    3. With ``max_cardinality``: the same passes again for any gain (heaviest result first),
+       then, in the connected components still holding two unmatched nodes, Edmonds' blossom
+       search (breadth first, heavier edges first) from each unmatched node for an augmenting
+       path of any length. A search that fails proves no augmenting path will ever pass
+       through its alternating tree, so those nodes leave the graph (no node is walked by two
+       failing searches), and the loop runs over the few nodes the vectorised phases left.
+       The result is a maximum-cardinality matching unless ``search_budget`` runs out
+       (``info["search_exhausted"]``; the matching stays valid, only some paths are not tried).
+       Ties, and the choice among augmenting paths, lean to weight only cheaply: edges are tried
+       heaviest first, so a maximum-cardinality matching of the greatest weight is not promised.
 
     Parameters
     ----------
     n_nodes : int
     e0, e1 : (k,) int, edge ends (no self loops)
     weight : (k,) float, positive
+    max_cardinality : bool, phase 3 (off: phases 1-2 only, where weight may cost a pair)
+    search_budget : int, bound on the blossom searches' steps (edges scanned, nodes walked or
+        moved between blossoms); by default ``4 * nodes + 65536`` over the nodes of the
+        components searched
 
     Returns
     -------
     mate : (n_nodes,) int64, matched node or -1
-    info : dict with "rounds", "greedy_tail", "augmented"
+    info : dict with "rounds", "greedy_tail", "augmented" (every augmentation),
+        "augmented_search" (those of the blossom searches), "searched" (their roots),
+        "search_steps", "search_exhausted" (1 when the budget stopped them)
     """
     e0 = np.asarray(e0, dtype=np.int64)
     e1 = np.asarray(e1, dtype=np.int64)
     weight = np.asarray(weight, dtype=np.float64)
     mate = np.full(n_nodes, -1, dtype=np.int64)
     mate_w = np.zeros(n_nodes)
-    info = {"rounds": 0, "greedy_tail": 0, "augmented": 0}
+    info = {
+        "rounds": 0,
+        "greedy_tail": 0,
+        "augmented": 0,
+        "augmented_search": 0,
+        "searched": 0,
+        "search_exhausted": 0,
+        "search_steps": 0,
+    }
     if len(e0) == 0:
         return mate, info
     rank = np.empty(len(e0), dtype=np.int64)
@@ -526,7 +554,65 @@ def match_pairs(
     o = np.argsort(ends, kind="stable")
     ends, other, w2 = ends[o], other[o], w2[o]
     start = np.searchsorted(ends, np.arange(n_nodes + 1))
-    for _ in range(augment_passes):
+    csr = (ends, other, w2, start)
+    info["augmented"] += _augment_short(mate, mate_w, csr, augment_passes, 1e-12)
+    if not max_cardinality:
+        return mate, info
+    info["augmented"] += _augment_short(mate, mate_w, csr, augment_passes, -np.inf)
+    free = (mate < 0) & (start[1:] > start[:-1])
+    if np.count_nonzero(free) < 2:
+        return mate, info
+    # components of the graph that hold two unmatched nodes: only there can a path end twice
+    # (the CSR is symmetric, so its strong components are the components, found fastest)
+    idx_t = np.int32 if len(other) < 2**31 else np.int64
+    g = csr_matrix(
+        (np.ones(len(other)), other.astype(idx_t), start.astype(idx_t)), shape=(n_nodes, n_nodes)
+    )
+    _, comp = connected_components(g, directed=True, connection="strong")
+    n_free = np.bincount(comp[free], minlength=comp.max() + 1)
+    keep = n_free[comp] >= 2
+    sub = np.flatnonzero(keep)
+    if len(sub) == 0:
+        return mate, info
+    local = np.full(n_nodes, -1, dtype=np.int64)
+    local[sub] = np.arange(len(sub))
+    h = np.flatnonzero(keep[ends])  # both ends of an edge share a component
+    hs = h[np.lexsort((-w2[h], ends[h]))]  # heavier edges first around each node
+    a_start = np.searchsorted(local[ends[hs]], np.arange(len(sub) + 1)).tolist()
+    a_nbr = local[other[hs]].tolist()
+    m_sub = mate[sub]
+    m_loc = np.where(m_sub >= 0, local[np.maximum(m_sub, 0)], -1).tolist()
+    roots = np.flatnonzero(free[sub]).tolist()
+    budget = 4 * len(sub) + 65536 if search_budget is None else int(search_budget)
+    found, searched, steps = _blossom_searches(m_loc, a_start, a_nbr, roots, budget)
+    info["augmented_search"] = found
+    info["augmented"] += found
+    info["searched"] = searched
+    info["search_steps"] = steps
+    info["search_exhausted"] = int(steps > budget)
+    if found:
+        m_loc = np.asarray(m_loc, dtype=np.int64)
+        mate[sub] = np.where(m_loc >= 0, sub[np.maximum(m_loc, 0)], -1)
+    return mate, info
+
+
+def _augment_short(
+    mate: np.ndarray,
+    mate_w: np.ndarray,
+    csr: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray],
+    passes: int,
+    min_gain: float,
+) -> int:
+    """Vectorised passes of augmenting paths ``u - x = y - w`` gaining more than ``min_gain``.
+
+    ``mate`` and ``mate_w`` (the weight of each node's pair) are updated in place; conflicting
+    paths are resolved by dominance on the gain (larger first, ties by candidate order).
+    Returns the number of augmentations.
+    """
+    ends, other, w2, start = csr
+    n_nodes = len(mate)
+    done = 0
+    for _ in range(passes):
         # half edges u -> x with u unmatched and x matched
         h = np.flatnonzero((mate[ends] < 0) & (mate[other] >= 0))
         if len(h) == 0:
@@ -538,7 +624,7 @@ def match_pairs(
         j = start[y][rep] + (np.arange(len(rep)) - np.repeat(np.cumsum(deg) - deg, deg))
         w_node = other[j]
         gain = wux[rep] + w2[j] - mate_w[x][rep]
-        ok = (mate[w_node] < 0) & (w_node != u[rep]) & (gain > 1e-12)
+        ok = (mate[w_node] < 0) & (w_node != u[rep]) & (gain > min_gain)
         if not ok.any():
             break
         cu, cx, cy, cw, cg = u[rep][ok], x[rep][ok], y[rep][ok], w_node[ok], gain[ok]
@@ -553,8 +639,126 @@ def match_pairs(
         mate[cu], mate[cx], mate[cy], mate[cw] = cx, cu, cw, cy
         mate_w[cu] = mate_w[cx] = cwux[win]
         mate_w[cy] = mate_w[cw] = cwyw[win]
-        info["augmented"] += int(win.sum())
-    return mate, info
+        done += int(win.sum())
+    return done
+
+
+def _blossom_searches(
+    mate: list[int], a_start: list[int], a_nbr: list[int], roots: list[int], budget: int
+) -> tuple[int, int, int]:
+    """Edmonds' augmenting path search from each root in turn, augmenting ``mate`` in place.
+
+    ``mate`` is a list over nodes ``0..n-1`` (-1 unmatched), the graph a CSR of Python lists
+    (``a_nbr[a_start[v]:a_start[v + 1]]``, in the order to try). Each search grows an
+    alternating tree breadth first; an edge between two even (outer) nodes closes an odd cycle,
+    which is contracted into its base (a *blossom*: every node in it becomes even); reaching an
+    unmatched node that is not in the tree gives an augmenting path, which is flipped. A failed
+    search leaves a *Hungarian* tree: no augmenting path of this or any later matching passes
+    through it, so its nodes are removed for the searches after it.
+
+    A blossom is a set of nodes (``blossom[v]`` names it, ``base_of[set]`` is its base); a
+    contraction walks the two tree paths up to their common base and merges the sets on them,
+    the smaller into the larger, so it costs the paths' length rather than the tree's size.
+
+    Returns (augmentations, searches run, steps: edges scanned, path nodes walked, nodes moved
+    between blossoms; the searches stop once they exceed ``budget``).
+    """
+    n = len(mate)
+    parent = [-1] * n  # the even node an odd node was reached from (and blossom links)
+    blossom = list(range(n))  # the set (a node id) holding each node
+    base_of = list(range(n))  # base node of each set
+    members: dict[int, list[int]] = {}  # nodes of the sets of more than one node
+    even = [False] * n
+    dead = [False] * n
+    found = searched = 0
+    spent = 0
+    for root in roots:
+        if mate[root] >= 0 or dead[root]:
+            continue
+        if spent > budget:
+            break
+        searched += 1
+        tree = [root]
+        even[root] = True
+        queue = [root]
+        qi = 0
+        end = -1
+        while qi < len(queue) and end < 0:
+            v = queue[qi]
+            qi += 1
+            for k in range(a_start[v], a_start[v + 1]):
+                to = a_nbr[k]
+                if dead[to] or mate[v] == to:
+                    continue
+                bv, bt = base_of[blossom[v]], base_of[blossom[to]]
+                if bv == bt:
+                    continue
+                if even[to]:  # an odd cycle: contract it into the paths' common base
+                    seen = set()
+                    a = bv
+                    while True:
+                        seen.add(a)
+                        if mate[a] < 0:
+                            break
+                        a = base_of[blossom[parent[mate[a]]]]
+                    b = bt
+                    while b not in seen:
+                        b = base_of[blossom[parent[mate[b]]]]
+                    sets = {blossom[b]}
+                    for x, child in ((v, to), (to, v)):
+                        while base_of[blossom[x]] != b:
+                            y = mate[x]
+                            sets.add(blossom[x])
+                            sets.add(blossom[y])
+                            if not even[y]:  # an odd node on the cycle turns even
+                                even[y] = True
+                                queue.append(y)
+                            parent[x] = child
+                            child = y
+                            x = parent[y]
+                            spent += 1
+                    big = max(sets, key=lambda s: len(members.get(s, ())))
+                    into = members.setdefault(big, [big])
+                    for s in sets:
+                        if s != big:
+                            moved = members.pop(s, [s])
+                            for x in moved:
+                                blossom[x] = big
+                            into.extend(moved)
+                            spent += len(moved)
+                    base_of[big] = b
+                elif parent[to] < 0:
+                    parent[to] = v
+                    tree.append(to)
+                    if mate[to] < 0:
+                        end = to
+                        break
+                    m = mate[to]
+                    even[m] = True
+                    tree.append(m)
+                    queue.append(m)
+            spent += a_start[v + 1] - a_start[v]
+            if spent > budget:
+                break
+        if end >= 0:  # flip the path end .. root
+            v = end
+            while v >= 0:
+                pv = parent[v]
+                nxt = mate[pv]
+                mate[v] = pv
+                mate[pv] = v
+                v = nxt
+            found += 1
+        elif spent <= budget:  # complete and failed: a Hungarian tree
+            for i in tree:
+                dead[i] = True
+        for i in tree:
+            parent[i] = -1
+            blossom[i] = i
+            base_of[i] = i
+            even[i] = False
+        members.clear()
+    return found, searched, spent
 
 
 def pair_triangles(
