@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 from hairrig_usd.errors import GeometryError
@@ -579,6 +579,8 @@ def test_few_faces_against_a_big_surface_match_the_whole_surface_lookup(seed):
 
 
 def damaged(kind: str, seed: int, double: bool):
+    """(points, quads, damaged mesh, pairable): ``pairable`` marks the generator quads whose two
+    triangles the pairing rules accept as a pair (bent or twisted strips fold some too far)."""
     rng = np.random.default_rng(seed)
     if kind == "strip":
         pts, quads = mg.grid_strip(
@@ -605,30 +607,47 @@ def damaged(kind: str, seed: int, double: bool):
             length=rng.uniform(3, 12),
             taper=rng.uniform(0, 0.8),
         )
-    counts, idx, _ = mg.triangulate(quads, rng)
+    counts, idx, tri_quad = mg.triangulate(quads, rng)
+    pairable = _pairable(pts, quads, idx.reshape(-1, 3), tri_quad)
     spts, scounts, sidx = mg.split_seams(
         pts, counts, idx, rng, share=rng.uniform(0, 0.6), jitter=1e-6
     )
     if double:
         spts, scounts, sidx = mg.double_sided(spts, scounts, sidx)
-    return pts, quads, mg.hair_mesh(spts, scounts, sidx)
+    return pts, quads, mg.hair_mesh(spts, scounts, sidx), pairable
 
 
-# Fixed examples (derandomize): a random draw can land on a strip the matching pairs worse than
-# the optimum (kind="strip", seed=8532: 13 of 14 pairs, 0.79 of the quads, where networkx's exact
-# matching finds all 14); until the augmenting passes find such paths, CI must not fail at random.
-@settings(
-    max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow], derandomize=True
-)
+def _pairable(pts, quads, tris, tri_quad) -> np.ndarray:
+    """Quads whose triangulation diagonal gives a candidate pair (pair_triangles' rules)."""
+    p = PreprocessParams()
+    first = np.zeros(len(quads), dtype=np.int64)
+    first[tri_quad[::-1]] = np.arange(len(tri_quad))[::-1]  # one triangle of each quad
+    on_02 = np.array([{q[0], q[2]} <= set(tris[f]) for q, f in zip(quads, first)])
+    diag = np.where(on_02[:, None], quads, np.roll(quads, 1, axis=1))  # diagonal = corners 0-2
+    score, quality, fold, convex = pair_scores(pts, diag, p.pair_max_fold_deg)
+    return convex & (quality >= p.pair_min_quality) & (fold <= p.pair_max_fold_deg) & (score > 0)
+
+
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(
     kind=st.sampled_from(["strip", "card", "tube"]),
     seed=st.integers(0, 2**31),
     double=st.booleans(),
 )
+# 13 of 14 pairs before augmenting paths of any length (a maximum matching has all 14)
+@example(kind="strip", seed=8532, double=False)
+@example(kind="strip", seed=8532, double=True)
+@example(kind="strip", seed=1837067993, double=False)  # two quads folded 46° and 40.4°
 def test_welding_and_pairing_recover_the_quads(kind, seed, double):
-    pts, quads, mesh = damaged(kind, seed, double)
+    pts, quads, mesh, pairable = damaged(kind, seed, double)
     r = preprocess(mesh)
-    assert original_quads_recovered(r, pts, quads) >= 0.98
+    # every generator quad is a candidate pair, so a perfect matching exists and the maximum one
+    # must find it, as the generator's quads. Strips bent or twisted hard (about one draw in a
+    # thousand) fold some quads past pair_max_fold_deg; a maximum matching may then pair their
+    # triangles across quads, and only the invariants below hold.
+    if pairable.all():
+        assert r.stats["tri_pair_share"] == 1.0
+        assert original_quads_recovered(r, pts, quads) == 1.0
     assert len(r.points) == len(pts)
     m = mesh.n_faces
     if double:
