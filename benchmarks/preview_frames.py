@@ -58,12 +58,12 @@ def main(argv: list[str] | None = None) -> int:
     )
     t_preview = time.perf_counter() - t0
 
-    # The defaults per chain kind, as the rig set them.
+    # The defaults per chain shape (what a lock's skin is like), as the rig set them.
     springs = result.rig.springs
     rows = []
     mpu = 0.01
     for kind in ("belt", "sheet", "pillar", "blob"):
-        pick = [(c, s) for c, s in zip(result.rig.chains, springs.chains) if c.kind == kind]
+        pick = [(c, s) for c, s in zip(result.rig.chains, springs.chains) if c.shape == kind]
         if not pick:
             continue
         lengths = np.array([np.linalg.norm(np.diff(c.joints, axis=0), axis=1).sum() for c, _ in

@@ -239,9 +239,20 @@ class Chain:
     # arc position along ``line`` where its lock leaves the rigid scalp cap it hangs from
     # (its skin is held on the cap there and handed to the chain below), or None
     hold_at: float | None = None
+    # its skin lies all round its line (a tube, a tail), not across it (a card, a ribbon)
+    round: bool = False
 
     def __post_init__(self) -> None:
         _freeze(self, "joints", "line", "joint_at", "quads")
+
+    @property
+    def shape(self) -> str:
+        """What the chain's skin is like, for settings that depend on it (springs, the blend):
+        ``"pillar"`` round (a pillar or a round lock), ``"sheet"`` one band of a wide card,
+        ``"belt"`` a card, ribbon or flat lock, ``"blob"`` a hair ball."""
+        if self.round or self.kind == "pillar":
+            return "pillar"
+        return "belt" if self.kind == "lock" else self.kind
 
     @property
     def n_joints(self) -> int:

@@ -7,7 +7,7 @@ import numpy as np
 from pxr import Gf, Sdf, Usd, UsdSkel
 
 from hairrig_usd.cli import main
-from hairrig_usd.stages.springs import KIND_DEFAULTS, default_settings, vrm_values
+from hairrig_usd.stages.springs import KIND_DEFAULTS, chain_length, default_settings, vrm_values
 from hairrig_usd.testing.synth import make_hair
 from hairrig_usd.testing.usdstage import write_stage
 
@@ -80,3 +80,27 @@ def test_prim_settings_win_over_the_command_line(tmp_path):
     bind = np.asarray(UsdSkel.Skeleton(skel).GetBindTransformsAttr().Get())
     roots = bind[[joints.index(f) for f in firsts], 3, :3]
     assert 0 < r < np.linalg.norm(roots - c, axis=1).max()
+
+
+def test_locks_take_the_springs_of_their_shape(tmp_path):
+    """A lock found by its level sets (no clean belt or pillar) gets the spring of what its skin
+    is like: a tail swept as an open tube, or a half-open shell, a pillar's (looser, bouncier);
+    the bangs and side locks of a fused cap and tapered cards a belt's."""
+    import hairrig_usd
+    from hairrig_usd.testing import realistic as R
+    from hairrig_usd.testing.usdstage import write_realistic_stage
+
+    shapes = {}
+    for style in ("open_tube", "shell", "cap_bangs", "tapered"):
+        hair = R.make_head(style, 0, space="vrm", defects=R.EXPORT, n_locks=6)
+        src = write_realistic_stage(tmp_path / f"{style}.usda", hair)
+        out = tmp_path / f"{style}.out.usda"
+        rig = hairrig_usd.rig(src, out, all_meshes=True, dry_run=True).rig
+        assert all(c.kind == "lock" for c in rig.chains)
+        assert rig.springs.kinds == tuple(c.shape for c in rig.chains)
+        shapes[style] = {c.shape for c in rig.chains}
+        for c, s in zip(rig.chains, rig.springs.chains):  # the settings of that shape
+            want = default_settings(c.shape, chain_length(c.joints), c.width, 1.0, DOWN)
+            assert np.isclose(s.stiffness, want.stiffness) and np.isclose(s.damping, want.damping)
+    assert shapes == {"open_tube": {"pillar"}, "shell": {"pillar"}, "cap_bangs": {"belt"},
+                      "tapered": {"belt"}}  # fmt: skip

@@ -220,6 +220,39 @@ def hair_surface(quads: list[QuadMesh]) -> tuple[np.ndarray, np.ndarray, np.ndar
     return np.concatenate(pts), np.concatenate(tris), np.concatenate(mesh), np.concatenate(quad)
 
 
+ROUND = 0.35  # thickness over width of a cross-section: a card ~0.05, a U-fold ~0.5, a tube 1
+
+
+def is_round(quads: QuadMesh, q: np.ndarray, line: np.ndarray) -> bool:
+    """Whether the skin of quads ``q`` lies all round ``line`` (a tube, a folded or half-open
+    bundle) rather than across it (a card or ribbon, single or double-sided).
+
+    The vertices' offsets from their nearest points on the line, in eight runs along it: in
+    each, the spread of the offsets across their widest direction over along it (the two
+    largest singular values); the median over the runs against :data:`ROUND`.
+    """
+    verts = np.unique(quads.quads[q])
+    if len(verts) < 16 or len(line) < 2:
+        return False
+    if len(verts) > 4000:  # an even subsample: the median needs no more
+        verts = verts[np.linspace(0, len(verts) - 1, 4000).astype(np.int64)]
+    pts = np.take(quads.points, verts, axis=0)
+    _, at = polyline.point_segment_distance(pts, line)
+    cum = polyline.arc_length(line)
+    foot = np.stack([np.interp(at, cum, line[:, k]) for k in range(3)], axis=1)
+    off = pts - foot
+    run = np.minimum((at / max(float(cum[-1]), 1e-300) * 8).astype(np.int64), 7)
+    ratios = []
+    for k in range(8):  # eight runs along the line
+        o = off[run == k]
+        if len(o) < 6:
+            continue
+        sv = np.linalg.svd(o - o.mean(axis=0), compute_uv=False)
+        if sv[0] > 0:
+            ratios.append(sv[1] / sv[0])
+    return bool(ratios) and float(np.median(ratios)) > ROUND
+
+
 def lock_chains(
     mesh_index: int,
     quads: QuadMesh,
@@ -239,10 +272,11 @@ def lock_chains(
     methods: dict[str, int] = {}
     for lk in locks.locks:
         c = len(chains)
-        chains.append(
-            _make_chain(mesh_index, lk.kind, (), lk.line, params, diag, f"{label}_{c}",
-                        lk.width, lk.root_method, lk.quads, lk.cap_edge)
-        )  # fmt: skip
+        chain = _make_chain(mesh_index, lk.kind, (), lk.line, params, diag, f"{label}_{c}",
+                            lk.width, lk.root_method, lk.quads, lk.cap_edge)  # fmt: skip
+        if lk.kind == "lock" and is_round(quads, lk.quads, chain.line):
+            chain = replace(chain, round=True)
+        chains.append(chain)
         quad_chain[lk.quads] = c
         methods[lk.root_method] = methods.get(lk.root_method, 0) + 1
     for b in bones:

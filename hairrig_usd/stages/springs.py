@@ -92,7 +92,7 @@ def rig_springs(
     out = []
     for c in chains:
         base = default_settings(
-            c.kind, chain_length(c.joints), c.width, params.meters_per_unit, down
+            c.shape, chain_length(c.joints), c.width, params.meters_per_unit, down
         )
         mine = prim_overrides[c.mesh] if c.mesh < len(prim_overrides) else None
         wanted = mine.over(params.overrides) if mine is not None else params.overrides
@@ -102,7 +102,7 @@ def rig_springs(
     radius = 0.0
     if len(roots):
         radius = 0.9 * float(np.percentile(np.linalg.norm(roots - center, axis=1), 10))
-    return Springs(tuple(out), center, radius, tuple(c.kind for c in chains))
+    return Springs(tuple(out), center, radius, tuple(c.shape for c in chains))
 
 
 def joint_stiffness(stiffness: float, n_joints: int) -> np.ndarray:

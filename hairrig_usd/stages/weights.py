@@ -120,7 +120,7 @@ def _spans(
     # A tube's skin lies all round its chain; a card or ribbon swings out of its plane, where
     # it has no thickness, so it keeps the plain hand-over.
     thick = 0.0
-    if chain.kind == "pillar":
+    if chain.shape == "pillar":
         thick = 2.0 * (0.5 * float(chain.width) if offset is None else float(offset))
     wide = float(params.min_blend_widths) * thick
     if wide > 0 and bones > 1:
