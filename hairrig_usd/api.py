@@ -19,7 +19,6 @@ from typing import Any
 import numpy as np
 from pxr import Ar, Sdf, Usd, Vt
 
-from . import pipeline
 from .atomic import atomic_output
 from .character import avoid_names
 from .errors import HairRigError, InputError, OutputError
@@ -361,6 +360,10 @@ def prepare(
     seconds["read"] = time.perf_counter() - t0
 
     t0 = time.perf_counter()
+    # the phases (scipy, Triangle, potpourri3d) load only now: a file refused while it is read
+    # costs no more than the reading
+    from . import pipeline
+
     try:
         result = pipeline.run([h.mesh for h in hair], params)
     except HairRigError as exc:

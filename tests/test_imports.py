@@ -39,6 +39,16 @@ def test_usdrig_help_loads_nothing_heavy():
     assert _loaded(code) == set()
 
 
+def test_a_refused_file_loads_no_phase(tmp_path):
+    """A hostile or broken file is refused while it is read: the phases (scipy, Triangle) are
+    never loaded for it, so a refusal costs what opening the file does."""
+    from hairrig_usd.testing import bombs
+
+    bad = bombs.glb_lying(tmp_path / "stride.glb", "stride")
+    code = f"from hairrig_usd import cli\nassert cli.main([{str(bad)!r}, '-q']) == 2"
+    assert _loaded(code) & {"scipy", "triangle"} == set()
+
+
 def test_pipeline_runs_without_pxr():
     """``hairrig_usd.pipeline.run`` is the USD-free function the README says it is."""
     code = """
