@@ -18,7 +18,9 @@ import time
 def main() -> int:
     result, mode, *rest = sys.argv[1:]
     if mode == "rig":
-        import hairrig_usd.api  # noqa: F401  (import cost outside the timing)
+        # import costs outside the timing: api, and the phases it loads once a file is read
+        import hairrig_usd.api
+        import hairrig_usd.pipeline  # noqa: F401
         from hairrig_usd.cli import main as usdrig
 
         args = rest[1:] if rest and rest[0] == "--" else rest

@@ -18,6 +18,7 @@ from hairrig_usd.testing.data import REAL as REAL
 from hairrig_usd.testing.data import REQUIRE_ENV, required
 
 ROOT = Path(__file__).resolve().parents[1]
+RESULTS = ROOT / "benchmarks" / "results"  # committed pictures the README shows
 OUT = ROOT / "benchmarks" / "out"
 CHILD = Path(__file__).resolve().parent / "_child.py"
 

@@ -8,7 +8,8 @@ strand: the best a rig can do, a check on the metrics), ``skeletor-wavefront`` a
     python -m benchmarks.quality            # all cases (a minute or two)
     python -m benchmarks.quality --smoke    # one small case, seconds
 
-Writes ``benchmarks/out/quality.json`` and ``benchmarks/out/quality.png``.
+Writes ``benchmarks/out/quality.json`` and the README's ``benchmarks/results/quality.png``
+(``--smoke``: ``benchmarks/out/quality_smoke.png``).
 """
 
 from __future__ import annotations
@@ -19,7 +20,15 @@ import traceback
 from pathlib import Path
 
 from benchmarks import metrics, oracle, peers, rigio
-from benchmarks.common import OUT, finish, fmt_table, rigger_available, run_rigger, write_json
+from benchmarks.common import (
+    OUT,
+    RESULTS,
+    finish,
+    fmt_table,
+    rigger_available,
+    run_rigger,
+    write_json,
+)
 from hairrig_usd.testing.synth import make_hair
 from hairrig_usd.testing.usdstage import write_stage
 
@@ -187,7 +196,8 @@ def main(argv: list[str] | None = None) -> int:
     for k, v in notes.items():
         print(f"\n{k}: not run: {v}")
     stem = "quality_smoke" if args.smoke else "quality"
-    png = plot(results, OUT / f"{stem}.png")
+    # the full run draws the README's picture; a smoke run stays in out/
+    png = plot(results, (OUT if args.smoke else RESULTS) / f"{stem}.png")
     write_json(
         OUT / f"{stem}.json",
         {"results": results, "table": text, "notes": notes, "plot": str(png) if png else None},

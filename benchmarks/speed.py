@@ -13,7 +13,8 @@ exponent ``b`` of a least-squares fit ``total = a * faces^b``.
     python -m benchmarks.speed --sizes 25000,50000 --runs 5
     python -m benchmarks.speed --smoke               # two tiny sizes, one run
 
-Writes ``benchmarks/out/speed.json`` and ``benchmarks/out/speed.png``.
+Writes ``benchmarks/out/speed.json`` and the README's ``benchmarks/results/speed.png``
+(``--smoke``: ``benchmarks/out/speed_smoke.png``).
 """
 
 from __future__ import annotations
@@ -25,6 +26,7 @@ import numpy as np
 
 from benchmarks.common import (
     OUT,
+    RESULTS,
     exit_status,
     fmt_table,
     rigger_available,
@@ -175,7 +177,8 @@ def main(argv: list[str] | None = None) -> int:
     text += f"\nmedians of {runs} run(s) per size"
     print(text)
     stem = "speed_smoke" if args.smoke else "speed"
-    png = plot(ok, OUT / f"{stem}.png") if ok else None
+    # the full run draws the README's picture; a smoke run stays in out/
+    png = plot(ok, (OUT if args.smoke else RESULTS) / f"{stem}.png") if ok else None
     write_json(
         OUT / f"{stem}.json",
         {
