@@ -759,7 +759,7 @@ def _band(f: _Field, hug: np.ndarray, wide: np.ndarray, levels: list[np.ndarray]
         on[kids] = hug[kids] & on[f.parent[kids]]
     child = np.flatnonzero((f.parent >= 0) & (f.count > 0))
     branches = np.bincount(f.parent[child], minlength=sl.n)
-    # ... right at the root region, which lies between them (fingers fork down their trunk)
+    # the locks part right at the root region, which lies between them (fingers fork lower)
     parting = on & (branches >= 2) & (sl.slab <= 3)
     # a cap is wide over several levels; a band only where its two sides part
     w = np.unique(np.c_[f.node_piece[wide], sl.slab[wide]], axis=0)
