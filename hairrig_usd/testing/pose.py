@@ -108,13 +108,12 @@ def rigid_turn(
     return points @ m[:3, :3] + m[3, :3]
 
 
-def animated(stage: Usd.Stage, times) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
-    """Through UsdSkel with the skeleton's animation: joint skeleton-space positions
-    ``{skeleton path: (t, j, 3)}`` and skinned world points ``{mesh path: (t, n, 3)}`` at
-    each time code of ``times``. Raises AssertionError if UsdSkel cannot skin a mesh."""
+def _evaluated(stage: Usd.Stage, times):
+    """Every skeleton bound under a SkelRoot, evaluated through UsdSkel with its animation at
+    each time code of ``times``: (skeleton path, joint tokens, skeleton-to-world (4, 4), joint
+    skeleton-space transforms (t, j, 4, 4), {mesh path: skinned skeleton-space points
+    (t, n, 3)}). Raises AssertionError if UsdSkel cannot skin a mesh."""
     cache = UsdSkel.Cache()
-    joints: dict[str, list] = {}
-    points: dict[str, list] = {}
     for prim in stage.Traverse():
         if not prim.IsA(UsdSkel.Root):
             continue
@@ -124,50 +123,12 @@ def animated(stage: Usd.Stage, times) -> tuple[dict[str, np.ndarray], dict[str, 
             skel = binding.GetSkeleton()
             query = cache.GetSkelQuery(skel)
             assert query, "skeleton query is invalid"
-            key = str(skel.GetPrim().GetPath())
             s2w = np.asarray(
                 UsdGeom.Xformable(skel.GetPrim()).ComputeLocalToWorldTransform(
                     Usd.TimeCode.Default()
                 )
             )
-            for t in times:
-                tc = Usd.TimeCode(float(t))
-                xf = np.asarray(query.ComputeJointSkelTransforms(tc), dtype=np.float64)
-                joints.setdefault(key, []).append(xf[:, 3, :3].copy())
-                skinning = query.ComputeSkinningTransforms(tc)
-                for target in binding.GetSkinningTargets():
-                    mp = target.GetPrim()
-                    pts = Vt.Vec3fArray(mp.GetAttribute("points").Get())
-                    assert target.ComputeSkinnedPoints(skinning, pts, tc), f"{mp.GetPath()}"
-                    p = np.asarray(pts, dtype=np.float64) @ s2w[:3, :3] + s2w[3, :3]
-                    points.setdefault(str(mp.GetPath()), []).append(p)
-    return (
-        {k: np.asarray(v) for k, v in joints.items()},
-        {k: np.asarray(v) for k, v in points.items()},
-    )
-
-
-def skinned_over_time(
-    stage: Usd.Stage, times
-) -> tuple[dict[str, np.ndarray], dict[str, tuple[str, np.ndarray]]]:
-    """Through UsdSkel with the skeletons' animations, in skeleton space: every skinned mesh's
-    points ``{mesh path: (t, n, 3)}`` and every skeleton's joint skeleton-space transforms
-    ``{skeleton path: (joint tokens, (t, j, 4, 4))}`` at each time code of ``times``."""
-    cache = UsdSkel.Cache()
-    points: dict[str, list] = {}
-    joints: dict[str, tuple[str, list]] = {}
-    for prim in stage.Traverse():
-        if not prim.IsA(UsdSkel.Root):
-            continue
-        root = UsdSkel.Root(prim)
-        cache.Populate(root, Usd.PrimDefaultPredicate)
-        for binding in cache.ComputeSkelBindings(root, Usd.PrimDefaultPredicate):
-            skel = binding.GetSkeleton()
-            query = cache.GetSkelQuery(skel)
-            assert query, "skeleton query is invalid"
-            key = str(skel.GetPrim().GetPath())
-            tokens = [str(j) for j in query.GetJointOrder()]
-            xfs = []
+            xfs, points = [], {}
             for t in times:
                 tc = Usd.TimeCode(float(t))
                 xfs.append(np.asarray(query.ComputeJointSkelTransforms(tc), dtype=np.float64))
@@ -177,11 +138,42 @@ def skinned_over_time(
                     pts = Vt.Vec3fArray(mp.GetAttribute("points").Get())
                     assert target.ComputeSkinnedPoints(skinning, pts, tc), f"{mp.GetPath()}"
                     points.setdefault(str(mp.GetPath()), []).append(np.asarray(pts, np.float64))
-            joints[key] = (tokens, xfs)
-    return (
-        {k: np.asarray(v) for k, v in points.items()},
-        {k: (t, np.asarray(x)) for k, (t, x) in joints.items()},
-    )
+            tokens = [str(j) for j in query.GetJointOrder()]
+            yield (
+                str(skel.GetPrim().GetPath()),
+                tokens,
+                s2w,
+                np.asarray(xfs),
+                {k: np.asarray(v) for k, v in points.items()},
+            )
+
+
+def animated(stage: Usd.Stage, times) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
+    """Through UsdSkel with the skeleton's animation: joint skeleton-space positions
+    ``{skeleton path: (t, j, 3)}`` and skinned world points ``{mesh path: (t, n, 3)}`` at
+    each time code of ``times``. Raises AssertionError if UsdSkel cannot skin a mesh."""
+    joints: dict[str, np.ndarray] = {}
+    points: dict[str, np.ndarray] = {}
+    for key, _, s2w, xfs, skinned in _evaluated(stage, times):
+        if len(xfs):
+            joints[key] = xfs[:, :, 3, :3].copy()
+        for path, p in skinned.items():
+            points[path] = p @ s2w[:3, :3] + s2w[3, :3]
+    return joints, points
+
+
+def skinned_over_time(
+    stage: Usd.Stage, times
+) -> tuple[dict[str, np.ndarray], dict[str, tuple[str, np.ndarray]]]:
+    """Through UsdSkel with the skeletons' animations, in skeleton space: every skinned mesh's
+    points ``{mesh path: (t, n, 3)}`` and every skeleton's joint skeleton-space transforms
+    ``{skeleton path: (joint tokens, (t, j, 4, 4))}`` at each time code of ``times``."""
+    points: dict[str, np.ndarray] = {}
+    joints: dict[str, tuple[str, np.ndarray]] = {}
+    for key, tokens, _, xfs, skinned in _evaluated(stage, times):
+        points.update(skinned)
+        joints[key] = (tokens, xfs)
+    return points, joints
 
 
 def follow_error(points: np.ndarray, head: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
