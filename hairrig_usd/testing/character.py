@@ -21,6 +21,8 @@ from pathlib import Path
 import numpy as np
 from pxr import Gf, Sdf, Usd, UsdGeom, UsdShade, UsdSkel, Vt
 
+from .usdstage import uv_sphere
+
 BODY = ("hips", "hips/spine", "hips/spine/neck", "hips/spine/neck/head")
 BODY_POS = ((0.0, 1.0, 0.0), (0.0, 1.2, 0.0), (0.0, 1.45, 0.0), (0.0, 1.55, 0.0))
 HEAD_CENTER = (0.0, 1.65, 0.0)
@@ -254,21 +256,8 @@ def write_shot(
 
 
 def _sphere(center, radius, n_lat=8, n_lon=16) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    th = np.linspace(0.0, np.pi, n_lat + 1)[1:-1]
-    ph = np.arange(n_lon) * (2 * np.pi / n_lon)
-    ring = np.stack([np.sin(th)[:, None] * np.cos(ph), np.repeat(np.cos(th)[:, None], n_lon, 1),
-                     np.sin(th)[:, None] * np.sin(ph)], -1).reshape(-1, 3)  # fmt: skip
-    pts = np.asarray(center) + radius * np.concatenate([[[0, 1.0, 0]], ring, [[0, -1.0, 0]]])
-    j = np.arange(n_lon)
-    k = (j + 1) % n_lon
-    faces = [np.stack([np.zeros(n_lon, int), 1 + k, 1 + j], 1)]
-    for r in range(n_lat - 2):
-        a, b = 1 + r * n_lon, 1 + (r + 1) * n_lon
-        faces.append(np.stack([a + j, a + k, b + k, b + j], 1))
-    last = len(pts) - 1
-    faces.append(np.stack([last - n_lon + j, last - n_lon + k, np.full(n_lon, last)], 1))
-    counts = np.concatenate([np.full(len(f), f.shape[1]) for f in faces])
-    return pts, counts, np.concatenate([f.ravel() for f in faces])
+    unit, counts, indices = uv_sphere(n_lat, n_lon)
+    return np.asarray(center) + radius * unit, counts, indices
 
 
 def _box(lo, hi) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -77,9 +77,9 @@ def write_stage(
     return path
 
 
-def _write_head(stage: Usd.Stage, hair: SynthHair) -> None:
-    UsdGeom.Xform.Define(stage, "/Body")
-    n_lat, n_lon = 12, 24
+def uv_sphere(n_lat: int, n_lon: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A unit sphere about the origin, poles on +-Y: points (p, 3), face vertex counts and
+    indices (triangle fans at the poles, quads between ``n_lat - 1`` rings of ``n_lon``)."""
     th = np.linspace(0.0, np.pi, n_lat + 1)[1:-1]
     ph = np.arange(n_lon) * (2 * np.pi / n_lon)
     st = np.sin(th)[:, None]
@@ -88,19 +88,24 @@ def _write_head(stage: Usd.Stage, hair: SynthHair) -> None:
         axis=-1,
     ).reshape(-1, 3)
     unit = np.concatenate([[[0.0, 1.0, 0.0]], ring, [[0.0, -1.0, 0.0]]])
-    if hair.up_axis == "Z":
-        unit = unit[:, [0, 2, 1]] * np.array([1.0, -1.0, 1.0])
-    pts = hair.head_center + 0.97 * hair.head_radius * unit
     j = np.arange(n_lon)
     k = (j + 1) % n_lon
     faces = [np.stack([np.zeros(n_lon, int), 1 + k, 1 + j], 1)]
     for r in range(n_lat - 2):
         a, b = 1 + r * n_lon, 1 + (r + 1) * n_lon
         faces.append(np.stack([a + j, a + k, b + k, b + j], 1))
-    last = len(pts) - 1
+    last = len(unit) - 1
     faces.append(np.stack([last - n_lon + j, last - n_lon + k, np.full(n_lon, last)], 1))
     counts = np.concatenate([np.full(len(f), f.shape[1]) for f in faces])
-    indices = np.concatenate([f.ravel() for f in faces])
+    return unit, counts, np.concatenate([f.ravel() for f in faces])
+
+
+def _write_head(stage: Usd.Stage, hair: SynthHair) -> None:
+    UsdGeom.Xform.Define(stage, "/Body")
+    unit, counts, indices = uv_sphere(12, 24)
+    if hair.up_axis == "Z":
+        unit = unit[:, [0, 2, 1]] * np.array([1.0, -1.0, 1.0])
+    pts = hair.head_center + 0.97 * hair.head_radius * unit
     _mesh(stage, "/Body/head", pts, counts, indices)
 
 
