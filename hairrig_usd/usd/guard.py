@@ -278,6 +278,21 @@ def _fast_decompress(src: bytes, out_size: int) -> bytes:
     return bytes(out)
 
 
+def _lz4_length(src: bytes, i: int, length: int, what: str) -> tuple[int, int]:
+    """A token's 4-bit ``length`` with its extension bytes (15 says more follow, each 255
+    says another); returns the length and the index past them."""
+    if length == 15:
+        while True:
+            if i >= len(src):
+                raise ValueError(f"truncated LZ4 {what} length")
+            b = src[i]
+            i += 1
+            length += b
+            if b != 255:
+                break
+    return length, i
+
+
 def _lz4_block(src: bytes, out_size: int) -> bytes:
     """Decode one LZ4 block, never past ``out_size`` bytes."""
     dst = bytearray()
@@ -285,16 +300,7 @@ def _lz4_block(src: bytes, out_size: int) -> bytes:
     while i < n:
         token = src[i]
         i += 1
-        lit = token >> 4
-        if lit == 15:
-            while True:
-                if i >= n:
-                    raise ValueError("truncated LZ4 literal length")
-                b = src[i]
-                i += 1
-                lit += b
-                if b != 255:
-                    break
+        lit, i = _lz4_length(src, i, token >> 4, "literal")
         if i + lit > n or len(dst) + lit > out_size:
             raise ValueError("LZ4 literals run past the data")
         dst += src[i : i + lit]
@@ -305,16 +311,7 @@ def _lz4_block(src: bytes, out_size: int) -> bytes:
             raise ValueError("truncated LZ4 offset")
         offset = src[i] | (src[i + 1] << 8)
         i += 2
-        match = token & 15
-        if match == 15:
-            while True:
-                if i >= n:
-                    raise ValueError("truncated LZ4 match length")
-                b = src[i]
-                i += 1
-                match += b
-                if b != 255:
-                    break
+        match, i = _lz4_length(src, i, token & 15, "match")
         match += 4
         if offset == 0 or offset > len(dst) or len(dst) + match > out_size:
             raise ValueError("LZ4 match outside the data")
