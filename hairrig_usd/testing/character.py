@@ -21,6 +21,7 @@ from pathlib import Path
 import numpy as np
 from pxr import Gf, Sdf, Usd, UsdGeom, UsdShade, UsdSkel, Vt
 
+from ..usd.character import rest_from_bind
 from .usdstage import uv_sphere
 
 BODY = ("hips", "hips/spine", "hips/spine/neck", "hips/spine/neck/head")
@@ -76,12 +77,8 @@ def write_character(
             joints.append(parent)
             bind.append(_translate(p))
     bind_a = np.asarray(bind)
-    topo = UsdSkel.Topology(joints)
-    parents = np.asarray(topo.GetParentIndices())
-    rest = bind_a.copy()
-    for j, p in enumerate(parents):
-        if p >= 0:
-            rest[j] = bind_a[j] @ np.linalg.inv(bind_a[p])
+    parents = np.asarray(UsdSkel.Topology(joints).GetParentIndices())
+    rest = rest_from_bind(bind_a, parents)
     skel.CreateJointsAttr(Vt.TokenArray(joints))
     skel.CreateBindTransformsAttr(Vt.Matrix4dArray.FromNumpy(bind_a))
     skel.CreateRestTransformsAttr(Vt.Matrix4dArray.FromNumpy(rest))
@@ -201,10 +198,7 @@ def write_shot(
     joints = list(SHOT_BODY) + [j for j, _ in extra_joints]
     bind = np.array([_translate(p) for p in list(SHOT_BODY_POS) + [p for _, p in extra_joints]])
     parents = np.asarray(UsdSkel.Topology(joints).GetParentIndices())
-    rest = bind.copy()
-    for j, p in enumerate(parents):
-        if p >= 0:
-            rest[j] = bind[j] @ np.linalg.inv(bind[p])
+    rest = rest_from_bind(bind, parents)
     skel.CreateJointsAttr(Vt.TokenArray(joints))
     skel.CreateBindTransformsAttr(Vt.Matrix4dArray.FromNumpy(bind))
     skel.CreateRestTransformsAttr(Vt.Matrix4dArray.FromNumpy(rest))
