@@ -423,7 +423,3 @@ class Skin:
 
     def __post_init__(self) -> None:
         _freeze(self, "indices", "weights")
-
-    @property
-    def influences(self) -> int:
-        return int(self.indices.shape[1])
