@@ -16,6 +16,16 @@ hairrig_usd.register_schema()
 
 
 @pytest.fixture
+def asset(tmp_path: Path) -> Path:
+    """A small stage of three ribbons, for the command-line tests (a module may define its
+    own ``asset``)."""
+    from hairrig_usd.testing.synth import make_hair
+    from hairrig_usd.testing.usdstage import write_stage
+
+    return write_stage(tmp_path / "char.usda", make_hair(("ribbon",), n_strands=3, seed=7))
+
+
+@pytest.fixture
 def real_data() -> Path:
     return data.need(REAL)
 

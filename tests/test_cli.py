@@ -17,11 +17,6 @@ from hairrig_usd.testing.synth import make_hair
 from hairrig_usd.testing.usdstage import write_stage
 
 
-@pytest.fixture
-def asset(tmp_path: Path) -> Path:
-    return write_stage(tmp_path / "char.usda", make_hair(("ribbon",), n_strands=3, seed=7))
-
-
 def _err(capsys) -> str:
     err = capsys.readouterr().err.strip()
     assert "Traceback" not in err

@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import json
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -18,20 +17,7 @@ import pytest
 from hairrig_usd import params as P
 from hairrig_usd.cli import build_parser, main
 from hairrig_usd.errors import GeometryError, HairRigError
-from hairrig_usd.testing.synth import make_hair
-from hairrig_usd.testing.usdstage import write_stage
-
-
-@pytest.fixture
-def asset(tmp_path: Path) -> Path:
-    return write_stage(tmp_path / "char.usda", make_hair(("ribbon",), n_strands=3, seed=7))
-
-
-def _err(capsys) -> str:
-    err = capsys.readouterr().err.strip()
-    assert "Traceback" not in err
-    return err
-
+from tests.test_cli import _err
 
 # ---------------------------------------------------------------------------- negative numbers
 
