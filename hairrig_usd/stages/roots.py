@@ -311,17 +311,18 @@ def locate_head(
     hints = [h for h in prim_hints if h is not None]
     if head_center is not None:
         return Head(np.asarray(head_center, dtype=float), u, "head-center option")
+    around = None
+    if head_near is not None:
+        diag = float(np.linalg.norm(np.ptp(pts, axis=0)))
+        around = (np.asarray(head_near, dtype=float), near_radius * diag)
+    elif hints:
+        return Head(np.mean(np.asarray(hints, float), axis=0), u, "HairRigAPI rootHint")
+    elif head_joint is not None:
+        name = f" {head_joint_name}" if head_joint_name else ""
+        return Head(head_below_joint(np.asarray(head_joint, float), pts, u), u, f"head joint{name}")
     ends = np.array(
         [(s.centerline[0], s.centerline[-1]) for ss in strands for s in ss if not s.bit]
     ).reshape(-1, 2, 3)
-    if head_near is not None:
-        diag = float(np.linalg.norm(np.ptp(pts, axis=0)))
-        near = np.asarray(head_near, dtype=float)
-        c = estimate_head_center(ends, pts, u, solids=solids, around=(near, near_radius * diag))
-        return Head(c, u, "estimated near the head-near option")
-    if hints:
-        return Head(np.mean(np.asarray(hints, float), axis=0), u, "HairRigAPI rootHint")
-    if head_joint is not None:
-        name = f" {head_joint_name}" if head_joint_name else ""
-        return Head(head_below_joint(np.asarray(head_joint, float), pts, u), u, f"head joint{name}")
-    return Head(estimate_head_center(ends, pts, u, solids=solids), u, "estimated from the hair")
+    c = estimate_head_center(ends, pts, u, solids=solids, around=around)
+    how = "estimated from the hair" if around is None else "estimated near the head-near option"
+    return Head(c, u, how)
