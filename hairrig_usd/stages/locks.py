@@ -60,10 +60,18 @@ class Surface:
     tri_edges: np.ndarray  # (t, 3) int edge of each side (01, 12, 20)
     piece: np.ndarray  # (p,) int connected piece of each vertex (-1: in no triangle)
     n_pieces: int
+    side_order: np.ndarray  # (3t,) int the sides (tri_edges.ravel()) by edge, stably
+    by_piece: np.ndarray  # (used,) int the vertices in triangles, by piece, stably
+    piece_start: np.ndarray  # (n_pieces,) int where each piece starts in by_piece
 
     @property
     def tri_piece(self) -> np.ndarray:
         return self.piece[self.tris[:, 0]]
+
+    def per_piece(self, values: np.ndarray, fn) -> np.ndarray:
+        """``fn`` (np.minimum, np.maximum) of ``values`` ((p, ...) per vertex) over each
+        piece's vertices: (n_pieces, ...)."""
+        return fn.reduceat(values[self.by_piece], self.piece_start, axis=0)
 
 
 def surface(quads: QuadMesh, keep: np.ndarray | None = None) -> Surface:
@@ -74,9 +82,17 @@ def surface(quads: QuadMesh, keep: np.ndarray | None = None) -> Surface:
         ok &= np.asarray(keep, bool)[src]
     tris, src = tris[ok], src[ok]
     n = len(quads.points)
-    sides = np.sort(np.stack([tris[:, [0, 1]], tris[:, [1, 2]], tris[:, [2, 0]]], axis=1), axis=2)
-    key = sides[..., 0] * n + sides[..., 1]
-    ukey, inv = np.unique(key.ravel(), return_inverse=True)
+    # one key per side (01, 12, 20); a stable sort of them (quick on the runs that neighbouring
+    # faces make) gives the unique edges, each side's edge and the sides in edge order
+    u, v = tris, tris[:, [1, 2, 0]]
+    key = (np.minimum(u, v) * n + np.maximum(u, v)).ravel()
+    side_order = np.argsort(key, kind="stable")
+    sk = key[side_order]
+    new = np.ones(len(sk), dtype=bool)
+    new[1:] = sk[1:] != sk[:-1]
+    ukey = sk[new]
+    inv = np.empty(len(key), dtype=np.int64)
+    inv[side_order] = np.cumsum(new) - 1
     edges = np.stack([ukey // max(n, 1), ukey % max(n, 1)], axis=1)
     graph = sparse.coo_matrix(
         (np.ones(len(edges)), (edges[:, 0], edges[:, 1])), shape=(n, n)
@@ -86,15 +102,13 @@ def surface(quads: QuadMesh, keep: np.ndarray | None = None) -> Surface:
     used[tris.ravel()] = True
     piece = np.full(n, -1, dtype=np.int64)
     _, piece[used] = np.unique(lab[used], return_inverse=True)
+    n_pieces = int(piece.max() + 1) if used.any() else 0
+    by_piece = np.argsort(piece, kind="stable")[n - int(used.sum()) :]
+    count = np.bincount(piece[used], minlength=n_pieces)
     return Surface(
-        quads.points,
-        tris,
-        src,
-        edges,
-        inv.reshape(-1, 3),
-        piece,
-        int(piece.max() + 1) if used.any() else 0,
-    )
+        quads.points, tris, src, edges, inv.reshape(-1, 3), piece, n_pieces, side_order,
+        by_piece, np.cumsum(count) - count,
+    )  # fmt: skip
 
 
 def _edge_graph(s: Surface, across: bool = False) -> sparse.csr_matrix:
@@ -104,10 +118,9 @@ def _edge_graph(s: Surface, across: bool = False) -> sparse.csr_matrix:
     n = len(s.points)
     e = s.edges
     if across:
-        et = s.tri_edges.ravel()
-        opposite = s.tris[:, [2, 0, 1]].ravel()  # the corner facing each side (01, 12, 20)
-        order = np.argsort(et, kind="stable")
-        et, opposite = et[order], opposite[order]
+        order = s.side_order
+        et = s.tri_edges.ravel()[order]
+        opposite = s.tris[:, [2, 0, 1]].ravel()[order]  # the corner facing each side
         pair = et[1:] == et[:-1]
         extra = np.stack([opposite[:-1][pair], opposite[1:][pair]], axis=1)
         e = np.concatenate([e, extra[extra[:, 0] != extra[:, 1]]])
@@ -209,6 +222,17 @@ class Slabs:
         return len(self.slab)
 
 
+def _unique_rows(pairs: np.ndarray, return_counts: bool = False):
+    """The distinct rows of (m, 2) non-negative int ``pairs``, sorted, as ``np.unique(pairs,
+    axis=0)`` gives them (and how often each occurs), through one int key per row: sorting
+    rows as records costs several times more."""
+    pairs = np.asarray(pairs, dtype=np.int64).reshape(-1, 2)
+    n = int(pairs.max(initial=0)) + 1
+    key, counts = np.unique(pairs[:, 0] * n + pairs[:, 1], return_counts=True)
+    rows = np.stack([key // n, key % n], axis=1)
+    return (rows, counts) if return_counts else rows
+
+
 def _ranges(lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Every (row, value) with lo[row] <= value <= hi[row]."""
     span = np.maximum(hi - lo + 1, 0)
@@ -228,10 +252,9 @@ def level_slabs(s: Surface, level: np.ndarray) -> Slabs:
     first = np.cumsum(hi - lo + 1) - (hi - lo + 1)  # pair index of (t, lo[t])
 
     # triangles sharing an edge are joined in every slab the edge crosses
-    et = s.tri_edges.ravel()
-    ft = np.repeat(np.arange(len(tris)), 3)
-    order = np.argsort(et, kind="stable")
-    et, ft = et[order], ft[order]
+    order = s.side_order
+    et = s.tri_edges.ravel()[order]
+    ft = order // 3
     same = et[1:] == et[:-1]
     ta, tb, e = ft[:-1][same], ft[1:][same], et[:-1][same]
     el = level[s.edges[e]]
@@ -248,7 +271,7 @@ def level_slabs(s: Surface, level: np.ndarray) -> Slabs:
 
     # a triangle reaching into the next slab links its two parts
     nxt = np.flatnonzero(pair_slab < hi[pair_tri])
-    links = np.unique(np.stack([pair_node[nxt], pair_node[nxt + 1]], axis=1), axis=0)
+    links = _unique_rows(np.stack([pair_node[nxt], pair_node[nxt + 1]], axis=1))
 
     # mid-slab iso-curves (marching triangles)
     mid = pair_slab + 0.5
@@ -316,7 +339,7 @@ def collapse_loops(sl: Slabs) -> Slabs:
     slab = np.zeros(len(uniq), dtype=np.int64)
     slab[node] = sl.slab
     width = np.bincount(node, sl.width, len(uniq))
-    links = np.unique(node[sl.links], axis=0)
+    links = _unique_rows(node[sl.links])
     return Slabs(
         slab, width, links, sl.pair_tri, sl.pair_slab, node[sl.pair_node],
         sl.seg_tri, node[sl.seg_node], sl.seg_a, sl.seg_b,
@@ -427,12 +450,13 @@ def ascent(s: Surface, d: np.ndarray) -> np.ndarray:
     up = slope > 0
     a, b, slope = a[up], b[up], slope[up]
     n = len(s.points)
-    # per vertex, the neighbour of steepest ascent: a row-wise arg-max over a sparse matrix
-    steep = sparse.csr_matrix((slope, (a, b)), shape=(n, n))
-    best = np.asarray(steep.argmax(axis=1)).ravel()
+    # per vertex, the neighbour of steepest ascent (the lowest one among equals): the first of
+    # its edges sorted by falling slope
+    order = np.lexsort((b, -slope, a))
+    a, b = a[order], b[order]
+    first = np.r_[True, a[1:] != a[:-1]] if len(a) else np.zeros(0, dtype=bool)
     nxt = np.arange(n)
-    has = np.diff(steep.indptr) > 0
-    nxt[has] = best[has]
+    nxt[a[first]] = b[first]
     for _ in range(64):  # pointer jumping: log2 of the longest path
         jumped = nxt[nxt]
         if np.array_equal(jumped, nxt):
@@ -464,16 +488,8 @@ def root_sources(
     used = s.piece >= 0
     pid = s.piece[used]
     vid = np.flatnonzero(used)
-    lo = np.full(s.n_pieces, np.inf)
-    np.minimum.at(lo, pid, phi[used])
-    size = np.zeros(s.n_pieces)
-    for k in range(3):
-        mn = np.full(s.n_pieces, np.inf)
-        mx = np.full(s.n_pieces, -np.inf)
-        np.minimum.at(mn, pid, pts[used, k])
-        np.maximum.at(mx, pid, pts[used, k])
-        size += (mx - mn) ** 2
-    size = np.sqrt(size)
+    lo = s.per_piece(phi, np.minimum)
+    size = _piece_sizes(s)
     src = np.zeros(len(pts), dtype=bool)
     src[vid] = phi[used] <= lo[pid] + band * size[pid]
     methods = ["head distance"] * s.n_pieces
@@ -533,7 +549,7 @@ def find_cap_pieces(
     pi, ti, _ = contacts(s.points[probe], np.full(len(probe), touch), s.points, s.tris[cand_tris])
     touched, starter = s.tri_piece[cand_tris[ti]], s.piece[probe[pi]]
     other = touched != starter
-    pairs = np.unique(np.stack([touched[other], starter[other]], axis=1), axis=0)
+    pairs = _unique_rows(np.stack([touched[other], starter[other]], axis=1))
     if len(pairs) == 0:
         return out, growers
     # each starter's root centre, far end and length
@@ -582,20 +598,10 @@ def _broad(points: np.ndarray, center: np.ndarray, least: float = 0.2) -> bool:
 # ----------------------------------------------------------------------------- the phase
 
 
-def _per_piece(values: np.ndarray, piece: np.ndarray, n: int, fn) -> np.ndarray:
-    out = np.full(n, -np.inf if fn is np.maximum else np.inf)
-    fn.at(out, piece, values)
-    return out
-
-
 def _piece_sizes(s: Surface) -> np.ndarray:
-    used = s.piece >= 0
-    ext = [
-        _per_piece(s.points[used, k], s.piece[used], s.n_pieces, np.maximum)
-        - _per_piece(s.points[used, k], s.piece[used], s.n_pieces, np.minimum)
-        for k in range(3)
-    ]
-    return np.sqrt(np.sum(np.square(ext), axis=0))
+    """(n_pieces,) float: the diagonal of each piece's bounding box."""
+    ext = np.square(s.per_piece(s.points, np.maximum) - s.per_piece(s.points, np.minimum))
+    return np.sqrt(ext[:, 0] + ext[:, 1] + ext[:, 2])
 
 
 @dataclass(frozen=True)
@@ -616,7 +622,7 @@ class _Field:
 def _field(s: Surface, geo: Geodesics, sources: np.ndarray, params: LockParams, diag: float):
     d = geo(sources)
     used = s.piece >= 0
-    reach = _per_piece(d[used], s.piece[used], s.n_pieces, np.maximum)
+    reach = s.per_piece(d, np.maximum)
     reach = np.where(np.isfinite(reach), reach, 0.0)
     step = np.maximum(
         reach / params.max_slabs, np.minimum(params.slab * diag, reach / params.min_slabs)
@@ -649,8 +655,7 @@ def _reroot(s: Surface, f: _Field, sources: np.ndarray, head: Head, margin: floa
     if not (per_piece >= 2).any():
         return sources
     phi = head.potential(s.points)
-    used = s.piece >= 0
-    reach = _per_piece(f.d[used], s.piece[used], s.n_pieces, np.maximum)
+    reach = s.per_piece(f.d, np.maximum)
     out = sources.copy()
     is_tip = np.isin(sl.pair_node, f.tips)
     for p in np.flatnonzero(per_piece >= 2):  # pieces with several free ends: tens
@@ -762,7 +767,7 @@ def _band(f: _Field, hug: np.ndarray, wide: np.ndarray, levels: list[np.ndarray]
     # the locks part right at the root region, which lies between them (fingers fork lower)
     parting = on & (branches >= 2) & (sl.slab <= 3)
     # a cap is wide over several levels; a band only where its two sides part
-    w = np.unique(np.c_[f.node_piece[wide], sl.slab[wide]], axis=0)
+    w = _unique_rows(np.c_[f.node_piece[wide], sl.slab[wide]])
     levels_wide = np.bincount(w[:, 0], minlength=int(f.node_piece.max(initial=0)) + 1)
     band = np.unique(f.node_piece[parting])
     band = band[levels_wide[band] < 3]
@@ -948,7 +953,7 @@ def merge_layers(locks: list[Lock], quads: QuadMesh, closeness: float) -> list[L
     )
     who = near // len(f)
     who = who[who[:, 0] != who[:, 1]]
-    lock_pairs, hits = np.unique(np.sort(who, axis=1), axis=0, return_counts=True)
+    lock_pairs, hits = _unique_rows(np.sort(who, axis=1), return_counts=True)
     pairs = lock_pairs[hits >= 4]
     blob = np.array([lk.kind == "blob" for lk in locks])
     pairs = pairs[~(blob[pairs[:, 0]] | blob[pairs[:, 1]])]
