@@ -34,6 +34,7 @@ The result is :class:`~hairrig_usd.types.Locks`; :mod:`.chains` puts joints on e
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 from scipy import sparse
@@ -61,6 +62,7 @@ class Surface:
     piece: np.ndarray  # (p,) int connected piece of each vertex (-1: in no triangle)
     n_pieces: int
     side_order: np.ndarray  # (3t,) int the sides (tri_edges.ravel()) by edge, stably
+    twins: np.ndarray  # (m, 2) int sides (into tri_edges.ravel()) sharing an edge, consecutive
     by_piece: np.ndarray  # (used,) int the vertices in triangles, by piece, stably
     piece_start: np.ndarray  # (n_pieces,) int where each piece starts in by_piece
 
@@ -68,10 +70,30 @@ class Surface:
     def tri_piece(self) -> np.ndarray:
         return self.piece[self.tris[:, 0]]
 
+    @cached_property
+    def edge_len(self) -> np.ndarray:
+        """(e,) float length of each edge."""
+        return _distances(self.points, self.edges[:, 0], self.edges[:, 1])
+
+    def vertices_of(self, p: int) -> np.ndarray:
+        """The vertices of piece ``p``, ascending (``piece == p`` without a pass over all)."""
+        end = self.piece_start[p + 1] if p + 1 < self.n_pieces else len(self.by_piece)
+        return self.by_piece[self.piece_start[p] : end]
+
     def per_piece(self, values: np.ndarray, fn) -> np.ndarray:
         """``fn`` (np.minimum, np.maximum) of ``values`` ((p, ...) per vertex) over each
         piece's vertices: (n_pieces, ...)."""
         return fn.reduceat(values[self.by_piece], self.piece_start, axis=0)
+
+
+def _distances(points: np.ndarray, i: np.ndarray, j: np.ndarray) -> np.ndarray:
+    """|points[i] - points[j]| row by row, bit for bit as np.linalg.norm(axis=1) sums the
+    squares ((x² + y²) + z²), by coordinate columns: several times quicker on long lists."""
+    out = np.zeros(len(i))
+    for k, c in enumerate(np.ascontiguousarray(np.asarray(points, dtype=float).T)):
+        x = c[i] - c[j]
+        out = out + x * x if k else x * x
+    return np.sqrt(out)
 
 
 def surface(quads: QuadMesh, keep: np.ndarray | None = None) -> Surface:
@@ -105,9 +127,11 @@ def surface(quads: QuadMesh, keep: np.ndarray | None = None) -> Surface:
     n_pieces = int(piece.max() + 1) if used.any() else 0
     by_piece = np.argsort(piece, kind="stable")[n - int(used.sum()) :]
     count = np.bincount(piece[used], minlength=n_pieces)
+    same = ~new[1:]  # consecutive sides of one edge (an edge of k faces makes k - 1 twins)
+    twins = np.stack([side_order[:-1][same], side_order[1:][same]], axis=1)
     return Surface(
         quads.points, tris, src, edges, inv.reshape(-1, 3), piece, n_pieces, side_order,
-        by_piece, np.cumsum(count) - count,
+        twins, by_piece, np.cumsum(count) - count,
     )  # fmt: skip
 
 
@@ -116,15 +140,13 @@ def _edge_graph(s: Surface, across: bool = False) -> sparse.csr_matrix:
     corners opposite each interior edge (Dijkstra's distances then stray far less from true
     geodesics: edge paths zigzag, most of all across large triangles)."""
     n = len(s.points)
-    e = s.edges
+    e, w = s.edges, s.edge_len
     if across:
-        order = s.side_order
-        et = s.tri_edges.ravel()[order]
-        opposite = s.tris[:, [2, 0, 1]].ravel()[order]  # the corner facing each side
-        pair = et[1:] == et[:-1]
-        extra = np.stack([opposite[:-1][pair], opposite[1:][pair]], axis=1)
-        e = np.concatenate([e, extra[extra[:, 0] != extra[:, 1]]])
-    w = np.linalg.norm(s.points[e[:, 0]] - s.points[e[:, 1]], axis=1)
+        opposite = s.tris[:, [2, 0, 1]].ravel()  # the corner facing each side (01, 12, 20)
+        extra = opposite[s.twins]
+        extra = extra[extra[:, 0] != extra[:, 1]]
+        e = np.concatenate([e, extra])
+        w = np.concatenate([w, _distances(s.points, extra[:, 0], extra[:, 1])])
     return sparse.coo_matrix((np.maximum(w, 1e-300), (e[:, 0], e[:, 1])), shape=(n, n)).tocsr()
 
 
@@ -245,22 +267,18 @@ def level_slabs(s: Surface, level: np.ndarray) -> Slabs:
     """Slabs of a scalar ``level`` per vertex ((p,) float) with unit spacing: slab ``k`` is
     ``k <= level < k + 1``; its cross-section is the iso-curve at ``k + 0.5``."""
     tris = s.tris
-    lv = level[tris]
-    lo = np.floor(lv.min(axis=1)).astype(np.int64)
-    hi = np.floor(lv.max(axis=1)).astype(np.int64)
+    # per corner, then by columns: reductions along an axis of 3 cost far more
+    fv = np.floor(level).astype(np.int64)
+    fl = fv[tris]
+    lo = np.minimum(np.minimum(fl[:, 0], fl[:, 1]), fl[:, 2])
+    hi = np.maximum(np.maximum(fl[:, 0], fl[:, 1]), fl[:, 2])
     pair_tri, pair_slab = _ranges(lo, hi)
     first = np.cumsum(hi - lo + 1) - (hi - lo + 1)  # pair index of (t, lo[t])
 
     # triangles sharing an edge are joined in every slab the edge crosses
-    order = s.side_order
-    et = s.tri_edges.ravel()[order]
-    ft = order // 3
-    same = et[1:] == et[:-1]
-    ta, tb, e = ft[:-1][same], ft[1:][same], et[:-1][same]
-    el = level[s.edges[e]]
-    row, k = _ranges(
-        np.floor(el.min(axis=1)).astype(np.int64), np.floor(el.max(axis=1)).astype(np.int64)
-    )
+    ta, tb = s.twins[:, 0] // 3, s.twins[:, 1] // 3
+    fe = fv[s.edges[s.tri_edges.ravel()[s.twins[:, 0]]]]
+    row, k = _ranges(np.minimum(fe[:, 0], fe[:, 1]), np.maximum(fe[:, 0], fe[:, 1]))
     pa = first[ta[row]] + k - lo[ta[row]]
     pb = first[tb[row]] + k - lo[tb[row]]
     n_pairs = len(pair_tri)
@@ -275,11 +293,12 @@ def level_slabs(s: Surface, level: np.ndarray) -> Slabs:
 
     # mid-slab iso-curves (marching triangles)
     mid = pair_slab + 0.5
-    lt = lv[pair_tri] - mid[:, None]
-    cross = (lt.min(axis=1) < 0) & (lt.max(axis=1) > 0)
-    cp = np.flatnonzero(cross)
+    lv = level[tris]
+    lv_lo = np.minimum(np.minimum(lv[:, 0], lv[:, 1]), lv[:, 2])
+    lv_hi = np.maximum(np.maximum(lv[:, 0], lv[:, 1]), lv[:, 2])
+    cp = np.flatnonzero((lv_lo[pair_tri] < mid) & (lv_hi[pair_tri] > mid))
     P = s.points[tris[pair_tri[cp]]]
-    D = lt[cp]
+    D = lv[pair_tri[cp]] - mid[cp, None]
     ends = np.zeros((len(cp), 2, 3))
     got = np.zeros(len(cp), dtype=np.int64)
     for i, j in ((0, 1), (1, 2), (2, 0)):
@@ -446,7 +465,7 @@ def ascent(s: Surface, d: np.ndarray) -> np.ndarray:
     """(p,) int: the vertex steepest ascent of ``d`` over the edges ends at, for every vertex."""
     a = np.concatenate([s.edges[:, 0], s.edges[:, 1]])
     b = np.concatenate([s.edges[:, 1], s.edges[:, 0]])
-    slope = (d[b] - d[a]) / np.maximum(np.linalg.norm(s.points[a] - s.points[b], axis=1), 1e-300)
+    slope = (d[b] - d[a]) / np.maximum(np.concatenate([s.edge_len, s.edge_len]), 1e-300)
     up = slope > 0
     a, b, slope = a[up], b[up], slope[up]
     n = len(s.points)
@@ -499,7 +518,7 @@ def root_sources(
         touching = np.zeros(len(pts), dtype=bool)
         touching[probe[pi]] = True
         for p in np.unique(s.piece[touching]):
-            mine = s.piece == p
+            mine = s.vertices_of(p)
             src[mine] = touching[mine]
             methods[int(p)] = "cap contact"
     return src, methods
@@ -535,7 +554,7 @@ def find_cap_pieces(
     mean = np.bincount(s.piece[used], r[used], s.n_pieces) / cnt
     var = np.bincount(s.piece[used], r[used] ** 2, s.n_pieces) / cnt - mean**2
     flat = np.sqrt(np.maximum(var, 0.0)) <= 0.15 * mean
-    flat &= [_broad(s.points[s.piece == p], head.center) if flat[p] else False
+    flat &= [_broad(s.points[s.vertices_of(p)], head.center) if flat[p] else False
              for p in range(s.n_pieces)]  # fmt: skip
     if not flat.any():
         return out, growers
@@ -683,7 +702,7 @@ def _bowls(
     """
     out = np.zeros(s.n_pieces, dtype=bool)
     for p in np.flatnonzero(caps):  # caps: one or two
-        r = float(np.median(np.linalg.norm(s.points[s.piece == p] - head.center, axis=1)))
+        r = float(np.median(np.linalg.norm(s.points[s.vertices_of(p)] - head.center, axis=1)))
         mine = np.flatnonzero(f.node_piece[f.tips] == p)
         depth = [  # how deep each lock's line dips towards the head centre
             np.linalg.norm(cen[bounds[k] : bounds[k + 1]] - head.center, axis=1).min()
