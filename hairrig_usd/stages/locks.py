@@ -63,6 +63,7 @@ class Surface:
     n_pieces: int
     side_order: np.ndarray  # (3t,) int the sides (tri_edges.ravel()) by edge, stably
     twins: np.ndarray  # (m, 2) int sides (into tri_edges.ravel()) sharing an edge, consecutive
+    twin_ends: np.ndarray  # (m, 2) int the vertices of that edge
     by_piece: np.ndarray  # (used,) int the vertices in triangles, by piece, stably
     piece_start: np.ndarray  # (n_pieces,) int where each piece starts in by_piece
 
@@ -86,6 +87,25 @@ class Surface:
         return fn.reduceat(values[self.by_piece], self.piece_start, axis=0)
 
 
+def _sort_unique(key: np.ndarray):
+    """np.unique(key, return_inverse=True) for (k,) int ``key`` by a stable sort (quick on the
+    runs that neighbouring faces make), with that sort's order and where each new value starts
+    in it: (unique, inverse, order, new (k,) bool)."""
+    order = np.argsort(key, kind="stable")
+    sk = key[order]
+    new = np.ones(len(sk), dtype=bool)
+    new[1:] = sk[1:] != sk[:-1]
+    inv = np.empty(len(key), dtype=np.int64)
+    inv[order] = np.cumsum(new) - 1
+    return sk[new], inv, order, new
+
+
+def _norms(v: np.ndarray) -> np.ndarray:
+    """Lengths of the rows of (m, 3) float ``v``, bit for bit as np.linalg.norm(v, axis=1)
+    sums the squares ((x² + y²) + z²), by columns: several times quicker."""
+    return np.sqrt(v[:, 0] * v[:, 0] + v[:, 1] * v[:, 1] + v[:, 2] * v[:, 2])
+
+
 def _distances(points: np.ndarray, i: np.ndarray, j: np.ndarray) -> np.ndarray:
     """|points[i] - points[j]| row by row, bit for bit as np.linalg.norm(axis=1) sums the
     squares ((x² + y²) + z²), by coordinate columns: several times quicker on long lists."""
@@ -104,17 +124,11 @@ def surface(quads: QuadMesh, keep: np.ndarray | None = None) -> Surface:
         ok &= np.asarray(keep, bool)[src]
     tris, src = tris[ok], src[ok]
     n = len(quads.points)
-    # one key per side (01, 12, 20); a stable sort of them (quick on the runs that neighbouring
-    # faces make) gives the unique edges, each side's edge and the sides in edge order
+    # one key per side (01, 12, 20); one sort of them gives the unique edges, each side's edge
+    # and the sides in edge order
     u, v = tris, tris[:, [1, 2, 0]]
     key = (np.minimum(u, v) * n + np.maximum(u, v)).ravel()
-    side_order = np.argsort(key, kind="stable")
-    sk = key[side_order]
-    new = np.ones(len(sk), dtype=bool)
-    new[1:] = sk[1:] != sk[:-1]
-    ukey = sk[new]
-    inv = np.empty(len(key), dtype=np.int64)
-    inv[side_order] = np.cumsum(new) - 1
+    ukey, inv, side_order, new = _sort_unique(key)
     edges = np.stack([ukey // max(n, 1), ukey % max(n, 1)], axis=1)
     graph = sparse.coo_matrix(
         (np.ones(len(edges)), (edges[:, 0], edges[:, 1])), shape=(n, n)
@@ -129,9 +143,10 @@ def surface(quads: QuadMesh, keep: np.ndarray | None = None) -> Surface:
     count = np.bincount(piece[used], minlength=n_pieces)
     same = ~new[1:]  # consecutive sides of one edge (an edge of k faces makes k - 1 twins)
     twins = np.stack([side_order[:-1][same], side_order[1:][same]], axis=1)
+    twin_ends = edges[inv[twins[:, 0]]]
     return Surface(
         quads.points, tris, src, edges, inv.reshape(-1, 3), piece, n_pieces, side_order,
-        twins, by_piece, np.cumsum(count) - count,
+        twins, twin_ends, by_piece, np.cumsum(count) - count,
     )  # fmt: skip
 
 
@@ -238,10 +253,18 @@ class Slabs:
     seg_node: np.ndarray  # (S,) int
     seg_a: np.ndarray  # (S, 3) float
     seg_b: np.ndarray  # (S, 3) float
+    tri_lo: np.ndarray  # (t,) int first slab of each triangle
+    tri_hi: np.ndarray  # (t,) int last slab of each triangle
 
     @property
     def n(self) -> int:
         return len(self.slab)
+
+    @property
+    def tri_first(self) -> np.ndarray:
+        """(t,) int the pair of each triangle's first slab (pairs run triangle by triangle)."""
+        span = self.tri_hi - self.tri_lo + 1
+        return np.cumsum(span) - span
 
 
 def _unique_rows(pairs: np.ndarray, return_counts: bool = False):
@@ -260,7 +283,7 @@ def _ranges(lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     span = np.maximum(hi - lo + 1, 0)
     row = np.repeat(np.arange(len(lo)), span)
     start = np.cumsum(span) - span
-    return row, lo[row] + np.arange(len(row)) - np.repeat(start, span)
+    return row, np.arange(len(row)) + (lo - start)[row]
 
 
 def level_slabs(s: Surface, level: np.ndarray) -> Slabs:
@@ -277,10 +300,11 @@ def level_slabs(s: Surface, level: np.ndarray) -> Slabs:
 
     # triangles sharing an edge are joined in every slab the edge crosses
     ta, tb = s.twins[:, 0] // 3, s.twins[:, 1] // 3
-    fe = fv[s.edges[s.tri_edges.ravel()[s.twins[:, 0]]]]
+    fe = fv[s.twin_ends]
     row, k = _ranges(np.minimum(fe[:, 0], fe[:, 1]), np.maximum(fe[:, 0], fe[:, 1]))
-    pa = first[ta[row]] + k - lo[ta[row]]
-    pb = first[tb[row]] + k - lo[tb[row]]
+    base = first - lo  # pair of (t, k): base[t] + k
+    pa = base[ta][row] + k
+    pb = base[tb][row] + k
     n_pairs = len(pair_tri)
     g = sparse.coo_matrix((np.ones(len(pa)), (pa, pb)), shape=(n_pairs, n_pairs))
     n_nodes, pair_node = connected_components(g, directed=False)
@@ -297,22 +321,30 @@ def level_slabs(s: Surface, level: np.ndarray) -> Slabs:
     lv_lo = np.minimum(np.minimum(lv[:, 0], lv[:, 1]), lv[:, 2])
     lv_hi = np.maximum(np.maximum(lv[:, 0], lv[:, 1]), lv[:, 2])
     cp = np.flatnonzero((lv_lo[pair_tri] < mid) & (lv_hi[pair_tri] > mid))
-    P = s.points[tris[pair_tri[cp]]]
     D = lv[pair_tri[cp]] - mid[cp, None]
-    ends = np.zeros((len(cp), 2, 3))
-    got = np.zeros(len(cp), dtype=np.int64)
-    for i, j in ((0, 1), (1, 2), (2, 0)):
-        m = np.flatnonzero(D[:, i] * D[:, j] < 0)
-        t = D[m, i] / (D[m, i] - D[m, j])
-        ends[m, np.minimum(got[m], 1)] = P[m, i] + t[:, None] * (P[m, j] - P[m, i])
-        got[m] += 1
-    ok = got == 2
-    cp, ends = cp[ok], ends[ok]
-    seg_len = np.linalg.norm(ends[:, 1] - ends[:, 0], axis=1)
+    # a segment joins the two sides (01, 12, 20) whose ends lie strictly either side of mid,
+    # the first of them in that order its first end (a corner on mid leaves no segment)
+    side = [D[:, i] * D[:, j] < 0 for i, j in ((0, 1), (1, 2), (2, 0))]
+    ok = side[0].astype(np.int64) + side[1] + side[2] == 2
+    cp, D = cp[ok], D[ok]
+    corner = tris[pair_tri[cp]]
+    rows = np.arange(len(cp))
+
+    def cut(i: np.ndarray, j: np.ndarray) -> np.ndarray:
+        """Where side (i, j) of each row's triangle crosses mid."""
+        di, dj = D[rows, i], D[rows, j]
+        pi, pj = s.points[corner[rows, i]], s.points[corner[rows, j]]
+        return pi + (di / (di - dj))[:, None] * (pj - pi)
+
+    first_side = np.where(side[0][ok], 0, 1)  # side 01, else 12
+    last_side = np.where(side[2][ok], 2, 1)  # side 20, else 12
+    seg_a = cut(first_side, first_side + 1)
+    seg_b = cut(last_side, (last_side + 1) % 3)
+    seg_len = _norms(seg_b - seg_a)
     width = np.bincount(pair_node[cp], seg_len, n_nodes)
     return Slabs(
         slab, width, links, pair_tri, pair_slab, pair_node,
-        pair_tri[cp], pair_node[cp], ends[:, 0], ends[:, 1],
+        pair_tri[cp], pair_node[cp], seg_a, seg_b, lo, hi,
     )  # fmt: skip
 
 
@@ -327,31 +359,21 @@ def collapse_loops(sl: Slabs) -> Slabs:
     if len(sl.links) == 0:
         return sl
     label = np.arange(sl.n)
-    lo, hi = sl.links[:, 0], sl.links[:, 1]
-    for nodes in _by_level(sl.slab):  # far slabs first
-        k = sl.slab[nodes[0]]
-        sel = sl.slab[lo] == k - 1
-        if not sel.any():
-            continue
-        a, b = label[lo[sel]], label[hi[sel]]
-        # members one slab nearer the root of one (merged) node: join them in a chain
+    # the links by the slab of their end nearer the root, far slabs first
+    order = np.argsort(-sl.slab[sl.links[:, 0]], kind="stable")
+    lo, hi = sl.links[order, 0], sl.links[order, 1]
+    cuts = np.flatnonzero(np.diff(sl.slab[lo])) + 1
+    for a, b in zip(np.split(lo, cuts), np.split(hi, cuts)):  # slabs: 64 at most
+        # members one slab nearer the root of one (merged) node: join them in a chain (not
+        # merged yet: a slab's nodes merge only here, each into its least member)
+        b = label[b]
         order = np.argsort(b, kind="stable")
         a, b = a[order], b[order]
         same = b[1:] == b[:-1]
         if not same.any():
             continue
-        pairs = np.stack([a[:-1][same], a[1:][same]], axis=1)
-        ids, inv = np.unique(pairs, return_inverse=True)
-        g = sparse.coo_matrix(
-            (np.ones(len(pairs)), (inv.reshape(-1, 2)[:, 0], inv.reshape(-1, 2)[:, 1])),
-            shape=(len(ids), len(ids)),
-        )
-        _, comp = connected_components(g, directed=False)
-        first = np.zeros(comp.max() + 1, dtype=np.int64)
-        np.minimum.at(first, comp, 0)
-        rep = np.full(comp.max() + 1, np.iinfo(np.int64).max)
-        np.minimum.at(rep, comp, ids)
-        label[np.isin(label, ids)] = rep[comp[np.searchsorted(ids, label[np.isin(label, ids)])]]
+        ids, inv = np.unique(np.stack([a[:-1][same], a[1:][same]]), return_inverse=True)
+        label[ids] = ids[_least_linked(inv.reshape(2, -1), len(ids))]
     if np.array_equal(label, np.arange(sl.n)):
         return sl
     uniq, node = np.unique(label, return_inverse=True)
@@ -361,8 +383,25 @@ def collapse_loops(sl: Slabs) -> Slabs:
     links = _unique_rows(node[sl.links])
     return Slabs(
         slab, width, links, sl.pair_tri, sl.pair_slab, node[sl.pair_node],
-        sl.seg_tri, node[sl.seg_node], sl.seg_a, sl.seg_b,
+        sl.seg_tri, node[sl.seg_node], sl.seg_a, sl.seg_b, sl.tri_lo, sl.tri_hi,
     )  # fmt: skip
+
+
+def _least_linked(edges: np.ndarray, n: int) -> np.ndarray:
+    """(n,) int the least node linked to each through ``edges`` ((2, m) int): labels take
+    their neighbours' least and jump to their label's label until nothing changes (a few
+    rounds on the short chains here, with no graph to build)."""
+    lab = np.arange(n)
+    u, v = edges
+    while True:
+        low = np.minimum(lab[u], lab[v])
+        new = lab.copy()
+        np.minimum.at(new, u, low)
+        np.minimum.at(new, v, low)
+        new = new[new]
+        if np.array_equal(new, lab):
+            return lab
+        lab = new
 
 
 def slab_tree(sl: Slabs) -> np.ndarray:
@@ -469,13 +508,13 @@ def ascent(s: Surface, d: np.ndarray) -> np.ndarray:
     up = slope > 0
     a, b, slope = a[up], b[up], slope[up]
     n = len(s.points)
-    # per vertex, the neighbour of steepest ascent (the lowest one among equals): the first of
-    # its edges sorted by falling slope
-    order = np.lexsort((b, -slope, a))
-    a, b = a[order], b[order]
-    first = np.r_[True, a[1:] != a[:-1]] if len(a) else np.zeros(0, dtype=bool)
-    nxt = np.arange(n)
-    nxt[a[first]] = b[first]
+    # per vertex, the neighbour of steepest ascent (the lowest one among equals)
+    steepest = np.full(n, -np.inf)
+    np.maximum.at(steepest, a, slope)
+    top = slope == steepest[a]
+    nxt = np.full(n, n)
+    np.minimum.at(nxt, a[top], b[top])
+    nxt = np.where(nxt < n, nxt, np.arange(n))
     for _ in range(64):  # pointer jumping: log2 of the longest path
         jumped = nxt[nxt]
         if np.array_equal(jumped, nxt):
@@ -796,11 +835,10 @@ def _band(f: _Field, hug: np.ndarray, wide: np.ndarray, levels: list[np.ndarray]
 def _tri_nodes(s: Surface, f: _Field) -> np.ndarray:
     """(t,) int: the node each triangle lies in at its mean level."""
     lv = f.level[s.tris]
-    lo = np.floor(lv.min(axis=1)).astype(np.int64)
-    hi = np.floor(lv.max(axis=1)).astype(np.int64)
-    first = np.cumsum(hi - lo + 1) - (hi - lo + 1)
-    at = np.clip(np.floor(lv.mean(axis=1)).astype(np.int64), lo, hi)
-    return f.slabs.pair_node[first + at - lo]
+    mean = (lv[:, 0] + lv[:, 1] + lv[:, 2]) / 3.0  # np.mean's sum, in its order
+    lo, hi = f.slabs.tri_lo, f.slabs.tri_hi
+    at = np.clip(np.floor(mean).astype(np.int64), lo, hi)
+    return f.slabs.pair_node[f.slabs.tri_first + at - lo]
 
 
 def _territories(s: Surface, f: _Field, small: np.ndarray, tri_node: np.ndarray) -> np.ndarray:
@@ -842,15 +880,15 @@ def _stations(s: Surface, f: _Field, tri_lock: np.ndarray, n_locks: int, cap_tri
     seg_lock = tri_lock[sl.seg_tri]
     ok = seg_lock >= 0
     slab = sl.slab[sl.seg_node][ok]
-    seg_len = np.linalg.norm(sl.seg_b[ok] - sl.seg_a[ok], axis=1)
+    seg_len = _norms(sl.seg_b[ok] - sl.seg_a[ok])
     mid = 0.5 * (sl.seg_a[ok] + sl.seg_b[ok])
     stride = int(slab.max(initial=0)) + 1
-    ukey, inv = np.unique(seg_lock[ok] * stride + slab, return_inverse=True)
+    ukey, inv, _, _ = _sort_unique(seg_lock[ok] * stride + slab)
     w = np.maximum(np.bincount(inv, seg_len, len(ukey)).astype(float), 1e-300)
     cen = np.stack([np.bincount(inv, seg_len * mid[:, k], len(ukey)) for k in range(3)], 1)
     cen = cen.astype(float).reshape(-1, 3) / w[:, None]
     spread = np.zeros(len(ukey))
-    np.maximum.at(spread, inv, np.linalg.norm(mid - cen[inv], axis=1))
+    np.maximum.at(spread, inv, _norms(mid - cen[inv]))
     on_cap = np.bincount(inv, seg_len * cap_tri[sl.seg_tri][ok], len(ukey)) > 0.5 * w
     bounds = np.searchsorted(ukey // stride, np.arange(n_locks + 1))
     return cen, spread, on_cap, bounds, ukey % stride
