@@ -189,6 +189,7 @@ class Geodesics:
         self.remap[self.used] = np.arange(len(self.used))
         self.solver = None
         self.engine = "graph"
+        self.fell_back = False  # a heat solve went wrong: the rest are by graph
         if engine == "heat" or (engine == "auto" and len(self.used) <= heat_limit):
             self.solver = self._heat_solver(strict=engine == "heat")
             if self.solver is not None:
@@ -225,6 +226,7 @@ class Geodesics:
                 out[self.used] = np.maximum(dist, 0.0)
                 return out
             self.solver, self.engine = None, "graph"  # a solve that went wrong: fall back
+            self.fell_back = True
         if self._graph is None:
             self._graph = _edge_graph(self.s, across=True)
         d = dijkstra(self._graph, directed=False, indices=src, min_only=True)
@@ -1092,8 +1094,13 @@ def _strand_locks(
         flip = np.linalg.norm(c[-1] - root) < np.linalg.norm(c[0] - root)
         lines.append(c[::-1] if flip else c)
     band = np.full(len(q), -1, dtype=np.int64)
-    for j, st in enumerate(paper):
-        band[np.isin(q, st.quads)] = j
+    mine = np.zeros(quads.n_quads, dtype=bool)
+    for j, st in enumerate(paper):  # membership by a mask over the quads: no sort
+        if st.quads is None:
+            continue
+        mine[st.quads] = True
+        band[mine[q]] = j
+        mine[st.quads] = False
     if (band < 0).any():
         centre = quads.points[quads.quads[q[band < 0]]].mean(axis=1)
         dist = [polyline.point_segment_distance(centre, c)[0] for c in lines]
@@ -1174,10 +1181,13 @@ def _lock_lines(
     owned = f.owner >= 0
     np.minimum.at(start, f.owner[owned], f.slabs.slab[owned])
     per_piece = np.bincount(f.node_piece[tip_nodes], minlength=s.n_pieces)
+    # each lock's quads, ascending: one sort instead of a pass over all quads per lock
+    by_lock = np.argsort(lock_quads, kind="stable")
+    lock_start = np.searchsorted(lock_quads[by_lock], np.arange(len(tip_nodes) + 1))
     found: dict[int, list[tuple[str, np.ndarray, np.ndarray, np.ndarray, np.ndarray | None]]] = {}
     for k, tip in enumerate(tip_nodes):  # locks: tens to hundreds
         a, b = bounds[k], bounds[k + 1]
-        q = np.flatnonzero(lock_quads == k)
+        q = by_lock[lock_start[k] : lock_start[k + 1]]
         if b - a < 2 or len(q) == 0:
             continue
         piece = int(f.node_piece[tip])
@@ -1284,6 +1294,7 @@ def find_locks(
     exclude: np.ndarray | None = None,
     sheets: tuple[tuple[int, ...], ...] = (),
     sheet_max_aspect: float = 0.5,
+    reuse: dict | None = None,
 ) -> Locks:
     """The locks of one mesh (see the module notes).
 
@@ -1291,16 +1302,34 @@ def find_locks(
     ``sheets`` the groups of belts side by side in one card (``Belts.sheets``);
     ``exclude`` (q,) bool marks quads handled elsewhere (hair balls). A lock wider than
     ``sheet_max_aspect`` x its length gets evenly spaced chains, as a card does.
+
+    ``reuse``: a dict kept by the caller for one mesh across calls (the locks cut again round a
+    refitted head): the surface and its geodesic solver do not depend on the head, and the heat
+    method's factorisation is most of a small mesh's cost. Same ``quads`` and ``exclude`` only.
     """
     nq = quads.n_quads
     keep = np.ones(nq, dtype=bool) if exclude is None else ~np.asarray(exclude, bool)
-    s = surface(quads, keep)
+    setup = (params.geodesics, params.robust_heat, params.heat_limit)
+    if (
+        reuse is not None
+        and reuse.get("quads") is quads
+        and reuse.get("setup") == setup
+        and np.array_equal(reuse["keep"], keep)
+    ):
+        s, geo = reuse["surface"], reuse["geodesics"]
+        if geo.fell_back:  # a new solver might get these sources right
+            geo = None
+    else:
+        s, geo = surface(quads, keep), None
     if s.n_pieces == 0:
         none = np.full(nq, -1, np.int64)
         return Locks((), none, none, np.zeros(0, np.int64))
     sources, methods, caps = _roots_and_caps(s, head, params, diag)
     small = _piece_sizes(s) < params.min_piece * diag
-    geo = Geodesics(s, params.geodesics, params.robust_heat, params.heat_limit)
+    if geo is None:
+        geo = Geodesics(s, *setup)
+        if reuse is not None:
+            reuse.update(quads=quads, keep=keep, setup=setup, surface=s, geodesics=geo)
     f = _field(s, geo, sources, params, diag)
     again = _reroot(s, f, sources, head, params.split_margin)
     if not np.array_equal(again, sources):
