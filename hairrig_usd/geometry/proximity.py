@@ -25,15 +25,6 @@ def point_triangle_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray, c: np.n
     va = d3 * d6 - d5 * d4
     vb = d5 * d2 - d1 * d6
     vc = d1 * d4 - d3 * d2
-    with np.errstate(divide="ignore", invalid="ignore"):
-        denom = va + vb + vc
-        v = np.where(denom != 0, vb / denom, 0.0)
-        w = np.where(denom != 0, vc / denom, 0.0)
-        q = a + v[:, None] * ab + w[:, None] * ac  # inside the face
-        # edge regions
-        t_ab = np.where(d1 - d3 != 0, d1 / (d1 - d3), 0.0)
-        t_ac = np.where(d2 - d6 != 0, d2 / (d2 - d6), 0.0)
-        t_bc = np.where((d4 - d3) + (d5 - d6) != 0, (d4 - d3) / ((d4 - d3) + (d5 - d6)), 0.0)
     conds = [
         (d1 <= 0) & (d2 <= 0),
         (d3 >= 0) & (d4 <= d3),
@@ -42,26 +33,46 @@ def point_triangle_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray, c: np.n
         (vb <= 0) & (d2 >= 0) & (d6 <= 0),
         (va <= 0) & ((d4 - d3) >= 0) & ((d5 - d6) >= 0),
     ]
-    choices = [
-        a,
-        b,
-        c,
-        a + t_ab[:, None] * ab,
-        a + t_ac[:, None] * ac,
-        b + t_bc[:, None] * (c - b),
-    ]
-    out = q
-    for cond, ch in zip(conds[::-1], choices[::-1]):  # earlier regions win
-        out = np.where(cond[:, None], ch, out)
+    region = np.full(len(p), 6)  # corners a, b, c, edges ab, ac, bc, else the face
+    for k in range(5, -1, -1):  # earlier regions win
+        region[conds[k]] = k
+    out = np.empty_like(np.asarray(p, dtype=float))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        for k in range(7):  # each row's closest point by its own region's formula only
+            i = np.flatnonzero(region == k)
+            if len(i) == 0:
+                continue
+            if k < 3:
+                out[i] = (a, b, c)[k][i]
+            elif k == 3:
+                den = d1[i] - d3[i]
+                t = np.where(den != 0, d1[i] / den, 0.0)
+                out[i] = a[i] + t[:, None] * ab[i]
+            elif k == 4:
+                den = d2[i] - d6[i]
+                t = np.where(den != 0, d2[i] / den, 0.0)
+                out[i] = a[i] + t[:, None] * ac[i]
+            elif k == 5:
+                num = d4[i] - d3[i]
+                den = num + (d5[i] - d6[i])
+                t = np.where(den != 0, num / den, 0.0)
+                out[i] = b[i] + t[:, None] * (c[i] - b[i])
+            else:
+                den = va[i] + vb[i] + vc[i]
+                v = np.where(den != 0, vb[i] / den, 0.0)
+                w = np.where(den != 0, vc[i] / den, 0.0)
+                out[i] = a[i] + v[:, None] * ab[i] + w[:, None] * ac[i]
     return np.linalg.norm(p - out, axis=1)
 
 
 def quad_triangles(quads: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Two triangles per quad ((2q, 3) int) and the quad of each ((2q,) int)."""
     q = np.asarray(quads, dtype=np.int64)
-    tris = np.concatenate([q[:, [0, 1, 2]], q[:, [0, 2, 3]]])
-    src = np.concatenate([np.arange(len(q)), np.arange(len(q))])
-    return tris, src
+    tris = np.empty((2 * len(q), 3), dtype=np.int64)
+    tris[: len(q)] = q[:, :3]  # 012
+    tris[len(q) :, 0] = q[:, 0]  # 023
+    tris[len(q) :, 1:] = q[:, 2:4]
+    return tris, np.tile(np.arange(len(q)), 2)
 
 
 def contacts(
@@ -83,15 +94,27 @@ def contacts(
     corners = points[tris]
     cen = corners.mean(axis=1)
     own = np.linalg.norm(corners - cen[:, None], axis=2).max(axis=1)  # each triangle's reach
-    tree = cKDTree(cen)
     radius = np.broadcast_to(np.asarray(radius, float), (len(probes),))
-    hits = tree.query_ball_point(probes, radius + float(own.max()))
-    counts = np.fromiter((len(h) for h in hits), dtype=np.int64, count=len(hits))
-    if counts.sum() == 0:
+    # One large triangle would widen every query: the triangles are searched in groups of
+    # about equal reach (doublings of the median's), each to the largest radius plus the
+    # group's largest reach (a hair more, for rounding: the exact tests below decide), tree
+    # against tree.
+    typical = max(float(np.median(own)), 1e-300)
+    group = np.ceil(np.log2(np.maximum(own / typical, 1.0))).astype(np.int64)
+    probe_tree = cKDTree(probes)
+    pis, tis = [], []
+    for g in np.unique(group):  # groups: a handful
+        mine = np.flatnonzero(group == g)
+        reach = (float(radius.max()) + float(own[mine].max())) * (1.0 + 1e-9)
+        m = probe_tree.sparse_distance_matrix(cKDTree(cen[mine]), reach, output_type="ndarray")
+        pis.append(m["i"].astype(np.int64))
+        tis.append(mine[m["j"]])
+    pi, ti = np.concatenate(pis), np.concatenate(tis)
+    if len(pi) == 0:
         return empty
-    pi = np.repeat(np.arange(len(probes)), counts)
-    ti = np.concatenate([np.asarray(h, dtype=np.int64) for h in hits])  # loop over probes
-    # one large triangle widens every query: keep the pairs within each one's own reach
+    order = np.lexsort((ti, pi))  # by probe, then triangle
+    pi, ti = pi[order], ti[order]
+    # keep the pairs within each triangle's own reach
     near = np.linalg.norm(probes[pi] - cen[ti], axis=1) <= radius[pi] + own[ti]
     pi, ti = pi[near], ti[near]
     c = corners[ti]
