@@ -141,9 +141,10 @@ def surface(quads: QuadMesh, keep: np.ndarray | None = None) -> Surface:
     n_pieces = int(piece.max() + 1) if used.any() else 0
     by_piece = np.argsort(piece, kind="stable")[n - int(used.sum()) :]
     count = np.bincount(piece[used], minlength=n_pieces)
-    same = ~new[1:]  # consecutive sides of one edge (an edge of k faces makes k - 1 twins)
-    twins = np.stack([side_order[:-1][same], side_order[1:][same]], axis=1)
-    twin_ends = edges[inv[twins[:, 0]]]
+    # consecutive sides of one edge (an edge of k faces makes k - 1 twins)
+    same = np.flatnonzero(~new[1:])
+    twins = np.stack([side_order[same], side_order[same + 1]], axis=1)
+    twin_ends = edges[np.cumsum(new)[same] - 1]  # the edges in sorted order: no random gather
     return Surface(
         quads.points, tris, src, edges, inv.reshape(-1, 3), piece, n_pieces, side_order,
         twins, twin_ends, by_piece, np.cumsum(count) - count,
@@ -590,7 +591,7 @@ def find_cap_pieces(
     # a cap lies at a nearly constant distance from the head centre and spans a broad patch:
     # only such pieces are tested for what touches them
     used = s.piece >= 0
-    r = np.linalg.norm(s.points - head.center, axis=1)
+    r = _norms(s.points - head.center)
     cnt = np.maximum(np.bincount(s.piece[used], minlength=s.n_pieces), 1)
     mean = np.bincount(s.piece[used], r[used], s.n_pieces) / cnt
     var = np.bincount(s.piece[used], r[used] ** 2, s.n_pieces) / cnt - mean**2
@@ -620,7 +621,7 @@ def find_cap_pieces(
         np.stack([np.bincount(sp, pts[probe, k], s.n_pieces) for k in range(3)], 1) / cnt[:, None]
     )
     used = np.flatnonzero(s.piece >= 0)
-    far = np.linalg.norm(pts[used] - root[s.piece[used]], axis=1)
+    far = _norms(pts[used] - root[s.piece[used]])
     order = np.lexsort((-far, s.piece[used]))
     first = order[np.r_[True, s.piece[used][order][1:] != s.piece[used][order][:-1]]]
     tip = np.zeros((s.n_pieces, 3))
@@ -647,7 +648,7 @@ def _broad(points: np.ndarray, center: np.ndarray, least: float = 0.2) -> bool:
     deviation, radians) of at least ``least`` both ways. A scalp cap does; a card lying along
     the scalp, a bang over the forehead, is a narrow strip."""
     d = points - center
-    d = d / np.maximum(np.linalg.norm(d, axis=1), 1e-300)[:, None]
+    d = d / np.maximum(_norms(d), 1e-300)[:, None]
     m = d.mean(axis=0)
     m = m / max(float(np.linalg.norm(m)), 1e-300)
     t = d - np.outer(d @ m, m)
@@ -777,14 +778,16 @@ def wrapping(
     sl = f.slabs
     mid = 0.5 * (sl.seg_a + sl.seg_b)
     rel = mid - head.center
-    r = np.linalg.norm(rel, axis=1)
+    r = _norms(rel)
     u = rel / np.maximum(r, 1e-300)[:, None]
     mean = np.stack([np.bincount(sl.seg_node, u[:, k], sl.n) for k in range(3)], 1)
     mean /= np.maximum(np.linalg.norm(mean, axis=1), 1e-300)[:, None]
     angle = np.arccos(np.clip(np.einsum("ij,ij->i", u, mean[sl.seg_node]), -1.0, 1.0))
     widest = np.zeros(sl.n)
     np.maximum.at(widest, sl.seg_node, angle)
-    order = np.lexsort((r, sl.seg_node))
+    # by node, then distance (only the distances are read: ties may fall either way)
+    order = np.argsort(r)
+    order = order[np.argsort(sl.seg_node[order], kind="stable")]
     count = np.bincount(sl.seg_node, minlength=sl.n)
     start = np.cumsum(count) - count
     median_r = np.full(sl.n, np.inf)
