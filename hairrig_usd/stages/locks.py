@@ -71,6 +71,22 @@ class Surface:
     def tri_piece(self) -> np.ndarray:
         return self.piece[self.tris[:, 0]]
 
+    def potential(self, head: Head) -> np.ndarray:
+        """(p,) float ``head.potential`` of every point, kept for the last head asked (read
+        only)."""
+        got = self.__dict__.get("_potential")
+        if got is None or got[0] is not head:
+            got = self.__dict__["_potential"] = (head, head.potential(self.points))
+        return got[1]
+
+    @cached_property
+    def sizes(self) -> np.ndarray:
+        """(n_pieces,) float: the diagonal of each piece's bounding box."""
+        ext = np.square(
+            self.per_piece(self.points, np.maximum) - self.per_piece(self.points, np.minimum)
+        )
+        return np.sqrt(ext[:, 0] + ext[:, 1] + ext[:, 2])
+
     @cached_property
     def edge_len(self) -> np.ndarray:
         """(e,) float length of each edge."""
@@ -130,9 +146,10 @@ def surface(quads: QuadMesh, keep: np.ndarray | None = None) -> Surface:
     key = (np.minimum(u, v) * n + np.maximum(u, v)).ravel()
     ukey, inv, side_order, new = _sort_unique(key)
     edges = np.stack([ukey // max(n, 1), ukey % max(n, 1)], axis=1)
-    graph = sparse.coo_matrix(
-        (np.ones(len(edges)), (edges[:, 0], edges[:, 1])), shape=(n, n)
-    ).tocsr()
+    # the edges are sorted, unique pairs: already a CSR matrix's rows
+    indptr = np.zeros(n + 1, dtype=np.int64)
+    np.cumsum(np.bincount(edges[:, 0], minlength=n), out=indptr[1:])
+    graph = sparse.csr_matrix((np.ones(len(edges)), edges[:, 1], indptr), shape=(n, n))
     _, lab = connected_components(graph, directed=False)
     used = np.zeros(n, dtype=bool)
     used[tris.ravel()] = True
@@ -545,12 +562,12 @@ def root_sources(
     the piece's size of its least.
     """
     pts = s.points
-    phi = head.potential(pts)
+    phi = s.potential(head)
     used = s.piece >= 0
     pid = s.piece[used]
     vid = np.flatnonzero(used)
     lo = s.per_piece(phi, np.minimum)
-    size = _piece_sizes(s)
+    size = s.sizes
     src = np.zeros(len(pts), dtype=bool)
     src[vid] = phi[used] <= lo[pid] + band * size[pid]
     methods = ["head distance"] * s.n_pieces
@@ -659,12 +676,6 @@ def _broad(points: np.ndarray, center: np.ndarray, least: float = 0.2) -> bool:
 # ----------------------------------------------------------------------------- the phase
 
 
-def _piece_sizes(s: Surface) -> np.ndarray:
-    """(n_pieces,) float: the diagonal of each piece's bounding box."""
-    ext = np.square(s.per_piece(s.points, np.maximum) - s.per_piece(s.points, np.minimum))
-    return np.sqrt(ext[:, 0] + ext[:, 1] + ext[:, 2])
-
-
 @dataclass(frozen=True)
 class _Field:
     """A distance from the root regions, its slabs and tree, and the tips found in it."""
@@ -715,7 +726,7 @@ def _reroot(s: Surface, f: _Field, sources: np.ndarray, head: Head, margin: floa
     per_piece = np.bincount(f.node_piece[f.tips], minlength=s.n_pieces)
     if not (per_piece >= 2).any():
         return sources
-    phi = head.potential(s.points)
+    phi = s.potential(head)
     reach = s.per_piece(f.d, np.maximum)
     out = sources.copy()
     is_tip = np.isin(sl.pair_node, f.tips)
@@ -1328,7 +1339,7 @@ def find_locks(
         none = np.full(nq, -1, np.int64)
         return Locks((), none, none, np.zeros(0, np.int64))
     sources, methods, caps = _roots_and_caps(s, head, params, diag)
-    small = _piece_sizes(s) < params.min_piece * diag
+    small = s.sizes < params.min_piece * diag
     if geo is None:
         geo = Geodesics(s, *setup)
         if reuse is not None:
