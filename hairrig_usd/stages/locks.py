@@ -729,18 +729,27 @@ def _reroot(s: Surface, f: _Field, sources: np.ndarray, head: Head, margin: floa
     phi = s.potential(head)
     reach = s.per_piece(f.d, np.maximum)
     out = sources.copy()
-    is_tip = np.isin(sl.pair_node, f.tips)
+    # every tip's end (its vertices within a slab of its farthest) and least potential there,
+    # for all tips of such pieces at once
+    tips = f.tips[per_piece[f.node_piece[f.tips]] >= 2]
+    sel = np.flatnonzero(np.isin(sl.pair_node, tips))
+    tv = _unique_rows(
+        np.stack([np.repeat(sl.pair_node[sel], 3), s.tris[sl.pair_tri[sel]].ravel()], axis=1)
+    )
+    node, v = tv[:, 0], tv[:, 1]
+    far = np.full(sl.n, -np.inf)
+    np.maximum.at(far, node, f.d[v])
+    end = f.d[v] >= far[node] - f.step[f.node_piece[node]]  # the end of the tip
+    node, v = node[end], v[end]
+    least = np.full(sl.n, np.inf)
+    np.minimum.at(least, node, phi[v])
     for p in np.flatnonzero(per_piece >= 2):  # pieces with several free ends: tens
-        at_root = sources & (s.piece == p)
-        best, best_phi = None, np.inf
-        for t in f.tips[f.node_piece[f.tips] == p]:
-            v = np.unique(s.tris[sl.pair_tri[is_tip & (sl.pair_node == t)]])
-            v = v[f.d[v] >= f.d[v].max() - f.step[p]]  # the end of the tip
-            if len(v) and phi[v].min() < best_phi:
-                best, best_phi = v, float(phi[v].min())
-        if best is not None and phi[at_root].min() > best_phi - margin * reach[p]:
-            out[s.piece == p] = False
-            out[best] = True
+        mine = s.vertices_of(p)
+        mine_tips = f.tips[f.node_piece[f.tips] == p]
+        best = mine_tips[np.argmin(least[mine_tips])]  # the first of the most root-like
+        if phi[mine[sources[mine]]].min() > least[best] - margin * reach[p]:
+            out[mine] = False
+            out[v[node == best]] = True
     return out
 
 
