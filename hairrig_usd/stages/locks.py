@@ -58,11 +58,9 @@ class Surface:
     tris: np.ndarray  # (t, 3) int, no repeated corner
     tri_quad: np.ndarray  # (t,) int quad of each triangle
     edges: np.ndarray  # (e, 2) int unique edges, sorted pairs
-    tri_edges: np.ndarray  # (t, 3) int edge of each side (01, 12, 20)
     piece: np.ndarray  # (p,) int connected piece of each vertex (-1: in no triangle)
     n_pieces: int
-    side_order: np.ndarray  # (3t,) int the sides (tri_edges.ravel()) by edge, stably
-    twins: np.ndarray  # (m, 2) int sides (into tri_edges.ravel()) sharing an edge, consecutive
+    twins: np.ndarray  # (m, 2) int sides (3 t + 0, 1, 2: 01, 12, 20) next on one edge
     twin_ends: np.ndarray  # (m, 2) int the vertices of that edge
     by_piece: np.ndarray  # (used,) int the vertices in triangles, by piece, stably
     piece_start: np.ndarray  # (n_pieces,) int where each piece starts in by_piece
@@ -140,11 +138,15 @@ def surface(quads: QuadMesh, keep: np.ndarray | None = None) -> Surface:
         ok &= np.asarray(keep, bool)[src]
     tris, src = tris[ok], src[ok]
     n = len(quads.points)
-    # one key per side (01, 12, 20); one sort of them gives the unique edges, each side's edge
-    # and the sides in edge order
+    # one key per side (01, 12, 20); one stable sort of them (quick on the runs neighbouring
+    # faces make) gives the unique edges and the sides sharing one
     u, v = tris, tris[:, [1, 2, 0]]
     key = (np.minimum(u, v) * n + np.maximum(u, v)).ravel()
-    ukey, inv, side_order, new = _sort_unique(key)
+    side_order = np.argsort(key, kind="stable")
+    sk = key[side_order]
+    new = np.ones(len(sk), dtype=bool)
+    new[1:] = sk[1:] != sk[:-1]
+    ukey = sk[new]
     edges = np.stack([ukey // max(n, 1), ukey % max(n, 1)], axis=1)
     # the edges are sorted, unique pairs: already a CSR matrix's rows
     indptr = np.zeros(n + 1, dtype=np.int64)
@@ -154,7 +156,9 @@ def surface(quads: QuadMesh, keep: np.ndarray | None = None) -> Surface:
     used = np.zeros(n, dtype=bool)
     used[tris.ravel()] = True
     piece = np.full(n, -1, dtype=np.int64)
-    _, piece[used] = np.unique(lab[used], return_inverse=True)
+    present = np.zeros(int(lab.max(initial=-1)) + 1, dtype=bool)
+    present[lab[used]] = True
+    piece[used] = (np.cumsum(present) - 1)[lab[used]]  # the components with faces, in order
     n_pieces = int(piece.max() + 1) if used.any() else 0
     by_piece = np.argsort(piece, kind="stable")[n - int(used.sum()) :]
     count = np.bincount(piece[used], minlength=n_pieces)
@@ -163,8 +167,8 @@ def surface(quads: QuadMesh, keep: np.ndarray | None = None) -> Surface:
     twins = np.stack([side_order[same], side_order[same + 1]], axis=1)
     twin_ends = edges[np.cumsum(new)[same] - 1]  # the edges in sorted order: no random gather
     return Surface(
-        quads.points, tris, src, edges, inv.reshape(-1, 3), piece, n_pieces, side_order,
-        twins, twin_ends, by_piece, np.cumsum(count) - count,
+        quads.points, tris, src, edges, piece, n_pieces, twins, twin_ends, by_piece,
+        np.cumsum(count) - count,
     )  # fmt: skip
 
 
