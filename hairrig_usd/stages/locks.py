@@ -350,14 +350,14 @@ def level_slabs(s: Surface, level: np.ndarray) -> Slabs:
     # the first of them in that order its first end (a corner on mid leaves no segment)
     side = [D[:, i] * D[:, j] < 0 for i, j in ((0, 1), (1, 2), (2, 0))]
     ok = side[0].astype(np.int64) + side[1] + side[2] == 2
-    cp, D = cp[ok], D[ok]
-    corner = tris[pair_tri[cp]]
-    rows = np.arange(len(cp))
+    cp, D = cp[ok].ravel(), D[ok].ravel()
+    corner = tris[pair_tri[cp]].ravel()
+    rows = 3 * np.arange(len(cp))  # flat indices: quicker than (row, column) pairs
 
     def cut(i: np.ndarray, j: np.ndarray) -> np.ndarray:
         """Where side (i, j) of each row's triangle crosses mid."""
-        di, dj = D[rows, i], D[rows, j]
-        pi, pj = s.points[corner[rows, i]], s.points[corner[rows, j]]
+        di, dj = D[rows + i], D[rows + j]
+        pi, pj = s.points[corner[rows + i]], s.points[corner[rows + j]]
         return pi + (di / (di - dj))[:, None] * (pj - pi)
 
     first_side = np.where(side[0][ok], 0, 1)  # side 01, else 12
