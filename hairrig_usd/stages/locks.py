@@ -809,15 +809,14 @@ def wrapping(
     angle = np.arccos(np.clip(np.einsum("ij,ij->i", u, mean[sl.seg_node]), -1.0, 1.0))
     widest = np.zeros(sl.n)
     np.maximum.at(widest, sl.seg_node, angle)
-    # by node, then distance (only the distances are read: ties may fall either way)
-    order = np.argsort(r)
-    order = order[np.argsort(sl.seg_node[order], kind="stable")]
     count = np.bincount(sl.seg_node, minlength=sl.n)
-    start = np.cumsum(count) - count
-    median_r = np.full(sl.n, np.inf)
-    has = count > 0
-    median_r[has] = r[order][start[has] + count[has] // 2]
-    wide = (widest > spread) & (median_r <= near * scalp)
+
+    def median_within(limit: float) -> np.ndarray:
+        """Nodes whose median distance (the (count // 2)-th least, inf for none) is within
+        ``limit``: more than count // 2 of their points are, no sort needed."""
+        return np.bincount(sl.seg_node[r <= limit], minlength=sl.n) > count // 2
+
+    wide = (widest > spread) & median_within(near * scalp)
     out = wide.copy()
     levels = _by_level(sl.slab)
     if head.up is not None:
@@ -828,7 +827,7 @@ def wrapping(
         for nodes in reversed(levels):  # root first: a wide part below a cap continues it
             below = nodes[wide[nodes] & ~out[nodes] & (f.parent[nodes] >= 0)]
             out[below] = out[f.parent[below]]
-    out |= _band(f, median_r <= band * scalp, wide, levels)
+    out |= _band(f, median_within(band * scalp), wide, levels)
     for nodes in levels:
         kids = nodes[out[nodes] & (f.parent[nodes] >= 0)]
         out[f.parent[kids]] = True
