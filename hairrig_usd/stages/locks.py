@@ -80,9 +80,9 @@ class Surface:
     @cached_property
     def sizes(self) -> np.ndarray:
         """(n_pieces,) float: the diagonal of each piece's bounding box."""
-        ext = np.square(
-            self.per_piece(self.points, np.maximum) - self.per_piece(self.points, np.minimum)
-        )
+        p = self.points[self.by_piece]
+        lo, hi = (f.reduceat(p, self.piece_start, axis=0) for f in (np.minimum, np.maximum))
+        ext = np.square(hi - lo)
         return np.sqrt(ext[:, 0] + ext[:, 1] + ext[:, 2])
 
     @cached_property
@@ -165,7 +165,7 @@ def surface(quads: QuadMesh, keep: np.ndarray | None = None) -> Surface:
     # consecutive sides of one edge (an edge of k faces makes k - 1 twins)
     same = np.flatnonzero(~new[1:])
     twins = np.stack([side_order[same], side_order[same + 1]], axis=1)
-    twin_ends = edges[np.cumsum(new)[same] - 1]  # the edges in sorted order: no random gather
+    twin_ends = np.stack([sk[same] // max(n, 1), sk[same] % max(n, 1)], axis=1)
     return Surface(
         quads.points, tris, src, edges, piece, n_pieces, twins, twin_ends, by_piece,
         np.cumsum(count) - count,
