@@ -84,9 +84,11 @@ def weld(points: np.ndarray, tolerance: float) -> tuple[np.ndarray, np.ndarray]:
     n = len(points)
     if n == 0:
         return np.zeros((0, 3)), np.zeros(0, dtype=np.int64)
-    # an unbalanced tree builds faster and answers this short-range query as fast
-    tree = cKDTree(points, balanced_tree=False)
-    pairs = tree.query_pairs(float(tolerance), output_type="ndarray")
+    pairs = _close_pairs(points, float(tolerance))
+    if pairs is None:
+        # an unbalanced tree builds faster and answers this short-range query as fast
+        tree = cKDTree(points, balanced_tree=False)
+        pairs = tree.query_pairs(float(tolerance), output_type="ndarray")
     if len(pairs) == 0:
         return points.copy(), np.arange(n, dtype=np.int64)
     graph = coo_matrix(
@@ -104,6 +106,68 @@ def weld(points: np.ndarray, tolerance: float) -> tuple[np.ndarray, np.ndarray]:
         axis=1,
     )
     return welded / size[:, None], vertex_map
+
+
+# cells a little wider than the tolerance, so that rounding in the cell index never puts two
+# points within the tolerance two cells apart (the cell index stays below 2**40, see below)
+_CELL_MARGIN = 1.001
+
+
+def _close_pairs(points: np.ndarray, tol: float) -> np.ndarray | None:
+    """Pairs ``(k, 2)`` of points at most ``tol`` apart, each once, found on a grid of cells
+    about ``tol`` wide (linear in the points, where a k-d tree's pair query is not); ``None``
+    when the grid does not fit (``tol`` not positive, or tiny against the extent).
+
+    The distance test is the k-d tree's (``(dx² + dy²) + dz² <= tol²``), so the pairs are
+    exactly those of ``cKDTree.query_pairs``.
+    """
+    if not tol > 0 or not np.isfinite(tol):
+        return None
+    cols = np.ascontiguousarray(points.T)  # column reductions: 20x faster than axis=0 ones
+    lo = [float(x.min()) for x in cols]
+    cell = tol * _CELL_MARGIN
+    span = [(float(x.max()) - o) / cell for x, o in zip(cols, lo, strict=True)]
+    if not all(s < 2.0**40 for s in span):
+        return None
+    dims = [int(s) + 3 for s in span]  # cells shifted by one: neighbours stay >= 0
+    if float(dims[0]) * dims[1] * dims[2] >= 2.0**62:
+        return None
+    c = [np.floor((x - o) / cell).astype(np.int64) + 1 for x, o in zip(cols, lo, strict=True)]
+    key = (c[0] * dims[1] + c[1]) * dims[2] + c[2]
+    n = len(points)
+    order = np.argsort(key)
+    sk = key[order]
+    head = np.flatnonzero(np.r_[True, sk[1:] != sk[:-1]])
+    ukey = sk[head]
+    count = np.diff(np.r_[head, n])
+    # occupied cell pairs (u, v), each once: the same cell, and the 13 neighbours with a
+    # larger key; those of one (dx, dy) are runs of up to three consecutive keys
+    cu = [np.flatnonzero(count > 1)]
+    cv = [cu[0]]
+    nxt = np.flatnonzero(ukey[1:] == ukey[:-1] + 1)  # (0, 0, 1)
+    cu.append(nxt)
+    cv.append(nxt + 1)
+    for dx, dy in ((0, 1), (1, -1), (1, 0), (1, 1)):
+        want = ukey + (dx * dims[1] + dy) * dims[2]
+        at = np.searchsorted(ukey, want - 1)
+        for j in range(3):
+            t = np.minimum(at + j, len(ukey) - 1)
+            hit = np.flatnonzero((ukey[t] <= want + 1) & (at + j < len(ukey)))
+            cu.append(hit)
+            cv.append(t[hit])
+    u, v = np.concatenate(cu), np.concatenate(cv)
+    # every point pair of every cell pair (in one cell: the later point second)
+    size = count[u] * count[v]
+    pair = np.repeat(np.arange(len(u)), size)
+    k = np.arange(len(pair)) - np.repeat(np.cumsum(size) - size, size)
+    i = head[u][pair] + k // count[v][pair]
+    j = head[v][pair] + k % count[v][pair]
+    same = u[pair] == v[pair]
+    keep = ~same | (i < j)
+    a, b = order[i[keep]], order[j[keep]]
+    d = np.take(points, a, axis=0) - np.take(points, b, axis=0)
+    close = (d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1]) + d[:, 2] * d[:, 2] <= tol * tol
+    return np.stack([a[close], b[close]], axis=1)
 
 
 # ----------------------------------------------------------------------------------------------
@@ -795,8 +859,11 @@ def pair_triangles(
     keys = topology.edge_keys(u, v, nv)
     order, start, gkey = topology.edge_face_incidence(keys)
     two = np.diff(start) == 2
-    if blocked_keys is not None and len(blocked_keys):
-        two &= ~np.isin(gkey, blocked_keys)
+    if blocked_keys is not None and len(blocked_keys) and len(gkey):
+        # gkey is sorted and unique: a binary search per blocked key, where np.isin would
+        # hash both sides (superlinear on big meshes)
+        at = np.minimum(np.searchsorted(gkey, blocked_keys), len(gkey) - 1)
+        two[at[gkey[at] == blocked_keys]] = False
     g = np.flatnonzero(two)
     s0, s1 = order[start[g]], order[start[g] + 1]  # sides, s0 < s1 (stable sort)
     t0, t1 = s0 // 3, s1 // 3
