@@ -174,20 +174,21 @@ def _close_pairs(points: np.ndarray, tol: float) -> np.ndarray | None:
 # cleaning
 
 
-def _row_keys(rows: np.ndarray, n: int) -> list[np.ndarray]:
-    """Sort keys for integer rows ``(m, k)`` with values < ``n``: columns packed two by two."""
-    k = rows.shape[1]
+def _row_keys(cols: list[np.ndarray], n: int) -> list[np.ndarray]:
+    """Sort keys for integer rows held as ``k`` columns with values < ``n``: packed two by two."""
+    k = len(cols)
     if n < 2**21 and k == 3:
-        return [(rows[:, 0] << 42) | (rows[:, 1] << 21) | rows[:, 2]]
+        return [(cols[0] << 42) | (cols[1] << 21) | cols[2]]
     if n < 2**31:
-        keys = [rows[:, j] * np.int64(n) + rows[:, j + 1] for j in range(0, k - 1, 2)]
-        return keys + ([rows[:, -1]] if k % 2 else [])
-    return [rows[:, j] for j in range(k)]
+        keys = [cols[j] * np.int64(n) + cols[j + 1] for j in range(0, k - 1, 2)]
+        return keys + ([cols[-1]] if k % 2 else [])
+    return list(cols)
 
 
-def _first_of_equal_rows(rows: np.ndarray, n: int) -> np.ndarray:
-    """For each row, the index of the first row equal to it (itself when it is the first)."""
-    keys = _row_keys(rows, n)
+def _first_of_equal_rows(cols: list[np.ndarray], n: int) -> np.ndarray:
+    """For each row (rows held as columns), the index of the first row equal to it (itself when
+    it is the first)."""
+    keys = _row_keys(cols, n)
     order = np.lexsort(keys[::-1]) if len(keys) > 1 else np.argsort(keys[0], kind="stable")
     sk = [key[order] for key in keys]
     new = np.ones(len(order), dtype=bool)
@@ -202,16 +203,54 @@ def _first_of_equal_rows(rows: np.ndarray, n: int) -> np.ndarray:
     return first
 
 
-def _polygon_area(points: np.ndarray, rows: np.ndarray) -> np.ndarray:
-    """Area (norm of the area vector) of polygons ``(m, k)``, relative to corner 0 for accuracy."""
-    p0 = np.take(points, rows[:, 0], axis=0)  # np.take: row gathers 5x faster than indexing
-    vec = np.zeros((len(rows), 3))
-    prev = np.take(points, rows[:, 1], axis=0) - p0
-    for j in range(2, rows.shape[1]):  # fan from corner 0
-        cur = np.take(points, rows[:, j], axis=0) - p0
-        vec += _cross(prev, cur)
+def _sorted_columns(cols: list[np.ndarray]) -> list[np.ndarray]:
+    """The values of each row (rows held as ``k`` columns) in ascending order, as columns."""
+    k = len(cols)
+    if k > 4:
+        return list(np.sort(np.stack(cols, axis=1), axis=1).T)
+    c = list(cols)
+    # sorting networks over whole columns, far faster than np.sort(axis=1) on short rows
+    pairs = ((0, 1), (1, 2), (0, 1)) if k == 3 else ((0, 1), (2, 3), (0, 2), (1, 3), (1, 2))
+    for i, j in pairs:
+        c[i], c[j] = np.minimum(c[i], c[j]), np.maximum(c[i], c[j])
+    return c
+
+
+def _gather(pts: np.ndarray, idx: np.ndarray) -> _Vec:
+    """Coordinates of points ``idx`` from points held as ``(3, p)`` coordinate rows."""
+    return (np.take(pts[0], idx), np.take(pts[1], idx), np.take(pts[2], idx))
+
+
+def _polygon_area(pts: np.ndarray, cols: list[np.ndarray]) -> np.ndarray:
+    """Area (norm of the area vector) of polygons held as ``k`` corner columns, over points held
+    as ``(3, p)`` coordinate rows, relative to corner 0 for accuracy."""
+    p0 = _gather(pts, cols[0])
+    prev = _sub(_gather(pts, cols[1]), p0)
+    vec = None
+    for j in range(2, len(cols)):  # fan from corner 0
+        cur = _sub(_gather(pts, cols[j]), p0)
+        cr = _cross3(prev, cur)
+        vec = cr if vec is None else _add(vec, cr)
         prev = cur
-    return 0.5 * np.sqrt(_dot(vec, vec))
+    v = np.stack(vec, axis=1)  # type: ignore[arg-type]
+    return 0.5 * np.sqrt(_dot(v, v))  # _dot as ever: its order of the terms
+
+
+def _face_rows(
+    indices: np.ndarray,
+    counts: np.ndarray,
+    sel: np.ndarray,
+    k: int,
+    corner_face: np.ndarray | None = None,
+) -> tuple[np.ndarray, np.ndarray | None]:
+    """Corners ``(s, k)`` of the faces ``sel`` ``(m,) bool``, all of ``k`` corners, by one
+    compress of the flat corner list (far faster than gathering ``offsets + arange(k)``); also
+    the face of every corner when it had to be made (pass it back in to reuse it)."""
+    if np.count_nonzero(sel) * k == len(indices):  # every corner is one of theirs
+        return indices.reshape(-1, k), corner_face
+    if corner_face is None:
+        corner_face = topology.corner_faces(counts)
+    return indices[sel[corner_face]].reshape(-1, k), corner_face
 
 
 def _clean_faces(
@@ -235,27 +274,38 @@ def _clean_faces(
     twin = np.full(m, -1, dtype=np.int64)
     status[counts < 3] = _TOO_FEW
     # a corner equal to the next one around the face is a collapsed edge: drop it
-    keep = indices != indices[topology.next_corners(counts)]
-    new_indices = indices[keep]
-    new_counts = np.bincount(topology.corner_faces(counts)[keep], minlength=m).astype(np.int64)
-    status[(status == _KEPT) & (new_counts < 3)] = _COLLAPSED
-    offs = topology.face_offsets(new_counts)
+    drop = np.flatnonzero(indices == indices[topology.next_corners(counts)])
+    new_counts = np.asarray(counts, dtype=np.int64).copy()
+    new_indices = indices
+    if len(drop):  # few: their faces by a search instead of a pass over all corners
+        face = np.searchsorted(topology.face_offsets(counts), drop, side="right") - 1
+        np.subtract.at(new_counts, face, 1)
+        new_indices = np.delete(indices, drop)
+    kept = (status == _KEPT) & (new_counts >= 3)
+    status[(status == _KEPT) & ~kept] = _COLLAPSED
     n = len(points)
-    for k in np.unique(new_counts[status == _KEPT]):  # a few sizes: 3, 4, the odd n-gon
-        fk = np.flatnonzero((status == _KEPT) & (new_counts == k))
-        rows = new_indices[offs[fk][:, None] + np.arange(k)]
-        srows = np.sort(rows, axis=1)
-        distinct = 1 + np.count_nonzero(srows[:, 1:] != srows[:, :-1], axis=1)
+    pts = np.ascontiguousarray(points.T)
+    corner_face = None
+    sizes = np.flatnonzero(np.bincount(new_counts[kept])) if kept.any() else []
+    for k in sizes:  # a few sizes: 3, 4, the odd n-gon
+        of_k = kept & (new_counts == k)
+        fk = np.flatnonzero(of_k)
+        rows, corner_face = _face_rows(new_indices, new_counts, of_k, int(k), corner_face)
+        cols = list(np.ascontiguousarray(rows.T))
+        scols = _sorted_columns(cols)
+        distinct = np.ones(len(fk), dtype=np.int64)
+        for j in range(k - 1):
+            distinct += scols[j + 1] != scols[j]
         status[fk[distinct < 3]] = _COLLAPSED
         status[fk[(distinct >= 3) & (distinct < k)]] = _NONSIMPLE
         ok = distinct == k
         zero = ok.copy()
-        zero[ok] = _polygon_area(points, rows[ok]) <= area_eps
+        zero[ok] = _polygon_area(pts, [c[ok] for c in cols]) <= area_eps
         status[fk[zero]] = _ZERO_AREA
         ok &= ~zero
         if drop_duplicates and ok.sum() > 1:
             fo = fk[ok]
-            first = fo[_first_of_equal_rows(srows[ok], n)]
+            first = fo[_first_of_equal_rows([c[ok] for c in scols], n)]
             dup = first != fo
             status[fo[dup]] = _DUPLICATE
             twin[fo[dup]] = first[dup]
@@ -447,6 +497,10 @@ _Vec = tuple[np.ndarray, np.ndarray, np.ndarray]
 
 def _sub(a: _Vec, b: _Vec) -> _Vec:
     return (a[0] - b[0], a[1] - b[1], a[2] - b[2])
+
+
+def _add(a: _Vec, b: _Vec) -> _Vec:
+    return (a[0] + b[0], a[1] + b[1], a[2] + b[2])
 
 
 def _dot3(a: _Vec, b: _Vec) -> np.ndarray:
@@ -1147,8 +1201,8 @@ def check_mesh(mesh: HairMesh) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         raise GeometryError(
             f"faceVertexIndices reach outside the {len(points)} points", prim=mesh.name
         )
-    bad = ~np.isfinite(points).all(axis=1)
-    if bad.any():
+    bad = ~np.isfinite(points).all(axis=1) if not np.isfinite(points).all() else None
+    if bad is not None:
         raise GeometryError(
             f"{int(bad.sum())} point(s) are NaN or infinite (first: {int(np.argmax(bad))})",
             prim=mesh.name,
@@ -1208,23 +1262,24 @@ def preprocess(
             area_eps,
         )
         n_bump = int(np.sum(status == _BUMP))
-    noffs = topology.face_offsets(ncounts)
-
     # pieces: (quads, quad source face) and the pool of triangles to pair
     kept = status == _KEPT
-    f4 = np.flatnonzero(kept & (ncounts == 4))
-    f3 = np.flatnonzero(kept & (ncounts == 3))
-    quad_parts = [nidx[noffs[f4][:, None] + np.arange(4)]]
+    sel4 = kept & (ncounts == 4)
+    sel3 = kept & (ncounts == 3)
+    f4 = np.flatnonzero(sel4)
+    f3 = np.flatnonzero(sel3)
+    rows4, cface = _face_rows(nidx, ncounts, sel4, 4)
+    rows3, cface = _face_rows(nidx, ncounts, sel3, 3, cface)
+    quad_parts = [rows4]
     quad_src = [f4]
-    tri_parts = [nidx[noffs[f3][:, None] + np.arange(3)]]
+    tri_parts = [rows3]
     tri_src = [f3]
     n_ngons = 0
     for k in np.unique(ncounts[kept & (ncounts >= 5)]):
         fk = np.flatnonzero(kept & (ncounts == k))
         n_ngons += len(fk)
-        q, qp, t, tp = topology.split_polygon_strips(
-            points, nidx[noffs[fk][:, None] + np.arange(k)]
-        )
+        rows, cface = _face_rows(nidx, ncounts, kept & (ncounts == k), int(k), cface)
+        q, qp, t, tp = topology.split_polygon_strips(points, rows)
         quad_parts.append(q)
         quad_src.append(fk[qp])
         tri_parts.append(t)
@@ -1237,7 +1292,15 @@ def preprocess(
     o = np.argsort(tsrc, kind="stable")
     tris, tsrc = tris[o], tsrc[o]
 
-    qkeys = topology.edge_keys(base_quads, np.roll(base_quads, -1, axis=1), len(points)).ravel()
+    # quad edges the triangles must not be paired across: only those between two triangle
+    # vertices can be a triangle's edge
+    in_tri = np.zeros(len(points), dtype=bool)
+    in_tri[tris] = True
+    ends = np.take(in_tri, base_quads)
+    qe = np.flatnonzero(ends & ends[:, [1, 2, 3, 0]])
+    qa = base_quads.ravel()[qe]
+    qb = base_quads.ravel()[qe + np.where(qe % 4 == 3, -3, 1)]
+    qkeys = topology.edge_keys(qa, qb, len(points))
     pairs, pquads, pscore, pinfo = pair_triangles(points, tris, params, blocked_keys=qkeys)
     paired = np.zeros(len(tris), dtype=bool)
     paired[pairs.ravel()] = True
@@ -1252,8 +1315,10 @@ def preprocess(
             np.c_[tsrc[lone], np.full(len(lone), -1)],
         ]
     ).astype(np.int64)
-    o = np.lexsort((src[:, 1], src[:, 0]))  # quads in the order of their first source face
-    quads, src = quads[o], src[o]
+    # quads in the order of their first source face (one stable sort of a packed key, fast on
+    # the long sorted runs the pieces come in)
+    o = np.argsort(src[:, 0] * np.int64(len(counts) + 1) + (src[:, 1] + 1), kind="stable")
+    quads, src = np.take(quads, o, axis=0), np.take(src, o, axis=0)
     m = len(counts)
     face_quad = np.full(m, -1, dtype=np.int64)
     qi = np.arange(len(quads), dtype=np.int64)
@@ -1270,6 +1335,9 @@ def preprocess(
     # measured explicitly against the result.
     used = np.zeros(len(points_in), dtype=bool)
     used[indices] = True
+    if not binfo.get("collapsed", 0):
+        # a point alone in its weld group stays exactly where it was (its mean is itself)
+        used &= np.bincount(vertex_map, minlength=len(points))[vertex_map] > 1
     disp = np.linalg.norm(points_in[used] - np.take(points, vertex_map[used], axis=0), axis=1)
     h = float(disp.max()) if len(disp) else 0.0
     # faces removed with bumps: collapsed ones map onto their neighbours (see
