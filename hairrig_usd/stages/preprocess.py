@@ -946,8 +946,9 @@ def _as_triangles(faces: np.ndarray | tuple[np.ndarray, np.ndarray]) -> np.ndarr
         if faces.ndim != 2 or faces.shape[1] < 3:
             raise ValueError("faces must be (k, 3), (k, 4) or (counts, indices)")
         k = faces.shape[1]
-        counts = np.full(len(faces), k, dtype=np.int64)
-        tris, _ = topology.fan_triangles(counts, faces.ravel())
+        # the fan of every face from its corner 0, face by face (topology.fan_triangles' order)
+        fan = np.stack([np.zeros(k - 2, dtype=np.int64), np.arange(1, k - 1), np.arange(2, k)], 1)
+        tris = np.take(faces, fan.ravel(), axis=1).reshape(-1, 3)
     ok = (tris[:, 0] != tris[:, 1]) & (tris[:, 1] != tris[:, 2]) & (tris[:, 0] != tris[:, 2])
     return tris[ok]
 
@@ -1021,6 +1022,16 @@ def _sample_distances(
     return d, dk
 
 
+def _col_min(points: np.ndarray) -> np.ndarray:
+    """``points.min(axis=0)`` of ``(n, 3)`` points, column by column (far faster)."""
+    return np.array([points[:, c].min() for c in range(points.shape[1])])
+
+
+def _col_max(points: np.ndarray) -> np.ndarray:
+    """``points.max(axis=0)`` of ``(n, 3)`` points, column by column (far faster)."""
+    return np.array([points[:, c].max() for c in range(points.shape[1])])
+
+
 def _near_triangles(
     q: np.ndarray, pb: np.ndarray, tb: np.ndarray, diam: np.ndarray, radius: float
 ) -> np.ndarray:
@@ -1034,24 +1045,26 @@ def _near_triangles(
     one vectorised look-up of its corners; a look-up of the candidates' centroids among ``q``
     then drops those whose centroid is farther than ``radius + D``.
     """
-    origin = np.minimum(pb.min(axis=0), q.min(axis=0))
-    vcell = np.floor((pb - origin) / radius).astype(np.int64)  # >= 0
+    origin = np.minimum(_col_min(pb), _col_min(q))
     qcell = np.floor((q - origin) / radius).astype(np.int64)
     level = np.zeros(len(tb), dtype=np.int64)
     big = diam > radius
     level[big] = np.ceil(np.log2(diam[big] / radius)).astype(np.int64)
     offs = np.stack(np.meshgrid(*[np.arange(-1, 2)] * 3, indexing="ij"), axis=-1).reshape(-1, 3)
-    near = np.zeros(len(tb), dtype=bool)
-    for j in np.unique(level):  # a few levels: the spread of triangle sizes
-        sel = np.flatnonzero(level == j)
+    # Bit j of a vertex: its cell at level j is q's or a neighbour. Such a vertex is one at
+    # every coarser level too, so the levels are tested from the coarsest down, each among the
+    # vertices that passed the one above: about one pass over the vertices in all.
+    used = np.zeros(len(pb), dtype=bool)
+    used[tb] = True
+    vi = np.flatnonzero(used)
+    vcell = np.floor((np.take(pb, vi, axis=0) - origin) / radius).astype(np.int64)  # >= 0
+    vbits = np.zeros(len(pb), dtype=np.int64)
+    for j in np.unique(level)[::-1]:  # a few levels: the spread of triangle sizes
         shift = j + 1
-        used = np.zeros(len(pb), dtype=bool)
-        used[tb[sel]] = True
-        vi = np.flatnonzero(used)
         # cells + 1 so the neighbours of cell 0 stay >= 0; nc bounds every packed coordinate
-        vc = (vcell[vi] >> shift) + 1
+        vc = (vcell >> shift) + 1
         qb = (qcell >> shift) + 1
-        nc = np.maximum(vc.max(axis=0), qb.max(axis=0) + 1) + 1  # the neighbours' cells too
+        nc = np.maximum(_col_max(vc), _col_max(qb) + 1) + 1  # the neighbours' cells too
         # keys are linear in the cell: the keys of q's cells and their neighbours are the
         # distinct keys of its cells plus the 27 offsets' keys (far fewer than 27 per point)
         base = np.unique((qb[:, 0] * nc[1] + qb[:, 1]) * nc[2] + qb[:, 2])
@@ -1059,9 +1072,13 @@ def _near_triangles(
         qkeys = np.unique((base[:, None] + shifts[None, :]).ravel())
         vkeys = (vc[:, 0] * nc[1] + vc[:, 1]) * nc[2] + vc[:, 2]
         at = np.minimum(np.searchsorted(qkeys, vkeys), len(qkeys) - 1)
-        vnear = np.zeros(len(pb), dtype=bool)
-        vnear[vi[qkeys[at] == vkeys]] = True
-        near[sel] = vnear[tb[sel]].any(axis=1)
+        hit = qkeys[at] == vkeys
+        vi, vcell = vi[hit], vcell[hit]
+        vbits[vi] |= np.int64(1) << j
+        if len(vi) == 0:
+            break
+    # a triangle of level j is near when a corner has bit j
+    near = ((vbits[tb[:, 0]] | vbits[tb[:, 1]] | vbits[tb[:, 2]]) >> level) & 1 == 1
     # the cells over-cover (up to a few diameters around q): keep the triangles whose centroid
     # is within radius + diameter of q, as any triangle with a point within radius is
     cand = np.flatnonzero(near)
@@ -1080,15 +1097,17 @@ def _local_sample_distances(
     whose ``k``-th nearest sample there is farther than the covered radius is looked up again
     with a wider radius, so the nearest samples (and the result) are those of the whole surface.
     """
-    a, b, c = pb[tb[:, 0]], pb[tb[:, 1]], pb[tb[:, 2]]
-    diam = np.sqrt(
-        np.maximum(np.maximum(_dot(a - b, a - b), _dot(b - c, b - c)), _dot(c - a, c - a))
-    )
+    pt = np.ascontiguousarray(pb.T)
+    a, b, c = (_gather(pt, np.ascontiguousarray(tb[:, i])) for i in range(3))
+
+    def sq(u: _Vec, v: _Vec) -> np.ndarray:
+        d = _sub(u, v)
+        return (d[0] * d[0] + d[2] * d[2]) + d[1] * d[1]  # _dot's (einsum's) order of the terms
+
+    diam = np.sqrt(np.maximum(np.maximum(sq(a, b), sq(b, c)), sq(c, a)))
     del a, b, c
     extent = float(
-        np.max(
-            np.maximum(pb.max(axis=0), q.max(axis=0)) - np.minimum(pb.min(axis=0), q.min(axis=0))
-        )
+        np.max(np.maximum(_col_max(pb), _col_max(q)) - np.minimum(_col_min(pb), _col_min(q)))
     )
     # the k nearest samples of a point on the surface are within a lattice step or two
     radius = float(np.median(diam)) / (2 * level)
