@@ -84,9 +84,11 @@ def weld(points: np.ndarray, tolerance: float) -> tuple[np.ndarray, np.ndarray]:
     n = len(points)
     if n == 0:
         return np.zeros((0, 3)), np.zeros(0, dtype=np.int64)
-    # an unbalanced tree builds faster and answers this short-range query as fast
-    tree = cKDTree(points, balanced_tree=False)
-    pairs = tree.query_pairs(float(tolerance), output_type="ndarray")
+    pairs = _close_pairs(points, float(tolerance))
+    if pairs is None:
+        # an unbalanced tree builds faster and answers this short-range query as fast
+        tree = cKDTree(points, balanced_tree=False)
+        pairs = tree.query_pairs(float(tolerance), output_type="ndarray")
     if len(pairs) == 0:
         return points.copy(), np.arange(n, dtype=np.int64)
     graph = coo_matrix(
@@ -106,24 +108,87 @@ def weld(points: np.ndarray, tolerance: float) -> tuple[np.ndarray, np.ndarray]:
     return welded / size[:, None], vertex_map
 
 
+# cells a little wider than the tolerance, so that rounding in the cell index never puts two
+# points within the tolerance two cells apart (the cell index stays below 2**40, see below)
+_CELL_MARGIN = 1.001
+
+
+def _close_pairs(points: np.ndarray, tol: float) -> np.ndarray | None:
+    """Pairs ``(k, 2)`` of points at most ``tol`` apart, each once, found on a grid of cells
+    about ``tol`` wide (linear in the points, where a k-d tree's pair query is not); ``None``
+    when the grid does not fit (``tol`` not positive, or tiny against the extent).
+
+    The distance test is the k-d tree's (``(dx² + dy²) + dz² <= tol²``), so the pairs are
+    exactly those of ``cKDTree.query_pairs``.
+    """
+    if not tol > 0 or not np.isfinite(tol):
+        return None
+    cols = np.ascontiguousarray(points.T)  # column reductions: 20x faster than axis=0 ones
+    lo = [float(x.min()) for x in cols]
+    cell = tol * _CELL_MARGIN
+    span = [(float(x.max()) - o) / cell for x, o in zip(cols, lo, strict=True)]
+    if not all(s < 2.0**40 for s in span):
+        return None
+    dims = [int(s) + 3 for s in span]  # cells shifted by one: neighbours stay >= 0
+    if float(dims[0]) * dims[1] * dims[2] >= 2.0**62:
+        return None
+    c = [np.floor((x - o) / cell).astype(np.int64) + 1 for x, o in zip(cols, lo, strict=True)]
+    key = (c[0] * dims[1] + c[1]) * dims[2] + c[2]
+    n = len(points)
+    order = np.argsort(key)
+    sk = key[order]
+    head = np.flatnonzero(np.r_[True, sk[1:] != sk[:-1]])
+    ukey = sk[head]
+    count = np.diff(np.r_[head, n])
+    # occupied cell pairs (u, v), each once: the same cell, and the 13 neighbours with a
+    # larger key; those of one (dx, dy) are runs of up to three consecutive keys
+    cu = [np.flatnonzero(count > 1)]
+    cv = [cu[0]]
+    nxt = np.flatnonzero(ukey[1:] == ukey[:-1] + 1)  # (0, 0, 1)
+    cu.append(nxt)
+    cv.append(nxt + 1)
+    for dx, dy in ((0, 1), (1, -1), (1, 0), (1, 1)):
+        want = ukey + (dx * dims[1] + dy) * dims[2]
+        at = np.searchsorted(ukey, want - 1)
+        for j in range(3):
+            t = np.minimum(at + j, len(ukey) - 1)
+            hit = np.flatnonzero((ukey[t] <= want + 1) & (at + j < len(ukey)))
+            cu.append(hit)
+            cv.append(t[hit])
+    u, v = np.concatenate(cu), np.concatenate(cv)
+    # every point pair of every cell pair (in one cell: the later point second)
+    size = count[u] * count[v]
+    pair = np.repeat(np.arange(len(u)), size)
+    k = np.arange(len(pair)) - np.repeat(np.cumsum(size) - size, size)
+    i = head[u][pair] + k // count[v][pair]
+    j = head[v][pair] + k % count[v][pair]
+    same = u[pair] == v[pair]
+    keep = ~same | (i < j)
+    a, b = order[i[keep]], order[j[keep]]
+    d = np.take(points, a, axis=0) - np.take(points, b, axis=0)
+    close = (d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1]) + d[:, 2] * d[:, 2] <= tol * tol
+    return np.stack([a[close], b[close]], axis=1)
+
+
 # ----------------------------------------------------------------------------------------------
 # cleaning
 
 
-def _row_keys(rows: np.ndarray, n: int) -> list[np.ndarray]:
-    """Sort keys for integer rows ``(m, k)`` with values < ``n``: columns packed two by two."""
-    k = rows.shape[1]
+def _row_keys(cols: list[np.ndarray], n: int) -> list[np.ndarray]:
+    """Sort keys for integer rows held as ``k`` columns with values < ``n``: packed two by two."""
+    k = len(cols)
     if n < 2**21 and k == 3:
-        return [(rows[:, 0] << 42) | (rows[:, 1] << 21) | rows[:, 2]]
+        return [(cols[0] << 42) | (cols[1] << 21) | cols[2]]
     if n < 2**31:
-        keys = [rows[:, j] * np.int64(n) + rows[:, j + 1] for j in range(0, k - 1, 2)]
-        return keys + ([rows[:, -1]] if k % 2 else [])
-    return [rows[:, j] for j in range(k)]
+        keys = [cols[j] * np.int64(n) + cols[j + 1] for j in range(0, k - 1, 2)]
+        return keys + ([cols[-1]] if k % 2 else [])
+    return list(cols)
 
 
-def _first_of_equal_rows(rows: np.ndarray, n: int) -> np.ndarray:
-    """For each row, the index of the first row equal to it (itself when it is the first)."""
-    keys = _row_keys(rows, n)
+def _first_of_equal_rows(cols: list[np.ndarray], n: int) -> np.ndarray:
+    """For each row (rows held as columns), the index of the first row equal to it (itself when
+    it is the first)."""
+    keys = _row_keys(cols, n)
     order = np.lexsort(keys[::-1]) if len(keys) > 1 else np.argsort(keys[0], kind="stable")
     sk = [key[order] for key in keys]
     new = np.ones(len(order), dtype=bool)
@@ -138,16 +203,54 @@ def _first_of_equal_rows(rows: np.ndarray, n: int) -> np.ndarray:
     return first
 
 
-def _polygon_area(points: np.ndarray, rows: np.ndarray) -> np.ndarray:
-    """Area (norm of the area vector) of polygons ``(m, k)``, relative to corner 0 for accuracy."""
-    p0 = np.take(points, rows[:, 0], axis=0)  # np.take: row gathers 5x faster than indexing
-    vec = np.zeros((len(rows), 3))
-    prev = np.take(points, rows[:, 1], axis=0) - p0
-    for j in range(2, rows.shape[1]):  # fan from corner 0
-        cur = np.take(points, rows[:, j], axis=0) - p0
-        vec += _cross(prev, cur)
+def _sorted_columns(cols: list[np.ndarray]) -> list[np.ndarray]:
+    """The values of each row (rows held as ``k`` columns) in ascending order, as columns."""
+    k = len(cols)
+    if k > 4:
+        return list(np.sort(np.stack(cols, axis=1), axis=1).T)
+    c = list(cols)
+    # sorting networks over whole columns, far faster than np.sort(axis=1) on short rows
+    pairs = ((0, 1), (1, 2), (0, 1)) if k == 3 else ((0, 1), (2, 3), (0, 2), (1, 3), (1, 2))
+    for i, j in pairs:
+        c[i], c[j] = np.minimum(c[i], c[j]), np.maximum(c[i], c[j])
+    return c
+
+
+def _gather(pts: np.ndarray, idx: np.ndarray) -> _Vec:
+    """Coordinates of points ``idx`` from points held as ``(3, p)`` coordinate rows."""
+    return (np.take(pts[0], idx), np.take(pts[1], idx), np.take(pts[2], idx))
+
+
+def _polygon_area(pts: np.ndarray, cols: list[np.ndarray]) -> np.ndarray:
+    """Area (norm of the area vector) of polygons held as ``k`` corner columns, over points held
+    as ``(3, p)`` coordinate rows, relative to corner 0 for accuracy."""
+    p0 = _gather(pts, cols[0])
+    prev = _sub(_gather(pts, cols[1]), p0)
+    vec = None
+    for j in range(2, len(cols)):  # fan from corner 0
+        cur = _sub(_gather(pts, cols[j]), p0)
+        cr = _cross3(prev, cur)
+        vec = cr if vec is None else _add(vec, cr)
         prev = cur
-    return 0.5 * np.sqrt(_dot(vec, vec))
+    v = np.stack(vec, axis=1)  # type: ignore[arg-type]
+    return 0.5 * np.sqrt(_dot(v, v))  # _dot as ever: its order of the terms
+
+
+def _face_rows(
+    indices: np.ndarray,
+    counts: np.ndarray,
+    sel: np.ndarray,
+    k: int,
+    corner_face: np.ndarray | None = None,
+) -> tuple[np.ndarray, np.ndarray | None]:
+    """Corners ``(s, k)`` of the faces ``sel`` ``(m,) bool``, all of ``k`` corners, by one
+    compress of the flat corner list (far faster than gathering ``offsets + arange(k)``); also
+    the face of every corner when it had to be made (pass it back in to reuse it)."""
+    if np.count_nonzero(sel) * k == len(indices):  # every corner is one of theirs
+        return indices.reshape(-1, k), corner_face
+    if corner_face is None:
+        corner_face = topology.corner_faces(counts)
+    return indices[sel[corner_face]].reshape(-1, k), corner_face
 
 
 def _clean_faces(
@@ -171,27 +274,38 @@ def _clean_faces(
     twin = np.full(m, -1, dtype=np.int64)
     status[counts < 3] = _TOO_FEW
     # a corner equal to the next one around the face is a collapsed edge: drop it
-    keep = indices != indices[topology.next_corners(counts)]
-    new_indices = indices[keep]
-    new_counts = np.bincount(topology.corner_faces(counts)[keep], minlength=m).astype(np.int64)
-    status[(status == _KEPT) & (new_counts < 3)] = _COLLAPSED
-    offs = topology.face_offsets(new_counts)
+    drop = np.flatnonzero(indices == indices[topology.next_corners(counts)])
+    new_counts = np.asarray(counts, dtype=np.int64).copy()
+    new_indices = indices
+    if len(drop):  # few: their faces by a search instead of a pass over all corners
+        face = np.searchsorted(topology.face_offsets(counts), drop, side="right") - 1
+        np.subtract.at(new_counts, face, 1)
+        new_indices = np.delete(indices, drop)
+    kept = (status == _KEPT) & (new_counts >= 3)
+    status[(status == _KEPT) & ~kept] = _COLLAPSED
     n = len(points)
-    for k in np.unique(new_counts[status == _KEPT]):  # a few sizes: 3, 4, the odd n-gon
-        fk = np.flatnonzero((status == _KEPT) & (new_counts == k))
-        rows = new_indices[offs[fk][:, None] + np.arange(k)]
-        srows = np.sort(rows, axis=1)
-        distinct = 1 + np.count_nonzero(srows[:, 1:] != srows[:, :-1], axis=1)
+    pts = np.ascontiguousarray(points.T)
+    corner_face = None
+    sizes = np.flatnonzero(np.bincount(new_counts[kept])) if kept.any() else []
+    for k in sizes:  # a few sizes: 3, 4, the odd n-gon
+        of_k = kept & (new_counts == k)
+        fk = np.flatnonzero(of_k)
+        rows, corner_face = _face_rows(new_indices, new_counts, of_k, int(k), corner_face)
+        cols = list(np.ascontiguousarray(rows.T))
+        scols = _sorted_columns(cols)
+        distinct = np.ones(len(fk), dtype=np.int64)
+        for j in range(k - 1):
+            distinct += scols[j + 1] != scols[j]
         status[fk[distinct < 3]] = _COLLAPSED
         status[fk[(distinct >= 3) & (distinct < k)]] = _NONSIMPLE
         ok = distinct == k
         zero = ok.copy()
-        zero[ok] = _polygon_area(points, rows[ok]) <= area_eps
+        zero[ok] = _polygon_area(pts, [c[ok] for c in cols]) <= area_eps
         status[fk[zero]] = _ZERO_AREA
         ok &= ~zero
         if drop_duplicates and ok.sum() > 1:
             fo = fk[ok]
-            first = fo[_first_of_equal_rows(srows[ok], n)]
+            first = fo[_first_of_equal_rows([c[ok] for c in scols], n)]
             dup = first != fo
             status[fo[dup]] = _DUPLICATE
             twin[fo[dup]] = first[dup]
@@ -383,6 +497,10 @@ _Vec = tuple[np.ndarray, np.ndarray, np.ndarray]
 
 def _sub(a: _Vec, b: _Vec) -> _Vec:
     return (a[0] - b[0], a[1] - b[1], a[2] - b[2])
+
+
+def _add(a: _Vec, b: _Vec) -> _Vec:
+    return (a[0] + b[0], a[1] + b[1], a[2] + b[2])
 
 
 def _dot3(a: _Vec, b: _Vec) -> np.ndarray:
@@ -795,8 +913,11 @@ def pair_triangles(
     keys = topology.edge_keys(u, v, nv)
     order, start, gkey = topology.edge_face_incidence(keys)
     two = np.diff(start) == 2
-    if blocked_keys is not None and len(blocked_keys):
-        two &= ~np.isin(gkey, blocked_keys)
+    if blocked_keys is not None and len(blocked_keys) and len(gkey):
+        # gkey is sorted and unique: a binary search per blocked key, where np.isin would
+        # hash both sides (superlinear on big meshes)
+        at = np.minimum(np.searchsorted(gkey, blocked_keys), len(gkey) - 1)
+        two[at[gkey[at] == blocked_keys]] = False
     g = np.flatnonzero(two)
     s0, s1 = order[start[g]], order[start[g] + 1]  # sides, s0 < s1 (stable sort)
     t0, t1 = s0 // 3, s1 // 3
@@ -825,8 +946,9 @@ def _as_triangles(faces: np.ndarray | tuple[np.ndarray, np.ndarray]) -> np.ndarr
         if faces.ndim != 2 or faces.shape[1] < 3:
             raise ValueError("faces must be (k, 3), (k, 4) or (counts, indices)")
         k = faces.shape[1]
-        counts = np.full(len(faces), k, dtype=np.int64)
-        tris, _ = topology.fan_triangles(counts, faces.ravel())
+        # the fan of every face from its corner 0, face by face (topology.fan_triangles' order)
+        fan = np.stack([np.zeros(k - 2, dtype=np.int64), np.arange(1, k - 1), np.arange(2, k)], 1)
+        tris = np.take(faces, fan.ravel(), axis=1).reshape(-1, 3)
     ok = (tris[:, 0] != tris[:, 1]) & (tris[:, 1] != tris[:, 2]) & (tris[:, 0] != tris[:, 2])
     return tris[ok]
 
@@ -900,6 +1022,16 @@ def _sample_distances(
     return d, dk
 
 
+def _col_min(points: np.ndarray) -> np.ndarray:
+    """``points.min(axis=0)`` of ``(n, 3)`` points, column by column (far faster)."""
+    return np.array([points[:, c].min() for c in range(points.shape[1])])
+
+
+def _col_max(points: np.ndarray) -> np.ndarray:
+    """``points.max(axis=0)`` of ``(n, 3)`` points, column by column (far faster)."""
+    return np.array([points[:, c].max() for c in range(points.shape[1])])
+
+
 def _near_triangles(
     q: np.ndarray, pb: np.ndarray, tb: np.ndarray, diam: np.ndarray, radius: float
 ) -> np.ndarray:
@@ -913,24 +1045,26 @@ def _near_triangles(
     one vectorised look-up of its corners; a look-up of the candidates' centroids among ``q``
     then drops those whose centroid is farther than ``radius + D``.
     """
-    origin = np.minimum(pb.min(axis=0), q.min(axis=0))
-    vcell = np.floor((pb - origin) / radius).astype(np.int64)  # >= 0
+    origin = np.minimum(_col_min(pb), _col_min(q))
     qcell = np.floor((q - origin) / radius).astype(np.int64)
     level = np.zeros(len(tb), dtype=np.int64)
     big = diam > radius
     level[big] = np.ceil(np.log2(diam[big] / radius)).astype(np.int64)
     offs = np.stack(np.meshgrid(*[np.arange(-1, 2)] * 3, indexing="ij"), axis=-1).reshape(-1, 3)
-    near = np.zeros(len(tb), dtype=bool)
-    for j in np.unique(level):  # a few levels: the spread of triangle sizes
-        sel = np.flatnonzero(level == j)
+    # Bit j of a vertex: its cell at level j is q's or a neighbour. Such a vertex is one at
+    # every coarser level too, so the levels are tested from the coarsest down, each among the
+    # vertices that passed the one above: about one pass over the vertices in all.
+    used = np.zeros(len(pb), dtype=bool)
+    used[tb] = True
+    vi = np.flatnonzero(used)
+    vcell = np.floor((np.take(pb, vi, axis=0) - origin) / radius).astype(np.int64)  # >= 0
+    vbits = np.zeros(len(pb), dtype=np.int64)
+    for j in np.unique(level)[::-1]:  # a few levels: the spread of triangle sizes
         shift = j + 1
-        used = np.zeros(len(pb), dtype=bool)
-        used[tb[sel]] = True
-        vi = np.flatnonzero(used)
         # cells + 1 so the neighbours of cell 0 stay >= 0; nc bounds every packed coordinate
-        vc = (vcell[vi] >> shift) + 1
+        vc = (vcell >> shift) + 1
         qb = (qcell >> shift) + 1
-        nc = np.maximum(vc.max(axis=0), qb.max(axis=0) + 1) + 1  # the neighbours' cells too
+        nc = np.maximum(_col_max(vc), _col_max(qb) + 1) + 1  # the neighbours' cells too
         # keys are linear in the cell: the keys of q's cells and their neighbours are the
         # distinct keys of its cells plus the 27 offsets' keys (far fewer than 27 per point)
         base = np.unique((qb[:, 0] * nc[1] + qb[:, 1]) * nc[2] + qb[:, 2])
@@ -938,9 +1072,13 @@ def _near_triangles(
         qkeys = np.unique((base[:, None] + shifts[None, :]).ravel())
         vkeys = (vc[:, 0] * nc[1] + vc[:, 1]) * nc[2] + vc[:, 2]
         at = np.minimum(np.searchsorted(qkeys, vkeys), len(qkeys) - 1)
-        vnear = np.zeros(len(pb), dtype=bool)
-        vnear[vi[qkeys[at] == vkeys]] = True
-        near[sel] = vnear[tb[sel]].any(axis=1)
+        hit = qkeys[at] == vkeys
+        vi, vcell = vi[hit], vcell[hit]
+        vbits[vi] |= np.int64(1) << j
+        if len(vi) == 0:
+            break
+    # a triangle of level j is near when a corner has bit j
+    near = ((vbits[tb[:, 0]] | vbits[tb[:, 1]] | vbits[tb[:, 2]]) >> level) & 1 == 1
     # the cells over-cover (up to a few diameters around q): keep the triangles whose centroid
     # is within radius + diameter of q, as any triangle with a point within radius is
     cand = np.flatnonzero(near)
@@ -959,15 +1097,17 @@ def _local_sample_distances(
     whose ``k``-th nearest sample there is farther than the covered radius is looked up again
     with a wider radius, so the nearest samples (and the result) are those of the whole surface.
     """
-    a, b, c = pb[tb[:, 0]], pb[tb[:, 1]], pb[tb[:, 2]]
-    diam = np.sqrt(
-        np.maximum(np.maximum(_dot(a - b, a - b), _dot(b - c, b - c)), _dot(c - a, c - a))
-    )
+    pt = np.ascontiguousarray(pb.T)
+    a, b, c = (_gather(pt, np.ascontiguousarray(tb[:, i])) for i in range(3))
+
+    def sq(u: _Vec, v: _Vec) -> np.ndarray:
+        d = _sub(u, v)
+        return (d[0] * d[0] + d[2] * d[2]) + d[1] * d[1]  # _dot's (einsum's) order of the terms
+
+    diam = np.sqrt(np.maximum(np.maximum(sq(a, b), sq(b, c)), sq(c, a)))
     del a, b, c
     extent = float(
-        np.max(
-            np.maximum(pb.max(axis=0), q.max(axis=0)) - np.minimum(pb.min(axis=0), q.min(axis=0))
-        )
+        np.max(np.maximum(_col_max(pb), _col_max(q)) - np.minimum(_col_min(pb), _col_min(q)))
     )
     # the k nearest samples of a point on the surface are within a lattice step or two
     radius = float(np.median(diam)) / (2 * level)
@@ -1080,8 +1220,8 @@ def check_mesh(mesh: HairMesh) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         raise GeometryError(
             f"faceVertexIndices reach outside the {len(points)} points", prim=mesh.name
         )
-    bad = ~np.isfinite(points).all(axis=1)
-    if bad.any():
+    bad = ~np.isfinite(points).all(axis=1) if not np.isfinite(points).all() else None
+    if bad is not None:
         raise GeometryError(
             f"{int(bad.sum())} point(s) are NaN or infinite (first: {int(np.argmax(bad))})",
             prim=mesh.name,
@@ -1141,23 +1281,24 @@ def preprocess(
             area_eps,
         )
         n_bump = int(np.sum(status == _BUMP))
-    noffs = topology.face_offsets(ncounts)
-
     # pieces: (quads, quad source face) and the pool of triangles to pair
     kept = status == _KEPT
-    f4 = np.flatnonzero(kept & (ncounts == 4))
-    f3 = np.flatnonzero(kept & (ncounts == 3))
-    quad_parts = [nidx[noffs[f4][:, None] + np.arange(4)]]
+    sel4 = kept & (ncounts == 4)
+    sel3 = kept & (ncounts == 3)
+    f4 = np.flatnonzero(sel4)
+    f3 = np.flatnonzero(sel3)
+    rows4, cface = _face_rows(nidx, ncounts, sel4, 4)
+    rows3, cface = _face_rows(nidx, ncounts, sel3, 3, cface)
+    quad_parts = [rows4]
     quad_src = [f4]
-    tri_parts = [nidx[noffs[f3][:, None] + np.arange(3)]]
+    tri_parts = [rows3]
     tri_src = [f3]
     n_ngons = 0
     for k in np.unique(ncounts[kept & (ncounts >= 5)]):
         fk = np.flatnonzero(kept & (ncounts == k))
         n_ngons += len(fk)
-        q, qp, t, tp = topology.split_polygon_strips(
-            points, nidx[noffs[fk][:, None] + np.arange(k)]
-        )
+        rows, cface = _face_rows(nidx, ncounts, kept & (ncounts == k), int(k), cface)
+        q, qp, t, tp = topology.split_polygon_strips(points, rows)
         quad_parts.append(q)
         quad_src.append(fk[qp])
         tri_parts.append(t)
@@ -1170,7 +1311,15 @@ def preprocess(
     o = np.argsort(tsrc, kind="stable")
     tris, tsrc = tris[o], tsrc[o]
 
-    qkeys = topology.edge_keys(base_quads, np.roll(base_quads, -1, axis=1), len(points)).ravel()
+    # quad edges the triangles must not be paired across: only those between two triangle
+    # vertices can be a triangle's edge
+    in_tri = np.zeros(len(points), dtype=bool)
+    in_tri[tris] = True
+    ends = np.take(in_tri, base_quads)
+    qe = np.flatnonzero(ends & ends[:, [1, 2, 3, 0]])
+    qa = base_quads.ravel()[qe]
+    qb = base_quads.ravel()[qe + np.where(qe % 4 == 3, -3, 1)]
+    qkeys = topology.edge_keys(qa, qb, len(points))
     pairs, pquads, pscore, pinfo = pair_triangles(points, tris, params, blocked_keys=qkeys)
     paired = np.zeros(len(tris), dtype=bool)
     paired[pairs.ravel()] = True
@@ -1185,8 +1334,10 @@ def preprocess(
             np.c_[tsrc[lone], np.full(len(lone), -1)],
         ]
     ).astype(np.int64)
-    o = np.lexsort((src[:, 1], src[:, 0]))  # quads in the order of their first source face
-    quads, src = quads[o], src[o]
+    # quads in the order of their first source face (one stable sort of a packed key, fast on
+    # the long sorted runs the pieces come in)
+    o = np.argsort(src[:, 0] * np.int64(len(counts) + 1) + (src[:, 1] + 1), kind="stable")
+    quads, src = np.take(quads, o, axis=0), np.take(src, o, axis=0)
     m = len(counts)
     face_quad = np.full(m, -1, dtype=np.int64)
     qi = np.arange(len(quads), dtype=np.int64)
@@ -1203,6 +1354,9 @@ def preprocess(
     # measured explicitly against the result.
     used = np.zeros(len(points_in), dtype=bool)
     used[indices] = True
+    if not binfo.get("collapsed", 0):
+        # a point alone in its weld group stays exactly where it was (its mean is itself)
+        used &= np.bincount(vertex_map, minlength=len(points))[vertex_map] > 1
     disp = np.linalg.norm(points_in[used] - np.take(points, vertex_map[used], axis=0), axis=1)
     h = float(disp.max()) if len(disp) else 0.0
     # faces removed with bumps: collapsed ones map onto their neighbours (see
