@@ -312,13 +312,15 @@ def _rails(quads: QuadMesh, belts: Belts):
     """
     blist = belts.belts
     nb = len(blist)
-    ks = np.fromiter((b.n_faces for b in blist), dtype=np.int64, count=nb)
+    faces_l = [b.faces for b in blist]
+    ks = np.fromiter(map(len, faces_l), dtype=np.int64, count=nb)
     start = np.zeros(nb + 1, dtype=np.int64)
     np.cumsum(ks + 1, out=start[1:])
     fstart = np.zeros(nb + 1, dtype=np.int64)
     np.cumsum(ks, out=fstart[1:])
-    ne = np.concatenate([np.asarray(b.node_edges, dtype=np.int64).reshape(-1, 2) for b in blist])
-    faces = np.concatenate([np.asarray(b.faces, dtype=np.int64).ravel() for b in blist])
+    # one concatenate of the belts' own arrays (thousands of belts on real hair), cast once
+    ne = np.concatenate([b.node_edges for b in blist]).astype(np.int64, copy=False).reshape(-1, 2)
+    faces = np.concatenate(faces_l).astype(np.int64, copy=False)
     if len(ne) != start[-1]:
         raise ValueError("every belt needs n_faces + 1 node edges")
     inst_belt = np.repeat(np.arange(nb), ks + 1)
@@ -377,6 +379,18 @@ def _unique_rows(cols, return_counts: bool = False):
     return out
 
 
+def _group_sort(key: np.ndarray) -> np.ndarray:
+    """A permutation sorting the non-negative int64 ``key`` (ties in any order): the key and the
+    row packed into one int64 and sorted by value when they fit, faster than ``argsort``."""
+    n = len(key)
+    if n == 0:
+        return np.zeros(0, dtype=np.int64)
+    bits = max(int(n - 1).bit_length(), 1)
+    if int(key.max()) < 1 << (62 - bits):
+        return np.sort((key << bits) | np.arange(n)) & ((1 << bits) - 1)
+    return np.argsort(key)
+
+
 def _group_pairs(keys: np.ndarray, vals: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Pairs of ``vals`` sharing a key that occurs exactly twice; ``keys`` sorted."""
     if len(keys) == 0:
@@ -419,31 +433,60 @@ def _node_loops(L, R, inst_station, ks_inst, n_points):
     elo = uniq // n_points
     ehi = uniq % n_points
 
-    # Slots (edge, end vertex) with the side edges leaving that vertex along the belt.
-    has_prev = inst_station > 0
-    has_next = inst_station < ks_inst
-    slot_l, key_l = [], []
-    idx = np.arange(K)
-    for S in (L, R):
-        for mask, step in ((has_prev, -1), (has_next, 1)):
-            t = idx[nd & mask]
-            v = S[t]
-            w = S[t + step]
-            keep = w != v
-            t, v, w = t[keep], v[keep], w[keep]
-            slot_l.append(2 * E[t] + (v == ehi[E[t]]))
-            key_l.append(v * n_points + w)
-    slot = np.concatenate(slot_l)
-    skey = np.concatenate(key_l)
-    s1, s2 = _group_pairs(*_unique_rows((skey, slot)))  # rows sorted by key
+    # Slots (edge, end vertex) with the side edges leaving that vertex along the belt. Two slots
+    # are partners when the side edge v -> w leaving them is the same and no third slot leaves
+    # by it. A directed side edge comes only from the faces with that undirected edge, so the
+    # faces' side edges are grouped once by their undirected edge (half the rows of grouping
+    # directed edges); a group of two faces pairs directly, larger (non-manifold) groups take
+    # the general path.
+    t = np.nonzero(inst_station < ks_inst)[0]  # the instance entering each face
+    side_v = np.concatenate([L[t], R[t]])
+    side_w = np.concatenate([L[t + 1], R[t + 1]])
+    t = np.concatenate([t, t])
+    real = side_v != side_w
+    t, side_v, side_w = t[real], side_v[real], side_w[real]
+    # slot of the row leaving v (from edge t) and of the row leaving w (from edge t + 1)
+    e_v, e_w = E[t], E[t + 1]
+    has_v, has_w = e_v >= 0, e_w >= 0
+    slot_v = 2 * e_v + (side_v == ehi[e_v])
+    slot_w = 2 * e_w + (side_w == ehi[e_w])
+    fwd = side_v < side_w
+    s_lo = np.where(fwd, slot_v, slot_w)  # the row leaving the lower vertex
+    s_hi = np.where(fwd, slot_w, slot_v)
+    h_lo = np.where(fwd, has_v, has_w)
+    h_hi = np.where(fwd, has_w, has_v)
+    ukey = np.minimum(side_v, side_w) * n_points + np.maximum(side_v, side_w)
+    gs = _group_sort(ukey)
+    ukey, s_lo, s_hi, h_lo, h_hi = ukey[gs], s_lo[gs], s_hi[gs], h_lo[gs], h_hi[gs]
+    m = len(ukey)
+    head = np.ones(m, dtype=bool)
+    head[1:] = ukey[1:] != ukey[:-1]
+    gstart = np.nonzero(head)[0]
+    gsize = np.diff(np.r_[gstart, m])
+    i = gstart[gsize == 2]
+    pair_l = []
+    for sl, hs in ((s_lo, h_lo), (s_hi, h_hi)):
+        a, b = sl[i], sl[i + 1]
+        two = hs[i] & hs[i + 1] & (a != b)
+        pair_l.append((np.minimum(a, b)[two], np.maximum(a, b)[two]))
+    big = np.repeat(gsize > 2, gsize)
+    if big.any():
+        gk, bl, bh = 2 * ukey[big], s_lo[big], s_hi[big]
+        hl, hh = h_lo[big], h_hi[big]
+        rows = _unique_rows((np.r_[gk[hl], gk[hh] + 1], np.r_[bl[hl], bh[hh]]))
+        pair_l.append(_group_pairs(*rows))
+    s1 = np.concatenate([p[0] for p in pair_l])
+    s2 = np.concatenate([p[1] for p in pair_l])
     keep = (s1 // 2) != (s2 // 2)
     s1, s2 = s1[keep], s2[keep]
-    p0, p1 = _unique_rows((np.minimum(s1, s2), np.maximum(s1, s2)))
-    cnt = np.bincount(np.r_[p0, p1], minlength=2 * U)
+    # A slot is good when all its pairs are with one partner: scatter one partner per slot,
+    # then any pair that disagrees with it spoils the slot.
+    x, y = np.r_[s1, s2], np.r_[s2, s1]
     partner = np.full(2 * U, -1, dtype=np.int64)
-    partner[p0] = p1
-    partner[p1] = p0
-    good = cnt == 1
+    partner[x] = y
+    good = np.zeros(2 * U, dtype=bool)
+    good[x] = True
+    good[x[partner[x] != y]] = False
     elig = good[0::2] & good[1::2]
     p0 = partner[0::2] // 2
     p1 = partner[1::2] // 2
@@ -624,65 +667,55 @@ def find_pillars(quads: QuadMesh, belts: Belts, params: PillarParams | None = No
     station = np.rint(dist).astype(np.int64)
 
     # Canonical vertex order of every loop: compose link transforms from the bundle's start.
-    tf = {(r[0], r[1]): (r[2], r[3]) for r in links[:, :4].tolist()}
-    sig = np.ones(nloop, dtype=np.int64)
-    tau = np.zeros(nloop, dtype=np.int64)
     nl = loops.n
     order = np.lexsort((station, comp))
-    sig_l, tau_l = sig.tolist(), tau.tolist()
-    pred_l = pred.tolist()
-    n_l = nl.tolist()
-    for lp in order.tolist():  # one step per loop; integer work only
-        pp = pred_l[lp]
-        if pp < 0:
-            continue
-        if pp < lp:
-            s_, t_ = tf[(pp, lp)]
-        else:
-            s_, t_ = tf[(lp, pp)]
-            if s_ == 1:
-                t_ = -t_
-        sig_l[lp] = s_ * sig_l[pp]
-        tau_l[lp] = (s_ * tau_l[pp] + t_) % n_l[lp]
-    sig = np.asarray(sig_l, dtype=np.int64)
-    tau = np.asarray(tau_l, dtype=np.int64)
+    sig, tau = _compose_links(links, pred, nl)
 
     # Instances of each unique edge, for belt votes and tips.
     nd_inst = np.nonzero(E >= 0)[0]
     by_e = nd_inst[np.argsort(E[nd_inst], kind="stable")]
     e_start = np.searchsorted(E[by_e], np.arange(len(loops.edge_loop) + 1))
-    # Vertex -> quads incidence, for the cone test at bundle ends.
     Qall = np.asarray(quads.quads, dtype=np.int64)
-    corner_v = Qall.ravel()
-    vq_order = np.argsort(corner_v, kind="stable")
-    vq_start = np.searchsorted(corner_v[vq_order], np.arange(len(pts) + 1))
-    mark = np.zeros(len(pts), dtype=np.int8)  # scratch of the cone test
 
     # --- per bundle: partition and node faces -------------------------------------------------
     loop_area, loop_centre, loop_rmax = _loop_shapes(pts, loops.ring_v, loops.off)
     comp_order = comp[order]
     cuts = np.r_[0, np.nonzero(np.diff(comp_order))[0] + 1, len(order)]
+    # Canonical rings of all loops at once, in bundle order: loop order[k] is rows
+    # cstart[k]:cstart[k + 1] (edge j joins vertex j and j + 1).
+    nn = nl[order]
+    cstart = np.zeros(len(order) + 1, dtype=np.int64)
+    np.cumsum(nn, out=cstart[1:])
+    nrep = np.repeat(nn, nn)
+    jj = np.arange(cstart[-1]) - np.repeat(cstart[:-1], nn)
+    srep = np.repeat(sig[order], nn)
+    ringpos = (srep * jj + np.repeat(tau[order], nn)) % nrep
+    orep = np.repeat(loops.off[order], nn)
+    cverts = loops.ring_v[orep + ringpos]
+    cedges = loops.ring_e[orep + np.where(srep == 1, ringpos, (ringpos - 1) % nrep)]
+    # Cone tips of both ends of every bundle of two or more loops, all tested at once.
+    long_b = np.nonzero(np.diff(cuts) > 1)[0]
+    end_k = np.r_[cuts[long_b], cuts[long_b + 1] - 1]  # end loops (positions in order)
+    inner_k = np.r_[cuts[long_b] + 1, cuts[long_b + 1] - 2]
+    tips = _cone_tips(cverts, cstart, end_k, inner_k, Qall, len(pts))
+    tip_of = {}
+    for i, b in enumerate(long_b.tolist()):
+        tip_of[b] = [tips[i], tips[i + len(long_b)]]
     # One job per region: (stations, region edges (S, k), tips, vertex ids (S, m)).
     jobs: list[tuple[np.ndarray, np.ndarray, list, np.ndarray]] = []
     # Open bundle ends (no tip), for end caps: ring vertices, centre, radius, job indices.
     ends: list[tuple[np.ndarray, np.ndarray, float, list[int]]] = []
     n_interp = 0
     n_fail = 0
-    for ci in range(len(cuts) - 1):  # one pass per bundle
-        lps = order[cuts[ci] : cuts[ci + 1]]
-        n = int(nl[lps[0]])
+    for ci in long_b.tolist():  # one pass per bundle (a lone loop has no tip: not a bundle)
+        a, b = int(cuts[ci]), int(cuts[ci + 1])
+        lps = order[a:b]
+        n = int(nn[a])
         st = station[lps]
         j = np.arange(n)
-        ringpos = (sig[lps, None] * j[None, :] + tau[lps, None]) % n  # (S, n)
-        verts = loops.ring_v[loops.off[lps, None] + ringpos]  # canonical rings
-        epos = np.where(sig[lps, None] == 1, ringpos, (ringpos - 1) % n)
-        edges = loops.ring_e[loops.off[lps, None] + epos]  # edge j joins vertex j and j + 1
-        tip = [
-            _cone_tip(verts[k], verts[k2] if len(lps) > 1 else None, Qall, vq_order, vq_start, mark)
-            for k, k2 in ((0, 1), (-1, -2))
-        ]
-        if len(lps) < 2 and tip[0] is None and tip[1] is None:
-            continue
+        verts = cverts[cstart[a] : cstart[b]].reshape(b - a, n)
+        edges = cedges[cstart[a] : cstart[b]].reshape(b - a, n)
+        tip = tip_of[ci]
         rep = int(np.argmax(loop_area[lps]))
         regions = [j]
         if n > 3:
@@ -698,6 +731,9 @@ def find_pillars(quads: QuadMesh, belts: Belts, params: PillarParams | None = No
         n_interp += int(st[-1] - st[0]) + 1 - len(st)
         first_job = len(jobs)
         for reg in regions:
+            if len(reg) == n:  # the whole loop (most bundles): every edge
+                jobs.append((st, edges, tip, verts))
+                continue
             inreg = np.zeros(n, dtype=bool)
             inreg[reg] = True
             redges = np.nonzero(inreg & np.roll(inreg, -1))[0]
@@ -826,6 +862,44 @@ def _gather(by_e: np.ndarray, e_start: np.ndarray, ee: np.ndarray) -> tuple[np.n
     return by_e[e_start[ee][rep] + within], rep
 
 
+def _compose_links(links: np.ndarray, pred: np.ndarray, nl: np.ndarray):
+    """``(sigma, tau)`` of every loop: its link transform composed along its predecessors from
+    the bundle's start (``sigma = 1, tau = 0`` there), by pointer doubling over all loops at once.
+
+    The transforms are affine maps ``j -> sigma j + tau`` modulo the loop size, so composing
+    them in any grouping gives the same integers as one step per loop.
+    """
+    nloop = len(nl)
+    par = np.where(pred >= 0, pred, -1).astype(np.int64)
+    sig = np.ones(nloop, dtype=np.int64)
+    tau = np.zeros(nloop, dtype=np.int64)
+    has = np.nonzero(par >= 0)[0]
+    if len(has) == 0:
+        return sig, tau
+    lk = links[:, 0] * nloop + links[:, 1]
+    srt = np.argsort(lk, kind="stable") if (np.diff(lk) <= 0).any() else None
+    if srt is not None:
+        lk = lk[srt]
+    a, b = np.minimum(has, par[has]), np.maximum(has, par[has])
+    row = np.searchsorted(lk, a * nloop + b)
+    if srt is not None:
+        row = srt[row]
+    s_, t_ = links[row, 2], links[row, 3]
+    # the link is stored from its lower loop; read from the higher one a shift runs backwards
+    t_ = np.where((par[has] > has) & (s_ == 1), -t_, t_)
+    sig[has] = s_
+    tau[has] = t_ % nl[has]
+    # f_l = (sig_l, tau_l) o f_par(l); doubling halves every chain's remaining length per step
+    while True:
+        act = np.nonzero(par >= 0)[0]
+        if len(act) == 0:
+            return sig, tau
+        p = par[act]
+        tau[act] = (sig[act] * tau[p] + tau[act]) % nl[act]
+        sig[act] = sig[act] * sig[p]
+        par[act] = par[p]
+
+
 def _break_cycles(links: np.ndarray, nloop: int) -> np.ndarray:
     """Drop one link of every ring of loops (a tube closed on itself) so bundles are paths."""
     if len(links) == 0:
@@ -846,34 +920,61 @@ def _break_cycles(links: np.ndarray, nloop: int) -> np.ndarray:
     return links[keep]
 
 
-def _cone_tip(ring, inner, Q, vq_order, vq_start, mark) -> int | None:
-    """The apex of a cone of faces closing a bundle end beyond ``ring``, or None.
+def _cone_tips(cverts, cstart, end_k, inner_k, Q, nv) -> list[int | None]:
+    """The apex of a cone of faces closing each bundle end, or None: ring ``end_k[i]`` (rows
+    ``cstart[k]:cstart[k + 1]`` of ``cverts``) with ``inner_k[i]`` the next loop inwards.
 
-    The faces beyond the end ring (touching it, but not the tube's faces between ``ring`` and
-    the next loop ``inner``) must touch every ring vertex and have exactly one vertex off the
-    ring: a fan into one vertex, whether its triangles are trapezoids of the belts or were paired
-    into quads of their own. ``mark``: (points,) int8 scratch, all zero (and left so).
+    The faces beyond the end ring (touching it, but not the tube's faces between the ring and
+    the next loop) must touch every ring vertex and have exactly one vertex off the ring: a fan
+    into one vertex, whether its triangles are trapezoids of the belts or were paired into quads
+    of their own. All ends are tested at once, each against its own ring and inner loop.
     """
-    if inner is None:
-        return None
-    cnt = vq_start[ring + 1] - vq_start[ring]
-    idx = np.repeat(vq_start[ring], cnt) + (
-        np.arange(cnt.sum()) - np.repeat(np.cumsum(cnt) - cnt, cnt)
-    )
-    V = Q[vq_order[idx] // 4]  # a quad touching the ring in k corners comes k times: harmless
-    mark[inner] = 2
-    mark[ring] = 1
-    mv = mark[V]
-    mark[inner] = 0
-    mark[ring] = 0
-    beyond = (mv == 0).any(axis=1)  # not a tube face: a corner on neither loop
-    V, in_ring = V[beyond], mv[beyond] == 1
-    if len(V) == 0:
-        return None
-    off = np.unique(V[~in_ring])
-    if len(off) != 1 or len(np.unique(V[in_ring])) != len(ring):
-        return None
-    return int(off[0])
+    nr = len(end_k)
+    if nr == 0:
+        return []
+
+    def rows(ks):  # the vertices of loops ks, their end's index, the loops' sizes
+        cnt = cstart[ks + 1] - cstart[ks]
+        first = np.repeat(cstart[ks] - (np.cumsum(cnt) - cnt), cnt)
+        return cverts[first + np.arange(int(cnt.sum()))], np.repeat(np.arange(nr), cnt), cnt
+
+    rv, rid, rlen = rows(end_k)
+    iv, iid, _ = rows(inner_k)
+    # (ring, quad) pairs: every quad with a corner on a ring, once per such corner (harmless)
+    touch = np.zeros(nv, dtype=bool)
+    touch[rv] = True
+    cq = np.nonzero(touch[Q].any(axis=1))[0]
+    corner = Q[cq].ravel()
+    vo = np.argsort(rv, kind="stable")
+    vs = rv[vo]
+    lo = np.searchsorted(vs, corner, "left")
+    cnt = np.searchsorted(vs, corner, "right") - lo
+    total = int(cnt.sum())
+    within = np.arange(total) - np.repeat(np.cumsum(cnt) - cnt, cnt)
+    pr = rid[vo[np.repeat(lo, cnt) + within]]
+    V = Q[np.repeat(np.repeat(cq, 4), cnt)]  # (pairs, 4)
+    # corner states as the ring sees them: 1 on the ring, 2 on the inner loop, 0 beyond
+    keys = pr[:, None] * nv + V
+    rk = np.sort(rid * nv + rv)
+    ik = np.sort(iid * nv + iv)
+
+    def member(sorted_keys, k):
+        pos = np.minimum(np.searchsorted(sorted_keys, k), len(sorted_keys) - 1)
+        return sorted_keys[pos] == k
+
+    on_ring = member(rk, keys)
+    on_inner = member(ik, keys) & ~on_ring
+    beyond = (~on_ring & ~on_inner).any(axis=1)
+    pr, V, on_ring = pr[beyond], V[beyond], on_ring[beyond]
+    has = np.bincount(pr, minlength=nr) > 0
+    rep = np.repeat(pr, 4)
+    off_r, off_v = _unique_rows((rep[~on_ring.ravel()], V.ravel()[~on_ring.ravel()]))
+    in_r = _unique_rows((rep[on_ring.ravel()], V.ravel()[on_ring.ravel()]))[0]
+    n_off = np.bincount(off_r, minlength=nr)
+    apex = np.full(nr, -1, dtype=np.int64)
+    apex[off_r] = off_v
+    ok = has & (n_off == 1) & (np.bincount(in_r, minlength=nr) == rlen)
+    return [int(x) if k else None for x, k in zip(apex.tolist(), ok.tolist(), strict=True)]
 
 
 def _close_capped_ends(quads, belts, before, after, pillars, ends, flipped) -> list[Pillar]:
