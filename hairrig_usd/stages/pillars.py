@@ -206,32 +206,49 @@ def partition_loop(
     if len(tri) == 1:
         return [np.arange(n, dtype=np.int64)]
     t = len(tri)
-    A = P[tri]
-    area = 0.5 * np.abs(
-        (A[:, 1, 0] - A[:, 0, 0]) * (A[:, 2, 1] - A[:, 0, 1])
-        - (A[:, 1, 1] - A[:, 0, 1]) * (A[:, 2, 0] - A[:, 0, 0])
-    )
-    e = np.stack([tri[:, [0, 1]], tri[:, [1, 2]], tri[:, [2, 0]]], axis=1).reshape(-1, 2)
-    e.sort(axis=1)
-    elen = np.linalg.norm(P[e[:, 0]] - P[e[:, 1]], axis=1)
-    perim = elen.reshape(t, 3).sum(axis=1)
-    on_loop = ((e[:, 1] - e[:, 0]) == 1) | ((e[:, 0] == 0) & (e[:, 1] == n - 1))
-    has_loop_edge = on_loop.reshape(t, 3).any(axis=1)
-    key = e[:, 0] * n + e[:, 1]
-    order = np.argsort(key, kind="stable")
-    ks = key[order]
-    dup = np.nonzero(ks[1:] == ks[:-1])[0]
-    t1 = order[dup] // 3
-    t2 = order[dup + 1] // 3
-    shared = elen[order[dup]]
+    # Triangle areas, perimeters and shared edges in plain Python floats: a cross-section has
+    # tens of triangles, where numpy's per-call cost dominates. The arithmetic is numpy's
+    # (cross products, root of dx^2 + dy^2, sums left to right), so the numbers are the same.
+    px, py = P[:, 0].tolist(), P[:, 1].tolist()
+    tl = tri.tolist()
+    area: list[float] = []
+    perim: list[float] = []
+    has_loop_edge: list[bool] = []
+    ekey: list[int] = []
+    elen: list[float] = []
+    last = n - 1
+    for v0, v1, v2 in tl:
+        x0, y0, x1, y1, x2, y2 = px[v0], py[v0], px[v1], py[v1], px[v2], py[v2]
+        area.append(0.5 * abs((x1 - x0) * (y2 - y0) - (y1 - y0) * (x2 - x0)))
+        p = 0.0
+        edge = False
+        for u, w in ((v0, v1), (v1, v2), (v2, v0)):
+            lo, hi = (u, w) if u < w else (w, u)
+            dx, dy = px[lo] - px[hi], py[lo] - py[hi]
+            length = math.sqrt(dx * dx + dy * dy)
+            elen.append(length)
+            ekey.append(lo * n + hi)
+            p += length
+            edge = edge or hi - lo == 1 or (lo == 0 and hi == last)
+        perim.append(p)
+        has_loop_edge.append(edge)
+    order = sorted(range(3 * t), key=ekey.__getitem__)  # stable, as argsort(kind="stable")
+    t1: list[int] = []
+    t2: list[int] = []
+    shared: list[float] = []
+    for k0, k1 in zip(order[:-1], order[1:], strict=True):
+        if ekey[k0] == ekey[k1]:
+            t1.append(k0 // 3)
+            t2.append(k1 // 3)
+            shared.append(elen[k0])
 
     # Region bookkeeping in plain Python: a cross-section has tens of triangles.
-    reg_area = {i: float(area[i]) for i in range(t)}
-    reg_perim = {i: float(perim[i]) for i in range(t)}
-    reg_edge = {i: bool(has_loop_edge[i]) for i in range(t)}
+    reg_area = dict(enumerate(area))
+    reg_perim = dict(enumerate(perim))
+    reg_edge = dict(enumerate(has_loop_edge))
     reg_tris: dict[int, list[int]] = {i: [i] for i in range(t)}
     adj: dict[int, dict[int, float]] = {i: {} for i in range(t)}
-    for a, b, s in zip(t1.tolist(), t2.tolist(), shared.tolist(), strict=True):
+    for a, b, s in zip(t1, t2, shared, strict=True):
         adj[a][b] = adj[a].get(b, 0.0) + s
         adj[b][a] = adj[b].get(a, 0.0) + s
 
@@ -294,7 +311,8 @@ def partition_loop(
 
     regions = []
     for r in sorted(reg_tris):
-        regions.append(np.unique(tri[reg_tris[r]]))
+        vs = {v for i in reg_tris[r] for v in tl[i]}
+        regions.append(np.array(sorted(vs), dtype=np.int64))
     return regions
 
 
@@ -773,19 +791,23 @@ def find_pillars(quads: QuadMesh, belts: Belts, params: PillarParams | None = No
     npil = len(results)
     if npil == 0:
         return _empty(nb, diags, {"pillars": 0.0, "loops": float(nloop)})
-    vote_p, vote_b, vote_s, vote_i = [], [], [], []
-    for pi, (_, _, es, st) in enumerate(results):
-        inst, rep_e = _gather(by_e, e_start, es.ravel())
-        vote_p.append(np.full(len(inst), pi))
-        vote_b.append(inst_belt[inst])
-        vote_s.append(np.repeat(st, es.shape[1])[rep_e])
-        vote_i.append(inst_station[inst])
-    vp = np.concatenate(vote_p)
-    vb = np.concatenate(vote_b)
-    vs = np.concatenate(vote_s)
-    vi = np.concatenate(vote_i)
+    # every instance of every pillar's edges, pillar by pillar, in one gather
+    es_all = np.concatenate([es.ravel() for _, _, es, _ in results])
+    es_pil = np.repeat(np.arange(npil), [es.size for _, _, es, _ in results])
+    es_st = np.concatenate([np.repeat(st, es.shape[1]) for _, _, es, st in results])
+    inst, rep_e = _gather(by_e, e_start, es_all)
+    vp = es_pil[rep_e]
+    vb = inst_belt[inst]
+    vs = es_st[rep_e]
+    vi = inst_station[inst]
     # Count votes per (belt, pillar); each belt takes its most voted pillar.
-    pairs, nvotes = np.unique(vb * npil + vp, return_counts=True)
+    vkey = vb * npil + vp
+    if nb * npil <= 4 * len(vkey) + 1_000_000:  # a dense count: no sort
+        nvotes = np.bincount(vkey, minlength=nb * npil)
+        pairs = np.nonzero(nvotes)[0]
+        nvotes = nvotes[pairs]
+    else:
+        pairs, nvotes = np.unique(vkey, return_counts=True)
     pb, pp = pairs // npil, pairs % npil
     best = np.lexsort((-nvotes, pb))
     pb, pp, nvotes = pb[best], pp[best], nvotes[best]
@@ -795,22 +817,38 @@ def find_pillars(quads: QuadMesh, belts: Belts, params: PillarParams | None = No
     belt_votes = np.zeros(nb, dtype=np.int64)
     belt_votes[pb[top]] = nvotes[top]
 
+    # Members of each pillar, most voted first (ties by belt); the first one's lowest and
+    # highest station votes tell whether it runs against the bundle's station order.
+    mb = np.nonzero(belt_pillar >= 0)[0]
+    mb = mb[np.lexsort((mb, -belt_votes[mb], belt_pillar[mb]))]
+    mcut = np.searchsorted(belt_pillar[mb], np.arange(npil + 1))
+    lead = np.full(npil, -1, dtype=np.int64)
+    has_m = mcut[1:] > mcut[:-1]
+    lead[has_m] = mb[mcut[:-1][has_m]]
+    sel = np.nonzero(vb == lead[vp])[0]
+    lo_v = sel[np.lexsort((sel, vs[sel], vp[sel]))]
+    hi_v = sel[np.lexsort((sel, -vs[sel], vp[sel]))]
+    gcut = np.searchsorted(vp[lo_v], np.arange(npil))
+    gcut = np.minimum(gcut, max(len(sel) - 1, 0))
+    flip_p = np.zeros(npil, dtype=bool)
+    if len(sel):
+        flip_p = vi[hi_v[gcut]] < vi[lo_v[gcut]]
+    mb_l = mb.tolist()
+    cut_l = mcut.tolist()
+    flip_l = (flip_p & has_m).tolist()
+
     pillars: list[Pillar] = []
     remap = np.full(npil, -1, dtype=np.int64)
     flipped: list[bool] = []
     for pi, (c, r, _, _) in enumerate(results):
-        members = np.nonzero(belt_pillar == pi)[0]
-        if len(members) == 0:
+        if cut_l[pi] == cut_l[pi + 1]:
             continue
-        members = members[np.argsort(-belt_votes[members], kind="stable")]
-        sel = np.nonzero((vp == pi) & (vb == members[0]))[0]
-        lo, hi = sel[np.argmin(vs[sel])], sel[np.argmax(vs[sel])]
-        flip = bool(vi[hi] < vi[lo])  # the first belt runs against the bundle's station order
+        flip = flip_l[pi]  # the first belt runs against the bundle's station order
         if flip:
             c, r = c[::-1], r[::-1]
         remap[pi] = len(pillars)
         flipped.append(flip)
-        pillars.append(Pillar(belts=tuple(int(b) for b in members), centers=c, radii=r))
+        pillars.append(Pillar(belts=tuple(mb_l[cut_l[pi] : cut_l[pi + 1]]), centers=c, radii=r))
     belt_pillar = np.where(belt_pillar >= 0, remap[np.maximum(belt_pillar, 0)], -1)
     ends = [(v, c, r, [int(remap[i]) for i in m if remap[i] >= 0], k) for v, c, r, m, k in ends]
     before = belt_pillar
