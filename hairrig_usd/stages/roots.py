@@ -138,6 +138,36 @@ def estimate_head_center(
             out[ok] = r - 2.0 * gap
         return out
 
+    def best_of(c: np.ndarray) -> int | None:
+        """``np.argmax(score(c))``, None when no candidate scores. A score ``r - 2 gap`` is at
+        most the candidate's empty radius ``r``, so candidates are scored in falling ``r`` and
+        the rest skipped once their ``r`` is below the best score (scores are row by row, so
+        those scored are the same numbers)."""
+        ok = _inside(hull, c) if hull is not None else np.ones(len(c), dtype=bool)
+        for solid in inner:  # hair balls: few
+            ok &= ~_inside(solid, c)
+        idx = np.nonzero(ok)[0]
+        if len(idx) == 0:
+            return None
+        r, _ = tree.query(c[idx])
+        order = np.argsort(-r, kind="stable")
+        best_s, best_i = -np.inf, -1
+        for lo in range(0, len(order), 64):
+            sel = order[lo : lo + 64]
+            if best_i >= 0 and r[sel[0]] < best_s:
+                break
+            gap = _row_median(np.abs(_nearest_end(c[idx[sel]], ends) - r[sel, None]))
+            sc = r[sel] - 2.0 * gap
+            if not np.isfinite(sc).all():  # not bounded by r: score them all
+                sc = score(c)
+                return int(np.argmax(sc)) if np.isfinite(sc).any() else None
+            top = sc.max()
+            if top > best_s or (top == best_s and best_i >= 0):
+                i = int(idx[sel][sc == top].min())
+                if top > best_s or i < best_i:
+                    best_s, best_i = float(top), i
+        return best_i
+
     size = np.maximum(hi - lo, 1e-12)
     centre, half = 0.5 * (lo + hi), 0.5 * size
     if around is not None:
@@ -147,13 +177,28 @@ def estimate_head_center(
     for steps in (16, 7, 7):
         axes = [np.linspace(centre[k] - half[k], centre[k] + half[k], steps) for k in range(3)]
         cand = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
-        sc = score(cand)
-        if not np.isfinite(sc).any():
+        i = best_of(cand)
+        if i is None:
             break
-        best = cand[int(np.argmax(sc))]
+        best = cand[i]
         half = half / (steps - 1) * 2.0
         centre = best
     return best
+
+
+def _row_median(x: np.ndarray) -> np.ndarray:
+    """``np.median(x, axis=1)`` of an (m, n) float array (overwritten): for finite values the
+    same middle values (the mean of the two for even ``n``) from one partition, without its
+    checks."""
+    if not np.isfinite(x).all():
+        return np.median(x, axis=1)
+    n = x.shape[1]
+    k = n // 2
+    if n % 2:
+        x.partition(k, axis=1)
+        return x[:, k] / 1.0
+    x.partition([k - 1, k], axis=1)
+    return (x[:, k - 1] + x[:, k]) / 2.0
 
 
 def _nearest_end(c: np.ndarray, ends: np.ndarray) -> np.ndarray:
@@ -190,8 +235,23 @@ def hull_planes(points: np.ndarray) -> tuple[np.ndarray, float] | None:
 
 
 def _inside(planes: tuple[np.ndarray, float], probes: np.ndarray) -> np.ndarray:
+    """Whether each probe is on the inner side of every facet plane (within ``tol``). The
+    product is taken in row blocks into one buffer (each block's rows are the same product's
+    rows) rather than as one (probes, facets) temporary, and each row's largest value is
+    compared."""
     eq, tol = planes
-    return (np.asarray(probes, float).reshape(-1, 3) @ eq[:, :3].T + eq[:, 3] <= tol).all(axis=1)
+    p = np.asarray(probes, float).reshape(-1, 3)
+    out = np.ones(len(p), dtype=bool)
+    if len(eq) == 0:
+        return out
+    step = 64  # rows per block: a multiple of the product's row blocking, one reused buffer
+    buf = np.empty((min(step, len(p)), len(eq)))
+    for lo in range(0, len(p), step):
+        v = buf[: len(p[lo : lo + step])]
+        np.matmul(p[lo : lo + step], eq[:, :3].T, out=v)
+        v += eq[:, 3]
+        out[lo : lo + step] = v.max(axis=1) <= tol
+    return out
 
 
 def inside_hull(points: np.ndarray, probes: np.ndarray) -> np.ndarray:

@@ -47,7 +47,9 @@ def _bands(widths: np.ndarray, n: int) -> list[np.ndarray]:
     edges = np.concatenate([[0.0], np.cumsum(widths)])
     mids = 0.5 * (edges[:-1] + edges[1:]) / max(edges[-1], 1e-300)
     band = np.minimum((mids * n).astype(int), n - 1)
-    return [np.flatnonzero(band == k) for k in range(n) if (band == k).any()]
+    # the belts of each non-empty band in order, from one stable sort (not a scan per band)
+    order = np.argsort(band, kind="stable")
+    return np.split(order, np.flatnonzero(np.diff(band[order])) + 1)
 
 
 def sheet_chain_count(width: float, length: float, max_aspect: float, belts: int) -> int:
@@ -92,31 +94,34 @@ def _pillar_strands(
     _, group = connected_components(adj, directed=False)
     adj = (adj + adj.T).tocsr()
     out: list[Strand] = []
-    for g in np.unique(group):
-        members = np.flatnonzero(group == g)
-        order = _path_order(adj, members)
-        if len(members) > 1 and order is not None:
+    by_group = np.argsort(group, kind="stable")  # members of each group in order, group by group
+    cuts = np.flatnonzero(np.diff(group[by_group])) + 1
+    width_l = widths.tolist()
+    for members in np.split(by_group, cuts):
+        order = _path_order(adj, members) if len(members) > 1 else None
+        if order is not None:
             glines = _aligned([lines[i] for i in order])
             gw = widths[order]
             long = _median([polyline.length(x) for x in glines])
             n = sheet_chain_count(float(gw.sum()), long, max_aspect, len(order))
-            for band in _bands(gw, n):
+            bands = _bands(gw, n)
+            means = _mean_lines([([glines[k] for k in band], gw[band]) for band in bands])
+            for band, line in zip(bands, means, strict=True):
                 idx = [order[k] for k in band]
-                line = polyline.mean_line([glines[k] for k in band], gw[band])
                 ends = np.sum([2 * radii[i][[0, -1]] for i in idx], axis=0)
                 out.append(
                     Strand("pillar", tuple(b for i in idx for b in ps[i].belts), line,
                            float(gw[band].sum()), end_widths=(float(ends[0]), float(ends[1])))
                 )  # fmt: skip
             continue
-        for i in members:
+        for i in members.tolist():
             rr = radii[i]
             out.append(
                 Strand(
                     "pillar",
                     tuple(ps[i].belts),
                     lines[i],
-                    float(widths[i]),
+                    width_l[i],
                     end_widths=(2 * float(rr[0]), 2 * float(rr[-1])) if len(rr) else (0.0, 0.0),
                 )
             )
@@ -166,6 +171,125 @@ def _median(x) -> float:
     return v[n // 2] if n % 2 else (v[n // 2 - 1] + v[n // 2]) / 2.0
 
 
+def _seg_cumsum(steps: np.ndarray, start: np.ndarray, count: np.ndarray) -> np.ndarray:
+    """Running sums of ``steps`` within each run ``start[i] : start[i] + count[i]`` (left to
+    right, as ``np.cumsum`` of each run alone), one vector step per position across all runs."""
+    out = steps.copy()
+    order = np.argsort(-count, kind="stable")
+    cs = count[order]
+    for m in range(1, int(cs[0]) if len(cs) else 0):
+        at = start[order[: np.searchsorted(-cs, -m, side="left")]] + m
+        out[at] += out[at - 1]
+    return out
+
+
+def _arc_lengths(pts: np.ndarray, start: np.ndarray, count: np.ndarray) -> np.ndarray:
+    """:func:`polyline.arc_length` of many lines stored one after another in ``pts`` ((N, 3)
+    float; line ``i`` is ``count[i] >= 1`` rows from ``start[i]``): (N,) float, 0 at each start.
+    The same arithmetic: the root of the summed squared steps, summed along each line in order."""
+    d = pts[1:] - pts[:-1]
+    step = np.zeros(len(pts))
+    step[1:] = np.sqrt(np.add.reduce(d * d, axis=1))
+    step[start] = 0.0  # no step into a line's first point
+    return _seg_cumsum(step, start, count)
+
+
+def _mean_lines(jobs: list[tuple[list[np.ndarray], np.ndarray]]) -> list[np.ndarray]:
+    """:func:`polyline.mean_line` ``(lines, weights)`` of every job, all lines at once.
+
+    Each line is sampled at the job's fractions as ``np.interp`` does it (the last point at or
+    below the position, then ``slope * (x - x_j) + y_j``; the point itself where the position
+    is on one), and the weighted sum is accumulated line by line in order, so the numbers are
+    the same as one call per job.
+    """
+    if not jobs:
+        return []
+    lines = [x for ls, _ in jobs for x in ls]
+    count = np.fromiter(map(len, lines), dtype=np.int64, count=len(lines))
+    pts = np.concatenate(lines).astype(float, copy=False) if lines else np.zeros((0, 3))
+    if (count == 0).any() or not np.isfinite(pts).all():
+        return [polyline.mean_line(ls, w) for ls, w in jobs]
+    nl = len(lines)
+    per = np.array([len(ls) for ls, _ in jobs])
+    job = np.repeat(np.arange(len(jobs)), per)
+    rank = np.arange(nl) - np.repeat(np.cumsum(per) - per, per)  # the line's place in its job
+    k_job = np.maximum(np.maximum.reduceat(count, np.cumsum(per) - per), 2)
+    start = np.zeros(nl, dtype=np.int64)
+    np.cumsum(count[:-1], out=start[1:])
+    cum = _arc_lengths(pts, start, count)
+    total = np.where(count > 1, cum[start + count - 1], 0.0)
+    # queries: k fractions of each line's length (np.linspace(0, 1, k)'s arithmetic)
+    kq = k_job[job]
+    q_line = np.repeat(np.arange(nl), kq)
+    q_pos = np.arange(int(kq.sum())) - np.repeat(np.cumsum(kq) - kq, kq)
+    f = q_pos * np.repeat(1.0 / (kq - 1), kq)
+    f[np.cumsum(kq) - 1] = 1.0
+    x = f * total[q_line]
+    # the last point of the line at or below x (lexicographic search on (line, length))
+    keys = np.empty(len(pts), dtype=complex)  # complex numbers sort by real, then imaginary
+    keys.real, keys.imag = np.repeat(np.arange(nl), count), cum
+    probe = np.empty(len(x), dtype=complex)
+    probe.real, probe.imag = q_line, x
+    j = np.searchsorted(keys, probe, side="right") - 1
+    on = (j == (start + count - 1)[q_line]) | (cum[j] == x)
+    j1 = np.minimum(j + 1, len(pts) - 1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        slope = (pts[j1] - pts[j]) / (cum[j1] - cum[j])[:, None]
+        val = slope * (x - cum[j])[:, None] + pts[j]
+    val = np.where(on[:, None], pts[j], val)
+    flat = total[q_line] <= 0  # no length: the first point throughout
+    val[flat] = pts[start[q_line[flat]]]
+    # weighted sums, line by line in each job's order
+    j_start = np.zeros(len(jobs), dtype=np.int64)
+    np.cumsum(k_job[:-1], out=j_start[1:])
+    row = j_start[job[q_line]] + q_pos
+    w_line = np.concatenate([np.asarray(w, dtype=float) for _, w in jobs])
+    acc = np.zeros((int(k_job.sum()), 3))
+    q_rank = rank[q_line]
+    for r in range(int(per.max())):
+        m = q_rank == r
+        acc[row[m]] += w_line[q_line[m]][:, None] * val[m]
+    den = np.array([max(float(np.asarray(w, dtype=float).sum()), 1e-300) for _, w in jobs])
+    acc /= np.repeat(den, k_job)[:, None]
+    return [acc[a : a + k].copy() for a, k in zip(j_start.tolist(), k_job.tolist(), strict=True)]
+
+
+def _flips(first: np.ndarray, last: np.ndarray, groups: list[list[int]]) -> np.ndarray:
+    """Which lines :func:`_aligned` reverses, for many groups of lines at once: (n,) bool over
+    the groups' lines in order; ``first``, ``last`` ((n, 3) float) are the lines' end points.
+
+    A line is reversed when its ends lie nearer the other way round to its (aligned)
+    predecessor's; the distances are :func:`_dist`'s, decided group by group in lockstep.
+    """
+    size = np.array([len(g) for g in groups], dtype=np.int64)
+    n = int(size.sum())
+    flip = np.zeros(n, dtype=bool)
+    if n == 0:
+        return flip
+    gstart = np.cumsum(size) - size
+
+    def dist(a, b):
+        d = a - b
+        return np.sqrt((d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1]) + d[:, 2] * d[:, 2])
+
+    c, p = np.arange(1, n), np.arange(n - 1)
+    keep = np.ones(n - 1, dtype=bool)
+    keep[gstart[1:] - 1] = False  # no predecessor across groups
+    # with the predecessor as it is (a: kept, b: reversed), and reversed (the sums swap)
+    a = dist(first[c], first[p]) + dist(last[c], last[p])
+    b = dist(last[c], first[p]) + dist(first[c], last[p])
+    if_kept = np.zeros(n, dtype=bool)
+    if_flipped = np.zeros(n, dtype=bool)
+    if_kept[1:] = keep & (b < a)
+    if_flipped[1:] = keep & (a < b)
+    order = np.argsort(-size, kind="stable")
+    ss = size[order]
+    for m in range(1, int(ss[0])):
+        at = gstart[order[: np.searchsorted(-ss, -m, side="left")]] + m
+        flip[at] = np.where(flip[at - 1], if_flipped[at], if_kept[at])
+    return flip
+
+
 @dataclass(frozen=True)
 class _BeltGeometry:
     """Every belt's node-edge centres and lengths, computed once for all belts."""
@@ -174,30 +298,64 @@ class _BeltGeometry:
     edges: list[np.ndarray]  # (k + 1,) float per belt: node-edge lengths
     width: np.ndarray  # (b,) float median node-edge length
     length: np.ndarray  # (b,) float centre-line length
+    first: np.ndarray  # (b, 3) float first point of each line
+    last: np.ndarray  # (b, 3) float last point of each line
+
+
+def _norm3(d: np.ndarray) -> np.ndarray:
+    """``np.linalg.norm(d, axis=1)`` of (n, 3) float rows: the same sums, fewer temporaries."""
+    x, y, z = d[:, 0], d[:, 1], d[:, 2]
+    return np.sqrt((x * x + y * y) + z * z)
+
+
+def _run_medians(v: np.ndarray, first: np.ndarray, count: np.ndarray) -> np.ndarray:
+    """Median of each run ``v[first[i] : first[i] + count[i]]`` (``count >= 1``): the mean of
+    its two middle values in sorted order. Runs of similar length are sorted as rows of one
+    padded array (a sort per bucket, not of all values by run and value)."""
+    out = np.empty(len(count))
+    if not np.isfinite(v).all():  # padding sorts as inf: exact only for finite values
+        order = np.lexsort((v, np.repeat(np.arange(len(count)), count)))
+        lo, hi = first + (count - 1) // 2, first + count // 2
+        return 0.5 * (v[order][lo] + v[order][hi])
+    bucket = np.ceil(np.log2(np.maximum(count, 1))).astype(np.int64)
+    for bk in np.unique(bucket).tolist():
+        ids = np.nonzero(bucket == bk)[0]
+        cnt = count[ids]
+        rows = np.repeat(np.arange(len(ids)), cnt)
+        col = np.arange(len(rows)) - np.repeat(np.cumsum(cnt) - cnt, cnt)
+        m = np.full((len(ids), int(cnt.max())), np.inf)
+        m[rows, col] = v[np.repeat(first[ids], cnt) + col]
+        m.sort(axis=1)
+        r = np.arange(len(ids))
+        out[ids] = 0.5 * (m[r, (cnt - 1) // 2] + m[r, cnt // 2])
+    return out
 
 
 def _belt_geometry(points: np.ndarray, belts: Belts) -> _BeltGeometry:
     n = len(belts.belts)
     if n == 0:
-        return _BeltGeometry([], [], np.zeros(0), np.zeros(0))
+        return _BeltGeometry([], [], np.zeros(0), np.zeros(0), np.zeros((0, 3)), np.zeros((0, 3)))
     ne = np.concatenate([b.node_edges for b in belts.belts])
     count = np.array([len(b.node_edges) for b in belts.belts])
     owner = np.repeat(np.arange(n), count)
     cut = np.cumsum(count)[:-1]
     e = np.take(points, ne, axis=0)  # np.take gathers rows 5x faster than indexing
-    centre = e.mean(axis=1)
-    el = np.linalg.norm(e[:, 0] - e[:, 1], axis=1)
-    step = np.linalg.norm(np.diff(centre, axis=0), axis=1)
+    # e.mean(axis=1) and np.linalg.norm(axis=1), their arithmetic without their overhead
+    centre = (e[:, 0] + e[:, 1]) / 2.0
+    el = _norm3(e[:, 0] - e[:, 1])
+    step = _norm3(centre[1:] - centre[:-1])
     same = owner[1:] == owner[:-1]
     length = np.bincount(owner[1:][same], step[same], n)
-    order = np.lexsort((el, owner))  # each belt's edge lengths in order: medians by index
     first = np.concatenate([[0], cut])
-    lo = first + (count - 1) // 2
-    hi = first + count // 2
-    width = 0.5 * (el[order][lo] + el[order][hi])
+    width = _run_medians(el, first, count)
     bounds = list(zip(first.tolist(), (first + count).tolist(), strict=True))
     return _BeltGeometry(
-        [centre[a:b] for a, b in bounds], [el[a:b] for a, b in bounds], width, length
+        [centre[a:b] for a, b in bounds],
+        [el[a:b] for a, b in bounds],
+        width,
+        length,
+        centre[first],
+        centre[first + count - 1],
     )
 
 
@@ -212,8 +370,11 @@ def find_strands(
     """One strand per pillar, band of a sheet and remaining belt; ``min_length`` in scene units."""
     geo = _belt_geometry(quads.points, belts)
     used = np.zeros(len(belts.belts), dtype=bool)
-    out: list[Strand] = []
-    out.extend(_pillar_strands(quads, belts, pillars, sheet_max_aspect))
+    # (kind, belts, centre line, width, end widths) of every strand, made Strands at the end
+    out: list[tuple] = [
+        (s.kind, s.belts, s.centerline, s.width, s.end_widths)
+        for s in _pillar_strands(quads, belts, pillars, sheet_max_aspect)
+    ]
     for p in pillars.pillars:
         used[list(p.belts)] = True
     # per belt as Python numbers: the loops below look them up one belt at a time
@@ -221,56 +382,78 @@ def find_strands(
     e_last = [float(e[-1]) for e in geo.edges]
     belt_len = geo.length.tolist()
     is_used = used.tolist()
+    sheets = []
     for sheet in belts.sheets:
         if any(is_used[b] for b in sheet):
             continue
         for b in sheet:
             is_used[b] = True
-        # neighbouring belts of one card may run opposite ways: align each with its neighbour
-        lines = _aligned([geo.lines[b] for b in sheet])
-        widths = geo.width[list(sheet)]
+        sheets.append(sheet)
+    # neighbouring belts of one card may run opposite ways: align each with its neighbour
+    flat = [b for sheet in sheets for b in sheet]
+    flip = _flips(geo.first[flat], geo.last[flat], sheets).tolist()
+    flat_w = geo.width[flat]
+    bands = []  # (sheet, its aligned lines, widths, belt positions of one band)
+    at = 0
+    for sheet in sheets:
+        k = len(sheet)
+        lines = [
+            geo.lines[b][::-1] if f else geo.lines[b]
+            for b, f in zip(sheet, flip[at : at + k], strict=True)
+        ]
+        widths = flat_w[at : at + k]
+        at += k
         long = _median([belt_len[b] for b in sheet])
-        n_chains = sheet_chain_count(float(widths.sum()), long, sheet_max_aspect, len(sheet))
-        for g in _bands(widths, n_chains):
-            member = tuple(sheet[i] for i in g)
-            wg = widths[g]
-            line = lines[g[0]] if len(g) == 1 else polyline.mean_line([lines[i] for i in g], wg)
-            ew0 = ew1 = 0.0
-            for b in member:  # summed in order, as np.sum over the belts does
-                ew0 += e_first[b]
-                ew1 += e_last[b]
-            out.append(
-                Strand(
-                    "sheet" if len(member) > 1 else "belt",
-                    member,
-                    line,
-                    float(wg.sum()),
-                    end_widths=(ew0, ew1),
-                )
-            )
+        n_chains = sheet_chain_count(float(widths.sum()), long, sheet_max_aspect, k)
+        if n_chains == 1:  # _bands' own shortcut: one band of every belt
+            bands.append((sheet, lines, widths, range(k)))
+        else:
+            bands.extend((sheet, lines, widths, g) for g in _bands(widths, n_chains))
+    means = iter(_mean_lines([([ln[i] for i in g], w[g]) for _, ln, w, g in bands if len(g) > 1]))
+    for sheet, lines, widths, g in bands:
+        if isinstance(g, range):
+            member, wg = tuple(sheet), widths
+            g = np.arange(len(sheet))
+        else:
+            member, wg = tuple(sheet[i] for i in g), widths[g]
+        line = lines[g[0]] if len(g) == 1 else next(means)
+        ew0 = ew1 = 0.0
+        for b in member:  # summed in order, as np.sum over the belts does
+            ew0 += e_first[b]
+            ew1 += e_last[b]
+        kind = "sheet" if len(member) > 1 else "belt"
+        out.append((kind, member, line, float(wg.sum()), (ew0, ew1)))
     width = geo.width.tolist()
     for b in np.flatnonzero(~np.array(is_used, dtype=bool)).tolist():
-        out.append(Strand("belt", (b,), geo.lines[b], width[b], end_widths=(e_first[b], e_last[b])))
+        out.append(("belt", (b,), geo.lines[b], width[b], (e_first[b], e_last[b])))
+    # centre-line lengths of the strands that are not one belt's, all at once
+    other = [s[2] for s in out if s[0] != "belt"]
+    count = np.fromiter(map(len, other), dtype=np.int64, count=len(other))
+    other_len = []
+    if len(other):
+        start = np.cumsum(count) - count
+        cum = _arc_lengths(np.concatenate(other).astype(float, copy=False), start, count)
+        other_len = np.where(count > 1, cum[start + count - 1], 0.0).tolist()
+    lengths = iter(other_len)
     result = []
     blist = belts.belts
-    for s in out:
-        q = blist[s.belts[0]].faces if len(s.belts) == 1 else None
-        q = np.concatenate([blist[b].faces for b in s.belts]) if q is None else q.copy()
-        closed = len(s.belts) == 1 and blist[s.belts[0]].closed
-        length = belt_len[s.belts[0]] if s.kind == "belt" else s.length
+    for kind, member, line, w, ew in out:
+        q = blist[member[0]].faces if len(member) == 1 else None
+        q = np.concatenate([blist[b].faces for b in member]) if q is None else q.copy()
+        closed = len(member) == 1 and blist[member[0]].closed
+        length = belt_len[member[0]] if kind == "belt" else next(lengths)
         reason = (
             "ring"
             if closed
             else "short"
             if length < min_length
             else "stubby"
-            if length <= s.width
+            if length <= w
             else ""
         )
         result.append(
-            Strand(s.kind, s.belts, s.centerline, s.width, np.asarray(q, dtype=np.int64),
-                   s.end_widths, bool(reason), reason)
-        )  # fmt: skip
+            Strand(kind, member, line, w, np.asarray(q, dtype=np.int64), ew, bool(reason), reason)
+        )
     return result
 
 
