@@ -93,38 +93,46 @@ def _pillar_strands(
 
     _, group = connected_components(adj, directed=False)
     adj = (adj + adj.T).tocsr()
-    out: list[Strand] = []
     by_group = np.argsort(group, kind="stable")  # members of each group in order, group by group
     cuts = np.flatnonzero(np.diff(group[by_group])) + 1
     width_l = widths.tolist()
+    # per group: (members, None) for lone pillars, else (path order, aligned lines, widths, bands)
+    plan: list[tuple] = []
     for members in np.split(by_group, cuts):
         order = _path_order(adj, members) if len(members) > 1 else None
-        if order is not None:
-            glines = _aligned([lines[i] for i in order])
-            gw = widths[order]
-            long = _median([polyline.length(x) for x in glines])
-            n = sheet_chain_count(float(gw.sum()), long, max_aspect, len(order))
-            bands = _bands(gw, n)
-            means = _mean_lines([([glines[k] for k in band], gw[band]) for band in bands])
-            for band, line in zip(bands, means, strict=True):
-                idx = [order[k] for k in band]
-                ends = np.sum([2 * radii[i][[0, -1]] for i in idx], axis=0)
-                out.append(
-                    Strand("pillar", tuple(b for i in idx for b in ps[i].belts), line,
-                           float(gw[band].sum()), end_widths=(float(ends[0]), float(ends[1])))
-                )  # fmt: skip
+        if order is None:
+            plan.append((members, None))
             continue
-        for i in members.tolist():
-            rr = radii[i]
-            out.append(
-                Strand(
-                    "pillar",
-                    tuple(ps[i].belts),
-                    lines[i],
-                    width_l[i],
-                    end_widths=(2 * float(rr[0]), 2 * float(rr[-1])) if len(rr) else (0.0, 0.0),
+        glines = _aligned([lines[i] for i in order])
+        gw = widths[order]
+        long = _median([polyline.length(x) for x in glines])
+        n = sheet_chain_count(float(gw.sum()), long, max_aspect, len(order))
+        plan.append((order, glines, gw, _bands(gw, n)))
+    jobs = [([x[1][k] for k in b], x[2][b]) for x in plan if x[1] is not None for b in x[3]]
+    means = iter(_mean_lines(jobs))
+    out: list[Strand] = []
+    for x in plan:
+        if x[1] is None:
+            for i in x[0].tolist():
+                rr = radii[i]
+                out.append(
+                    Strand(
+                        "pillar",
+                        tuple(ps[i].belts),
+                        lines[i],
+                        width_l[i],
+                        end_widths=(2 * float(rr[0]), 2 * float(rr[-1])) if len(rr) else (0.0, 0.0),
+                    )
                 )
-            )
+            continue
+        order, _, gw, bands = x
+        for band in bands:
+            idx = [order[k] for k in band]
+            ends = np.sum([2 * radii[i][[0, -1]] for i in idx], axis=0)
+            out.append(
+                Strand("pillar", tuple(b for i in idx for b in ps[i].belts), next(means),
+                       float(gw[band].sum()), end_widths=(float(ends[0]), float(ends[1])))
+            )  # fmt: skip
     return out
 
 
@@ -132,19 +140,28 @@ def _path_order(adj: sparse.csr_matrix, members: np.ndarray) -> list[int] | None
     """``members`` in order along the path their adjacency forms, or None if not a path."""
     if len(members) == 1:
         return [int(members[0])]
-    sub = adj[members][:, members]
-    deg = np.asarray(sub.sum(axis=1)).ravel()
-    if deg.max() > 2 or (deg == 1).sum() != 2:
+    # the members' rows of the adjacency, as Python lists (a small group; sparse slicing of
+    # the whole matrix costs more than the group)
+    mem = members.tolist()
+    local = {m: i for i, m in enumerate(mem)}
+    ip, ix, val = adj.indptr, adj.indices, adj.data
+    nbrs, deg = [], []
+    for m in mem:
+        cols, vals = ix[ip[m] : ip[m + 1]].tolist(), val[ip[m] : ip[m + 1]].tolist()
+        row = [(local[k], v) for k, v in zip(cols, vals, strict=True) if k in local]
+        nbrs.append([k for k, _ in row])
+        deg.append(sum(v for _, v in row))
+    if max(deg) > 2 or deg.count(1) != 2:
         return None
-    order = [int(np.flatnonzero(deg == 1)[0])]
+    order = [deg.index(1)]
     prev = -1
     while len(order) < len(members):  # members of one small group
-        nxt = [int(k) for k in sub[order[-1]].indices if k != prev]
+        nxt = [k for k in nbrs[order[-1]] if k != prev]
         if not nxt:
             return None
         prev = order[-1]
         order.append(nxt[0])
-    return [int(members[k]) for k in order]
+    return [mem[k] for k in order]
 
 
 def _aligned(lines: list[np.ndarray]) -> list[np.ndarray]:
@@ -175,9 +192,16 @@ def _seg_cumsum(steps: np.ndarray, start: np.ndarray, count: np.ndarray) -> np.n
     """Running sums of ``steps`` within each run ``start[i] : start[i] + count[i]`` (left to
     right, as ``np.cumsum`` of each run alone), one vector step per position across all runs."""
     out = steps.copy()
+    if len(count) == 0:
+        return out
+    longest = int(count.max())
+    if len(count) < longest:  # few long runs: one cumsum each
+        for a, n in zip(start.tolist(), count.tolist(), strict=True):
+            np.cumsum(steps[a : a + n], out=out[a : a + n])
+        return out
     order = np.argsort(-count, kind="stable")
     cs = count[order]
-    for m in range(1, int(cs[0]) if len(cs) else 0):
+    for m in range(1, longest):
         at = start[order[: np.searchsorted(-cs, -m, side="left")]] + m
         out[at] += out[at - 1]
     return out
