@@ -59,6 +59,13 @@ def roundness(area: np.ndarray | float, perimeter: np.ndarray | float) -> np.nda
     return np.where(p > 0, q, 0.0)
 
 
+def _norm(v: np.ndarray) -> np.ndarray:
+    """``np.linalg.norm(v, axis=-1)`` of 3-vectors: the same sums without the reduction's
+    per-row overhead."""
+    x, y, z = v[..., 0], v[..., 1], v[..., 2]
+    return np.sqrt((x * x + y * y) + z * z)
+
+
 def polygon_centroids(polys: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Area centroids, areas and mean boundary radii of closed 3D polygons.
 
@@ -83,7 +90,7 @@ def polygon_centroids(polys: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.nda
     cr = np.cross(a, b)  # (s, m, 3): twice the fan triangles' vector areas
     avec = cr.sum(axis=1) * 0.5
     area = np.linalg.norm(avec, axis=1)
-    scale = np.linalg.norm(a, axis=2).max(axis=1) if X.shape[1] else np.zeros(len(X))
+    scale = _norm(a).max(axis=1) if X.shape[1] else np.zeros(len(X))
     ok = area > 1e-12 * np.maximum(scale, 1e-300) ** 2
     nrm = np.zeros_like(avec)
     nrm[ok] = avec[ok] / area[ok, None]
@@ -93,8 +100,8 @@ def polygon_centroids(polys: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.nda
     off = np.zeros_like(avec)
     off[good] = np.einsum("sm,smk->sk", w[good], (a[good] + b[good]) / 3.0) / wsum[good, None]
     centers = m0[:, 0, :] + off
-    d = np.linalg.norm(X - centers[:, None, :], axis=2)
-    seg = np.linalg.norm(np.roll(X, -1, axis=1) - X, axis=2)
+    d = _norm(X - centers[:, None, :])
+    seg = _norm(np.roll(X, -1, axis=1) - X)
     num = (seg * 0.5 * (d + np.roll(d, -1, axis=1))).sum(axis=1)
     den = seg.sum(axis=1)
     radii = np.where(den > 0, num / np.where(den > 0, den, 1.0), 0.0)
@@ -128,8 +135,9 @@ def _batched_centroids(polys: list[np.ndarray], pts: np.ndarray):
     return out_c, out_r
 
 
-def _loop_shapes(pts: np.ndarray, ring_v: np.ndarray, off: np.ndarray):
-    """Vector-area magnitude, area centroid and largest vertex distance of every loop at once."""
+def _loop_shapes(pts: np.ndarray, ring_v: np.ndarray, off: np.ndarray, which: np.ndarray):
+    """Vector-area magnitude of every loop at once; area centroid and largest vertex distance
+    of the loops ``which`` only (zero for the others): only bundle ends need them."""
     n = np.diff(off)
     loop_of = np.repeat(np.arange(len(n)), n)
     P = np.take(pts, ring_v, axis=0)  # np.take gathers rows 5x faster than indexing
@@ -142,14 +150,26 @@ def _loop_shapes(pts: np.ndarray, ring_v: np.ndarray, off: np.ndarray):
     cr = np.cross(a, b)
     avec = 0.5 * np.add.reduceat(cr, off[:-1], axis=0)
     area = np.linalg.norm(avec, axis=1)
-    nrm = avec / np.where(area > 0, area, 1.0)[:, None]
-    w = 0.5 * np.einsum("ik,ik->i", cr, np.take(nrm, loop_of, axis=0))
-    wsum = np.add.reduceat(w, off[:-1])
-    mom = np.add.reduceat(w[:, None] * (a + b) / 3.0, off[:-1], axis=0)
+    centre = np.zeros((len(n), 3))
+    rmax = np.zeros(len(n))
+    if len(which) == 0:
+        return area, centre, rmax
+    # the rows of the loops ``which``, loop after loop (each loop's sums are its own)
+    cnt = n[which]
+    sub_off = np.zeros(len(which) + 1, dtype=np.int64)
+    np.cumsum(cnt, out=sub_off[1:])
+    rows = np.repeat(off[which] - sub_off[:-1], cnt) + np.arange(sub_off[-1])
+    of = np.repeat(np.arange(len(which)), cnt)
+    a, b, cr, P = a[rows], b[rows], cr[rows], P[rows]
+    nrm = avec[which] / np.where(area[which] > 0, area[which], 1.0)[:, None]
+    w = 0.5 * np.einsum("ik,ik->i", cr, np.take(nrm, of, axis=0))
+    wsum = np.add.reduceat(w, sub_off[:-1])
+    mom = np.add.reduceat(w[:, None] * (a + b) / 3.0, sub_off[:-1], axis=0)
     ok = np.abs(wsum) > 1e-300
-    centre = m0 + np.where(ok[:, None], mom / np.where(ok, wsum, 1.0)[:, None], 0.0)
-    dist = np.linalg.norm(P - np.take(centre, loop_of, axis=0), axis=1)
-    rmax = np.maximum.reduceat(dist, off[:-1])
+    c = m0[which] + np.where(ok[:, None], mom / np.where(ok, wsum, 1.0)[:, None], 0.0)
+    dist = _norm(P - np.take(c, of, axis=0))
+    centre[which] = c
+    rmax[which] = np.maximum.reduceat(dist, sub_off[:-1])
     return area, centre, rmax
 
 
@@ -334,8 +354,6 @@ def _rails(quads: QuadMesh, belts: Belts):
     ks = np.fromiter(map(len, faces_l), dtype=np.int64, count=nb)
     start = np.zeros(nb + 1, dtype=np.int64)
     np.cumsum(ks + 1, out=start[1:])
-    fstart = np.zeros(nb + 1, dtype=np.int64)
-    np.cumsum(ks, out=fstart[1:])
     # one concatenate of the belts' own arrays (thousands of belts on real hair), cast once
     ne = np.concatenate([b.node_edges for b in blist]).astype(np.int64, copy=False).reshape(-1, 2)
     faces = np.concatenate(faces_l).astype(np.int64, copy=False)
@@ -344,15 +362,17 @@ def _rails(quads: QuadMesh, belts: Belts):
     inst_belt = np.repeat(np.arange(nb), ks + 1)
     inst_station = np.arange(start[-1]) - start[inst_belt]
     face_belt = np.repeat(np.arange(nb), ks)
-    face_inst = np.arange(len(faces)) - fstart[face_belt] + start[face_belt]
-    e_in = ne[face_inst]
-    e_out = ne[face_inst + 1]
-    q = np.asarray(quads.quads, dtype=np.int64)[faces]
+    face_inst = np.arange(len(faces)) + face_belt  # belt b's faces start b instances later
+    # np.take gathers rows faster than indexing
+    e_in = np.take(ne, face_inst, axis=0)
+    e_out = np.take(ne, face_inst + 1, axis=0)
+    q = np.take(np.asarray(quads.quads, dtype=np.int64), faces, axis=0)
     a, b = e_in[:, 0], e_in[:, 1]
-    rows = np.arange(len(faces))
     p = np.argmax(q == a[:, None], axis=1)
-    n1 = q[rows, (p + 1) % 4]
-    n2 = q[rows, (p + 3) % 4]
+    at = np.arange(0, 4 * len(faces), 4)
+    qf = q.ravel()
+    n1 = qf[at + (p + 1) % 4]
+    n2 = qf[at + (p + 3) % 4]
     side = np.where(n1 == b, n2, n1)  # the vertex a's side edge leads to
     flip = (side == e_out[:, 1]) & (side != e_out[:, 0]) & (a != b)
     x = np.zeros(start[-1], dtype=np.int64)
@@ -438,15 +458,23 @@ class _Loops:
 
 
 def _node_loops(L, R, inst_station, ks_inst, n_points):
-    """Unique node edges and the loops they close into."""
+    """Unique node edges (``E``: each instance's edge, -1 for none; ``by_e``: the instances
+    ordered by edge, in order within one) and the loops they close into."""
     K = len(L)
     nd = L != R
     lo = np.minimum(L, R)
     hi = np.maximum(L, R)
     key = lo * n_points + hi
     E = np.full(K, -1, dtype=np.int64)
-    uniq, inv = np.unique(key[nd], return_inverse=True)
-    E[nd] = inv
+    # unique edges by one stable sort, which also lists each edge's instances in order
+    nd_inst = np.nonzero(nd)[0]
+    kk = key[nd_inst]
+    by_e = nd_inst[_group_sort(kk)]
+    sk = key[by_e]
+    new_e = np.ones(len(sk), dtype=bool)
+    new_e[1:] = sk[1:] != sk[:-1]
+    uniq = sk[new_e]
+    E[by_e] = np.cumsum(new_e) - 1
     U = len(uniq)
     elo = uniq // n_points
     ehi = uniq % n_points
@@ -569,7 +597,7 @@ def _node_loops(L, R, inst_station, ks_inst, n_points):
     edge_pos = np.full(U, -1, dtype=np.int64)
     edge_loop[ring_e] = loop_of
     edge_pos[ring_e] = np.arange(len(ring_e)) - off[loop_of]
-    return E, _Loops(off, ring_v, ring_e, edge_loop, edge_pos)
+    return E, by_e, _Loops(off, ring_v, ring_e, edge_loop, edge_pos)
 
 
 def _link_loops(loops: _Loops, E, L, inst_belt, inst_station):
@@ -651,7 +679,7 @@ def find_pillars(quads: QuadMesh, belts: Belts, params: PillarParams | None = No
     pts = np.asarray(quads.points, dtype=np.float64)
     inst_belt, inst_station, L, R, _start, ks = _rails(quads, belts)
     ks_inst = ks[inst_belt]
-    E, loops = _node_loops(L, R, inst_station, ks_inst, len(pts))
+    E, by_e, loops = _node_loops(L, R, inst_station, ks_inst, len(pts))
     nloop = len(loops.n)
     if nloop == 0:
         return _empty(nb, stats={"pillars": 0.0, "loops": 0.0})
@@ -690,15 +718,17 @@ def find_pillars(quads: QuadMesh, belts: Belts, params: PillarParams | None = No
     sig, tau = _compose_links(links, pred, nl)
 
     # Instances of each unique edge, for belt votes and tips.
-    nd_inst = np.nonzero(E >= 0)[0]
-    by_e = nd_inst[np.argsort(E[nd_inst], kind="stable")]
     e_start = np.searchsorted(E[by_e], np.arange(len(loops.edge_loop) + 1))
     Qall = np.asarray(quads.quads, dtype=np.int64)
 
     # --- per bundle: partition and node faces -------------------------------------------------
-    loop_area, loop_centre, loop_rmax = _loop_shapes(pts, loops.ring_v, loops.off)
     comp_order = comp[order]
     cuts = np.r_[0, np.nonzero(np.diff(comp_order))[0] + 1, len(order)]
+    long_b = np.nonzero(np.diff(cuts) > 1)[0]  # bundles of two or more loops
+    end_k = np.r_[cuts[long_b], cuts[long_b + 1] - 1]  # end loops (positions in order)
+    inner_k = np.r_[cuts[long_b] + 1, cuts[long_b + 1] - 2]
+    near_end = np.unique(order[np.r_[end_k, inner_k]])
+    loop_area, loop_centre, loop_rmax = _loop_shapes(pts, loops.ring_v, loops.off, near_end)
     # Canonical rings of all loops at once, in bundle order: loop order[k] is rows
     # cstart[k]:cstart[k + 1] (edge j joins vertex j and j + 1).
     nn = nl[order]
@@ -712,9 +742,6 @@ def find_pillars(quads: QuadMesh, belts: Belts, params: PillarParams | None = No
     cverts = loops.ring_v[orep + ringpos]
     cedges = loops.ring_e[orep + np.where(srep == 1, ringpos, (ringpos - 1) % nrep)]
     # Cone tips of both ends of every bundle of two or more loops, all tested at once.
-    long_b = np.nonzero(np.diff(cuts) > 1)[0]
-    end_k = np.r_[cuts[long_b], cuts[long_b + 1] - 1]  # end loops (positions in order)
-    inner_k = np.r_[cuts[long_b] + 1, cuts[long_b + 1] - 2]
     tips = _cone_tips(cverts, cstart, end_k, inner_k, Qall, len(pts))
     tip_of = {}
     for i, b in enumerate(long_b.tolist()):
