@@ -180,6 +180,38 @@ def _plane_2d(P: np.ndarray) -> np.ndarray:
     return c @ vt[:2].T
 
 
+def _quad_merges(P: np.ndarray, min_roundness: float, merge_ratio: float) -> bool:
+    """Whether :func:`partition_loop` surely keeps the quadrilateral ``P`` ((4, 2) float) whole,
+    whichever diagonal its triangulation takes: convex, no angle near 0 or 180 degrees and no
+    edge far shorter than another (so every engine triangulates it into two triangles), and for
+    both diagonals the two triangles merge (the union gains, or one triangle is below
+    ``min_roundness``) by a margin far above rounding. False means "not sure": triangulate."""
+    x, y = P[:, 0].tolist(), P[:, 1].tolist()
+    ex = [x[(i + 1) % 4] - x[i] for i in range(4)]
+    ey = [y[(i + 1) % 4] - y[i] for i in range(4)]
+    el = [math.sqrt(ex[i] * ex[i] + ey[i] * ey[i]) for i in range(4)]
+    if min(el) <= 1e-3 * max(el):
+        return False
+    turn = [(ex[i - 1] * ey[i] - ey[i - 1] * ex[i]) / (el[i - 1] * el[i]) for i in range(4)]
+    if not (min(turn) > 0.05 or max(turn) < -0.05):  # sine of every corner's turn
+        return False
+    margin = 1e-9
+    four_pi = 4.0 * math.pi
+    for a, b, c, d in ((0, 1, 2, 3), (1, 2, 3, 0)):  # diagonal a-c: triangles abc, cda
+        diag = math.hypot(x[c] - x[a], y[c] - y[a])
+        q, area, perim = [], 0.0, 0.0
+        for i, j, k in ((a, b, c), (c, d, a)):
+            ar = 0.5 * abs((x[j] - x[i]) * (y[k] - y[i]) - (y[j] - y[i]) * (x[k] - x[i]))
+            pe = el[i] + el[j] + diag  # its two quadrilateral edges (i -> j, j -> k) and a-c
+            q.append(four_pi * ar / (pe * pe))
+            area, perim = area + ar, perim + pe
+        pu = perim - 2.0 * diag
+        q_union = four_pi * area / (pu * pu)
+        if not (q_union - merge_ratio * max(q) > 1e-12 + margin or min(q) < min_roundness - margin):
+            return False
+    return True
+
+
 def partition_loop(
     points2d: np.ndarray,
     min_roundness: float = 0.45,
@@ -219,7 +251,13 @@ def partition_loop(
     """
     P = np.asarray(points2d, dtype=np.float64)
     n = len(P)
-    seg = np.stack([np.arange(n), (np.arange(n) + 1) % n], axis=1)
+    if n == 4 and _quad_merges(P, min_roundness, merge_ratio):
+        return [np.arange(4, dtype=np.int64)]
+    seg = np.empty((n, 2), dtype=np.int64)  # the loop's edges, i -> i + 1 (mod n)
+    seg[:, 0] = np.arange(n)
+    seg[:, 1] = seg[:, 0] + 1
+    if n:
+        seg[-1, 1] = 0
     tri = cdt(P, seg, engine=engine)
     if len(tri) == 0:
         raise ValueError("empty triangulation")
@@ -298,8 +336,10 @@ def partition_loop(
         adj[r].pop(s, None)
 
     tol = 1e-12
-    # A pair's gain changes only when one of the two regions merges: keep it until then.
+    # A pair's gain changes only when one of the two regions merges: keep it until then (and
+    # each region's roundness, q_of, likewise).
     gains: dict[tuple[int, int], float] = {}
+    q_reg = {i: q_of(i) for i in reg_area}
     while True:
         best, pair = tol, None
         for r, nbrs in adj.items():
@@ -308,7 +348,9 @@ def partition_loop(
                     continue
                 gain = gains.get((r, s))
                 if gain is None:
-                    gain = q_union(r, s) - merge_ratio * max(q_of(r), q_of(s))
+                    p = reg_perim[r] + reg_perim[s] - 2 * nbrs[s]  # q_union(r, s), inline
+                    qu = four_pi * (reg_area[r] + reg_area[s]) / (p * p) if p > 0 else 0.0
+                    gain = qu - merge_ratio * max(q_reg[r], q_reg[s])
                     gains[(r, s)] = gain
                 if gain > best:
                     best, pair = gain, (r, s)
@@ -319,6 +361,8 @@ def partition_loop(
             gains.pop((min(r, u), max(r, u)), None)
             gains.pop((min(s, u), max(s, u)), None)
         merge(r, s)
+        q_reg[r] = q_of(r)
+        del q_reg[s]
 
     # Clean-up: no region stays too far from a disc or without a belt of its own.
     while len(reg_area) > 1:
