@@ -532,9 +532,31 @@ def round_pieces(quads: QuadMesh, strands: list[Strand]) -> tuple[np.ndarray, li
     q = quads.quads
     nv = len(quads.points)
     lab = _quad_components(q, nv)
-    # boundary edges: edges used by exactly one quad (repeated corners of a tip are no edge)
-    e0, e1 = q.ravel(), np.roll(q, -1, axis=1).ravel()
-    el = np.repeat(lab, 4)
+    ncomp = int(lab.max()) + 1
+    # Only components that may be round are looked at closely: a cheap pass over all of them
+    # (vertex count, principal spreads from each one's scatter matrix) rules out the flat and
+    # thin ones (cards, strips) by a wide margin; the exact tests below then decide.
+    vc = np.full(nv, -1, dtype=np.int64)
+    vc[q.ravel()] = np.repeat(lab, 4)  # a quad's corners share its component
+    used = np.flatnonzero(vc >= 0)
+    cv = vc[used]
+    nvert = np.bincount(cv, minlength=ncomp)
+    pts = np.asarray(quads.points, dtype=float)[used]
+    mean = np.stack([np.bincount(cv, pts[:, k], ncomp) for k in range(3)], axis=1)
+    d = pts - np.take(mean / np.maximum(nvert, 1)[:, None], cv, axis=0)
+    scatter = np.empty((ncomp, 3, 3))
+    for i in range(3):
+        for j in range(i, 3):
+            scatter[:, i, j] = scatter[:, j, i] = np.bincount(cv, d[:, i] * d[:, j], ncomp)
+    lam = np.linalg.eigvalsh(scatter)  # ascending: spreads s_k = sqrt(lam)
+    # s_min >= 0.5 s_max is tested exactly below; ruled out here only below 0.45
+    cand = (nvert >= 6) & (lam[:, 0] >= 0.45**2 * lam[:, 2])
+    # boundary edges of the candidates: edges used by exactly one quad (repeated corners of a
+    # tip are no edge); a quad's edges are shared only within its component
+    cq_all = np.flatnonzero(cand[lab])
+    qc = q[cq_all]
+    e0, e1 = qc.ravel(), np.roll(qc, -1, axis=1).ravel()
+    el = np.repeat(lab[cq_all], 4)
     ok = e0 != e1
     e0, e1, el = e0[ok], e1[ok], el[ok]
     key = np.minimum(e0, e1) * nv + np.maximum(e0, e1)
@@ -543,9 +565,9 @@ def round_pieces(quads: QuadMesh, strands: list[Strand]) -> tuple[np.ndarray, li
     once = np.ones(len(sk), dtype=bool)  # a key unlike both sorted neighbours occurs once
     once[1:] &= sk[1:] != sk[:-1]
     once[:-1] &= sk[:-1] != sk[1:]
-    open_comp = np.zeros(lab.max() + 1, dtype=bool)
+    open_comp = ~cand
     open_comp[el[order[once]]] = True
-    piece = np.full(lab.max() + 1, -1, dtype=np.int64)
+    piece = np.full(ncomp, -1, dtype=np.int64)
     pieces: list[np.ndarray] = []
     for c in np.flatnonzero(~open_comp):  # closed pieces only: few
         cq = np.flatnonzero(lab == c)
