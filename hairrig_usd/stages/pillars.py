@@ -59,6 +59,13 @@ def roundness(area: np.ndarray | float, perimeter: np.ndarray | float) -> np.nda
     return np.where(p > 0, q, 0.0)
 
 
+def _norm(v: np.ndarray) -> np.ndarray:
+    """``np.linalg.norm(v, axis=-1)`` of 3-vectors: the same sums without the reduction's
+    per-row overhead."""
+    x, y, z = v[..., 0], v[..., 1], v[..., 2]
+    return np.sqrt((x * x + y * y) + z * z)
+
+
 def polygon_centroids(polys: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Area centroids, areas and mean boundary radii of closed 3D polygons.
 
@@ -83,7 +90,7 @@ def polygon_centroids(polys: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.nda
     cr = np.cross(a, b)  # (s, m, 3): twice the fan triangles' vector areas
     avec = cr.sum(axis=1) * 0.5
     area = np.linalg.norm(avec, axis=1)
-    scale = np.linalg.norm(a, axis=2).max(axis=1) if X.shape[1] else np.zeros(len(X))
+    scale = _norm(a).max(axis=1) if X.shape[1] else np.zeros(len(X))
     ok = area > 1e-12 * np.maximum(scale, 1e-300) ** 2
     nrm = np.zeros_like(avec)
     nrm[ok] = avec[ok] / area[ok, None]
@@ -93,8 +100,8 @@ def polygon_centroids(polys: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.nda
     off = np.zeros_like(avec)
     off[good] = np.einsum("sm,smk->sk", w[good], (a[good] + b[good]) / 3.0) / wsum[good, None]
     centers = m0[:, 0, :] + off
-    d = np.linalg.norm(X - centers[:, None, :], axis=2)
-    seg = np.linalg.norm(np.roll(X, -1, axis=1) - X, axis=2)
+    d = _norm(X - centers[:, None, :])
+    seg = _norm(np.roll(X, -1, axis=1) - X)
     num = (seg * 0.5 * (d + np.roll(d, -1, axis=1))).sum(axis=1)
     den = seg.sum(axis=1)
     radii = np.where(den > 0, num / np.where(den > 0, den, 1.0), 0.0)
@@ -128,8 +135,9 @@ def _batched_centroids(polys: list[np.ndarray], pts: np.ndarray):
     return out_c, out_r
 
 
-def _loop_shapes(pts: np.ndarray, ring_v: np.ndarray, off: np.ndarray):
-    """Vector-area magnitude, area centroid and largest vertex distance of every loop at once."""
+def _loop_shapes(pts: np.ndarray, ring_v: np.ndarray, off: np.ndarray, which: np.ndarray):
+    """Vector-area magnitude of every loop at once; area centroid and largest vertex distance
+    of the loops ``which`` only (zero for the others): only bundle ends need them."""
     n = np.diff(off)
     loop_of = np.repeat(np.arange(len(n)), n)
     P = np.take(pts, ring_v, axis=0)  # np.take gathers rows 5x faster than indexing
@@ -142,14 +150,26 @@ def _loop_shapes(pts: np.ndarray, ring_v: np.ndarray, off: np.ndarray):
     cr = np.cross(a, b)
     avec = 0.5 * np.add.reduceat(cr, off[:-1], axis=0)
     area = np.linalg.norm(avec, axis=1)
-    nrm = avec / np.where(area > 0, area, 1.0)[:, None]
-    w = 0.5 * np.einsum("ik,ik->i", cr, np.take(nrm, loop_of, axis=0))
-    wsum = np.add.reduceat(w, off[:-1])
-    mom = np.add.reduceat(w[:, None] * (a + b) / 3.0, off[:-1], axis=0)
+    centre = np.zeros((len(n), 3))
+    rmax = np.zeros(len(n))
+    if len(which) == 0:
+        return area, centre, rmax
+    # the rows of the loops ``which``, loop after loop (each loop's sums are its own)
+    cnt = n[which]
+    sub_off = np.zeros(len(which) + 1, dtype=np.int64)
+    np.cumsum(cnt, out=sub_off[1:])
+    rows = np.repeat(off[which] - sub_off[:-1], cnt) + np.arange(sub_off[-1])
+    of = np.repeat(np.arange(len(which)), cnt)
+    a, b, cr, P = a[rows], b[rows], cr[rows], P[rows]
+    nrm = avec[which] / np.where(area[which] > 0, area[which], 1.0)[:, None]
+    w = 0.5 * np.einsum("ik,ik->i", cr, np.take(nrm, of, axis=0))
+    wsum = np.add.reduceat(w, sub_off[:-1])
+    mom = np.add.reduceat(w[:, None] * (a + b) / 3.0, sub_off[:-1], axis=0)
     ok = np.abs(wsum) > 1e-300
-    centre = m0 + np.where(ok[:, None], mom / np.where(ok, wsum, 1.0)[:, None], 0.0)
-    dist = np.linalg.norm(P - np.take(centre, loop_of, axis=0), axis=1)
-    rmax = np.maximum.reduceat(dist, off[:-1])
+    c = m0[which] + np.where(ok[:, None], mom / np.where(ok, wsum, 1.0)[:, None], 0.0)
+    dist = _norm(P - np.take(c, of, axis=0))
+    centre[which] = c
+    rmax[which] = np.maximum.reduceat(dist, sub_off[:-1])
     return area, centre, rmax
 
 
@@ -158,6 +178,38 @@ def _plane_2d(P: np.ndarray) -> np.ndarray:
     c = P - P.mean(axis=0)
     _, _, vt = np.linalg.svd(c, full_matrices=False)
     return c @ vt[:2].T
+
+
+def _quad_merges(P: np.ndarray, min_roundness: float, merge_ratio: float) -> bool:
+    """Whether :func:`partition_loop` surely keeps the quadrilateral ``P`` ((4, 2) float) whole,
+    whichever diagonal its triangulation takes: convex, no angle near 0 or 180 degrees and no
+    edge far shorter than another (so every engine triangulates it into two triangles), and for
+    both diagonals the two triangles merge (the union gains, or one triangle is below
+    ``min_roundness``) by a margin far above rounding. False means "not sure": triangulate."""
+    x, y = P[:, 0].tolist(), P[:, 1].tolist()
+    ex = [x[(i + 1) % 4] - x[i] for i in range(4)]
+    ey = [y[(i + 1) % 4] - y[i] for i in range(4)]
+    el = [math.sqrt(ex[i] * ex[i] + ey[i] * ey[i]) for i in range(4)]
+    if min(el) <= 1e-3 * max(el):
+        return False
+    turn = [(ex[i - 1] * ey[i] - ey[i - 1] * ex[i]) / (el[i - 1] * el[i]) for i in range(4)]
+    if not (min(turn) > 0.05 or max(turn) < -0.05):  # sine of every corner's turn
+        return False
+    margin = 1e-9
+    four_pi = 4.0 * math.pi
+    for a, b, c, d in ((0, 1, 2, 3), (1, 2, 3, 0)):  # diagonal a-c: triangles abc, cda
+        diag = math.hypot(x[c] - x[a], y[c] - y[a])
+        q, area, perim = [], 0.0, 0.0
+        for i, j, k in ((a, b, c), (c, d, a)):
+            ar = 0.5 * abs((x[j] - x[i]) * (y[k] - y[i]) - (y[j] - y[i]) * (x[k] - x[i]))
+            pe = el[i] + el[j] + diag  # its two quadrilateral edges (i -> j, j -> k) and a-c
+            q.append(four_pi * ar / (pe * pe))
+            area, perim = area + ar, perim + pe
+        pu = perim - 2.0 * diag
+        q_union = four_pi * area / (pu * pu)
+        if not (q_union - merge_ratio * max(q) > 1e-12 + margin or min(q) < min_roundness - margin):
+            return False
+    return True
 
 
 def partition_loop(
@@ -199,39 +251,62 @@ def partition_loop(
     """
     P = np.asarray(points2d, dtype=np.float64)
     n = len(P)
-    seg = np.stack([np.arange(n), (np.arange(n) + 1) % n], axis=1)
+    if n == 4 and _quad_merges(P, min_roundness, merge_ratio):
+        return [np.arange(4, dtype=np.int64)]
+    seg = np.empty((n, 2), dtype=np.int64)  # the loop's edges, i -> i + 1 (mod n)
+    seg[:, 0] = np.arange(n)
+    seg[:, 1] = seg[:, 0] + 1
+    if n:
+        seg[-1, 1] = 0
     tri = cdt(P, seg, engine=engine)
     if len(tri) == 0:
         raise ValueError("empty triangulation")
     if len(tri) == 1:
         return [np.arange(n, dtype=np.int64)]
     t = len(tri)
-    A = P[tri]
-    area = 0.5 * np.abs(
-        (A[:, 1, 0] - A[:, 0, 0]) * (A[:, 2, 1] - A[:, 0, 1])
-        - (A[:, 1, 1] - A[:, 0, 1]) * (A[:, 2, 0] - A[:, 0, 0])
-    )
-    e = np.stack([tri[:, [0, 1]], tri[:, [1, 2]], tri[:, [2, 0]]], axis=1).reshape(-1, 2)
-    e.sort(axis=1)
-    elen = np.linalg.norm(P[e[:, 0]] - P[e[:, 1]], axis=1)
-    perim = elen.reshape(t, 3).sum(axis=1)
-    on_loop = ((e[:, 1] - e[:, 0]) == 1) | ((e[:, 0] == 0) & (e[:, 1] == n - 1))
-    has_loop_edge = on_loop.reshape(t, 3).any(axis=1)
-    key = e[:, 0] * n + e[:, 1]
-    order = np.argsort(key, kind="stable")
-    ks = key[order]
-    dup = np.nonzero(ks[1:] == ks[:-1])[0]
-    t1 = order[dup] // 3
-    t2 = order[dup + 1] // 3
-    shared = elen[order[dup]]
+    # Triangle areas, perimeters and shared edges in plain Python floats: a cross-section has
+    # tens of triangles, where numpy's per-call cost dominates. The arithmetic is numpy's
+    # (cross products, root of dx^2 + dy^2, sums left to right), so the numbers are the same.
+    px, py = P[:, 0].tolist(), P[:, 1].tolist()
+    tl = tri.tolist()
+    area: list[float] = []
+    perim: list[float] = []
+    has_loop_edge: list[bool] = []
+    ekey: list[int] = []
+    elen: list[float] = []
+    last = n - 1
+    for v0, v1, v2 in tl:
+        x0, y0, x1, y1, x2, y2 = px[v0], py[v0], px[v1], py[v1], px[v2], py[v2]
+        area.append(0.5 * abs((x1 - x0) * (y2 - y0) - (y1 - y0) * (x2 - x0)))
+        p = 0.0
+        edge = False
+        for u, w in ((v0, v1), (v1, v2), (v2, v0)):
+            lo, hi = (u, w) if u < w else (w, u)
+            dx, dy = px[lo] - px[hi], py[lo] - py[hi]
+            length = math.sqrt(dx * dx + dy * dy)
+            elen.append(length)
+            ekey.append(lo * n + hi)
+            p += length
+            edge = edge or hi - lo == 1 or (lo == 0 and hi == last)
+        perim.append(p)
+        has_loop_edge.append(edge)
+    order = sorted(range(3 * t), key=ekey.__getitem__)  # stable, as argsort(kind="stable")
+    t1: list[int] = []
+    t2: list[int] = []
+    shared: list[float] = []
+    for k0, k1 in zip(order[:-1], order[1:], strict=True):
+        if ekey[k0] == ekey[k1]:
+            t1.append(k0 // 3)
+            t2.append(k1 // 3)
+            shared.append(elen[k0])
 
     # Region bookkeeping in plain Python: a cross-section has tens of triangles.
-    reg_area = {i: float(area[i]) for i in range(t)}
-    reg_perim = {i: float(perim[i]) for i in range(t)}
-    reg_edge = {i: bool(has_loop_edge[i]) for i in range(t)}
+    reg_area = dict(enumerate(area))
+    reg_perim = dict(enumerate(perim))
+    reg_edge = dict(enumerate(has_loop_edge))
     reg_tris: dict[int, list[int]] = {i: [i] for i in range(t)}
     adj: dict[int, dict[int, float]] = {i: {} for i in range(t)}
-    for a, b, s in zip(t1.tolist(), t2.tolist(), shared.tolist(), strict=True):
+    for a, b, s in zip(t1, t2, shared, strict=True):
         adj[a][b] = adj[a].get(b, 0.0) + s
         adj[b][a] = adj[b].get(a, 0.0) + s
 
@@ -261,8 +336,10 @@ def partition_loop(
         adj[r].pop(s, None)
 
     tol = 1e-12
-    # A pair's gain changes only when one of the two regions merges: keep it until then.
+    # A pair's gain changes only when one of the two regions merges: keep it until then (and
+    # each region's roundness, q_of, likewise).
     gains: dict[tuple[int, int], float] = {}
+    q_reg = {i: q_of(i) for i in reg_area}
     while True:
         best, pair = tol, None
         for r, nbrs in adj.items():
@@ -271,7 +348,9 @@ def partition_loop(
                     continue
                 gain = gains.get((r, s))
                 if gain is None:
-                    gain = q_union(r, s) - merge_ratio * max(q_of(r), q_of(s))
+                    p = reg_perim[r] + reg_perim[s] - 2 * nbrs[s]  # q_union(r, s), inline
+                    qu = four_pi * (reg_area[r] + reg_area[s]) / (p * p) if p > 0 else 0.0
+                    gain = qu - merge_ratio * max(q_reg[r], q_reg[s])
                     gains[(r, s)] = gain
                 if gain > best:
                     best, pair = gain, (r, s)
@@ -282,6 +361,8 @@ def partition_loop(
             gains.pop((min(r, u), max(r, u)), None)
             gains.pop((min(s, u), max(s, u)), None)
         merge(r, s)
+        q_reg[r] = q_of(r)
+        del q_reg[s]
 
     # Clean-up: no region stays too far from a disc or without a belt of its own.
     while len(reg_area) > 1:
@@ -294,7 +375,8 @@ def partition_loop(
 
     regions = []
     for r in sorted(reg_tris):
-        regions.append(np.unique(tri[reg_tris[r]]))
+        vs = {v for i in reg_tris[r] for v in tl[i]}
+        regions.append(np.array(sorted(vs), dtype=np.int64))
     return regions
 
 
@@ -312,27 +394,29 @@ def _rails(quads: QuadMesh, belts: Belts):
     """
     blist = belts.belts
     nb = len(blist)
-    ks = np.fromiter((b.n_faces for b in blist), dtype=np.int64, count=nb)
+    faces_l = [b.faces for b in blist]
+    ks = np.fromiter(map(len, faces_l), dtype=np.int64, count=nb)
     start = np.zeros(nb + 1, dtype=np.int64)
     np.cumsum(ks + 1, out=start[1:])
-    fstart = np.zeros(nb + 1, dtype=np.int64)
-    np.cumsum(ks, out=fstart[1:])
-    ne = np.concatenate([np.asarray(b.node_edges, dtype=np.int64).reshape(-1, 2) for b in blist])
-    faces = np.concatenate([np.asarray(b.faces, dtype=np.int64).ravel() for b in blist])
+    # one concatenate of the belts' own arrays (thousands of belts on real hair), cast once
+    ne = np.concatenate([b.node_edges for b in blist]).astype(np.int64, copy=False).reshape(-1, 2)
+    faces = np.concatenate(faces_l).astype(np.int64, copy=False)
     if len(ne) != start[-1]:
         raise ValueError("every belt needs n_faces + 1 node edges")
     inst_belt = np.repeat(np.arange(nb), ks + 1)
     inst_station = np.arange(start[-1]) - start[inst_belt]
     face_belt = np.repeat(np.arange(nb), ks)
-    face_inst = np.arange(len(faces)) - fstart[face_belt] + start[face_belt]
-    e_in = ne[face_inst]
-    e_out = ne[face_inst + 1]
-    q = np.asarray(quads.quads, dtype=np.int64)[faces]
+    face_inst = np.arange(len(faces)) + face_belt  # belt b's faces start b instances later
+    # np.take gathers rows faster than indexing
+    e_in = np.take(ne, face_inst, axis=0)
+    e_out = np.take(ne, face_inst + 1, axis=0)
+    q = np.take(np.asarray(quads.quads, dtype=np.int64), faces, axis=0)
     a, b = e_in[:, 0], e_in[:, 1]
-    rows = np.arange(len(faces))
     p = np.argmax(q == a[:, None], axis=1)
-    n1 = q[rows, (p + 1) % 4]
-    n2 = q[rows, (p + 3) % 4]
+    at = np.arange(0, 4 * len(faces), 4)
+    qf = q.ravel()
+    n1 = qf[at + (p + 1) % 4]
+    n2 = qf[at + (p + 3) % 4]
     side = np.where(n1 == b, n2, n1)  # the vertex a's side edge leads to
     flip = (side == e_out[:, 1]) & (side != e_out[:, 0]) & (a != b)
     x = np.zeros(start[-1], dtype=np.int64)
@@ -377,6 +461,18 @@ def _unique_rows(cols, return_counts: bool = False):
     return out
 
 
+def _group_sort(key: np.ndarray) -> np.ndarray:
+    """A permutation sorting the non-negative int64 ``key`` (ties in any order): the key and the
+    row packed into one int64 and sorted by value when they fit, faster than ``argsort``."""
+    n = len(key)
+    if n == 0:
+        return np.zeros(0, dtype=np.int64)
+    bits = max(int(n - 1).bit_length(), 1)
+    if int(key.max()) < 1 << (62 - bits):
+        return np.sort((key << bits) | np.arange(n)) & ((1 << bits) - 1)
+    return np.argsort(key)
+
+
 def _group_pairs(keys: np.ndarray, vals: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Pairs of ``vals`` sharing a key that occurs exactly twice; ``keys`` sorted."""
     if len(keys) == 0:
@@ -406,44 +502,81 @@ class _Loops:
 
 
 def _node_loops(L, R, inst_station, ks_inst, n_points):
-    """Unique node edges and the loops they close into."""
+    """Unique node edges (``E``: each instance's edge, -1 for none; ``by_e``: the instances
+    ordered by edge, in order within one) and the loops they close into."""
     K = len(L)
     nd = L != R
     lo = np.minimum(L, R)
     hi = np.maximum(L, R)
     key = lo * n_points + hi
     E = np.full(K, -1, dtype=np.int64)
-    uniq, inv = np.unique(key[nd], return_inverse=True)
-    E[nd] = inv
+    # unique edges by one stable sort, which also lists each edge's instances in order
+    nd_inst = np.nonzero(nd)[0]
+    kk = key[nd_inst]
+    by_e = nd_inst[_group_sort(kk)]
+    sk = key[by_e]
+    new_e = np.ones(len(sk), dtype=bool)
+    new_e[1:] = sk[1:] != sk[:-1]
+    uniq = sk[new_e]
+    E[by_e] = np.cumsum(new_e) - 1
     U = len(uniq)
     elo = uniq // n_points
     ehi = uniq % n_points
 
-    # Slots (edge, end vertex) with the side edges leaving that vertex along the belt.
-    has_prev = inst_station > 0
-    has_next = inst_station < ks_inst
-    slot_l, key_l = [], []
-    idx = np.arange(K)
-    for S in (L, R):
-        for mask, step in ((has_prev, -1), (has_next, 1)):
-            t = idx[nd & mask]
-            v = S[t]
-            w = S[t + step]
-            keep = w != v
-            t, v, w = t[keep], v[keep], w[keep]
-            slot_l.append(2 * E[t] + (v == ehi[E[t]]))
-            key_l.append(v * n_points + w)
-    slot = np.concatenate(slot_l)
-    skey = np.concatenate(key_l)
-    s1, s2 = _group_pairs(*_unique_rows((skey, slot)))  # rows sorted by key
+    # Slots (edge, end vertex) with the side edges leaving that vertex along the belt. Two slots
+    # are partners when the side edge v -> w leaving them is the same and no third slot leaves
+    # by it. A directed side edge comes only from the faces with that undirected edge, so the
+    # faces' side edges are grouped once by their undirected edge (half the rows of grouping
+    # directed edges); a group of two faces pairs directly, larger (non-manifold) groups take
+    # the general path.
+    t = np.nonzero(inst_station < ks_inst)[0]  # the instance entering each face
+    side_v = np.concatenate([L[t], R[t]])
+    side_w = np.concatenate([L[t + 1], R[t + 1]])
+    t = np.concatenate([t, t])
+    real = side_v != side_w
+    t, side_v, side_w = t[real], side_v[real], side_w[real]
+    # slot of the row leaving v (from edge t) and of the row leaving w (from edge t + 1)
+    e_v, e_w = E[t], E[t + 1]
+    has_v, has_w = e_v >= 0, e_w >= 0
+    slot_v = 2 * e_v + (side_v == ehi[e_v])
+    slot_w = 2 * e_w + (side_w == ehi[e_w])
+    fwd = side_v < side_w
+    s_lo = np.where(fwd, slot_v, slot_w)  # the row leaving the lower vertex
+    s_hi = np.where(fwd, slot_w, slot_v)
+    h_lo = np.where(fwd, has_v, has_w)
+    h_hi = np.where(fwd, has_w, has_v)
+    ukey = np.minimum(side_v, side_w) * n_points + np.maximum(side_v, side_w)
+    gs = _group_sort(ukey)
+    ukey, s_lo, s_hi, h_lo, h_hi = ukey[gs], s_lo[gs], s_hi[gs], h_lo[gs], h_hi[gs]
+    m = len(ukey)
+    head = np.ones(m, dtype=bool)
+    head[1:] = ukey[1:] != ukey[:-1]
+    gstart = np.nonzero(head)[0]
+    gsize = np.diff(np.r_[gstart, m])
+    i = gstart[gsize == 2]
+    pair_l = []
+    for sl, hs in ((s_lo, h_lo), (s_hi, h_hi)):
+        a, b = sl[i], sl[i + 1]
+        two = hs[i] & hs[i + 1] & (a != b)
+        pair_l.append((np.minimum(a, b)[two], np.maximum(a, b)[two]))
+    big = np.repeat(gsize > 2, gsize)
+    if big.any():
+        gk, bl, bh = 2 * ukey[big], s_lo[big], s_hi[big]
+        hl, hh = h_lo[big], h_hi[big]
+        rows = _unique_rows((np.r_[gk[hl], gk[hh] + 1], np.r_[bl[hl], bh[hh]]))
+        pair_l.append(_group_pairs(*rows))
+    s1 = np.concatenate([p[0] for p in pair_l])
+    s2 = np.concatenate([p[1] for p in pair_l])
     keep = (s1 // 2) != (s2 // 2)
     s1, s2 = s1[keep], s2[keep]
-    p0, p1 = _unique_rows((np.minimum(s1, s2), np.maximum(s1, s2)))
-    cnt = np.bincount(np.r_[p0, p1], minlength=2 * U)
+    # A slot is good when all its pairs are with one partner: scatter one partner per slot,
+    # then any pair that disagrees with it spoils the slot.
+    x, y = np.r_[s1, s2], np.r_[s2, s1]
     partner = np.full(2 * U, -1, dtype=np.int64)
-    partner[p0] = p1
-    partner[p1] = p0
-    good = cnt == 1
+    partner[x] = y
+    good = np.zeros(2 * U, dtype=bool)
+    good[x] = True
+    good[x[partner[x] != y]] = False
     elig = good[0::2] & good[1::2]
     p0 = partner[0::2] // 2
     p1 = partner[1::2] // 2
@@ -508,7 +641,7 @@ def _node_loops(L, R, inst_station, ks_inst, n_points):
     edge_pos = np.full(U, -1, dtype=np.int64)
     edge_loop[ring_e] = loop_of
     edge_pos[ring_e] = np.arange(len(ring_e)) - off[loop_of]
-    return E, _Loops(off, ring_v, ring_e, edge_loop, edge_pos)
+    return E, by_e, _Loops(off, ring_v, ring_e, edge_loop, edge_pos)
 
 
 def _link_loops(loops: _Loops, E, L, inst_belt, inst_station):
@@ -590,7 +723,7 @@ def find_pillars(quads: QuadMesh, belts: Belts, params: PillarParams | None = No
     pts = np.asarray(quads.points, dtype=np.float64)
     inst_belt, inst_station, L, R, _start, ks = _rails(quads, belts)
     ks_inst = ks[inst_belt]
-    E, loops = _node_loops(L, R, inst_station, ks_inst, len(pts))
+    E, by_e, loops = _node_loops(L, R, inst_station, ks_inst, len(pts))
     nloop = len(loops.n)
     if nloop == 0:
         return _empty(nb, stats={"pillars": 0.0, "loops": 0.0})
@@ -624,65 +757,54 @@ def find_pillars(quads: QuadMesh, belts: Belts, params: PillarParams | None = No
     station = np.rint(dist).astype(np.int64)
 
     # Canonical vertex order of every loop: compose link transforms from the bundle's start.
-    tf = {(r[0], r[1]): (r[2], r[3]) for r in links[:, :4].tolist()}
-    sig = np.ones(nloop, dtype=np.int64)
-    tau = np.zeros(nloop, dtype=np.int64)
     nl = loops.n
     order = np.lexsort((station, comp))
-    sig_l, tau_l = sig.tolist(), tau.tolist()
-    pred_l = pred.tolist()
-    n_l = nl.tolist()
-    for lp in order.tolist():  # one step per loop; integer work only
-        pp = pred_l[lp]
-        if pp < 0:
-            continue
-        if pp < lp:
-            s_, t_ = tf[(pp, lp)]
-        else:
-            s_, t_ = tf[(lp, pp)]
-            if s_ == 1:
-                t_ = -t_
-        sig_l[lp] = s_ * sig_l[pp]
-        tau_l[lp] = (s_ * tau_l[pp] + t_) % n_l[lp]
-    sig = np.asarray(sig_l, dtype=np.int64)
-    tau = np.asarray(tau_l, dtype=np.int64)
+    sig, tau = _compose_links(links, pred, nl)
 
     # Instances of each unique edge, for belt votes and tips.
-    nd_inst = np.nonzero(E >= 0)[0]
-    by_e = nd_inst[np.argsort(E[nd_inst], kind="stable")]
     e_start = np.searchsorted(E[by_e], np.arange(len(loops.edge_loop) + 1))
-    # Vertex -> quads incidence, for the cone test at bundle ends.
     Qall = np.asarray(quads.quads, dtype=np.int64)
-    corner_v = Qall.ravel()
-    vq_order = np.argsort(corner_v, kind="stable")
-    vq_start = np.searchsorted(corner_v[vq_order], np.arange(len(pts) + 1))
-    mark = np.zeros(len(pts), dtype=np.int8)  # scratch of the cone test
 
     # --- per bundle: partition and node faces -------------------------------------------------
-    loop_area, loop_centre, loop_rmax = _loop_shapes(pts, loops.ring_v, loops.off)
     comp_order = comp[order]
     cuts = np.r_[0, np.nonzero(np.diff(comp_order))[0] + 1, len(order)]
+    long_b = np.nonzero(np.diff(cuts) > 1)[0]  # bundles of two or more loops
+    end_k = np.r_[cuts[long_b], cuts[long_b + 1] - 1]  # end loops (positions in order)
+    inner_k = np.r_[cuts[long_b] + 1, cuts[long_b + 1] - 2]
+    near_end = np.unique(order[np.r_[end_k, inner_k]])
+    loop_area, loop_centre, loop_rmax = _loop_shapes(pts, loops.ring_v, loops.off, near_end)
+    # Canonical rings of all loops at once, in bundle order: loop order[k] is rows
+    # cstart[k]:cstart[k + 1] (edge j joins vertex j and j + 1).
+    nn = nl[order]
+    cstart = np.zeros(len(order) + 1, dtype=np.int64)
+    np.cumsum(nn, out=cstart[1:])
+    nrep = np.repeat(nn, nn)
+    jj = np.arange(cstart[-1]) - np.repeat(cstart[:-1], nn)
+    srep = np.repeat(sig[order], nn)
+    ringpos = (srep * jj + np.repeat(tau[order], nn)) % nrep
+    orep = np.repeat(loops.off[order], nn)
+    cverts = loops.ring_v[orep + ringpos]
+    cedges = loops.ring_e[orep + np.where(srep == 1, ringpos, (ringpos - 1) % nrep)]
+    # Cone tips of both ends of every bundle of two or more loops, all tested at once.
+    tips = _cone_tips(cverts, cstart, end_k, inner_k, Qall, len(pts))
+    tip_of = {}
+    for i, b in enumerate(long_b.tolist()):
+        tip_of[b] = [tips[i], tips[i + len(long_b)]]
     # One job per region: (stations, region edges (S, k), tips, vertex ids (S, m)).
     jobs: list[tuple[np.ndarray, np.ndarray, list, np.ndarray]] = []
     # Open bundle ends (no tip), for end caps: ring vertices, centre, radius, job indices.
     ends: list[tuple[np.ndarray, np.ndarray, float, list[int]]] = []
     n_interp = 0
     n_fail = 0
-    for ci in range(len(cuts) - 1):  # one pass per bundle
-        lps = order[cuts[ci] : cuts[ci + 1]]
-        n = int(nl[lps[0]])
+    for ci in long_b.tolist():  # one pass per bundle (a lone loop has no tip: not a bundle)
+        a, b = int(cuts[ci]), int(cuts[ci + 1])
+        lps = order[a:b]
+        n = int(nn[a])
         st = station[lps]
         j = np.arange(n)
-        ringpos = (sig[lps, None] * j[None, :] + tau[lps, None]) % n  # (S, n)
-        verts = loops.ring_v[loops.off[lps, None] + ringpos]  # canonical rings
-        epos = np.where(sig[lps, None] == 1, ringpos, (ringpos - 1) % n)
-        edges = loops.ring_e[loops.off[lps, None] + epos]  # edge j joins vertex j and j + 1
-        tip = [
-            _cone_tip(verts[k], verts[k2] if len(lps) > 1 else None, Qall, vq_order, vq_start, mark)
-            for k, k2 in ((0, 1), (-1, -2))
-        ]
-        if len(lps) < 2 and tip[0] is None and tip[1] is None:
-            continue
+        verts = cverts[cstart[a] : cstart[b]].reshape(b - a, n)
+        edges = cedges[cstart[a] : cstart[b]].reshape(b - a, n)
+        tip = tip_of[ci]
         rep = int(np.argmax(loop_area[lps]))
         regions = [j]
         if n > 3:
@@ -698,6 +820,9 @@ def find_pillars(quads: QuadMesh, belts: Belts, params: PillarParams | None = No
         n_interp += int(st[-1] - st[0]) + 1 - len(st)
         first_job = len(jobs)
         for reg in regions:
+            if len(reg) == n:  # the whole loop (most bundles): every edge
+                jobs.append((st, edges, tip, verts))
+                continue
             inreg = np.zeros(n, dtype=bool)
             inreg[reg] = True
             redges = np.nonzero(inreg & np.roll(inreg, -1))[0]
@@ -737,19 +862,23 @@ def find_pillars(quads: QuadMesh, belts: Belts, params: PillarParams | None = No
     npil = len(results)
     if npil == 0:
         return _empty(nb, diags, {"pillars": 0.0, "loops": float(nloop)})
-    vote_p, vote_b, vote_s, vote_i = [], [], [], []
-    for pi, (_, _, es, st) in enumerate(results):
-        inst, rep_e = _gather(by_e, e_start, es.ravel())
-        vote_p.append(np.full(len(inst), pi))
-        vote_b.append(inst_belt[inst])
-        vote_s.append(np.repeat(st, es.shape[1])[rep_e])
-        vote_i.append(inst_station[inst])
-    vp = np.concatenate(vote_p)
-    vb = np.concatenate(vote_b)
-    vs = np.concatenate(vote_s)
-    vi = np.concatenate(vote_i)
+    # every instance of every pillar's edges, pillar by pillar, in one gather
+    es_all = np.concatenate([es.ravel() for _, _, es, _ in results])
+    es_pil = np.repeat(np.arange(npil), [es.size for _, _, es, _ in results])
+    es_st = np.concatenate([np.repeat(st, es.shape[1]) for _, _, es, st in results])
+    inst, rep_e = _gather(by_e, e_start, es_all)
+    vp = es_pil[rep_e]
+    vb = inst_belt[inst]
+    vs = es_st[rep_e]
+    vi = inst_station[inst]
     # Count votes per (belt, pillar); each belt takes its most voted pillar.
-    pairs, nvotes = np.unique(vb * npil + vp, return_counts=True)
+    vkey = vb * npil + vp
+    if nb * npil <= 4 * len(vkey) + 1_000_000:  # a dense count: no sort
+        nvotes = np.bincount(vkey, minlength=nb * npil)
+        pairs = np.nonzero(nvotes)[0]
+        nvotes = nvotes[pairs]
+    else:
+        pairs, nvotes = np.unique(vkey, return_counts=True)
     pb, pp = pairs // npil, pairs % npil
     best = np.lexsort((-nvotes, pb))
     pb, pp, nvotes = pb[best], pp[best], nvotes[best]
@@ -759,22 +888,38 @@ def find_pillars(quads: QuadMesh, belts: Belts, params: PillarParams | None = No
     belt_votes = np.zeros(nb, dtype=np.int64)
     belt_votes[pb[top]] = nvotes[top]
 
+    # Members of each pillar, most voted first (ties by belt); the first one's lowest and
+    # highest station votes tell whether it runs against the bundle's station order.
+    mb = np.nonzero(belt_pillar >= 0)[0]
+    mb = mb[np.lexsort((mb, -belt_votes[mb], belt_pillar[mb]))]
+    mcut = np.searchsorted(belt_pillar[mb], np.arange(npil + 1))
+    lead = np.full(npil, -1, dtype=np.int64)
+    has_m = mcut[1:] > mcut[:-1]
+    lead[has_m] = mb[mcut[:-1][has_m]]
+    sel = np.nonzero(vb == lead[vp])[0]
+    lo_v = sel[np.lexsort((sel, vs[sel], vp[sel]))]
+    hi_v = sel[np.lexsort((sel, -vs[sel], vp[sel]))]
+    gcut = np.searchsorted(vp[lo_v], np.arange(npil))
+    gcut = np.minimum(gcut, max(len(sel) - 1, 0))
+    flip_p = np.zeros(npil, dtype=bool)
+    if len(sel):
+        flip_p = vi[hi_v[gcut]] < vi[lo_v[gcut]]
+    mb_l = mb.tolist()
+    cut_l = mcut.tolist()
+    flip_l = (flip_p & has_m).tolist()
+
     pillars: list[Pillar] = []
     remap = np.full(npil, -1, dtype=np.int64)
     flipped: list[bool] = []
     for pi, (c, r, _, _) in enumerate(results):
-        members = np.nonzero(belt_pillar == pi)[0]
-        if len(members) == 0:
+        if cut_l[pi] == cut_l[pi + 1]:
             continue
-        members = members[np.argsort(-belt_votes[members], kind="stable")]
-        sel = np.nonzero((vp == pi) & (vb == members[0]))[0]
-        lo, hi = sel[np.argmin(vs[sel])], sel[np.argmax(vs[sel])]
-        flip = bool(vi[hi] < vi[lo])  # the first belt runs against the bundle's station order
+        flip = flip_l[pi]  # the first belt runs against the bundle's station order
         if flip:
             c, r = c[::-1], r[::-1]
         remap[pi] = len(pillars)
         flipped.append(flip)
-        pillars.append(Pillar(belts=tuple(int(b) for b in members), centers=c, radii=r))
+        pillars.append(Pillar(belts=tuple(mb_l[cut_l[pi] : cut_l[pi + 1]]), centers=c, radii=r))
     belt_pillar = np.where(belt_pillar >= 0, remap[np.maximum(belt_pillar, 0)], -1)
     ends = [(v, c, r, [int(remap[i]) for i in m if remap[i] >= 0], k) for v, c, r, m, k in ends]
     before = belt_pillar
@@ -826,6 +971,44 @@ def _gather(by_e: np.ndarray, e_start: np.ndarray, ee: np.ndarray) -> tuple[np.n
     return by_e[e_start[ee][rep] + within], rep
 
 
+def _compose_links(links: np.ndarray, pred: np.ndarray, nl: np.ndarray):
+    """``(sigma, tau)`` of every loop: its link transform composed along its predecessors from
+    the bundle's start (``sigma = 1, tau = 0`` there), by pointer doubling over all loops at once.
+
+    The transforms are affine maps ``j -> sigma j + tau`` modulo the loop size, so composing
+    them in any grouping gives the same integers as one step per loop.
+    """
+    nloop = len(nl)
+    par = np.where(pred >= 0, pred, -1).astype(np.int64)
+    sig = np.ones(nloop, dtype=np.int64)
+    tau = np.zeros(nloop, dtype=np.int64)
+    has = np.nonzero(par >= 0)[0]
+    if len(has) == 0:
+        return sig, tau
+    lk = links[:, 0] * nloop + links[:, 1]
+    srt = np.argsort(lk, kind="stable") if (np.diff(lk) <= 0).any() else None
+    if srt is not None:
+        lk = lk[srt]
+    a, b = np.minimum(has, par[has]), np.maximum(has, par[has])
+    row = np.searchsorted(lk, a * nloop + b)
+    if srt is not None:
+        row = srt[row]
+    s_, t_ = links[row, 2], links[row, 3]
+    # the link is stored from its lower loop; read from the higher one a shift runs backwards
+    t_ = np.where((par[has] > has) & (s_ == 1), -t_, t_)
+    sig[has] = s_
+    tau[has] = t_ % nl[has]
+    # f_l = (sig_l, tau_l) o f_par(l); doubling halves every chain's remaining length per step
+    while True:
+        act = np.nonzero(par >= 0)[0]
+        if len(act) == 0:
+            return sig, tau
+        p = par[act]
+        tau[act] = (sig[act] * tau[p] + tau[act]) % nl[act]
+        sig[act] = sig[act] * sig[p]
+        par[act] = par[p]
+
+
 def _break_cycles(links: np.ndarray, nloop: int) -> np.ndarray:
     """Drop one link of every ring of loops (a tube closed on itself) so bundles are paths."""
     if len(links) == 0:
@@ -846,34 +1029,61 @@ def _break_cycles(links: np.ndarray, nloop: int) -> np.ndarray:
     return links[keep]
 
 
-def _cone_tip(ring, inner, Q, vq_order, vq_start, mark) -> int | None:
-    """The apex of a cone of faces closing a bundle end beyond ``ring``, or None.
+def _cone_tips(cverts, cstart, end_k, inner_k, Q, nv) -> list[int | None]:
+    """The apex of a cone of faces closing each bundle end, or None: ring ``end_k[i]`` (rows
+    ``cstart[k]:cstart[k + 1]`` of ``cverts``) with ``inner_k[i]`` the next loop inwards.
 
-    The faces beyond the end ring (touching it, but not the tube's faces between ``ring`` and
-    the next loop ``inner``) must touch every ring vertex and have exactly one vertex off the
-    ring: a fan into one vertex, whether its triangles are trapezoids of the belts or were paired
-    into quads of their own. ``mark``: (points,) int8 scratch, all zero (and left so).
+    The faces beyond the end ring (touching it, but not the tube's faces between the ring and
+    the next loop) must touch every ring vertex and have exactly one vertex off the ring: a fan
+    into one vertex, whether its triangles are trapezoids of the belts or were paired into quads
+    of their own. All ends are tested at once, each against its own ring and inner loop.
     """
-    if inner is None:
-        return None
-    cnt = vq_start[ring + 1] - vq_start[ring]
-    idx = np.repeat(vq_start[ring], cnt) + (
-        np.arange(cnt.sum()) - np.repeat(np.cumsum(cnt) - cnt, cnt)
-    )
-    V = Q[vq_order[idx] // 4]  # a quad touching the ring in k corners comes k times: harmless
-    mark[inner] = 2
-    mark[ring] = 1
-    mv = mark[V]
-    mark[inner] = 0
-    mark[ring] = 0
-    beyond = (mv == 0).any(axis=1)  # not a tube face: a corner on neither loop
-    V, in_ring = V[beyond], mv[beyond] == 1
-    if len(V) == 0:
-        return None
-    off = np.unique(V[~in_ring])
-    if len(off) != 1 or len(np.unique(V[in_ring])) != len(ring):
-        return None
-    return int(off[0])
+    nr = len(end_k)
+    if nr == 0:
+        return []
+
+    def rows(ks):  # the vertices of loops ks, their end's index, the loops' sizes
+        cnt = cstart[ks + 1] - cstart[ks]
+        first = np.repeat(cstart[ks] - (np.cumsum(cnt) - cnt), cnt)
+        return cverts[first + np.arange(int(cnt.sum()))], np.repeat(np.arange(nr), cnt), cnt
+
+    rv, rid, rlen = rows(end_k)
+    iv, iid, _ = rows(inner_k)
+    # (ring, quad) pairs: every quad with a corner on a ring, once per such corner (harmless)
+    touch = np.zeros(nv, dtype=bool)
+    touch[rv] = True
+    cq = np.nonzero(touch[Q].any(axis=1))[0]
+    corner = Q[cq].ravel()
+    vo = np.argsort(rv, kind="stable")
+    vs = rv[vo]
+    lo = np.searchsorted(vs, corner, "left")
+    cnt = np.searchsorted(vs, corner, "right") - lo
+    total = int(cnt.sum())
+    within = np.arange(total) - np.repeat(np.cumsum(cnt) - cnt, cnt)
+    pr = rid[vo[np.repeat(lo, cnt) + within]]
+    V = Q[np.repeat(np.repeat(cq, 4), cnt)]  # (pairs, 4)
+    # corner states as the ring sees them: 1 on the ring, 2 on the inner loop, 0 beyond
+    keys = pr[:, None] * nv + V
+    rk = np.sort(rid * nv + rv)
+    ik = np.sort(iid * nv + iv)
+
+    def member(sorted_keys, k):
+        pos = np.minimum(np.searchsorted(sorted_keys, k), len(sorted_keys) - 1)
+        return sorted_keys[pos] == k
+
+    on_ring = member(rk, keys)
+    on_inner = member(ik, keys) & ~on_ring
+    beyond = (~on_ring & ~on_inner).any(axis=1)
+    pr, V, on_ring = pr[beyond], V[beyond], on_ring[beyond]
+    has = np.bincount(pr, minlength=nr) > 0
+    rep = np.repeat(pr, 4)
+    off_r, off_v = _unique_rows((rep[~on_ring.ravel()], V.ravel()[~on_ring.ravel()]))
+    in_r = _unique_rows((rep[on_ring.ravel()], V.ravel()[on_ring.ravel()]))[0]
+    n_off = np.bincount(off_r, minlength=nr)
+    apex = np.full(nr, -1, dtype=np.int64)
+    apex[off_r] = off_v
+    ok = has & (n_off == 1) & (np.bincount(in_r, minlength=nr) == rlen)
+    return [int(x) if k else None for x, k in zip(apex.tolist(), ok.tolist(), strict=True)]
 
 
 def _close_capped_ends(quads, belts, before, after, pillars, ends, flipped) -> list[Pillar]:
