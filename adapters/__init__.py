@@ -28,7 +28,6 @@ from __future__ import annotations
 import importlib
 import logging
 from collections.abc import Callable
-from importlib.metadata import entry_points
 from pathlib import Path
 from types import ModuleType
 from typing import Any
@@ -83,6 +82,9 @@ def adapters() -> dict[str, Loader]:
             log.warning("hairrig adapter %s unavailable: %s", name, e)
             continue
         _register(reg, mod, override=True)
+    # importlib.metadata costs ~20 ms to import: only when a non-USD file is read
+    from importlib.metadata import entry_points
+
     for ep in entry_points(group=ENTRY_POINT_GROUP):
         try:
             _register(reg, ep.load(), override=False)

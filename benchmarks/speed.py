@@ -9,9 +9,14 @@ fresh process opening the stage, reading the hair meshes and writing a layer wit
 skeleton and the same weights as the rig: what any rigger must spend) and total / that; and the
 exponent ``b`` of a least-squares fit ``total = a * faces^b``.
 
-    python -m benchmarks.speed                       # 25k .. 400k faces, 3 runs each
-    python -m benchmarks.speed --sizes 25000,50000 --runs 5
-    python -m benchmarks.speed --smoke               # two tiny sizes, one run
+Real hair (every model in ``../shared/data/real``, turned into a ``.usda`` through the OBJ
+adapter as :mod:`benchmarks.real` does) is measured the same way, ``usdrig --all``, with its
+cost per face against the synthetic size nearest it in faces: real hair should cost what
+synthetic hair of its size costs (``--no-real`` leaves it out; absent data is said and skipped).
+
+    python -m benchmarks.speed                       # 25k .. 400k faces, 3 runs each, real hair
+    python -m benchmarks.speed --sizes 25000,50000 --runs 5 --no-real
+    python -m benchmarks.speed --smoke               # two tiny sizes and one small model, 1 run
 
 Writes ``benchmarks/out/speed.json`` and the README's ``benchmarks/results/speed.png``
 (``--smoke``: ``benchmarks/out/speed_smoke.png``).
@@ -26,6 +31,7 @@ import numpy as np
 
 from benchmarks.common import (
     OUT,
+    REAL,
     RESULTS,
     exit_status,
     fmt_table,
@@ -44,9 +50,16 @@ DEFAULT_SIZES = (25_000, 50_000, 100_000, 200_000, 400_000)
 def measure(size: int, runs: int, work: Path, seed: int = 0) -> dict:
     hair = scaled_hair(size, seed=seed)
     src = write_stage(work / f"hair_{size}.usda", hair)
+    out = measure_stage(src, runs, work, f"hair_{size}")
+    out.update(target=size, faces=hair.n_faces, points=len(hair.points), strands=len(hair.strands))
+    return out
+
+
+def measure_stage(src: Path, runs: int, work: Path, stem: str, extra: tuple = ()) -> dict:
+    """Medians of ``runs`` fresh-process rigs of ``src`` and of the floors beside each."""
     rig_runs, floor_runs = [], []
-    for k in range(runs):
-        rep = run_rigger(src, work / f"hair_{size}.rig.usda", work / f"hair_{size}.report.json")
+    for _ in range(runs):
+        rep = run_rigger(src, work / f"{stem}.rig.usda", work / f"{stem}.report.json", extra)
         phases = {p: sum(m["seconds"].get(p, 0.0) for m in rep["prims"]) for p in PHASES}
         rig_runs.append(
             {
@@ -55,23 +68,20 @@ def measure(size: int, runs: int, work: Path, seed: int = 0) -> dict:
                 "total": rep["seconds"],
                 "maxrss_mb": rep["maxrss_kb"] / 1024.0,
                 "chains": rep["chains"],
+                "faces": rep["faces"],
             }
         )
-        fl = run_floor(src, str(work / f"hair_{size}.floor.usda"))
-        fw = run_floor(src, str(work / f"hair_{size}.floorw.usda"), work / f"hair_{size}.rig.usda")
+        fl = run_floor(src, str(work / f"{stem}.floor.usda"))
+        fw = run_floor(src, str(work / f"{stem}.floorw.usda"), work / f"{stem}.rig.usda")
         floor_runs.append(
             {"total": fl["wall"], "weights": fw["wall"], "maxrss_mb": fl["maxrss_kb"] / 1024.0}
         )
-        del k
 
     def med(vals):
         return float(np.median(vals))
 
     out = {
-        "target": size,
-        "faces": hair.n_faces,
-        "points": len(hair.points),
-        "strands": len(hair.strands),
+        "faces": rig_runs[0]["faces"],
         "runs": runs,
         "phases": {p: med([r["phases"][p] for r in rig_runs]) for p in PHASES},
         "top": {k: med([r["top"][k] for r in rig_runs]) for k in rig_runs[0]["top"]},
@@ -126,6 +136,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--smoke", action="store_true", help="two tiny sizes, one run")
     ap.add_argument("--sizes", default=",".join(map(str, DEFAULT_SIZES)), help="target faces")
     ap.add_argument("--runs", type=int, default=3, help="runs per size (medians)")
+    ap.add_argument("--no-real", action="store_true", help="leave out the real models")
+    ap.add_argument("--data", type=Path, default=REAL, help="folder of real models")
     args = ap.parse_args(argv)
     why = rigger_available()
     if why:
@@ -175,6 +187,11 @@ def main(argv: list[str] | None = None) -> int:
         f"{p} {b:.2f}" for p, b in b_phase.items()
     )
     text += f"\nmedians of {runs} run(s) per size"
+    real_rows: list[dict] = []
+    if not args.no_real:
+        real_rows = measure_real(args.data, runs, work, ok, smoke=args.smoke)
+        if real_rows:
+            text += "\n\n" + real_table(real_rows)
     print(text)
     stem = "speed_smoke" if args.smoke else "speed"
     # the full run draws the README's picture; a smoke run stays in out/
@@ -183,15 +200,62 @@ def main(argv: list[str] | None = None) -> int:
         OUT / f"{stem}.json",
         {
             "rows": rows,
+            "real": real_rows,
             "exponent": b_total,
             "phase_exponents": b_phase,
             "table": text,
             "plot": str(png) if png else None,
         },
     )
-    return exit_status(
-        "speed", [f"{r['target']} faces: {r['error']}" for r in rows if "error" in r]
-    )
+    failed = [f"{r['target']} faces: {r['error']}" for r in rows if "error" in r]
+    failed += [f"{r['model']}: {r['error']}" for r in real_rows if "error" in r]
+    return exit_status("speed", failed)
+
+
+def measure_real(data: Path, runs: int, work: Path, synthetic: list[dict], smoke: bool):
+    """Each real model rigged like the synthetic sizes, its cost per face against theirs."""
+    from benchmarks import real
+
+    if not Path(data).is_dir():
+        print(f"real data folder absent ({data}): real hair skipped")
+        return []
+    out = []
+    for model in real.models(Path(data), real.SMOKE if smoke else ()):
+        try:
+            usda = work / f"real_{model.name}.usda"
+            real.obj_to_usda(model.obj, usda, model.up, model.mpu)
+            row = measure_stage(usda, runs, work, f"real_{model.name}", ("--all",))
+        except RuntimeError as exc:
+            out.append({"model": model.name, "error": str(exc)[:300]})
+            continue
+        row["model"] = model.name
+        row["us_per_face"] = 1e6 * row["total"] / max(row["faces"], 1)
+        if synthetic:  # the synthetic size nearest in faces (on a log scale)
+            near = min(synthetic, key=lambda r: abs(np.log(r["faces"] / max(row["faces"], 1))))
+            row["synthetic_faces"] = near["faces"]
+            row["synthetic_us_per_face"] = 1e6 * near["total"] / near["faces"]
+        out.append(row)
+    return out
+
+
+def real_table(rows: list[dict]) -> str:
+    head = [
+        "model", "faces", *PHASES, "total s", "floor+weights s", "total/(floor+weights)",
+        "us/face", "synthetic faces", "synthetic us/face",
+    ]  # fmt: skip
+    body = []
+    for r in rows:
+        if "error" in r:
+            body.append([r["model"], f"FAILED: {r['error'][:100]}"])
+            continue
+        body.append(
+            [
+                r["model"], r["faces"], *[r["phases"][p] for p in PHASES], r["total"],
+                r["floor_weights"], r["ratio_weights"], r["us_per_face"],
+                r.get("synthetic_faces", "-"), r.get("synthetic_us_per_face", float("nan")),
+            ]
+        )  # fmt: skip
+    return "real hair (usdrig --all)\n\n" + fmt_table(head, body)
 
 
 if __name__ == "__main__":
