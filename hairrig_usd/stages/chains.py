@@ -340,10 +340,11 @@ class _Item:
     version: int = 0
 
 
-def _quad_area(quads: QuadMesh, q: np.ndarray) -> float:
-    p = quads.points[quads.quads[q]]
+def _quad_areas(quads: QuadMesh) -> np.ndarray:
+    """Area of every quad (half its diagonals' cross product): (q,) float."""
+    p = quads.points[quads.quads]
     a = np.cross(p[:, 2] - p[:, 0], p[:, 3] - p[:, 1])
-    return float(0.5 * np.linalg.norm(a, axis=1).sum())
+    return 0.5 * np.linalg.norm(a, axis=1)
 
 
 def _line_of(c: Chain) -> np.ndarray:
@@ -367,8 +368,12 @@ def budget_chains(
     scalp (its gain of scalp potential, root to tip), not its whole length: a piece lying along
     the scalp loses little by riding on the head, a lock hanging free loses all its motion.
     """
+    budgets = list(per_mesh or [None] * len(chains))
+    if max_chains is None and all(b is None for b in budgets):
+        return chains, None  # no budget: nothing to measure
     items: list[_Item] = []
     f = np.linspace(0.0, 1.0, _SAMPLES)
+    areas = [_quad_areas(q) for q in quads]
     for m, cs in enumerate(chains):
         for c in cs.chains:
             q = np.asarray(c.quads if c.quads is not None else np.zeros(0), dtype=np.int64)
@@ -377,11 +382,10 @@ def budget_chains(
                     m,
                     c,
                     q,
-                    max(_quad_area(quads[m], q), 1e-30),
+                    max(float(areas[m][q].sum()), 1e-30),
                     polyline.at_fractions(_line_of(c), f),
                 )
             )
-    budgets = list(per_mesh or [None] * len(chains))
     merged = dropped = to_rigid = 0
     for m, limit in enumerate(budgets):
         if limit is not None:
