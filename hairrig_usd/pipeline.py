@@ -70,6 +70,8 @@ class _Mesh:
     balls: list[np.ndarray] = field(default_factory=list)  # closed round pieces' quads
     locks: Locks | None = None
     chains: Chains | None = None
+    # the lock phase's surface and geodesic solver, kept for a second cut round a refitted head
+    lock_cache: dict = field(default_factory=dict)
 
     def head(self, head: Head, option_given: bool) -> Head:
         """A prim's own root hint is its head (unless the head-center option overrides)."""
@@ -204,4 +206,5 @@ def _cut_locks(work: list[_Mesh], head: Head, params: RigParams, diag: float) ->
             w.locks = find_locks(
                 w.quads, w.strands, w.head(head, given), params.locks, diag, exclude=balls,
                 sheets=w.belts.sheets, sheet_max_aspect=params.chains.sheet_max_aspect,
+                reuse=w.lock_cache,
             )  # fmt: skip
