@@ -13,6 +13,7 @@ from contextlib import contextmanager
 from dataclasses import dataclass, field, replace
 
 import numpy as np
+from threadpoolctl import threadpool_limits
 
 from .errors import GeometryError, NoHairError
 from .naming import joint_label
@@ -83,7 +84,15 @@ class _Mesh:
 
 def run(meshes: Sequence[HairMesh], params: RigParams | None = None) -> Rig:
     """Rig ``meshes`` together: one skeleton, weights for every original vertex of each mesh."""
-    params = params or RigParams()
+    # BLAS on one thread: the phases' matrix products are small (frames, fits, a few thousand
+    # rows by three), and OpenBLAS's hand-offs between threads cost more than the work, most
+    # of all on a busy machine (Seed-san 1.2-5.4 s on two threads, 0.36-0.58 s on one).
+    # threadpoolctl finds numpy's and scipy's separate copies of the library.
+    with threadpool_limits(limits=1, user_api="blas"):
+        return _run(meshes, params or RigParams())
+
+
+def _run(meshes: Sequence[HairMesh], params: RigParams) -> Rig:
     if not meshes:
         raise NoHairError("no hair meshes to rig")
     for mesh in meshes:
