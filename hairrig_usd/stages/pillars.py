@@ -87,7 +87,12 @@ def polygon_centroids(polys: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.nda
     m0 = X.mean(axis=1, keepdims=True)
     a = X - m0
     b = np.roll(a, -1, axis=1)
-    cr = np.cross(a, b)  # (s, m, 3): twice the fan triangles' vector areas
+    cr = np.empty_like(a)  # (s, m, 3): twice the fan triangles' vector areas (np.cross's sums)
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    np.subtract(a1 * b2, a2 * b1, out=cr[..., 0])
+    np.subtract(a2 * b0, a0 * b2, out=cr[..., 1])
+    np.subtract(a0 * b1, a1 * b0, out=cr[..., 2])
     avec = cr.sum(axis=1) * 0.5
     area = np.linalg.norm(avec, axis=1)
     scale = _norm(a).max(axis=1) if X.shape[1] else np.zeros(len(X))
@@ -97,8 +102,11 @@ def polygon_centroids(polys: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.nda
     w = 0.5 * np.einsum("smk,sk->sm", cr, nrm)  # signed fan-triangle areas
     wsum = w.sum(axis=1)
     good = ok & (np.abs(wsum) > 0)
-    off = np.zeros_like(avec)
-    off[good] = np.einsum("sm,smk->sk", w[good], (a[good] + b[good]) / 3.0) / wsum[good, None]
+    if good.all():  # the usual case: no masked copies of the (s, m, 3) arrays
+        off = np.einsum("sm,smk->sk", w, (a + b) / 3.0) / wsum[:, None]
+    else:
+        off = np.zeros_like(avec)
+        off[good] = np.einsum("sm,smk->sk", w[good], (a[good] + b[good]) / 3.0) / wsum[good, None]
     centers = m0[:, 0, :] + off
     d = _norm(X - centers[:, None, :])
     seg = _norm(np.roll(X, -1, axis=1) - X)
@@ -627,8 +635,11 @@ def _node_loops(L, R, inst_station, ks_inst, n_points):
     closed = np.ones(nloop, dtype=bool)
     if nloop:
         closed &= cur_v == ring_v[off[:-1]]
-        loop_v = _unique_rows((loop_of, ring_v))[0]
-        closed &= np.bincount(loop_v, minlength=nloop) == lens
+        # no vertex twice in one loop (the distinct count is the length): sorted keys of
+        # (loop, vertex) with no two equal neighbours
+        lv = np.sort(loop_of * (n_points + 1) + (ring_v + 1))
+        twice = lv[1:][lv[1:] == lv[:-1]] // (n_points + 1)
+        closed[twice] = False
         closed &= np.bincount(loop_of, weights=(ring_e < 0), minlength=nloop) == 0
     if not closed.all():
         keep_l = closed[loop_of]
