@@ -111,7 +111,9 @@ def estimate_head_center(
     if len(ends) > max_strands:
         span = np.linalg.norm(ends[:, 0] - ends[:, 1], axis=1)
         ends = ends[np.argsort(-span, kind="stable")[:max_strands]]
-    tree = cKDTree(points)
+    # a flatter tree (sliding-midpoint splits, bigger leaves) builds and answers these far
+    # queries sooner; the nearest distance is the same whatever the tree
+    tree = cKDTree(points, leafsize=64, balanced_tree=False)
     # the head is inside the hair: candidates outside its convex hull score nothing (flat or
     # degenerate hair, a single card: no hull to test against)
     hull = hull_planes(points)
