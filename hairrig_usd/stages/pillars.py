@@ -543,19 +543,17 @@ def _node_loops(L, R, inst_station, ks_inst, n_points):
     t = np.concatenate([t, t])
     real = side_v != side_w
     t, side_v, side_w = t[real], side_v[real], side_w[real]
-    # slot of the row leaving v (from edge t) and of the row leaving w (from edge t + 1)
+    # slot of the row leaving v (from edge t) and of the row leaving w (from edge t + 1);
+    # -1 where that edge is no node edge (no row)
     e_v, e_w = E[t], E[t + 1]
-    has_v, has_w = e_v >= 0, e_w >= 0
-    slot_v = 2 * e_v + (side_v == ehi[e_v])
-    slot_w = 2 * e_w + (side_w == ehi[e_w])
+    slot_v = np.where(e_v >= 0, 2 * e_v + (side_v == ehi[e_v]), -1)
+    slot_w = np.where(e_w >= 0, 2 * e_w + (side_w == ehi[e_w]), -1)
     fwd = side_v < side_w
     s_lo = np.where(fwd, slot_v, slot_w)  # the row leaving the lower vertex
     s_hi = np.where(fwd, slot_w, slot_v)
-    h_lo = np.where(fwd, has_v, has_w)
-    h_hi = np.where(fwd, has_w, has_v)
     ukey = np.minimum(side_v, side_w) * n_points + np.maximum(side_v, side_w)
     gs = _group_sort(ukey)
-    ukey, s_lo, s_hi, h_lo, h_hi = ukey[gs], s_lo[gs], s_hi[gs], h_lo[gs], h_hi[gs]
+    ukey, s_lo, s_hi = ukey[gs], s_lo[gs], s_hi[gs]
     m = len(ukey)
     head = np.ones(m, dtype=bool)
     head[1:] = ukey[1:] != ukey[:-1]
@@ -563,14 +561,14 @@ def _node_loops(L, R, inst_station, ks_inst, n_points):
     gsize = np.diff(np.r_[gstart, m])
     i = gstart[gsize == 2]
     pair_l = []
-    for sl, hs in ((s_lo, h_lo), (s_hi, h_hi)):
+    for sl in (s_lo, s_hi):
         a, b = sl[i], sl[i + 1]
-        two = hs[i] & hs[i + 1] & (a != b)
+        two = (a >= 0) & (b >= 0) & (a != b)
         pair_l.append((np.minimum(a, b)[two], np.maximum(a, b)[two]))
     big = np.repeat(gsize > 2, gsize)
     if big.any():
         gk, bl, bh = 2 * ukey[big], s_lo[big], s_hi[big]
-        hl, hh = h_lo[big], h_hi[big]
+        hl, hh = bl >= 0, bh >= 0
         rows = _unique_rows((np.r_[gk[hl], gk[hh] + 1], np.r_[bl[hl], bh[hh]]))
         pair_l.append(_group_pairs(*rows))
     s1 = np.concatenate([p[0] for p in pair_l])
