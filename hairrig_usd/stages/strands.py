@@ -57,7 +57,10 @@ def sheet_chain_count(width: float, length: float, max_aspect: float, belts: int
     length, else as many as keep each band that narrow (never more than it has belts)."""
     if length <= 0 or max_aspect <= 0:
         return 1
-    return int(min(belts, max(1, np.ceil(width / (max_aspect * length) - 1e-9))))
+    x = width / (max_aspect * length) - 1e-9
+    if not math.isfinite(x):  # math.ceil refuses what np.ceil passes through
+        return int(min(belts, max(1, np.ceil(x))))
+    return int(min(belts, max(1, math.ceil(x))))  # per sheet: no numpy scalar on the way
 
 
 def _pillar_strands(
