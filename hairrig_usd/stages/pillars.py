@@ -87,7 +87,12 @@ def polygon_centroids(polys: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.nda
     m0 = X.mean(axis=1, keepdims=True)
     a = X - m0
     b = np.roll(a, -1, axis=1)
-    cr = np.cross(a, b)  # (s, m, 3): twice the fan triangles' vector areas
+    cr = np.empty_like(a)  # (s, m, 3): twice the fan triangles' vector areas (np.cross's sums)
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    np.subtract(a1 * b2, a2 * b1, out=cr[..., 0])
+    np.subtract(a2 * b0, a0 * b2, out=cr[..., 1])
+    np.subtract(a0 * b1, a1 * b0, out=cr[..., 2])
     avec = cr.sum(axis=1) * 0.5
     area = np.linalg.norm(avec, axis=1)
     scale = _norm(a).max(axis=1) if X.shape[1] else np.zeros(len(X))
@@ -97,8 +102,11 @@ def polygon_centroids(polys: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.nda
     w = 0.5 * np.einsum("smk,sk->sm", cr, nrm)  # signed fan-triangle areas
     wsum = w.sum(axis=1)
     good = ok & (np.abs(wsum) > 0)
-    off = np.zeros_like(avec)
-    off[good] = np.einsum("sm,smk->sk", w[good], (a[good] + b[good]) / 3.0) / wsum[good, None]
+    if good.all():  # the usual case: no masked copies of the (s, m, 3) arrays
+        off = np.einsum("sm,smk->sk", w, (a + b) / 3.0) / wsum[:, None]
+    else:
+        off = np.zeros_like(avec)
+        off[good] = np.einsum("sm,smk->sk", w[good], (a[good] + b[good]) / 3.0) / wsum[good, None]
     centers = m0[:, 0, :] + off
     d = _norm(X - centers[:, None, :])
     seg = _norm(np.roll(X, -1, axis=1) - X)
@@ -535,19 +543,17 @@ def _node_loops(L, R, inst_station, ks_inst, n_points):
     t = np.concatenate([t, t])
     real = side_v != side_w
     t, side_v, side_w = t[real], side_v[real], side_w[real]
-    # slot of the row leaving v (from edge t) and of the row leaving w (from edge t + 1)
+    # slot of the row leaving v (from edge t) and of the row leaving w (from edge t + 1);
+    # -1 where that edge is no node edge (no row)
     e_v, e_w = E[t], E[t + 1]
-    has_v, has_w = e_v >= 0, e_w >= 0
-    slot_v = 2 * e_v + (side_v == ehi[e_v])
-    slot_w = 2 * e_w + (side_w == ehi[e_w])
+    slot_v = np.where(e_v >= 0, 2 * e_v + (side_v == ehi[e_v]), -1)
+    slot_w = np.where(e_w >= 0, 2 * e_w + (side_w == ehi[e_w]), -1)
     fwd = side_v < side_w
     s_lo = np.where(fwd, slot_v, slot_w)  # the row leaving the lower vertex
     s_hi = np.where(fwd, slot_w, slot_v)
-    h_lo = np.where(fwd, has_v, has_w)
-    h_hi = np.where(fwd, has_w, has_v)
     ukey = np.minimum(side_v, side_w) * n_points + np.maximum(side_v, side_w)
     gs = _group_sort(ukey)
-    ukey, s_lo, s_hi, h_lo, h_hi = ukey[gs], s_lo[gs], s_hi[gs], h_lo[gs], h_hi[gs]
+    ukey, s_lo, s_hi = ukey[gs], s_lo[gs], s_hi[gs]
     m = len(ukey)
     head = np.ones(m, dtype=bool)
     head[1:] = ukey[1:] != ukey[:-1]
@@ -555,14 +561,14 @@ def _node_loops(L, R, inst_station, ks_inst, n_points):
     gsize = np.diff(np.r_[gstart, m])
     i = gstart[gsize == 2]
     pair_l = []
-    for sl, hs in ((s_lo, h_lo), (s_hi, h_hi)):
+    for sl in (s_lo, s_hi):
         a, b = sl[i], sl[i + 1]
-        two = hs[i] & hs[i + 1] & (a != b)
+        two = (a >= 0) & (b >= 0) & (a != b)
         pair_l.append((np.minimum(a, b)[two], np.maximum(a, b)[two]))
     big = np.repeat(gsize > 2, gsize)
     if big.any():
         gk, bl, bh = 2 * ukey[big], s_lo[big], s_hi[big]
-        hl, hh = h_lo[big], h_hi[big]
+        hl, hh = bl >= 0, bh >= 0
         rows = _unique_rows((np.r_[gk[hl], gk[hh] + 1], np.r_[bl[hl], bh[hh]]))
         pair_l.append(_group_pairs(*rows))
     s1 = np.concatenate([p[0] for p in pair_l])
@@ -627,8 +633,11 @@ def _node_loops(L, R, inst_station, ks_inst, n_points):
     closed = np.ones(nloop, dtype=bool)
     if nloop:
         closed &= cur_v == ring_v[off[:-1]]
-        loop_v = _unique_rows((loop_of, ring_v))[0]
-        closed &= np.bincount(loop_v, minlength=nloop) == lens
+        # no vertex twice in one loop (the distinct count is the length): sorted keys of
+        # (loop, vertex) with no two equal neighbours
+        lv = np.sort(loop_of * (n_points + 1) + (ring_v + 1))
+        twice = lv[1:][lv[1:] == lv[:-1]] // (n_points + 1)
+        closed[twice] = False
         closed &= np.bincount(loop_of, weights=(ring_e < 0), minlength=nloop) == 0
     if not closed.all():
         keep_l = closed[loop_of]
