@@ -126,33 +126,53 @@ def quad_adjacency(quads: np.ndarray, n_vertices: int | None = None) -> QuadAdja
     quads = np.asarray(quads, dtype=np.int64)
     nq = quads.shape[0]
     ns = 4 * nq
-    e = slot_edges(quads).reshape(ns, 2)
     if n_vertices is None:
         n_vertices = int(quads.max()) + 1 if nq else 0
-    keys = np.minimum(e[:, 0], e[:, 1]) * np.int64(max(n_vertices, 1)) + np.maximum(
-        e[:, 0], e[:, 1]
-    )
-    collapsed = e[:, 0] == e[:, 1]
-    # Unique negative keys keep collapsed edges out of every group.
-    keys[collapsed] = -1 - np.flatnonzero(collapsed)
-    order = np.argsort(keys, kind="stable")
-    sk = keys[order]
-    starts = np.flatnonzero(np.r_[True, sk[1:] != sk[:-1]]) if ns else np.zeros(0, np.int64)
-    counts = np.diff(np.r_[starts, ns])
-
-    partner = np.full(ns, BOUNDARY, dtype=np.int64)
-    two = starts[counts == 2]
+    nv = np.int64(max(n_vertices, 1))
+    first = quads.reshape(-1)
+    # Undirected edge keys, built in place: few large temporaries (fresh pages are dear).
+    hi = quads[:, [1, 2, 3, 0]].reshape(-1)
+    keys = np.minimum(first, hi)
+    np.maximum(first, hi, out=hi)
+    slots = np.flatnonzero(keys != hi)  # a collapsed slot is in no group
+    keys *= nv
+    keys += hi
+    n = slots.shape[0]
+    # Sorted by (edge, slot): one value sort of edge * ns + slot is quicker than a stable
+    # argsort of the edge keys, and gives the same order.
+    if int(nv) ** 2 * max(ns, 1) < 2**63:
+        order = keys[slots]
+        order *= ns
+        order += slots
+        order.sort(kind="stable")
+        sk = np.floor_divide(order, ns, out=keys[:n])
+        order -= np.multiply(sk, ns, out=hi[:n])
+    else:
+        order = slots[np.argsort(keys[slots], kind="stable")]
+        sk = keys[order]
+    # same[i]: sorted slots i and i + 1 share an edge; a pair is a run of exactly two.
+    same = np.zeros(n + 1, dtype=bool)
+    np.equal(sk[1:], sk[:-1], out=same[1:n])
+    pair = same[1:] & ~same[:-1]
+    pair[:-1] &= ~same[2:]
+    two = np.flatnonzero(pair)
     s0, s1 = order[two], order[two + 1]
     distinct = (s0 >> 2) != (s1 >> 2)
+    partner = np.full(ns, BOUNDARY, dtype=np.int64)
     partner[s0[distinct]] = s1[distinct]
     partner[s1[distinct]] = s0[distinct]
 
+    nm_group = np.full(ns, -1, dtype=np.int64)
+    triple = same[1:-1] & same[2:]
+    if not triple.any():
+        return QuadAdjacency(partner, np.zeros(0, np.int64), np.zeros(1, np.int64), nm_group)
+    starts = np.flatnonzero(~same[:n])
+    counts = np.diff(np.r_[starts, n])
     many = counts >= 3
     g_start, g_count = starts[many], counts[many]
     nm_start = np.r_[0, np.cumsum(g_count)].astype(np.int64)
     pos = np.repeat(g_start - nm_start[:-1], g_count) + np.arange(nm_start[-1])
     nm_states = order[pos]
-    nm_group = np.full(ns, -1, dtype=np.int64)
     nm_group[nm_states] = np.repeat(np.arange(len(g_count)), g_count)
     partner[nm_states] = NON_MANIFOLD
     return QuadAdjacency(partner, nm_states, nm_start, nm_group)

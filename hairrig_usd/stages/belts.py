@@ -49,14 +49,17 @@ Rules, as implemented here:
   it); a group that closes into a ring is a tube and left to the pillars phase. Rings are never
   sheet members (stacked latitude rings of a hair ball are no card).
 
-Growth is inherently sequential per belt; it walks precomputed flat int arrays (the next state
-across every edge slot, with smoothness already decided for all slots at once), so the Python
-loop does a handful of list look-ups per quad. Everything else is vectorised.
+Growth is sequential in seed order, but a strip that no other walkable strip crosses is always
+taken whole by its first seed, so those belts are ranked at once by pointer jumping along the
+"next quad across the opposite edge" chains. Only the seeds on crossed strips walk quad by quad
+(a handful of list look-ups per quad over precomputed next states). Everything else is
+vectorised.
 """
 
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 from scipy.sparse import coo_matrix
@@ -107,11 +110,11 @@ def find_belts(quads: QuadMesh, params: BeltParams) -> Belts:
     nxt, nm_cands, lengths, links = _transitions(pts, qd, adj, params)
     axis = core_axis(lengths)
     core_len = lengths[np.arange(nq), axis]
-    grow_axis = _preferred_axis(lengths, axis, links, adj.partner, params.other_core_ratio)
+    grow_axis, strips = _preferred_axis(lengths, axis, links, adj.partner, params.other_core_ratio)
 
     seeds = np.argsort(-core_len, kind="stable")
     flat_f, flat_s, starts, closed, seeds_used, n_turned = _grow_all(
-        nq, nxt, nm_cands, seeds.tolist(), grow_axis.tolist()
+        nq, nxt, nm_cands, seeds, grow_axis, strips, adj
     )
     n_other = int((grow_axis[seeds_used] != axis[seeds_used]).sum())
 
@@ -158,42 +161,54 @@ def _transitions(
     qd: np.ndarray,
     adj: QuadAdjacency,
     params: BeltParams,
-) -> tuple[list[int], dict[int, list[tuple[int, bool]]], np.ndarray, np.ndarray]:
+) -> tuple[np.ndarray, dict[int, list[tuple[int, bool]]], np.ndarray, np.ndarray]:
     """Next state across every slot when the step is smooth, else a code: ``BOUNDARY``,
     ``NON_MANIFOLD`` or ``_ROUGH``; the candidates of every non-manifold slot; the ``(q, 2)``
     core lengths (as :func:`hairrig_usd.geometry.quads.face_cores`); and the smooth steps
     across manifold edges as ``(2, k)`` state pairs, each once."""
     nq = qd.shape[0]
     corners = np.take(pts, qd, axis=0)  # (q, 4, 3); np.take gathers rows 5x faster
-    mid = 0.5 * (corners + np.roll(corners, -1, axis=1))
-    # Core leaving through slot k: from the opposite slot's midpoint to slot k's.
-    core = mid[:, 2:4] - mid[:, 0:2]  # (q, 2, 3): cores 0 and 1, leaving by slots 2 and 3
+    # Slot midpoints in place (few large temporaries: fresh pages are dear).
+    mid = np.empty_like(corners)
+    np.add(corners[:, :3], corners[:, 1:], out=mid[:, :3])
+    np.add(corners[:, 3], corners[:, 0], out=mid[:, 3])
+    mid *= 0.5
+    # Core a (0, 1) leaves through slot a + 2 and, negated, through slot a.
+    core = mid[:, 2:4] - mid[:, 0:2]  # (q, 2, 3)
     lengths = np.sqrt(np.einsum("ijk,ijk->ij", core, core))
-    core = np.divide(
-        core, lengths[..., None], out=np.zeros_like(core), where=lengths[..., None] > 0
-    )
-    out_dir = np.concatenate([-core, core], axis=1).reshape(4 * nq, 3)
-    out_len = np.concatenate([lengths, lengths], axis=1).reshape(4 * nq)
+    flat_len = lengths.reshape(-1)
+    positive = lengths > 0
+    np.divide(core, lengths[..., None], out=core, where=positive[..., None])
+    core[~positive] = 0.0
+    ucore = core.reshape(2 * nq, 3)  # row 2 f + a
     # A quad may be crossed along a core of at least min_core_ratio of its longer one.
-    enterable = out_len > 0
+    enterable = positive.reshape(-1)
     if params.min_core_ratio > 0:
-        enterable &= out_len >= params.min_core_ratio * np.repeat(lengths.max(axis=1), 4)
-    normals = np.cross(corners[:, 2] - corners[:, 0], corners[:, 3] - corners[:, 1])
+        enterable &= flat_len >= params.min_core_ratio * np.repeat(lengths.max(axis=1), 2)
+    d1 = corners[:, 2] - corners[:, 0]
+    d2 = corners[:, 3] - corners[:, 1]
+    normals = np.empty_like(d1)  # the cross product of the diagonals, as np.cross
+    for i, j, k in ((0, 1, 2), (1, 2, 0), (2, 0, 1)):
+        np.multiply(d1[:, j], d2[:, k], out=normals[:, i])
+        normals[:, i] -= d1[:, k] * d2[:, j]
     normals = unit_rows(normals)
-    first = qd.reshape(-1)
-    second = np.roll(qd, -1, axis=1).reshape(-1)
+    flat = qd.reshape(-1)
     cos_turn = math.cos(math.radians(params.max_turn_deg)) - _ANGLE_EPS
     cos_fold = math.cos(math.radians(params.max_fold_deg)) - _ANGLE_EPS
 
     def smooth(sa: np.ndarray, sb: np.ndarray) -> np.ndarray:
-        """Is the step between slots ``sa`` and ``sb`` smooth (either way: it is symmetric)?"""
-        turn = -np.einsum("ij,ij->i", np.take(out_dir, sa, axis=0), np.take(out_dir, sb, axis=0))
-        fold = np.einsum(
-            "ij,ij->i", np.take(normals, sa >> 2, axis=0), np.take(normals, sb >> 2, axis=0)
-        )
-        # Shared edge walked in opposite directions = consistent winding; else flip a normal.
-        fold = np.where(first[sa] == second[sb], fold, -fold)
-        return enterable[sa] & enterable[sb] & (turn >= cos_turn) & (fold >= cos_fold)
+        """Is the step between slots ``sa`` and ``sb`` (on one edge) smooth (either way: it is
+        symmetric)?"""
+        fa, fb = sa >> 2, sb >> 2
+        na, nb = 2 * fa + (sa & 1), 2 * fb + (sb & 1)  # core rows
+        # Both leave along +core or both along -core: the turn is minus the cores' dot.
+        turn = np.einsum("ij,ij->i", np.take(ucore, na, axis=0), np.take(ucore, nb, axis=0))
+        turn = np.where((sa & 2) == (sb & 2), -turn, turn)
+        fold = np.einsum("ij,ij->i", np.take(normals, fa, axis=0), np.take(normals, fb, axis=0))
+        # Shared edge walked in opposite directions (its first vertices differ) = consistent
+        # winding; else flip a normal.
+        fold = np.where(flat[sa] != flat[sb], fold, -fold)
+        return enterable[na] & enterable[nb] & (turn >= cos_turn) & (fold >= cos_fold)
 
     partner = adj.partner
     sa = np.flatnonzero(partner > np.arange(4 * nq))  # each manifold edge once
@@ -216,7 +231,7 @@ def _transitions(
         ok = smooth(a, b)
         for x, y, z in zip(a.tolist(), b.tolist(), ok.tolist(), strict=True):
             nm_cands.setdefault(x, []).append((y, z))
-    return nxt.tolist(), nm_cands, lengths, np.stack([sa[good], sb[good]])
+    return nxt, nm_cands, lengths, np.stack([sa[good], sb[good]])
 
 
 def _preferred_axis(
@@ -225,8 +240,8 @@ def _preferred_axis(
     links: np.ndarray,
     partner: np.ndarray,
     ratio: float,
-) -> np.ndarray:
-    """The core each quad grows along when it seeds a belt, ``(q,) int64``.
+) -> tuple[np.ndarray, _Strips]:
+    """The core each quad grows along when it seeds a belt, ``(q,) int64``, and the strips.
 
     Every quad lies on two maximal smooth strips (chains of smooth steps), one along each of its
     cores: the connected components of the graph whose nodes are (quad, core) and whose edges
@@ -261,26 +276,165 @@ def _preferred_axis(
     flip = ring[own] | (enclosed & to_boundary[other] & (length[other] > length[own]))
     if ratio > 0:
         flip |= length[other] > ratio * length[own]
-    return np.where(usable & flip, axis ^ 1, axis)
+    return np.where(usable & flip, axis ^ 1, axis), _Strips(label, n_nodes, ring)
 
 
 # --- growth ----------------------------------------------------------------------------------
 
 
+class _Strips(NamedTuple):
+    """The maximal smooth strips: the strip of node ``2 f + a`` (quad ``f``, core ``a``), and per
+    strip its number of nodes and whether it is a ring."""
+
+    label: np.ndarray  # (2 q,) int
+    n_nodes: np.ndarray  # (s,) int64
+    ring: np.ndarray  # (s,) bool
+
+
+def _free_strips(
+    nxt: np.ndarray, grow_axis: np.ndarray, strips: _Strips, adj: QuadAdjacency
+) -> np.ndarray:
+    """Strips that growth takes whole, from their first seed, whatever the order: ``(s,) bool``.
+
+    A strip can be walked when a quad grows along it (a seed), when a walk leaves a non-manifold
+    edge into it, or when a lone seed turns to its other core. A lone seed needs both next quads
+    along its core blocked: a rough step, a non-manifold edge, or a quad that two walkable
+    strips cross (only those can be taken first by another belt); so the walkable strips are a
+    fixed point. A walkable strip that no other walkable strip crosses (nor itself), with no
+    non-manifold end, is free: only a walk along it ever enters its quads, and the first seed
+    on it meets no taken quad, so its belt is all of it.
+    """
+    label = strips.label
+    nq = grow_axis.shape[0]
+    n_strips = strips.n_nodes.shape[0]
+    q = np.arange(nq)
+    entry = 4 * q + grow_axis
+    walked = np.zeros(n_strips, dtype=bool)
+    walked[label[2 * q + grow_axis]] = True
+    nm_strip = np.zeros(n_strips, dtype=bool)
+    nm = adj.nm_states
+    nm_strip[label[2 * (nm >> 2) + (nm & 1)]] = True
+    walked |= nm_strip
+    ahead, behind = nxt[entry ^ 2], nxt[entry]
+    stuck = [(e == _ROUGH) | (e == NON_MANIFOLD) for e in (ahead, behind)]
+    node_walked = walked[label].reshape(nq, 2)
+    while True:
+        crossed = node_walked[:, 0] & node_walked[:, 1]
+        lone = (stuck[0] | ((ahead >= 0) & crossed[ahead >> 2])) & (
+            stuck[1] | ((behind >= 0) & crossed[behind >> 2])
+        )
+        turn = label[2 * q[lone] + (grow_axis[lone] ^ 1)]
+        if walked[turn].all():
+            break
+        walked[turn] = True
+        node_walked = walked[label].reshape(nq, 2)
+    busy = nm_strip.copy()
+    busy[label.reshape(nq, 2)[crossed]] = True
+    return walked & ~busy
+
+
 def _grow_all(
     nq: int,
-    nxt: list[int],
+    nxt: np.ndarray,
     nm_cands: dict[int, list[tuple[int, bool]]],
-    seeds: list[int],
-    axis: list[int],
+    seeds: np.ndarray,
+    grow_axis: np.ndarray,
+    strips: _Strips,
+    adj: QuadAdjacency,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, int]:
-    """Grow belts from seeds in order (each along ``axis[seed]``) until every quad is in one.
+    """Grow belts from seeds in order (each along ``grow_axis[seed]``) until every quad is in
+    one.
 
-    Returns flat quads and entry slots of all belts in strip order, belt starts ``(b + 1,)``,
-    ``closed`` ``(b,) bool``, the seeds of the belts grown along ``axis`` and the number of
-    lone seeds turned to their other core.
+    Free strips (see :func:`_free_strips`) are taken whole at once: each orientation of a strip
+    is a chain of entry states (next quad across the opposite edge), ranked by pointer jumping.
+    The other seeds grow one by one (:func:`_grow_walks`). Returns flat quads and entry slots of
+    all belts in strip order, belt starts ``(b + 1,)``, ``closed`` ``(b,) bool``, the seeds of
+    the belts grown along ``grow_axis`` and the number of lone seeds turned to their other core.
     """
-    assigned = bytearray(nq)
+    label, n_nodes = strips.label, strips.n_nodes
+    free = _free_strips(nxt, grow_axis, strips, adj)
+    rank = np.empty(nq, dtype=np.int64)
+    rank[seeds] = np.arange(nq)
+    grow_strip = label[2 * np.arange(nq) + grow_axis]
+    on_free = free[grow_strip]
+    # The first seed of every free strip (all its quads grow along it).
+    first = np.full(free.shape[0], nq, dtype=np.int64)
+    np.minimum.at(first, grow_strip[on_free], rank[on_free])
+    free_ids = np.flatnonzero(free)
+    f_seed = seeds[first[free_ids]]
+    f_entry = 4 * f_seed + grow_axis[f_seed]
+
+    # Both orientations of every free strip's nodes; a ring is cut before its seed's entry
+    # (and the mirror one), so each orientation is a path.
+    nodes = np.flatnonzero(free[label])
+    st = 4 * (nodes >> 1) + (nodes & 1)
+    st = np.concatenate([st, st + 2])
+    m = st.shape[0]
+    local = np.empty(4 * nq, dtype=np.int64)
+    local[st] = np.arange(m)
+    succ = nxt[st ^ 2]
+    ends = succ < 0
+    nx = local[np.where(ends, 0, succ)]
+    nx[ends] = np.flatnonzero(ends)
+    ring_entry = f_entry[strips.ring[free_ids]]
+    for cut in (nxt[ring_entry] ^ 2, nxt[ring_entry ^ 2] ^ 2):
+        nx[local[cut]] = local[cut]
+    dist = (nx != np.arange(m)).astype(np.int64)  # to the next state; the tails stay
+    longest = int(n_nodes[free_ids].max()) if free_ids.shape[0] else 1
+    for _ in range(max(longest - 1, 0).bit_length()):
+        dist += dist[nx]
+        nx = nx[nx]
+    # Keep the seed's orientation: the states ending where its entry state ends.
+    strip_of = np.concatenate([label[nodes], label[nodes]])
+    tail = np.full(free.shape[0], -1, dtype=np.int64)
+    tail[free_ids] = nx[local[f_entry]]
+    keep = nx == tail[strip_of]
+    k_states, k_strip, k_dist = st[keep], strip_of[keep], dist[keep]
+
+    w_states, w_starts, w_closed, w_seeds, w_kept, n_turned = _grow_walks(
+        nq, nxt, nm_cands, seeds[~on_free[seeds]], grow_axis, ~on_free
+    )
+    # All belts in seed order: the free ones and the walked ones.
+    b_rank = np.concatenate([first[free_ids], rank[w_seeds]])
+    b_len = np.concatenate([n_nodes[free_ids], np.diff(w_starts)])
+    b_closed = np.concatenate([strips.ring[free_ids], w_closed])
+    order = np.argsort(b_rank)
+    starts = np.zeros(order.shape[0] + 1, dtype=np.int64)
+    np.cumsum(b_len[order], out=starts[1:])
+    b_start = np.empty(order.shape[0], dtype=np.int64)
+    b_start[order] = starts[:-1]
+    states = np.empty(nq, dtype=np.int64)
+    n_free = free_ids.shape[0]
+    strip_start = np.zeros(free.shape[0], dtype=np.int64)
+    strip_start[free_ids] = b_start[:n_free]
+    states[strip_start[k_strip] + n_nodes[k_strip] - 1 - k_dist] = k_states
+    w_len = np.diff(w_starts)
+    w_pos = np.repeat(b_start[n_free:] - w_starts[:-1], w_len) + np.arange(w_states.shape[0])
+    states[w_pos] = w_states
+    kept = np.concatenate([f_seed, w_kept])
+    return states >> 2, states & 3, starts, b_closed[order], kept, n_turned
+
+
+def _grow_walks(
+    nq: int,
+    nxt_arr: np.ndarray,
+    nm_cands: dict[int, list[tuple[int, bool]]],
+    seed_arr: np.ndarray,
+    axis_arr: np.ndarray,
+    mine: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, int]:
+    """Grow belts from ``seed_arr`` in order, walking quad by quad; the quads not ``mine`` are
+    never entered (the free strips').
+
+    Returns the entry states of all belts in strip order, belt starts ``(b + 1,)``, ``closed``
+    ``(b,) bool``, every belt's seed, the seeds of the belts grown along ``axis_arr`` and the
+    number of lone seeds turned to their other core.
+    """
+    assigned = bytearray((~mine).astype(np.uint8).tobytes())
+    # A list is quicker to index from Python; for a few walks the conversion costs more.
+    nxt = nxt_arr.tolist() if seed_arr.shape[0] > nq // 8 else nxt_arr
+    seeds = seed_arr.tolist()
+    axis = axis_arr.tolist()
 
     def walk(st: int, ring_state: int, flip: int) -> tuple[list[int], int]:
         """Walk out of state ``st``: the entry states of the quads entered (``^ flip``), and how
@@ -327,8 +481,10 @@ def _grow_all(
     closed: list[bool] = []
     n_turned = 0
     kept: list[int] = []
+    seeded: list[int] = []
 
     def emit(states: list[int], ring: bool) -> None:
+        seeded.append(seed)
         out.extend(states)
         starts.append(len(out))
         closed.append(ring)
@@ -355,12 +511,11 @@ def _grow_all(
         kept.append(seed)
         emit(belt, how == _RING)
 
-    states = np.asarray(out, dtype=np.int64)
     return (
-        states >> 2,
-        states & 3,
+        np.asarray(out, dtype=np.int64),
         np.asarray(starts, dtype=np.int64),
         np.asarray(closed, dtype=bool),
+        np.asarray(seeded, dtype=np.int64),
         np.asarray(kept, dtype=np.int64),
         n_turned,
     )
