@@ -1141,8 +1141,10 @@ def _one_sided_per_triangle(
     sa, oa = _surface_samples(pa, ta, level)
     if 16 * len(ta) < len(tb):
         # a few faces (dropped ones, small parts) against a big mesh: sampling the whole
-        # mesh would cost far more than the answer, which only depends on the mesh near them
-        d = _local_sample_distances(sa, pb, tb, level, k)
+        # mesh would cost far more than the answer, which only depends on the mesh near them;
+        # neighbouring faces share their edges' samples (bit for bit), measured once each
+        uniq, inv = np.unique(sa, axis=0, return_inverse=True)
+        d = _local_sample_distances(uniq, pb, tb, level, k)[inv.reshape(-1)]
     else:
         d = _sample_distances(sa, pb, tb, level, k)[0]
     np.maximum.at(out, oa, d)
