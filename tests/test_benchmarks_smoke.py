@@ -164,11 +164,27 @@ def test_quality_smoke(capsys):
 
 
 def test_speed_smoke(capsys):
-    _run("speed")
+    _run("speed", "--no-real")
     data = json.loads((ROOT / "benchmarks" / "out" / "speed_smoke.json").read_text())
     if "error" not in data:
         assert len(data["rows"]) == 2 and all(r["total"] > 0 for r in data["rows"])
         assert all(r["floor"] > 0 for r in data["rows"])
+        assert data["real"] == []
+
+
+@pytest.mark.real
+def test_speed_smoke_real_hair(real_data, capsys):
+    from benchmarks import real
+
+    _run("speed", "--data", str(real_data))
+    data = json.loads((ROOT / "benchmarks" / "out" / "speed_smoke.json").read_text())
+    (model,) = real.models(real_data, real.SMOKE)
+    (row,) = data["real"]
+    assert row["model"] == model.name and "error" not in row
+    faces = sum(1 for line in model.obj.read_text().splitlines() if line.startswith("f "))
+    assert row["faces"] == faces and row["total"] > 0 and row["floor_weights"] > 0
+    assert row["us_per_face"] == pytest.approx(1e6 * row["total"] / faces)
+    assert "real hair" in capsys.readouterr().out
 
 
 @pytest.mark.real
