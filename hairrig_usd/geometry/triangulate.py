@@ -222,40 +222,72 @@ def _cdt_earclip(pts: np.ndarray, seg: np.ndarray) -> np.ndarray:
 
 
 def _ear_clip(P: np.ndarray) -> np.ndarray:
-    """Ear clipping of a counter-clockwise simple polygon (n, 2) -> (n - 2, 3) local indices."""
+    """Ear clipping of a counter-clockwise simple polygon (n, 2) -> (n - 2, 3) local indices.
+
+    Each step clips the fattest ear (fewer slivers for the flips to repair; ties to the lowest
+    vertex). A vertex's ear status is kept between steps: it changes only when a neighbour is
+    clipped (its triangle changes) or when the vertex that blocked it is clipped, so each step
+    tests a few triangles instead of every vertex against every other. Plain floats: the loops
+    run over a loop's tens of vertices, where numpy's per-call cost would dominate.
+    """
     n = len(P)
-    idx = list(range(n))
-    tris: list[tuple[int, int, int]] = []
     scale = float(np.ptp(P, axis=0).max()) ** 2
     eps = scale * 1e-14
-    while len(idx) > 3:
-        m = len(idx)
+    xs: list[float] = P[:, 0].tolist()
+    ys: list[float] = P[:, 1].tolist()
+    nxt = [*range(1, n), 0]
+    prv = [n - 1, *range(n - 1)]
+    alive = [True] * n
+    cr = [0.0] * n
+    # -2: reflex or flat (not an ear while its triangle stays), -1: an ear, else a vertex
+    # inside or on its triangle (a touching vertex would make a degenerate diagonal).
+    block = [-1] * n
+
+    def evaluate(k: int) -> None:
+        i0, i2 = prv[k], nxt[k]
+        ax, ay, bx, by, cx, cy = xs[i0], ys[i0], xs[k], ys[k], xs[i2], ys[i2]
+        c = (bx - ax) * (cy - ay) - (by - ay) * (cx - ax)
+        cr[k] = c
+        if c <= eps:
+            block[k] = -2
+            return
+        j = nxt[i2]
+        while j != i0:
+            px, py = xs[j], ys[j]
+            if (
+                (bx - ax) * (py - ay) - (by - ay) * (px - ax) >= -eps
+                and (cx - bx) * (py - by) - (cy - by) * (px - bx) >= -eps
+                and (ax - cx) * (py - cy) - (ay - cy) * (px - cx) >= -eps
+            ):
+                block[k] = j
+                return
+            j = nxt[j]
+        block[k] = -1
+
+    for k in range(n):
+        evaluate(k)
+    tris: list[tuple[int, int, int]] = []
+    for m in range(n, 3, -1):
         best, best_cross = -1, -np.inf
-        for k in range(m):
-            i0, i1, i2 = idx[k - 1], idx[k], idx[(k + 1) % m]
-            a, b, c = P[i0], P[i1], P[i2]
-            cr = _cross(a, b, c)
-            if cr <= eps:
-                continue  # reflex or flat: not an ear
-            ok = True
-            for j in idx:
-                if j in (i0, i1, i2):
-                    continue
-                p = P[j]
-                # Inside or on the triangle blocks the ear (a touching vertex would make a
-                # degenerate diagonal).
-                if _cross(a, b, p) >= -eps and _cross(b, c, p) >= -eps and _cross(c, a, p) >= -eps:
-                    ok = False
-                    break
-            if ok:
-                # Prefer the fattest ear: fewer slivers for the flips to repair.
-                if cr > best_cross:
-                    best, best_cross = k, cr
+        for k in range(n):
+            if not alive[k]:
+                continue
+            b = block[k]
+            if b >= 0 and not alive[b]:
+                evaluate(k)  # its blocker was clipped; its triangle is the same
+                b = block[k]
+            if b == -1 and cr[k] > best_cross:
+                best, best_cross = k, cr[k]
         if best < 0:
             raise ValueError("ear clipping found no ear: the polygon loop is not simple")
-        tris.append((idx[best - 1], idx[best], idx[(best + 1) % m]))
-        del idx[best]
-    tris.append((idx[0], idx[1], idx[2]))
+        i0, i2 = prv[best], nxt[best]
+        tris.append((i0, best, i2))
+        alive[best] = False
+        nxt[i0], prv[i2] = i2, i0
+        if m > 4:
+            evaluate(i0)
+            evaluate(i2)
+    tris.append(tuple(k for k in range(n) if alive[k]))  # type: ignore[arg-type]
     return np.asarray(tris, dtype=np.int64)
 
 
@@ -272,44 +304,84 @@ def _in_circle(a: np.ndarray, b: np.ndarray, c: np.ndarray, d: np.ndarray) -> fl
 
 
 def _lawson(P: np.ndarray, tri: np.ndarray) -> np.ndarray:
-    """Flip non-constraint edges until every one is locally Delaunay (the CDT of the polygon)."""
+    """Flip non-constraint edges until every one is locally Delaunay (the CDT of the polygon).
+
+    Each round flips the first edge, in (triangle, corner) order, that is not locally Delaunay
+    and has a strictly convex quadrilateral. A flip changes only the edges of its two triangles,
+    so the next scan starts at the first of those two triangles and their neighbours on the
+    quadrilateral's sides (every edge before it was tested and is unchanged) instead of at 0.
+    """
     n = len(P)
-    tris = [list(t) for t in tri]
+    xs: list[float] = P[:, 0].tolist()
+    ys: list[float] = P[:, 1].tolist()
+    tris: list[list[int]] = tri.tolist()
     scale = float(np.ptp(P, axis=0).max()) ** 4
     tol = scale * 1e-12
+    # The in-circle determinant in plain floats is within ~1e-13 scale of LAPACK's; near the
+    # tolerance the LAPACK value decides, as it always did.
+    near = 0.5 * tol
 
-    def is_boundary(u: int, v: int) -> bool:
-        return (u - v) % n in (1, n - 1)
+    def cross(o: int, a: int, b: int) -> float:
+        return (xs[a] - xs[o]) * (ys[b] - ys[o]) - (ys[a] - ys[o]) * (xs[b] - xs[o])
 
-    # Edge -> the triangles using it (directed edges u->v inside CCW triangles).
-    changed = True
+    def inside(u: int, v: int, w: int, z: int) -> bool:
+        dx, dy = xs[z], ys[z]
+        ax, ay, bx, by, cx, cy = (
+            xs[u] - dx,
+            ys[u] - dy,
+            xs[v] - dx,
+            ys[v] - dy,
+            xs[w] - dx,
+            ys[w] - dy,
+        )
+        a2, b2, c2 = ax * ax + ay * ay, bx * bx + by * by, cx * cx + cy * cy
+        det = ax * (by * c2 - b2 * cy) - ay * (bx * c2 - b2 * cx) + a2 * (bx * cy - by * cx)
+        if abs(det - tol) <= near:
+            det = _in_circle(P[u], P[v], P[w], P[z])
+        return det > tol
+
+    # Directed edge u->v (inside a CCW triangle) -> that triangle.
+    edge_tri: dict[tuple[int, int], int] = {}
+    for ti, (a, b, c) in enumerate(tris):
+        edge_tri[(a, b)] = ti
+        edge_tri[(b, c)] = ti
+        edge_tri[(c, a)] = ti
+    start = 0
     guard = 0
-    while changed and guard < 10 * n * n:
-        changed = False
-        edge_tri: dict[tuple[int, int], int] = {}
-        for ti, (a, b, c) in enumerate(tris):
-            edge_tri[(a, b)] = ti
-            edge_tri[(b, c)] = ti
-            edge_tri[(c, a)] = ti
-        for (u, v), ti in list(edge_tri.items()):
-            if u > v or is_boundary(u, v):
-                continue
+    n_pos = 3 * len(tris)
+    while guard < 10 * n * n:
+        for pos in range(start, n_pos):
+            ti, s = divmod(pos, 3)
+            t1 = tris[ti]
+            u, v = t1[s], t1[(s + 1) % 3]
+            if u > v or (u - v) % n in (1, n - 1):
+                continue  # the other half, or a polygon side (a constraint)
             tj = edge_tri.get((v, u))
             if tj is None:
                 continue
-            t1, t2 = tris[ti], tris[tj]
-            if u not in t1 or v not in t1 or u not in t2 or v not in t2:
-                continue  # stale after an earlier flip in this sweep
-            w = next(k for k in t1 if k not in (u, v))  # opposite in t1 (u, v, w CCW)
-            z = next(k for k in t2 if k not in (u, v))  # opposite in t2
-            if _in_circle(P[u], P[v], P[w], P[z]) <= tol:
+            w = t1[(s + 2) % 3]  # opposite in t1 (u, v, w CCW)
+            t2 = tris[tj]
+            z = next(k for k in t2 if k != u and k != v)  # opposite in t2
+            if not inside(u, v, w, z):
                 continue
             # Flip only a strictly convex quad u, z, v, w.
-            if _cross(P[z], P[v], P[w]) <= 0 or _cross(P[w], P[u], P[z]) <= 0:
+            if cross(z, v, w) <= 0 or cross(w, u, z) <= 0:
                 continue
+            for a, b in ((u, v), (v, w), (w, u), (v, u), (u, z), (z, v)):
+                del edge_tri[(a, b)]
             tris[ti] = [w, u, z]
             tris[tj] = [z, v, w]
-            changed = True
+            for a, b, t in ((w, u, ti), (u, z, ti), (z, w, ti), (z, v, tj), (v, w, tj), (w, z, tj)):
+                edge_tri[(a, b)] = t
+            # The quad's sides seen from outside: the neighbours holding them.
+            first = min(ti, tj)
+            for a, b in ((u, w), (w, v), (v, z), (z, u)):
+                tn = edge_tri.get((a, b))
+                if tn is not None and tn < first:
+                    first = tn
+            start = 3 * first
             guard += 1
-            break  # rebuild the edge map: it is tiny
+            break
+        else:
+            break
     return np.asarray(tris, dtype=np.int64)
