@@ -140,35 +140,79 @@ def estimate_head_center(
             out[ok] = r - 2.0 * gap
         return out
 
-    def best_of(c: np.ndarray) -> int | None:
-        """``np.argmax(score(c))``, None when no candidate scores. A score ``r - 2 gap`` is at
-        most the candidate's empty radius ``r``, so candidates are scored in falling ``r`` and
-        the rest skipped once their ``r`` is below the best score (scores are row by row, so
-        those scored are the same numbers)."""
+    def allowed(c: np.ndarray) -> np.ndarray:
         ok = _inside(hull, c) if hull is not None else np.ones(len(c), dtype=bool)
         for solid in inner:  # hair balls: few
             ok &= ~_inside(solid, c)
-        idx = np.nonzero(ok)[0]
+        return ok
+
+    def bound_scores(
+        c: np.ndarray, sel: np.ndarray, best: list
+    ) -> tuple[np.ndarray, np.ndarray] | None:
+        """Upper bounds of the scores of candidates ``sel`` (nan: not allowed), exact where
+        scored; ``best`` ([score, index]) is updated. A score ``r - 2 gap`` is at most the
+        candidate's empty radius ``r``, so candidates are scored in falling ``r`` and the rest
+        left at ``r`` once it is below the best score (scores are row by row, so those scored
+        are the same numbers). None when a score is not finite (not bounded by ``r``)."""
+        ok = allowed(c[sel])
+        ub = np.full(len(sel), np.nan)
+        idx = sel[ok]
         if len(idx) == 0:
-            return None
+            return ub, ok
         r, _ = tree.query(c[idx])
+        got = r.copy()
         order = np.argsort(-r, kind="stable")
-        best_s, best_i = -np.inf, -1
         for lo in range(0, len(order), 64):
-            sel = order[lo : lo + 64]
-            if best_i >= 0 and r[sel[0]] < best_s:
+            part = order[lo : lo + 64]
+            if best[1] >= 0 and r[part[0]] < best[0]:
                 break
-            gap = _row_median(np.abs(_nearest_end(c[idx[sel]], ends) - r[sel, None]))
-            sc = r[sel] - 2.0 * gap
-            if not np.isfinite(sc).all():  # not bounded by r: score them all
-                sc = score(c)
-                return int(np.argmax(sc)) if np.isfinite(sc).any() else None
+            gap = _row_median(np.abs(_nearest_end(c[idx[part]], ends) - r[part, None]))
+            sc = r[part] - 2.0 * gap
+            if not np.isfinite(sc).all():
+                return None
+            got[part] = sc
             top = sc.max()
-            if top > best_s or (top == best_s and best_i >= 0):
-                i = int(idx[sel][sc == top].min())
-                if top > best_s or i < best_i:
-                    best_s, best_i = float(top), i
-        return best_i
+            if top > best[0] or (top == best[0] and best[1] >= 0):
+                i = int(idx[part][sc == top].min())
+                if top > best[0] or i < best[1]:
+                    best[0], best[1] = float(top), i
+        ub[ok] = got
+        return ub, ok
+
+    def best_of(c: np.ndarray, steps: int) -> int | None:
+        """``np.argmax(score(c))`` (the lowest index of the best), None when no candidate
+        scores; ``c`` is a ``steps``-cubed grid in C order. ``r`` and each strand's ``d`` move
+        by at most a candidate's displacement, so a score ``r - 2 median|d - r|`` is
+        5-Lipschitz: the grid's even points (every other one per axis) are scored first, and
+        the rest only where a neighbouring even point's score (or bound) leaves room for one at
+        least the best."""
+        ijk = np.stack(np.unravel_index(np.arange(len(c)), (steps,) * 3), axis=1)
+        even = (ijk % 2 == 0).all(axis=1)
+        best = [-np.inf, -1]
+        first = bound_scores(c, np.nonzero(even)[0], best)
+        if first is None:
+            sc = score(c)
+            return int(np.argmax(sc)) if np.isfinite(sc).any() else None
+        ub = np.full(len(c), np.nan)
+        ub[even] = first[0]
+        rest = np.nonzero(~even)[0]
+        if best[1] >= 0:
+            # the least bound over the even corners of each point's cell (none: no bound)
+            lim = np.full(len(rest), np.inf)
+            base = ijk[rest] & ~1
+            for off in np.ndindex(2, 2, 2):
+                nb = base + 2 * np.array(off)
+                nb_ok = (nb < steps).all(axis=1)
+                flat = np.ravel_multi_index(np.minimum(nb, steps - 1).T, (steps,) * 3)
+                u = ub[flat] + 5.0 * np.linalg.norm(c[rest] - c[flat], axis=1)
+                u = np.where(nb_ok & ~np.isnan(u), u, np.inf)
+                np.minimum(lim, u, out=lim)
+            margin = 1e-9 * (float(np.abs(c).max()) + float(np.ptp(c, axis=0).max()))
+            rest = rest[lim >= best[0] - margin]
+        if bound_scores(c, rest, best) is None:
+            sc = score(c)
+            return int(np.argmax(sc)) if np.isfinite(sc).any() else None
+        return best[1] if best[1] >= 0 else None
 
     size = np.maximum(hi - lo, 1e-12)
     centre, half = 0.5 * (lo + hi), 0.5 * size
@@ -179,7 +223,7 @@ def estimate_head_center(
     for steps in (16, 7, 7):
         axes = [np.linspace(centre[k] - half[k], centre[k] + half[k], steps) for k in range(3)]
         cand = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
-        i = best_of(cand)
+        i = best_of(cand, steps)
         if i is None:
             break
         best = cand[i]
