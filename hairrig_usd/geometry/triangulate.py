@@ -118,11 +118,15 @@ def _has_repeats(pts: np.ndarray) -> bool:
 
 
 def _ccw(pts: np.ndarray, tri: np.ndarray) -> np.ndarray:
-    a, b, c = pts[tri[:, 0]], pts[tri[:, 1]], pts[tri[:, 2]]
-    cross = (b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1]) - (b[:, 1] - a[:, 1]) * (c[:, 0] - a[:, 0])
+    """``tri`` with clockwise rows turned counter-clockwise (a copy): the corners from one
+    gather, and no row copies when every row already turns the right way (Triangle's do)."""
+    q = pts[tri]  # (t, 3, 2)
+    ab = q[:, 1] - q[:, 0]
+    ac = q[:, 2] - q[:, 0]
+    flip = ab[:, 0] * ac[:, 1] - ab[:, 1] * ac[:, 0] < 0
     tri = tri.copy()
-    flip = cross < 0
-    tri[flip] = tri[flip][:, [0, 2, 1]]
+    if flip.any():
+        tri[flip] = tri[flip][:, [0, 2, 1]]
     return tri
 
 
