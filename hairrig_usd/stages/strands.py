@@ -52,6 +52,47 @@ def _bands(widths: np.ndarray, n: int) -> list[np.ndarray]:
     return np.split(order, np.flatnonzero(np.diff(band[order])) + 1)
 
 
+def _sheet_bands(
+    widths: np.ndarray, sizes: list[int], n: list[int]
+) -> list[tuple[list[int], list[int]]]:
+    """:func:`_bands` of many sheets at once, as each band's first and end belt positions:
+    ``widths`` holds the sheets' belt widths one sheet after another, ``sizes[i]`` and ``n[i]``
+    are sheet ``i``'s belt and chain counts. The arithmetic is :func:`_bands`' per sheet (its
+    running sums are each sheet's own); with finite non-negative widths the band numbers rise
+    across a sheet, so its bands are runs of belts."""
+    if not sizes:
+        return []
+    cnt = np.asarray(sizes, dtype=np.int64)
+    nc = np.asarray(n, dtype=np.int64)
+    w = np.asarray(widths, dtype=float)
+    if not (np.isfinite(w).all() and (w >= 0).all()):  # _bands itself, sheet by sheet
+        out, at = [], 0
+        for k, m in zip(sizes, n, strict=True):
+            g = _bands(w[at : at + k], m)
+            out.append(([int(x[0]) for x in g], [int(x[-1]) + 1 for x in g]))
+            at += k
+        return out
+    start = np.cumsum(cnt) - cnt
+    cs = _seg_cumsum(w, start, cnt)  # edges[1:] of each sheet
+    prev = np.empty_like(cs)  # edges[:-1]
+    prev[1:] = cs[:-1]
+    prev[start] = 0.0
+    total = np.maximum(cs[start + cnt - 1], 1e-300)
+    mids = 0.5 * (prev + cs) / np.repeat(total, cnt)
+    nrep = np.repeat(nc, cnt)
+    band = np.minimum((mids * nrep).astype(int), nrep - 1)
+    new = np.ones(len(band), dtype=bool)
+    new[1:] = band[1:] != band[:-1]
+    new[start] = True
+    firsts = np.flatnonzero(new)
+    ends = np.r_[firsts[1:], len(band)]
+    sheet_of = np.repeat(np.arange(len(cnt)), cnt)[firsts]
+    local = (firsts - start[sheet_of]).tolist()
+    local_end = (ends - start[sheet_of]).tolist()
+    cuts = np.searchsorted(sheet_of, np.arange(len(cnt) + 1)).tolist()
+    return [(local[a:b], local_end[a:b]) for a, b in zip(cuts[:-1], cuts[1:], strict=True)]
+
+
 def sheet_chain_count(width: float, length: float, max_aspect: float, belts: int) -> int:
     """Chains for a card ``width`` wide and ``length`` long: one while width <= max_aspect x
     length, else as many as keep each band that narrow (never more than it has belts)."""
@@ -420,7 +461,7 @@ def find_strands(
     flat = [b for sheet in sheets for b in sheet]
     flip = _flips(geo.first[flat], geo.last[flat], sheets).tolist()
     flat_w = geo.width[flat]
-    bands = []  # (sheet, its aligned lines, widths, belt positions of one band)
+    sheet_lines = []  # (sheet, its aligned lines, widths, chain count)
     at = 0
     for sheet in sheets:
         k = len(sheet)
@@ -432,22 +473,30 @@ def find_strands(
         at += k
         long = _median([belt_len[b] for b in sheet])
         n_chains = sheet_chain_count(float(widths.sum()), long, sheet_max_aspect, k)
-        if n_chains == 1:  # _bands' own shortcut: one band of every belt
-            bands.append((sheet, lines, widths, range(k)))
+        sheet_lines.append((sheet, lines, widths, n_chains))
+    # (sheet, lines, widths, first and end belt position of one band, whole sheet?)
+    bands = []
+    for (sheet, lines, widths, _), (lo, hi) in zip(
+        sheet_lines,
+        _sheet_bands(flat_w, [len(x[0]) for x in sheet_lines], [x[3] for x in sheet_lines]),
+        strict=True,
+    ):
+        if len(lo) == 1:  # one band of every belt
+            bands.append((sheet, lines, widths, 0, len(sheet), True))
         else:
-            bands.extend((sheet, lines, widths, g) for g in _bands(widths, n_chains))
-    means = iter(_mean_lines([([ln[i] for i in g], w[g]) for _, ln, w, g in bands if len(g) > 1]))
-    for sheet, lines, widths, g in bands:
-        if isinstance(g, range):
+            bands.extend((sheet, lines, widths, a, b, False) for a, b in zip(lo, hi, strict=True))
+    jobs = [([ln[i] for i in range(a, b)], w[a:b]) for _, ln, w, a, b, _ in bands if b - a > 1]
+    means = iter(_mean_lines(jobs))
+    for sheet, lines, widths, a, b, whole in bands:
+        if whole:
             member, wg = tuple(sheet), widths
-            g = np.arange(len(sheet))
         else:
-            member, wg = tuple(sheet[i] for i in g), widths[g]
-        line = lines[g[0]] if len(g) == 1 else next(means)
+            member, wg = tuple(sheet[a:b]), widths[a:b]
+        line = lines[a] if b - a == 1 else next(means)
         ew0 = ew1 = 0.0
-        for b in member:  # summed in order, as np.sum over the belts does
-            ew0 += e_first[b]
-            ew1 += e_last[b]
+        for m in member:  # summed in order, as np.sum over the belts does
+            ew0 += e_first[m]
+            ew1 += e_last[m]
         kind = "sheet" if len(member) > 1 else "belt"
         out.append((kind, member, line, float(wg.sum()), (ew0, ew1)))
     width = geo.width.tolist()
