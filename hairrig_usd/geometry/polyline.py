@@ -64,15 +64,22 @@ def _project_brute(points, a, ab, denom, cum, seg_len):
 def _nearest_of(points, cand, a, ab, denom):
     """Of the segments ``cand`` ((n, k) int) of each point, the nearest: distance, its
     parameter along that segment and the segment ((n,) each)."""
-    # np.take gathers rows faster than fancy indexing (the same contiguous arrays)
-    ap = points[:, None, :] - np.take(a, cand, axis=0)
-    abc = np.take(ab, cand, axis=0)
-    t = np.clip(np.einsum("nkj,nkj->nk", ap, abc) / np.take(denom, cand), 0.0, 1.0)
-    diff = ap - t[..., None] * abc
-    d2 = np.einsum("nkj,nkj->nk", diff, diff)
-    best = np.argmin(d2, axis=1)
+    cand_t = np.ascontiguousarray(cand.T)  # (k, n): long rows for numpy's inner loops
+    d2, t = _segment_d2(
+        np.ascontiguousarray(points.T),
+        [np.take(a[:, j], cand_t) for j in range(3)],
+        [np.take(ab[:, j], cand_t) for j in range(3)],
+        np.take(denom, cand_t),
+    )
+    # argmin over the k rows (the first of equals), a row at a time
+    best = np.zeros(len(points), dtype=np.intp)
+    low = d2[0].copy()
+    for r in range(1, len(d2)):
+        nearer = d2[r] < low
+        best[nearer] = r
+        np.copyto(low, d2[r], where=nearer)
     rows = np.arange(len(points))
-    return np.sqrt(d2[rows, best]), t[rows, best], cand[rows, best]
+    return np.sqrt(low), t[best, rows], cand_t[best, rows]
 
 
 def point_segment_distance(points: np.ndarray, line: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -128,6 +135,59 @@ def point_segment_distance(points: np.ndarray, line: np.ndarray) -> tuple[np.nda
     if len(todo):
         dist[todo], pos[todo] = _project_brute(points[todo], a, ab, denom, cum, seg_len)
     return dist, pos
+
+
+def _segment_d2(
+    points_t: np.ndarray, a: list[np.ndarray], ab: list[np.ndarray], denom: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Squared distances and parameters ((k, n) each) of points ``points_t`` ((3, n), by
+    coordinate) to segments given by coordinate: ``a``, ``ab`` three arrays each and ``denom``,
+    all broadcasting to (k, n).
+
+    The arithmetic of the ``einsum`` kernels above, bit for bit (``einsum`` sums three terms as
+    (x + z) + y), one coordinate at a time: no (n, k, 3) temporaries, and rows of n.
+    """
+    ap = [points_t[j] - a[j] for j in range(3)]
+    t = ap[0] * ab[0]
+    t += ap[2] * ab[2]
+    t += ap[1] * ab[1]
+    t /= denom
+    np.clip(t, 0.0, 1.0, out=t)
+    d2 = None
+    for j in (0, 2, 1):
+        diff = t * ab[j]
+        np.subtract(ap[j], diff, out=diff)
+        diff *= diff
+        if d2 is None:
+            d2 = diff
+        else:
+            d2 += diff
+    return d2, t
+
+
+def distance_to(points: np.ndarray, line: np.ndarray) -> np.ndarray:
+    """The distances of :func:`point_segment_distance` alone, (n,) float, for a short line
+    (every segment is tried; no positions)."""
+    points = np.asarray(points, dtype=float)
+    line = np.asarray(line, dtype=float)
+    n = len(points)
+    if len(line) == 1 or n == 0:
+        return np.linalg.norm(points - line[0], axis=1)
+    a, ab = line[:-1], np.diff(line, axis=0)
+    denom = np.einsum("ij,ij->i", ab, ab)
+    denom = np.where(denom > 0, denom, 1.0)[:, None]
+    a_c = [a[:, j : j + 1] for j in range(3)]
+    ab_c = [ab[:, j : j + 1] for j in range(3)]
+    points_t = np.ascontiguousarray(points.T)
+    out = np.empty(n)
+    step = max(1, _SMALL_BLOCK // len(a))
+    for lo in range(0, n, step):  # blocks of points that stay in cache
+        d2, _ = _segment_d2(points_t[:, lo : lo + step], a_c, ab_c, denom)
+        np.sqrt(np.minimum.reduce(d2, axis=0), out=out[lo : lo + step])
+    return out
+
+
+_SMALL_BLOCK = 1 << 15
 
 
 def point_at(line: np.ndarray, at: np.ndarray) -> np.ndarray:

@@ -181,9 +181,9 @@ def chain_weights(
     return out
 
 
-def _positions(chain: Chain, pts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def _positions(chain: Chain, pts: np.ndarray, far: bool) -> tuple[np.ndarray, np.ndarray | None]:
     """Arc position along the chain's line (its own units, where the joints' positions are)
-    and distance from the chain of each point in ``pts``.
+    of each point in ``pts``, and, when ``far``, its distance from the chain (else None).
 
     A line with many stations is projected onto every few of them (spaced at most a quarter of
     the strand's width, so the coarse line stays well inside the strand), positions mapped back
@@ -201,7 +201,7 @@ def _positions(chain: Chain, pts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     else:
         d, t = polyline.point_segment_distance(pts, line)
     if len(chain.joints) <= 64:
-        d, _ = polyline.point_segment_distance(pts, chain.joints)
+        return t, polyline.distance_to(pts, chain.joints) if far else None
     return t, d
 
 
@@ -273,8 +273,10 @@ def compute_weights(
             if len(verts) == 0:
                 continue
             pts = np.take(quads.points, verts, axis=0)
-            t, off = _positions(chain, pts)
-            offset = max(0.5 * float(chain.width), _quantile(off, 0.9))
+            # only a tube's hand-over depends on how far its skin lies from the chain
+            pillar = chain.shape == "pillar"
+            t, off = _positions(chain, pts, pillar)
+            offset = max(0.5 * float(chain.width), _quantile(off, 0.9)) if pillar else None
             bi, w = banded_weights(chain, t, params, offset)  # (v, BAND) each
             hold = cap_hold(chain, t, pts, on_rigid[verts], params)
             if hold is not None:
