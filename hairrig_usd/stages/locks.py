@@ -179,8 +179,10 @@ def _edge_graph(s: Surface, across: bool = False) -> sparse.csr_matrix:
     n = len(s.points)
     e, w = s.edges, s.edge_len
     if across:
-        opposite = s.tris[:, [2, 0, 1]].ravel()  # the corner facing each side (01, 12, 20)
-        extra = opposite[s.twins]
+        # the corner facing each twin side (01, 12, 20 face corners 2, 0, 1), by flat index:
+        # no copy of every triangle's corners reordered
+        side = s.twins
+        extra = s.tris.ravel()[side + np.where(side % 3 == 0, 2, -1)]
         extra = extra[extra[:, 0] != extra[:, 1]]
         e = np.concatenate([e, extra])
         w = np.concatenate([w, _distances(s.points, extra[:, 0], extra[:, 1])])
