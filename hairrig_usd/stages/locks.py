@@ -1256,12 +1256,17 @@ def _with_evidence(found, quads: QuadMesh, paper: _Paper | None) -> tuple[list[L
         evidence[how] = evidence.get(how, 0) + len(new)
         locks.extend(new)
 
+    strand_len: dict[int, float] = {}  # each strand's line length, by id: asked per lock
+
     def clean(q: np.ndarray, length: float) -> list[Strand]:
         """The paper's strands quads ``q`` are exactly, when each runs the lock's ``length``
         (belts running across a strip make short strands: their lines are no lock's)."""
         found = paper.clean(q) if paper is not None else []
-        if any(polyline.length(st.centerline) < 0.7 * length for st in found):
-            return []
+        for st in found:
+            if id(st) not in strand_len:
+                strand_len[id(st)] = polyline.length(st.centerline)
+            if strand_len[id(st)] < 0.7 * length:
+                return []
         return found
 
     for piece, items in found.items():
@@ -1270,8 +1275,8 @@ def _with_evidence(found, quads: QuadMesh, paper: _Paper | None) -> tuple[list[L
         # (the corners of a wide card's edge).
         whole = np.concatenate([it[3] for it in items])
         split = any(m == "split at the scalp" for m, *_ in items)
-        longest = max(polyline.length(it[1]) for it in items)
-        strands = clean(whole, longest) if len(items) >= 2 and not split else []
+        lengths = [polyline.length(it[1]) for it in items]
+        strands = clean(whole, max(lengths)) if len(items) >= 2 and not split else []
         if strands:
             main = max(items, key=lambda it: len(it[3]))
             add(
@@ -1279,8 +1284,8 @@ def _with_evidence(found, quads: QuadMesh, paper: _Paper | None) -> tuple[list[L
                 "strand lines",
             )
             continue
-        for method, line, widths, q, edge in items:
-            strands = clean(q, polyline.length(line))
+        for (method, line, widths, q, edge), length in zip(items, lengths):
+            strands = clean(q, length)
             if strands:
                 add(_strand_locks(quads, q, line[0], strands, piece, method, edge), "strand lines")
             else:
