@@ -112,11 +112,12 @@ def contacts(
     pi, ti = np.concatenate(pis), np.concatenate(tis)
     if len(pi) == 0:
         return empty
-    order = np.lexsort((ti, pi))  # by probe, then triangle
-    pi, ti = pi[order], ti[order]
-    # keep the pairs within each triangle's own reach
+    # keep the pairs within each triangle's own reach (about half), then sort them by probe,
+    # then triangle: one int key (pairs are distinct: any sort gives one order)
     near = np.linalg.norm(probes[pi] - cen[ti], axis=1) <= radius[pi] + own[ti]
     pi, ti = pi[near], ti[near]
+    order = np.argsort(pi * len(tris) + ti)
+    pi, ti = pi[order], ti[order]
     c = corners[ti]
     d = point_triangle_distance(probes[pi], c[:, 0], c[:, 1], c[:, 2])
     ok = d <= radius[pi]
