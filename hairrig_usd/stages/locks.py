@@ -1044,23 +1044,17 @@ def merge_layers(locks: list[Lock], quads: QuadMesh, closeness: float) -> list[L
     pairs = lock_pairs[hits >= 4]
     blob = np.array([lk.kind == "blob" for lk in locks])
     pairs = pairs[~(blob[pairs[:, 0]] | blob[pairs[:, 1]])]
-    # both directions of every pair, a's samples against b's line: one projection per line b
+    # both directions of every pair, a's samples against b's line, all pairs at once
     ab = np.concatenate([pairs, pairs[:, ::-1]])
-    ok = np.zeros(len(ab), dtype=bool)
-    order = np.argsort(ab[:, 1], kind="stable")
-    cuts = np.flatnonzero(np.diff(ab[order, 1])) + 1
-    for rows in np.split(order, cuts) if len(order) else []:  # lines with a neighbour
-        b = int(ab[rows[0], 1])
-        a = ab[rows, 0]
-        d, at = polyline.point_segment_distance(samples[a].reshape(-1, 3), locks[b].line)
-        d, at = d.reshape(len(a), -1), at.reshape(len(a), -1)
-        tol = closeness * 0.5 * (width[a] + width[b])
-        beside = (d <= tol[:, None]) & (at > 0) & (at < length[b])
-        # the same way: the first and last points beside it run along it from root to tip
-        first = np.argmax(beside, axis=1)
-        last = beside.shape[1] - 1 - np.argmax(beside[:, ::-1], axis=1)
-        k = np.arange(len(a))
-        ok[rows] = (beside.mean(axis=1) >= 0.6) & (at[k, last] > at[k, first])
+    a, b = ab[:, 0], ab[:, 1]
+    d, at = _project_rows(samples[a], [lk.line for lk in locks], b)
+    tol = closeness * 0.5 * (width[a] + width[b])
+    beside = (d <= tol[:, None]) & (at > 0) & (at < length[b][:, None])
+    # the same way: the first and last points beside it run along it from root to tip
+    first = np.argmax(beside, axis=1)
+    last = beside.shape[1] - 1 - np.argmax(beside[:, ::-1], axis=1)
+    k = np.arange(len(a))
+    ok = (beside.mean(axis=1) >= 0.6) & (at[k, last] > at[k, first])
     good = pairs[ok[: len(pairs)] | ok[len(pairs) :]].tolist()
     if not good:
         return locks
@@ -1086,6 +1080,57 @@ def merge_layers(locks: list[Lock], quads: QuadMesh, closeness: float) -> list[L
         edge = next((lk.cap_edge for lk in members if lk.cap_edge is not None), None)
         out.append(Lock("lock", longest.piece, line, widths, q, longest.root_method, edge))
     return out
+
+
+def _project_rows(
+    pts: np.ndarray, lines: list[np.ndarray], which: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Distance from every point of each row of ``pts`` ((r, k, 3) float) to the line
+    ``lines[which[row]]`` and the arc-length position of its nearest point ((r, k) each), all
+    rows at once: each point tries every segment of its row's line, the first of the nearest
+    wins, with :func:`polyline.point_segment_distance`'s arithmetic (a call per line costs far
+    more on the short lines here)."""
+    r, k = pts.shape[:2]
+    dist, pos = np.zeros((r, k)), np.zeros((r, k))
+    if r == 0:
+        return dist, pos
+    used = np.unique(which)
+    single = np.array([len(lines[i]) < 2 for i in used], dtype=bool)
+    # each line's segments: start, direction, squared length (1 if none), start's arc length
+    a, dr, den, cum0, seg_len, n_seg = [], [], [], [], [], np.zeros(len(lines), dtype=np.int64)
+    for i in used[~single]:  # lines with a neighbour: tens to hundreds
+        ln = np.asarray(lines[i], dtype=float)
+        step = np.diff(ln, axis=0)
+        sq = np.einsum("ij,ij->i", step, step)
+        cum = polyline.arc_length(ln)
+        a.append(ln[:-1])
+        dr.append(step)
+        den.append(np.where(sq > 0, sq, 1.0))
+        cum0.append(cum[:-1])
+        seg_len.append(np.diff(cum))
+        n_seg[i] = len(step)
+    rows = np.flatnonzero(n_seg[which] > 0)
+    if len(rows):
+        a, dr, den, cum0, seg_len = (np.concatenate(x) for x in (a, dr, den, cum0, seg_len))
+        seg_start = np.cumsum(n_seg) - n_seg
+        row_n = n_seg[which[rows]]
+        row, seg = _ranges(seg_start[which[rows]], seg_start[which[rows]] + row_n - 1)
+        ap = pts[rows[row]] - a[seg][:, None, :]  # (row-segment, k, 3)
+        d = dr[seg]
+        t = np.clip(np.einsum("nkj,nj->nk", ap, d) / den[seg][:, None], 0.0, 1.0)
+        ap -= t[..., None] * d[:, None, :]  # now the offset from the nearest point
+        d2 = np.einsum("nkj,nkj->nk", ap, ap)
+        start = np.cumsum(row_n) - row_n
+        least = np.minimum.reduceat(d2, start, axis=0)
+        at = np.where(d2 == least[row], np.arange(len(row))[:, None], len(row))
+        best = np.minimum.reduceat(at, start, axis=0)  # (rows, k) the first nearest
+        col = np.arange(k)
+        dist[rows] = np.sqrt(least)
+        pos[rows] = cum0[seg[best]] + t[best, col] * seg_len[seg[best]]
+    for i in used[single]:  # one point: the distance to it
+        mine = np.flatnonzero(which == i)
+        dist[mine] = np.linalg.norm(pts[mine] - np.asarray(lines[i], float)[0], axis=2)
+    return dist, pos
 
 
 def refit_on_caps(
