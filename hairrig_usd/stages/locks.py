@@ -136,18 +136,25 @@ def surface(quads: QuadMesh, keep: np.ndarray | None = None) -> Surface:
     ok = (tris[:, 0] != tris[:, 1]) & (tris[:, 1] != tris[:, 2]) & (tris[:, 0] != tris[:, 2])
     if keep is not None:
         ok &= np.asarray(keep, bool)[src]
-    tris, src = tris[ok], src[ok]
+    if not ok.all():  # most meshes have no degenerate or excluded triangle: no copies
+        tris, src = tris[ok], src[ok]
     n = len(quads.points)
     # one key per side (01, 12, 20); one stable sort of them (quick on the runs neighbouring
-    # faces make) gives the unique edges and the sides sharing one
-    u, v = tris, tris[:, [1, 2, 0]]
-    key = (np.minimum(u, v) * n + np.maximum(u, v)).ravel()
+    # faces make) gives the unique edges and the sides sharing one; built in place (these
+    # arrays are the mesh's largest)
+    v = np.empty_like(tris)
+    v[:, :2], v[:, 2] = tris[:, 1:], tris[:, 0]
+    key = np.minimum(tris, v)
+    np.maximum(tris, v, out=v)
+    key *= n
+    key += v
+    key = key.ravel()
     side_order = np.argsort(key, kind="stable")
     sk = key[side_order]
     new = np.ones(len(sk), dtype=bool)
-    new[1:] = sk[1:] != sk[:-1]
+    np.not_equal(sk[1:], sk[:-1], out=new[1:])
     ukey = sk[new]
-    edges = np.stack([ukey // max(n, 1), ukey % max(n, 1)], axis=1)
+    edges = np.stack(np.divmod(ukey, max(n, 1)), axis=1)
     # the edges are sorted, unique pairs: already a CSR matrix's rows
     indptr = np.zeros(n + 1, dtype=np.int64)
     np.cumsum(np.bincount(edges[:, 0], minlength=n), out=indptr[1:])
@@ -165,7 +172,7 @@ def surface(quads: QuadMesh, keep: np.ndarray | None = None) -> Surface:
     # consecutive sides of one edge (an edge of k faces makes k - 1 twins)
     same = np.flatnonzero(~new[1:])
     twins = np.stack([side_order[same], side_order[same + 1]], axis=1)
-    twin_ends = np.stack([sk[same] // max(n, 1), sk[same] % max(n, 1)], axis=1)
+    twin_ends = np.stack(np.divmod(sk[same], max(n, 1)), axis=1)
     return Surface(
         quads.points, tris, src, edges, piece, n_pieces, twins, twin_ends, by_piece,
         np.cumsum(count) - count,
