@@ -983,12 +983,34 @@ def _bands(
             lines.append((polyline.smooth(c, passes), w))
     if len(lines) < 2:
         return []
-    centre = quads.points[quads.quads[q]].mean(axis=1)
-    dist = np.stack([polyline.point_segment_distance(centre, ln)[0] for ln, _ in lines])
-    near = np.argmin(dist, axis=0)
+    near = _nearest_line(quads.points[quads.quads[q]].mean(axis=1), [ln for ln, _ in lines])
     for k, (ln, w) in enumerate(lines):
         if (near == k).any():
             out.append((ln, w, q[near == k]))
+    return out
+
+
+def _nearest_line(points: np.ndarray, lines: list[np.ndarray]) -> np.ndarray:
+    """(n,) int: the line of ``lines`` (each (s, 3) float, s >= 2) nearest each point, the
+    first of equals. Every segment of every line is tried at once, in blocks of points, by
+    :func:`polyline.point_segment_distance`'s formulas (a call per line and its k-d tree cost
+    more on a lock's few bands), by coordinate columns: (points, segments) planes are far
+    quicker than rows of 3 (its einsum sums them otherwise: last-bit differences)."""
+    a = np.concatenate([ln[:-1] for ln in lines])
+    ab = np.concatenate([np.diff(ln, axis=0) for ln in lines])
+    den = np.einsum("ij,ij->i", ab, ab)
+    den = np.where(den > 0, den, 1.0)
+    starts = np.cumsum([0] + [len(ln) - 1 for ln in lines[:-1]])
+    a, ab, p = a.T, ab.T, np.ascontiguousarray(np.asarray(points, dtype=float).T)
+    out = np.empty(len(points), dtype=np.int64)
+    step = max(1, (1 << 16) // len(den))
+    for lo in range(0, len(points), step):  # blocks of points: bounded memory
+        ap = [p[k, lo : lo + step, None] - a[k] for k in range(3)]
+        t = np.clip((ap[0] * ab[0] + ap[1] * ab[1] + ap[2] * ab[2]) / den, 0.0, 1.0)
+        x = [ap[k] - t * ab[k] for k in range(3)]  # from the nearest point of each segment
+        d2 = x[0] * x[0] + x[1] * x[1] + x[2] * x[2]
+        d2 = np.minimum.reduceat(d2, starts, axis=1)
+        out[lo : lo + step] = np.argmin(np.sqrt(d2), axis=1)  # ties as among the distances
     return out
 
 
@@ -1095,8 +1117,9 @@ def _project_rows(
     """Distance from every point of each row of ``pts`` ((r, k, 3) float) to the line
     ``lines[which[row]]`` and the arc-length position of its nearest point ((r, k) each), all
     rows at once: each point tries every segment of its row's line, the first of the nearest
-    wins, with :func:`polyline.point_segment_distance`'s arithmetic (a call per line costs far
-    more on the short lines here)."""
+    wins, by :func:`polyline.point_segment_distance`'s formulas (a call per line costs far more
+    on the short lines here; its einsum sums the coordinates otherwise: last-bit
+    differences)."""
     r, k = pts.shape[:2]
     dist, pos = np.zeros((r, k)), np.zeros((r, k))
     if r == 0:
