@@ -1145,11 +1145,13 @@ def _project_rows(
         seg_start = np.cumsum(n_seg) - n_seg
         row_n = n_seg[which[rows]]
         row, seg = _ranges(seg_start[which[rows]], seg_start[which[rows]] + row_n - 1)
-        ap = pts[rows[row]] - a[seg][:, None, :]  # (row-segment, k, 3)
-        d = dr[seg]
-        t = np.clip(np.einsum("nkj,nj->nk", ap, d) / den[seg][:, None], 0.0, 1.0)
-        ap -= t[..., None] * d[:, None, :]  # now the offset from the nearest point
-        d2 = np.einsum("nkj,nkj->nk", ap, ap)
+        # by coordinate columns, (row-segment, k) planes: far quicker than rows of 3
+        at_row = rows[row]
+        ap = [pts[at_row, :, c] - a[seg, c][:, None] for c in range(3)]
+        d = [dr[seg, c][:, None] for c in range(3)]
+        t = np.clip((ap[0] * d[0] + ap[1] * d[1] + ap[2] * d[2]) / den[seg][:, None], 0.0, 1.0)
+        x = [ap[c] - t * d[c] for c in range(3)]  # from the nearest point of each segment
+        d2 = x[0] * x[0] + x[1] * x[1] + x[2] * x[2]
         start = np.cumsum(row_n) - row_n
         least = np.minimum.reduceat(d2, start, axis=0)
         at = np.where(d2 == least[row], np.arange(len(row))[:, None], len(row))
