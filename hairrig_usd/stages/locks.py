@@ -293,6 +293,16 @@ class Slabs:
     def n(self) -> int:
         return len(self.slab)
 
+    @cached_property
+    def seg_mid(self) -> np.ndarray:
+        """(S, 3) float the middle of each segment (read only)."""
+        return 0.5 * (self.seg_a + self.seg_b)
+
+    @cached_property
+    def seg_len(self) -> np.ndarray:
+        """(S,) float the length of each segment (read only)."""
+        return _norms(self.seg_b - self.seg_a)
+
     @property
     def tri_first(self) -> np.ndarray:
         """(t,) int the pair of each triangle's first slab (pairs run triangle by triangle)."""
@@ -809,8 +819,7 @@ def wrapping(
     crown).
     """
     sl = f.slabs
-    mid = 0.5 * (sl.seg_a + sl.seg_b)
-    rel = mid - head.center
+    rel = sl.seg_mid - head.center
     r = _norms(rel)
     u = rel / np.maximum(r, 1e-300)[:, None]
     mean = np.stack([np.bincount(sl.seg_node, u[:, k], sl.n) for k in range(3)], 1)
@@ -917,15 +926,17 @@ def _stations(s: Surface, f: _Field, tri_lock: np.ndarray, n_locks: int, cap_tri
     seg_lock = tri_lock[sl.seg_tri]
     ok = seg_lock >= 0
     slab = sl.slab[sl.seg_node][ok]
-    seg_len = _norms(sl.seg_b[ok] - sl.seg_a[ok])
-    mid = 0.5 * (sl.seg_a[ok] + sl.seg_b[ok])
+    seg_len, mid = sl.seg_len[ok], sl.seg_mid[ok]
     stride = int(slab.max(initial=0)) + 1
-    ukey, inv, _, _ = _sort_unique(seg_lock[ok] * stride + slab)
+    ukey, inv, order, new = _sort_unique(seg_lock[ok] * stride + slab)
     w = np.maximum(np.bincount(inv, seg_len, len(ukey)).astype(float), 1e-300)
     cen = np.stack([np.bincount(inv, seg_len * mid[:, k], len(ukey)) for k in range(3)], 1)
     cen = cen.astype(float).reshape(-1, 3) / w[:, None]
+    # each row's largest distance from its centroid: one reduceat over the sort (ufunc.at is
+    # slow)
     spread = np.zeros(len(ukey))
-    np.maximum.at(spread, inv, _norms(mid - cen[inv]))
+    if len(ukey):
+        spread = np.maximum.reduceat(_norms(mid - cen[inv])[order], np.flatnonzero(new))
     on_cap = np.bincount(inv, seg_len * cap_tri[sl.seg_tri][ok], len(ukey)) > 0.5 * w
     bounds = np.searchsorted(ukey // stride, np.arange(n_locks + 1))
     return cen, spread, on_cap, bounds, ukey % stride
@@ -951,8 +962,7 @@ def _bands(
     """
     sl = f.slabs
     sel = (tri_lock[sl.seg_tri] == lock) & np.isin(sl.slab[sl.seg_node], slabs)
-    a, b = sl.seg_a[sel], sl.seg_b[sel]
-    mid, length = 0.5 * (a + b), np.linalg.norm(b - a, axis=1)
+    mid, length = sl.seg_mid[sel], sl.seg_len[sel]
     slab = sl.slab[sl.seg_node][sel]
     rel = mid - head.center
     flat = rel - np.outer(rel @ head.up, head.up) if head.up is not None else None
