@@ -120,6 +120,17 @@ def _norms(v: np.ndarray) -> np.ndarray:
     return np.sqrt(v[:, 0] * v[:, 0] + v[:, 1] * v[:, 1] + v[:, 2] * v[:, 2])
 
 
+def _median(v: np.ndarray) -> float:
+    """float(np.median(v)) for a short (k,) float ``v``, bit for bit (the middle value, or the
+    mean of the middle two, of the sorted values) without np.median's overhead, which costs
+    more than the sort on the short rows of widths here."""
+    s = np.sort(v)
+    h = len(s) // 2
+    if len(s) == 0 or np.isnan(s[-1]):  # nothing or a NaN: np.median's own answer
+        return float(np.median(v))
+    return float(s[h]) if len(s) % 2 else float((s[h - 1] + s[h]) / 2.0)
+
+
 def _distances(points: np.ndarray, i: np.ndarray, j: np.ndarray) -> np.ndarray:
     """|points[i] - points[j]| row by row, bit for bit as np.linalg.norm(axis=1) sums the
     squares ((x² + y²) + z²), by coordinate columns: several times quicker on long lists."""
@@ -190,7 +201,9 @@ def _edge_graph(s: Surface, across: bool = False) -> sparse.csr_matrix:
         # no copy of every triangle's corners reordered
         side = s.twins
         extra = s.tris.ravel()[side + np.where(side % 3 == 0, 2, -1)]
-        extra = extra[extra[:, 0] != extra[:, 1]]
+        ok = extra[:, 0] != extra[:, 1]
+        if not ok.all():  # a corner shared round an edge (a fold): no copy otherwise
+            extra = extra[ok]
         e = np.concatenate([e, extra])
         w = np.concatenate([w, _distances(s.points, extra[:, 0], extra[:, 1])])
     return sparse.coo_matrix((np.maximum(w, 1e-300), (e[:, 0], e[:, 1])), shape=(n, n)).tocsr()
@@ -1041,7 +1054,10 @@ def _clean_strands(
     own = own[own >= 0]
     if len(own) < 0.9 * len(lock_quads) or len(lock_quads) == 0:
         return []
-    ids, inside = np.unique(own, return_counts=True)  # a quad is one strand's: count = share
+    if own.min() == own.max():  # one strand (most locks): no unique
+        ids, inside = own[:1], np.array([len(own)])
+    else:
+        ids, inside = np.unique(own, return_counts=True)  # a quad is one strand's: count = share
     if (inside < 0.9 * strand_size[ids]).any() or any(strands[i].bit for i in ids):
         return []
     if len(ids) == 1:
@@ -1069,7 +1085,7 @@ def merge_layers(locks: list[Lock], quads: QuadMesh, closeness: float) -> list[L
 
     f = np.linspace(0.0, 1.0, 12)
     samples = np.stack([polyline.at_fractions(lk.line, f) for lk in locks])  # (n, 12, 3)
-    width = np.array([max(lk.width, 1e-12) for lk in locks])
+    width = np.array([max(_median(lk.widths) if len(lk.widths) else 0.0, 1e-12) for lk in locks])
     length = np.array([polyline.length(lk.line) for lk in locks])
     from scipy.spatial import cKDTree
 
@@ -1321,7 +1337,7 @@ def _lock_lines(
         line = polyline.smooth(cen[a:b], params.smooth)
         widths = 2.0 * spread[a:b]
         n = sheet_chain_count(
-            float(np.median(widths)), polyline.length(line), sheet_max_aspect, params.max_bands
+            _median(widths), polyline.length(line), sheet_max_aspect, params.max_bands
         )
         if n == 1:
             found.setdefault(piece, []).append((method, line, widths, q, edge))
