@@ -6,6 +6,12 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 
+def _norms(v: np.ndarray) -> np.ndarray:
+    """Lengths of the rows of (m, 3) float ``v``, bit for bit as np.linalg.norm(v, axis=1) sums
+    the squares ((x² + y²) + z²), by columns: several times quicker."""
+    return np.sqrt(v[:, 0] * v[:, 0] + v[:, 1] * v[:, 1] + v[:, 2] * v[:, 2])
+
+
 def point_triangle_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray, c: np.ndarray):
     """Distance from points ``p`` to triangles ``(a, b, c)``, row by row: (k,) float.
 
@@ -62,7 +68,7 @@ def point_triangle_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray, c: np.n
                 v = np.where(den != 0, vb[i] / den, 0.0)
                 w = np.where(den != 0, vc[i] / den, 0.0)
                 out[i] = a[i] + v[:, None] * ab[i] + w[:, None] * ac[i]
-    return np.linalg.norm(p - out, axis=1)
+    return _norms(p - out)
 
 
 def quad_triangles(quads: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -92,8 +98,13 @@ def contacts(
     if len(probes) == 0 or len(tris) == 0:
         return empty
     corners = points[tris]
-    cen = corners.mean(axis=1)
-    own = np.linalg.norm(corners - cen[:, None], axis=2).max(axis=1)  # each triangle's reach
+    # by coordinates, bit for bit as mean(axis=1) and norm(axis=2) sum them, several times
+    # quicker than their reductions along axes of 3
+    cen = (corners[:, 0] + corners[:, 1] + corners[:, 2]) / 3.0
+    rel = corners - cen[:, None]
+    x, y, z = rel[..., 0], rel[..., 1], rel[..., 2]
+    far = np.sqrt(x * x + y * y + z * z)
+    own = np.maximum(np.maximum(far[:, 0], far[:, 1]), far[:, 2])  # each triangle's reach
     radius = np.broadcast_to(np.asarray(radius, float), (len(probes),))
     # One large triangle would widen every query: the triangles are searched in groups of
     # about equal reach (doublings of the median's), each to the largest radius plus the
@@ -114,7 +125,7 @@ def contacts(
         return empty
     # keep the pairs within each triangle's own reach (about half), then sort them by probe,
     # then triangle: one int key (pairs are distinct: any sort gives one order)
-    near = np.linalg.norm(probes[pi] - cen[ti], axis=1) <= radius[pi] + own[ti]
+    near = _norms(probes[pi] - cen[ti]) <= radius[pi] + own[ti]
     pi, ti = pi[near], ti[near]
     order = np.argsort(pi * len(tris) + ti)
     pi, ti = pi[order], ti[order]
