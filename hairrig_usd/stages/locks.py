@@ -385,12 +385,18 @@ def level_slabs(s: Surface, level: np.ndarray) -> Slabs:
     cp, D = cp[ok].ravel(), D[ok].ravel()
     corner = tris[pair_tri[cp]].ravel()
     rows = 3 * np.arange(len(cp))  # flat indices: quicker than (row, column) pairs
+    cols = np.ascontiguousarray(np.asarray(s.points, dtype=float).T)
 
     def cut(i: np.ndarray, j: np.ndarray) -> np.ndarray:
-        """Where side (i, j) of each row's triangle crosses mid."""
+        """Where side (i, j) of each row's triangle crosses mid (by coordinate columns:
+        quicker than rows of 3)."""
         di, dj = D[rows + i], D[rows + j]
-        pi, pj = s.points[corner[rows + i]], s.points[corner[rows + j]]
-        return pi + (di / (di - dj))[:, None] * (pj - pi)
+        ci, cj = corner[rows + i], corner[rows + j]
+        t = di / (di - dj)
+        out = np.empty((len(t), 3))
+        for k, c in enumerate(cols):
+            out[:, k] = c[ci] + t * (c[cj] - c[ci])
+        return out
 
     first_side = np.where(side[0][ok], 0, 1)  # side 01, else 12
     last_side = np.where(side[2][ok], 2, 1)  # side 20, else 12
