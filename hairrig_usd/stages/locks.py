@@ -120,6 +120,17 @@ def _norms(v: np.ndarray) -> np.ndarray:
     return np.sqrt(v[:, 0] * v[:, 0] + v[:, 1] * v[:, 1] + v[:, 2] * v[:, 2])
 
 
+def _median(v: np.ndarray) -> float:
+    """float(np.median(v)) for a short (k,) float ``v``, bit for bit (the middle value, or the
+    mean of the middle two, of the sorted values) without np.median's overhead, which costs
+    more than the sort on the short rows of widths here."""
+    s = np.sort(v)
+    h = len(s) // 2
+    if len(s) == 0 or np.isnan(s[-1]):  # nothing or a NaN: np.median's own answer
+        return float(np.median(v))
+    return float(s[h]) if len(s) % 2 else float((s[h - 1] + s[h]) / 2.0)
+
+
 def _distances(points: np.ndarray, i: np.ndarray, j: np.ndarray) -> np.ndarray:
     """|points[i] - points[j]| row by row, bit for bit as np.linalg.norm(axis=1) sums the
     squares ((x² + y²) + z²), by coordinate columns: several times quicker on long lists."""
@@ -136,18 +147,25 @@ def surface(quads: QuadMesh, keep: np.ndarray | None = None) -> Surface:
     ok = (tris[:, 0] != tris[:, 1]) & (tris[:, 1] != tris[:, 2]) & (tris[:, 0] != tris[:, 2])
     if keep is not None:
         ok &= np.asarray(keep, bool)[src]
-    tris, src = tris[ok], src[ok]
+    if not ok.all():  # most meshes have no degenerate or excluded triangle: no copies
+        tris, src = tris[ok], src[ok]
     n = len(quads.points)
     # one key per side (01, 12, 20); one stable sort of them (quick on the runs neighbouring
-    # faces make) gives the unique edges and the sides sharing one
-    u, v = tris, tris[:, [1, 2, 0]]
-    key = (np.minimum(u, v) * n + np.maximum(u, v)).ravel()
+    # faces make) gives the unique edges and the sides sharing one; built in place (these
+    # arrays are the mesh's largest)
+    v = np.empty_like(tris)
+    v[:, :2], v[:, 2] = tris[:, 1:], tris[:, 0]
+    key = np.minimum(tris, v)
+    np.maximum(tris, v, out=v)
+    key *= n
+    key += v
+    key = key.ravel()
     side_order = np.argsort(key, kind="stable")
     sk = key[side_order]
     new = np.ones(len(sk), dtype=bool)
-    new[1:] = sk[1:] != sk[:-1]
+    np.not_equal(sk[1:], sk[:-1], out=new[1:])
     ukey = sk[new]
-    edges = np.stack([ukey // max(n, 1), ukey % max(n, 1)], axis=1)
+    edges = np.stack(np.divmod(ukey, max(n, 1)), axis=1)
     # the edges are sorted, unique pairs: already a CSR matrix's rows
     indptr = np.zeros(n + 1, dtype=np.int64)
     np.cumsum(np.bincount(edges[:, 0], minlength=n), out=indptr[1:])
@@ -165,7 +183,7 @@ def surface(quads: QuadMesh, keep: np.ndarray | None = None) -> Surface:
     # consecutive sides of one edge (an edge of k faces makes k - 1 twins)
     same = np.flatnonzero(~new[1:])
     twins = np.stack([side_order[same], side_order[same + 1]], axis=1)
-    twin_ends = np.stack([sk[same] // max(n, 1), sk[same] % max(n, 1)], axis=1)
+    twin_ends = np.stack(np.divmod(sk[same], max(n, 1)), axis=1)
     return Surface(
         quads.points, tris, src, edges, piece, n_pieces, twins, twin_ends, by_piece,
         np.cumsum(count) - count,
@@ -179,9 +197,13 @@ def _edge_graph(s: Surface, across: bool = False) -> sparse.csr_matrix:
     n = len(s.points)
     e, w = s.edges, s.edge_len
     if across:
-        opposite = s.tris[:, [2, 0, 1]].ravel()  # the corner facing each side (01, 12, 20)
-        extra = opposite[s.twins]
-        extra = extra[extra[:, 0] != extra[:, 1]]
+        # the corner facing each twin side (01, 12, 20 face corners 2, 0, 1), by flat index:
+        # no copy of every triangle's corners reordered
+        side = s.twins
+        extra = s.tris.ravel()[side + np.where(side % 3 == 0, 2, -1)]
+        ok = extra[:, 0] != extra[:, 1]
+        if not ok.all():  # a corner shared round an edge (a fold): no copy otherwise
+            extra = extra[ok]
         e = np.concatenate([e, extra])
         w = np.concatenate([w, _distances(s.points, extra[:, 0], extra[:, 1])])
     return sparse.coo_matrix((np.maximum(w, 1e-300), (e[:, 0], e[:, 1])), shape=(n, n)).tocsr()
@@ -284,6 +306,16 @@ class Slabs:
     def n(self) -> int:
         return len(self.slab)
 
+    @cached_property
+    def seg_mid(self) -> np.ndarray:
+        """(S, 3) float the middle of each segment (read only)."""
+        return 0.5 * (self.seg_a + self.seg_b)
+
+    @cached_property
+    def seg_len(self) -> np.ndarray:
+        """(S,) float the length of each segment (read only)."""
+        return _norms(self.seg_b - self.seg_a)
+
     @property
     def tri_first(self) -> np.ndarray:
         """(t,) int the pair of each triangle's first slab (pairs run triangle by triangle)."""
@@ -353,12 +385,18 @@ def level_slabs(s: Surface, level: np.ndarray) -> Slabs:
     cp, D = cp[ok].ravel(), D[ok].ravel()
     corner = tris[pair_tri[cp]].ravel()
     rows = 3 * np.arange(len(cp))  # flat indices: quicker than (row, column) pairs
+    cols = np.ascontiguousarray(np.asarray(s.points, dtype=float).T)
 
     def cut(i: np.ndarray, j: np.ndarray) -> np.ndarray:
-        """Where side (i, j) of each row's triangle crosses mid."""
+        """Where side (i, j) of each row's triangle crosses mid (by coordinate columns:
+        quicker than rows of 3)."""
         di, dj = D[rows + i], D[rows + j]
-        pi, pj = s.points[corner[rows + i]], s.points[corner[rows + j]]
-        return pi + (di / (di - dj))[:, None] * (pj - pi)
+        ci, cj = corner[rows + i], corner[rows + j]
+        t = di / (di - dj)
+        out = np.empty((len(t), 3))
+        for k, c in enumerate(cols):
+            out[:, k] = c[ci] + t * (c[cj] - c[ci])
+        return out
 
     first_side = np.where(side[0][ok], 0, 1)  # side 01, else 12
     last_side = np.where(side[2][ok], 2, 1)  # side 20, else 12
@@ -800,8 +838,7 @@ def wrapping(
     crown).
     """
     sl = f.slabs
-    mid = 0.5 * (sl.seg_a + sl.seg_b)
-    rel = mid - head.center
+    rel = sl.seg_mid - head.center
     r = _norms(rel)
     u = rel / np.maximum(r, 1e-300)[:, None]
     mean = np.stack([np.bincount(sl.seg_node, u[:, k], sl.n) for k in range(3)], 1)
@@ -908,15 +945,17 @@ def _stations(s: Surface, f: _Field, tri_lock: np.ndarray, n_locks: int, cap_tri
     seg_lock = tri_lock[sl.seg_tri]
     ok = seg_lock >= 0
     slab = sl.slab[sl.seg_node][ok]
-    seg_len = _norms(sl.seg_b[ok] - sl.seg_a[ok])
-    mid = 0.5 * (sl.seg_a[ok] + sl.seg_b[ok])
+    seg_len, mid = sl.seg_len[ok], sl.seg_mid[ok]
     stride = int(slab.max(initial=0)) + 1
-    ukey, inv, _, _ = _sort_unique(seg_lock[ok] * stride + slab)
+    ukey, inv, order, new = _sort_unique(seg_lock[ok] * stride + slab)
     w = np.maximum(np.bincount(inv, seg_len, len(ukey)).astype(float), 1e-300)
     cen = np.stack([np.bincount(inv, seg_len * mid[:, k], len(ukey)) for k in range(3)], 1)
     cen = cen.astype(float).reshape(-1, 3) / w[:, None]
+    # each row's largest distance from its centroid: one reduceat over the sort (ufunc.at is
+    # slow)
     spread = np.zeros(len(ukey))
-    np.maximum.at(spread, inv, _norms(mid - cen[inv]))
+    if len(ukey):
+        spread = np.maximum.reduceat(_norms(mid - cen[inv])[order], np.flatnonzero(new))
     on_cap = np.bincount(inv, seg_len * cap_tri[sl.seg_tri][ok], len(ukey)) > 0.5 * w
     bounds = np.searchsorted(ukey // stride, np.arange(n_locks + 1))
     return cen, spread, on_cap, bounds, ukey % stride
@@ -942,8 +981,7 @@ def _bands(
     """
     sl = f.slabs
     sel = (tri_lock[sl.seg_tri] == lock) & np.isin(sl.slab[sl.seg_node], slabs)
-    a, b = sl.seg_a[sel], sl.seg_b[sel]
-    mid, length = 0.5 * (a + b), np.linalg.norm(b - a, axis=1)
+    mid, length = sl.seg_mid[sel], sl.seg_len[sel]
     slab = sl.slab[sl.seg_node][sel]
     rel = mid - head.center
     flat = rel - np.outer(rel @ head.up, head.up) if head.up is not None else None
@@ -974,12 +1012,34 @@ def _bands(
             lines.append((polyline.smooth(c, passes), w))
     if len(lines) < 2:
         return []
-    centre = quads.points[quads.quads[q]].mean(axis=1)
-    dist = np.stack([polyline.point_segment_distance(centre, ln)[0] for ln, _ in lines])
-    near = np.argmin(dist, axis=0)
+    near = _nearest_line(quads.points[quads.quads[q]].mean(axis=1), [ln for ln, _ in lines])
     for k, (ln, w) in enumerate(lines):
         if (near == k).any():
             out.append((ln, w, q[near == k]))
+    return out
+
+
+def _nearest_line(points: np.ndarray, lines: list[np.ndarray]) -> np.ndarray:
+    """(n,) int: the line of ``lines`` (each (s, 3) float, s >= 2) nearest each point, the
+    first of equals. Every segment of every line is tried at once, in blocks of points, by
+    :func:`polyline.point_segment_distance`'s formulas (a call per line and its k-d tree cost
+    more on a lock's few bands), by coordinate columns: (points, segments) planes are far
+    quicker than rows of 3 (its einsum sums them otherwise: last-bit differences)."""
+    a = np.concatenate([ln[:-1] for ln in lines])
+    ab = np.concatenate([np.diff(ln, axis=0) for ln in lines])
+    den = np.einsum("ij,ij->i", ab, ab)
+    den = np.where(den > 0, den, 1.0)
+    starts = np.cumsum([0] + [len(ln) - 1 for ln in lines[:-1]])
+    a, ab, p = a.T, ab.T, np.ascontiguousarray(np.asarray(points, dtype=float).T)
+    out = np.empty(len(points), dtype=np.int64)
+    step = max(1, (1 << 16) // len(den))
+    for lo in range(0, len(points), step):  # blocks of points: bounded memory
+        ap = [p[k, lo : lo + step, None] - a[k] for k in range(3)]
+        t = np.clip((ap[0] * ab[0] + ap[1] * ab[1] + ap[2] * ab[2]) / den, 0.0, 1.0)
+        x = [ap[k] - t * ab[k] for k in range(3)]  # from the nearest point of each segment
+        d2 = x[0] * x[0] + x[1] * x[1] + x[2] * x[2]
+        d2 = np.minimum.reduceat(d2, starts, axis=1)
+        out[lo : lo + step] = np.argmin(np.sqrt(d2), axis=1)  # ties as among the distances
     return out
 
 
@@ -1000,7 +1060,10 @@ def _clean_strands(
     own = own[own >= 0]
     if len(own) < 0.9 * len(lock_quads) or len(lock_quads) == 0:
         return []
-    ids, inside = np.unique(own, return_counts=True)  # a quad is one strand's: count = share
+    if own.min() == own.max():  # one strand (most locks): no unique
+        ids, inside = own[:1], np.array([len(own)])
+    else:
+        ids, inside = np.unique(own, return_counts=True)  # a quad is one strand's: count = share
     if (inside < 0.9 * strand_size[ids]).any() or any(strands[i].bit for i in ids):
         return []
     if len(ids) == 1:
@@ -1028,7 +1091,7 @@ def merge_layers(locks: list[Lock], quads: QuadMesh, closeness: float) -> list[L
 
     f = np.linspace(0.0, 1.0, 12)
     samples = np.stack([polyline.at_fractions(lk.line, f) for lk in locks])  # (n, 12, 3)
-    width = np.array([max(lk.width, 1e-12) for lk in locks])
+    width = np.array([max(_median(lk.widths) if len(lk.widths) else 0.0, 1e-12) for lk in locks])
     length = np.array([polyline.length(lk.line) for lk in locks])
     from scipy.spatial import cKDTree
 
@@ -1042,23 +1105,17 @@ def merge_layers(locks: list[Lock], quads: QuadMesh, closeness: float) -> list[L
     pairs = lock_pairs[hits >= 4]
     blob = np.array([lk.kind == "blob" for lk in locks])
     pairs = pairs[~(blob[pairs[:, 0]] | blob[pairs[:, 1]])]
-    # both directions of every pair, a's samples against b's line: one projection per line b
+    # both directions of every pair, a's samples against b's line, all pairs at once
     ab = np.concatenate([pairs, pairs[:, ::-1]])
-    ok = np.zeros(len(ab), dtype=bool)
-    order = np.argsort(ab[:, 1], kind="stable")
-    cuts = np.flatnonzero(np.diff(ab[order, 1])) + 1
-    for rows in np.split(order, cuts) if len(order) else []:  # lines with a neighbour
-        b = int(ab[rows[0], 1])
-        a = ab[rows, 0]
-        d, at = polyline.point_segment_distance(samples[a].reshape(-1, 3), locks[b].line)
-        d, at = d.reshape(len(a), -1), at.reshape(len(a), -1)
-        tol = closeness * 0.5 * (width[a] + width[b])
-        beside = (d <= tol[:, None]) & (at > 0) & (at < length[b])
-        # the same way: the first and last points beside it run along it from root to tip
-        first = np.argmax(beside, axis=1)
-        last = beside.shape[1] - 1 - np.argmax(beside[:, ::-1], axis=1)
-        k = np.arange(len(a))
-        ok[rows] = (beside.mean(axis=1) >= 0.6) & (at[k, last] > at[k, first])
+    a, b = ab[:, 0], ab[:, 1]
+    d, at = _project_rows(samples[a], [lk.line for lk in locks], b)
+    tol = closeness * 0.5 * (width[a] + width[b])
+    beside = (d <= tol[:, None]) & (at > 0) & (at < length[b][:, None])
+    # the same way: the first and last points beside it run along it from root to tip
+    first = np.argmax(beside, axis=1)
+    last = beside.shape[1] - 1 - np.argmax(beside[:, ::-1], axis=1)
+    k = np.arange(len(a))
+    ok = (beside.mean(axis=1) >= 0.6) & (at[k, last] > at[k, first])
     good = pairs[ok[: len(pairs)] | ok[len(pairs) :]].tolist()
     if not good:
         return locks
@@ -1084,6 +1141,60 @@ def merge_layers(locks: list[Lock], quads: QuadMesh, closeness: float) -> list[L
         edge = next((lk.cap_edge for lk in members if lk.cap_edge is not None), None)
         out.append(Lock("lock", longest.piece, line, widths, q, longest.root_method, edge))
     return out
+
+
+def _project_rows(
+    pts: np.ndarray, lines: list[np.ndarray], which: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Distance from every point of each row of ``pts`` ((r, k, 3) float) to the line
+    ``lines[which[row]]`` and the arc-length position of its nearest point ((r, k) each), all
+    rows at once: each point tries every segment of its row's line, the first of the nearest
+    wins, by :func:`polyline.point_segment_distance`'s formulas (a call per line costs far more
+    on the short lines here; its einsum sums the coordinates otherwise: last-bit
+    differences)."""
+    r, k = pts.shape[:2]
+    dist, pos = np.zeros((r, k)), np.zeros((r, k))
+    if r == 0:
+        return dist, pos
+    used = np.unique(which)
+    single = np.array([len(lines[i]) < 2 for i in used], dtype=bool)
+    # each line's segments: start, direction, squared length (1 if none), start's arc length
+    a, dr, den, cum0, seg_len, n_seg = [], [], [], [], [], np.zeros(len(lines), dtype=np.int64)
+    for i in used[~single]:  # lines with a neighbour: tens to hundreds
+        ln = np.asarray(lines[i], dtype=float)
+        step = np.diff(ln, axis=0)
+        sq = np.einsum("ij,ij->i", step, step)
+        cum = polyline.arc_length(ln)
+        a.append(ln[:-1])
+        dr.append(step)
+        den.append(np.where(sq > 0, sq, 1.0))
+        cum0.append(cum[:-1])
+        seg_len.append(np.diff(cum))
+        n_seg[i] = len(step)
+    rows = np.flatnonzero(n_seg[which] > 0)
+    if len(rows):
+        a, dr, den, cum0, seg_len = (np.concatenate(x) for x in (a, dr, den, cum0, seg_len))
+        seg_start = np.cumsum(n_seg) - n_seg
+        row_n = n_seg[which[rows]]
+        row, seg = _ranges(seg_start[which[rows]], seg_start[which[rows]] + row_n - 1)
+        # by coordinate columns, (row-segment, k) planes: far quicker than rows of 3
+        at_row = rows[row]
+        ap = [pts[at_row, :, c] - a[seg, c][:, None] for c in range(3)]
+        d = [dr[seg, c][:, None] for c in range(3)]
+        t = np.clip((ap[0] * d[0] + ap[1] * d[1] + ap[2] * d[2]) / den[seg][:, None], 0.0, 1.0)
+        x = [ap[c] - t * d[c] for c in range(3)]  # from the nearest point of each segment
+        d2 = x[0] * x[0] + x[1] * x[1] + x[2] * x[2]
+        start = np.cumsum(row_n) - row_n
+        least = np.minimum.reduceat(d2, start, axis=0)
+        at = np.where(d2 == least[row], np.arange(len(row))[:, None], len(row))
+        best = np.minimum.reduceat(at, start, axis=0)  # (rows, k) the first nearest
+        col = np.arange(k)
+        dist[rows] = np.sqrt(least)
+        pos[rows] = cum0[seg[best]] + t[best, col] * seg_len[seg[best]]
+    for i in used[single]:  # one point: the distance to it
+        mine = np.flatnonzero(which == i)
+        dist[mine] = np.linalg.norm(pts[mine] - np.asarray(lines[i], float)[0], axis=2)
+    return dist, pos
 
 
 def refit_on_caps(
@@ -1232,7 +1343,7 @@ def _lock_lines(
         line = polyline.smooth(cen[a:b], params.smooth)
         widths = 2.0 * spread[a:b]
         n = sheet_chain_count(
-            float(np.median(widths)), polyline.length(line), sheet_max_aspect, params.max_bands
+            _median(widths), polyline.length(line), sheet_max_aspect, params.max_bands
         )
         if n == 1:
             found.setdefault(piece, []).append((method, line, widths, q, edge))
@@ -1254,12 +1365,17 @@ def _with_evidence(found, quads: QuadMesh, paper: _Paper | None) -> tuple[list[L
         evidence[how] = evidence.get(how, 0) + len(new)
         locks.extend(new)
 
+    strand_len: dict[int, float] = {}  # each strand's line length, by id: asked per lock
+
     def clean(q: np.ndarray, length: float) -> list[Strand]:
         """The paper's strands quads ``q`` are exactly, when each runs the lock's ``length``
         (belts running across a strip make short strands: their lines are no lock's)."""
         found = paper.clean(q) if paper is not None else []
-        if any(polyline.length(st.centerline) < 0.7 * length for st in found):
-            return []
+        for st in found:
+            if id(st) not in strand_len:
+                strand_len[id(st)] = polyline.length(st.centerline)
+            if strand_len[id(st)] < 0.7 * length:
+                return []
         return found
 
     for piece, items in found.items():
@@ -1268,8 +1384,8 @@ def _with_evidence(found, quads: QuadMesh, paper: _Paper | None) -> tuple[list[L
         # (the corners of a wide card's edge).
         whole = np.concatenate([it[3] for it in items])
         split = any(m == "split at the scalp" for m, *_ in items)
-        longest = max(polyline.length(it[1]) for it in items)
-        strands = clean(whole, longest) if len(items) >= 2 and not split else []
+        lengths = [polyline.length(it[1]) for it in items]
+        strands = clean(whole, max(lengths)) if len(items) >= 2 and not split else []
         if strands:
             main = max(items, key=lambda it: len(it[3]))
             add(
@@ -1277,8 +1393,8 @@ def _with_evidence(found, quads: QuadMesh, paper: _Paper | None) -> tuple[list[L
                 "strand lines",
             )
             continue
-        for method, line, widths, q, edge in items:
-            strands = clean(q, polyline.length(line))
+        for (method, line, widths, q, edge), length in zip(items, lengths):
+            strands = clean(q, length)
             if strands:
                 add(_strand_locks(quads, q, line[0], strands, piece, method, edge), "strand lines")
             else:
