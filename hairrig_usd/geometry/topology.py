@@ -7,6 +7,8 @@ inputs.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 
@@ -193,3 +195,36 @@ def split_polygon_strips(
         tris = np.zeros((0, 3), dtype=np.int64)
         tri_poly = np.zeros(0, dtype=np.int64)
     return quads, quad_poly, tris, tri_poly
+
+
+def unique_rows(cols, return_counts: bool = False):
+    """Sorted unique rows of the integer columns ``cols`` (equal-length 1-D arrays), far faster
+    than ``np.unique(axis=0)``: a tuple of columns (and the count of each row).
+
+    Rows are packed into one int64 key (mixed radix over the columns' ranges) when it fits,
+    else sorted with ``lexsort``.
+    """
+    cols = [np.asarray(c, dtype=np.int64) for c in cols]
+    if len(cols[0]) == 0:
+        out = tuple(np.zeros(0, dtype=np.int64) for _ in cols)
+        return (out, np.zeros(0, dtype=np.int64)) if return_counts else out
+    lo = [int(c.min()) for c in cols]
+    span = [int(c.max()) - low + 1 for c, low in zip(cols, lo, strict=True)]
+    if math.prod(span) < 2**62:
+        radix = [1] * len(cols)
+        for k in range(len(cols) - 2, -1, -1):
+            radix[k] = radix[k + 1] * span[k + 1]
+        key = (cols[0] - lo[0]) * radix[0]
+        for c, low, r in zip(cols[1:], lo[1:], radix[1:], strict=True):
+            key += (c - low) * r
+        uk, counts = np.unique(key, return_counts=True)
+        out = tuple((uk // r) % sp + low for r, sp, low in zip(radix, span, lo, strict=True))
+        return (out, counts) if return_counts else out
+    order = np.lexsort(cols[::-1])
+    b = [c[order] for c in cols]
+    first = np.ones(len(order), dtype=bool)
+    first[1:] = np.any([c[1:] != c[:-1] for c in b], axis=0)
+    out = tuple(c[first] for c in b)
+    if return_counts:
+        return out, np.diff(np.r_[np.nonzero(first)[0], len(order)])
+    return out

@@ -42,6 +42,7 @@ from scipy.sparse.csgraph import connected_components, dijkstra
 
 from ..geometry import polyline
 from ..geometry.proximity import contacts, quad_triangles
+from ..geometry.topology import unique_rows
 from ..params import LockParams
 from ..types import Diagnostic, Lock, Locks, QuadMesh
 from .roots import Head, fit_sphere, is_bowl
@@ -324,13 +325,12 @@ class Slabs:
 
 
 def _unique_rows(pairs: np.ndarray, return_counts: bool = False):
-    """The distinct rows of (m, 2) non-negative int ``pairs``, sorted, as ``np.unique(pairs,
-    axis=0)`` gives them (and how often each occurs), through one int key per row: sorting
-    rows as records costs several times more."""
+    """The distinct rows of (m, 2) int ``pairs``, sorted, as ``np.unique(pairs, axis=0)`` gives
+    them (and how often each occurs): :func:`~..geometry.topology.unique_rows` on its columns."""
     pairs = np.asarray(pairs, dtype=np.int64).reshape(-1, 2)
-    n = int(pairs.max(initial=0)) + 1
-    key, counts = np.unique(pairs[:, 0] * n + pairs[:, 1], return_counts=True)
-    rows = np.stack([key // n, key % n], axis=1)
+    got = unique_rows((pairs[:, 0], pairs[:, 1]), return_counts)
+    cols, counts = got if return_counts else (got, None)
+    rows = np.stack(cols, axis=1)
     return (rows, counts) if return_counts else rows
 
 

@@ -38,6 +38,7 @@ import numpy as np
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components, dijkstra
 
+from ..geometry.topology import unique_rows
 from ..geometry.triangulate import cdt
 from ..params import PillarParams
 from ..types import Belts, Diagnostic, Pillar, Pillars, QuadMesh
@@ -459,39 +460,6 @@ def _rails(quads: QuadMesh, belts: Belts):
     return inst_belt, inst_station, L, R, start, ks
 
 
-def _unique_rows(cols, return_counts: bool = False):
-    """Sorted unique rows of the integer columns ``cols`` (equal-length 1-D arrays), far faster
-    than ``np.unique(axis=0)``: a tuple of columns (and the count of each row).
-
-    Rows are packed into one int64 key (mixed radix over the columns' ranges) when it fits,
-    else sorted with ``lexsort``.
-    """
-    cols = [np.asarray(c, dtype=np.int64) for c in cols]
-    if len(cols[0]) == 0:
-        out = tuple(np.zeros(0, dtype=np.int64) for _ in cols)
-        return (out, np.zeros(0, dtype=np.int64)) if return_counts else out
-    lo = [int(c.min()) for c in cols]
-    span = [int(c.max()) - low + 1 for c, low in zip(cols, lo, strict=True)]
-    if math.prod(span) < 2**62:
-        radix = [1] * len(cols)
-        for k in range(len(cols) - 2, -1, -1):
-            radix[k] = radix[k + 1] * span[k + 1]
-        key = (cols[0] - lo[0]) * radix[0]
-        for c, low, r in zip(cols[1:], lo[1:], radix[1:], strict=True):
-            key += (c - low) * r
-        uk, counts = np.unique(key, return_counts=True)
-        out = tuple((uk // r) % sp + low for r, sp, low in zip(radix, span, lo, strict=True))
-        return (out, counts) if return_counts else out
-    order = np.lexsort(cols[::-1])
-    b = [c[order] for c in cols]
-    first = np.ones(len(order), dtype=bool)
-    first[1:] = np.any([c[1:] != c[:-1] for c in b], axis=0)
-    out = tuple(c[first] for c in b)
-    if return_counts:
-        return out, np.diff(np.r_[np.nonzero(first)[0], len(order)])
-    return out
-
-
 def _group_sort(key: np.ndarray) -> np.ndarray:
     """A permutation sorting the non-negative int64 ``key`` (ties in row order): the key and the
     row packed into one int64 and sorted by value when they fit, faster than ``argsort``; keys
@@ -596,7 +564,7 @@ def _node_loops(L, R, inst_station, ks_inst, n_points):
     if big.any():
         gk, bl, bh = 2 * ukey[big], s_lo[big], s_hi[big]
         hl, hh = bl >= 0, bh >= 0
-        rows = _unique_rows((np.r_[gk[hl], gk[hh] + 1], np.r_[bl[hl], bh[hh]]))
+        rows = unique_rows((np.r_[gk[hl], gk[hh] + 1], np.r_[bl[hl], bh[hh]]))
         pair_l.append(_group_pairs(*rows))
     s1 = np.concatenate([p[0] for p in pair_l])
     s2 = np.concatenate([p[1] for p in pair_l])
@@ -711,7 +679,7 @@ def _link_loops(loops: _Loops, E, L, inst_belt, inst_station):
     swap = l1 > l2
     l1, l2 = np.where(swap, l2, l1), np.where(swap, l1, l2)
     tau = np.where(swap & (sig == 1), (-tau) % nn, tau)
-    cols, votes = _unique_rows((l1, l2, sig, tau, gap), return_counts=True)
+    cols, votes = unique_rows((l1, l2, sig, tau, gap), return_counts=True)
     rows = np.stack(cols, axis=1)
     # The most voted transform per loop pair.
     order = np.lexsort((-votes, rows[:, 1], rows[:, 0]))
@@ -1113,8 +1081,8 @@ def _cone_tips(cverts, cstart, end_k, inner_k, Q, nv) -> list[int | None]:
     pr, V, on_ring = pr[beyond], V[beyond], on_ring[beyond]
     has = np.bincount(pr, minlength=nr) > 0
     rep = np.repeat(pr, 4)
-    off_r, off_v = _unique_rows((rep[~on_ring.ravel()], V.ravel()[~on_ring.ravel()]))
-    in_r = _unique_rows((rep[on_ring.ravel()], V.ravel()[on_ring.ravel()]))[0]
+    off_r, off_v = unique_rows((rep[~on_ring.ravel()], V.ravel()[~on_ring.ravel()]))
+    in_r = unique_rows((rep[on_ring.ravel()], V.ravel()[on_ring.ravel()]))[0]
     n_off = np.bincount(off_r, minlength=nr)
     apex = np.full(nr, -1, dtype=np.int64)
     apex[off_r] = off_v
@@ -1200,7 +1168,7 @@ def _absorb_caps(quads, belts, belt_pillar, pillars, ends, passes: int = 4):
         bad |= (bmax < 0) | (bmin != bmax)
         # Ring vertices touched: at least two distinct per belt.
         flat_on = on_ring.ravel()
-        rv = _unique_rows((np.repeat(fb, 4)[flat_on], V.ravel()[flat_on]))[0]
+        rv = unique_rows((np.repeat(fb, 4)[flat_on], V.ravel()[flat_on]))[0]
         touch = np.bincount(rv, minlength=nb) if len(rv) else np.zeros(nb, np.int64)
         bad |= touch < 2
         eb = np.maximum(bmax, 0)
