@@ -677,3 +677,22 @@ def test_real_models(name, min_share, real_data):
     assert s["weld_merged"] > 0  # both are split at UV seams
     assert s["hausdorff"] < PreprocessParams().max_hausdorff
     assert np.all((r.face_quad >= 0) | (r.face_twin >= 0) | (s["degenerate_dropped"] > 0))
+
+
+@pytest.mark.parametrize("span", [5, 10**6, 2**40])
+def test_unique_rows_matches_numpy(span):
+    """Packed keys while the columns' ranges fit in one int64, lexsort beyond; either way the
+    rows and counts of ``np.unique(axis=0)``."""
+    from hairrig_usd.geometry.topology import unique_rows
+
+    rng = np.random.default_rng(span % 97)
+    cols = [rng.integers(-span, span, 400) for _ in range(3)]
+    cols[1][::3] = cols[1][0]  # repeated rows
+    cols[0][::3] = cols[0][0]
+    cols[2][::3] = cols[2][0]
+    rows, counts = unique_rows(cols, return_counts=True)
+    want, want_counts = np.unique(np.stack(cols, axis=1), axis=0, return_counts=True)
+    np.testing.assert_array_equal(np.stack(rows, axis=1), want)
+    np.testing.assert_array_equal(counts, want_counts)
+    empty = unique_rows([np.zeros(0, np.int64)] * 2)
+    assert [len(c) for c in empty] == [0, 0]
