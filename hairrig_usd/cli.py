@@ -498,26 +498,6 @@ def check_request(args: argparse.Namespace):
     return params
 
 
-def _keep_freed_memory() -> None:
-    """Let glibc keep the memory numpy frees for the next array instead of handing it back to
-    the kernel: the phases make and drop large temporaries one after another, and each fresh
-    mapping is faulted in page by page (on a 100k-face rig, 60k faults and a fifth of a second
-    of system time). One run is short, so holding its high-water mark until exit costs nothing;
-    the library leaves the allocator alone, since its caller owns the process."""
-    if not sys.platform.startswith("linux"):
-        return
-    import ctypes
-
-    try:
-        mallopt = ctypes.CDLL(None).mallopt  # glibc; musl and others have no mallopt
-    except (OSError, AttributeError):
-        return
-    m_trim_threshold, m_top_pad, m_mmap_threshold = -1, -2, -3
-    mallopt(m_mmap_threshold, 32 << 20)  # arrays up to 32 MiB from the heap, not fresh mmaps
-    mallopt(m_trim_threshold, 1 << 30)  # free heap memory stays in the heap
-    mallopt(m_top_pad, 64 << 20)  # grow the heap in large steps
-
-
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
     if argv[:1] == ["batch"]:
@@ -534,7 +514,6 @@ def main(argv: list[str] | None = None) -> int:
     logging.basicConfig(level=logging.WARNING, format="usdrig: %(message)s")
     try:
         params = check_request(args)
-        _keep_freed_memory()
         from . import api
 
         kwargs = rig_kwargs(args, params)
