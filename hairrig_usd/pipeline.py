@@ -85,8 +85,8 @@ class _Mesh:
 def run(meshes: Sequence[HairMesh], params: RigParams | None = None) -> Rig:
     """Rig ``meshes`` together: one skeleton, weights for every original vertex of each mesh."""
     # BLAS on one thread: the phases' matrix products are small (frames, fits, a few thousand
-    # rows by three), and OpenBLAS's hand-offs between threads cost more than the work, most
-    # of all on a busy machine (Seed-san 1.2-5.4 s on two threads, 0.36-0.58 s on one).
+    # rows by three), and OpenBLAS's hand-offs between threads cost more than the work (Seed-san
+    # 0.62 s on two threads, 0.39 s on one; on a busy machine 1.2-5.4 s against 0.36-0.58 s).
     # threadpoolctl finds numpy's and scipy's separate copies of the library.
     with threadpool_limits(limits=1, user_api="blas"):
         return _run(meshes, params or RigParams())
