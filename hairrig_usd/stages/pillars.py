@@ -85,33 +85,18 @@ def polygon_centroids(polys: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.nda
         Length-weighted mean distance of the boundary to the centre.
     """
     X = np.asarray(polys, dtype=np.float64)
-    s_, m_ = X.shape[:2]
-    # Few fresh (s, m, 3) arrays: page faults cost more than the arithmetic, so the products
-    # and norms go through two (s, m) scratch rows and spent arrays are written over.
-    t1, t2 = np.empty((s_, m_)), np.empty((s_, m_))
-
-    def norm_into(v: np.ndarray, out: np.ndarray) -> np.ndarray:  # _norm's sums, in place
-        x, y, z = v[..., 0], v[..., 1], v[..., 2]
-        np.multiply(x, x, out=out)
-        np.multiply(y, y, out=t2)
-        np.add(out, t2, out=out)
-        np.multiply(z, z, out=t2)
-        np.add(out, t2, out=out)
-        return np.sqrt(out, out=out)
-
     m0 = X.mean(axis=1, keepdims=True)
     a = X - m0
     b = np.roll(a, -1, axis=1)
     cr = np.empty_like(a)  # (s, m, 3): twice the fan triangles' vector areas (np.cross's sums)
     a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
     b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
-    for (u, v, x, y), k in (((a1, b2, a2, b1), 0), ((a2, b0, a0, b2), 1), ((a0, b1, a1, b0), 2)):
-        np.multiply(u, v, out=t1)
-        np.multiply(x, y, out=t2)
-        np.subtract(t1, t2, out=cr[..., k])
+    np.subtract(a1 * b2, a2 * b1, out=cr[..., 0])
+    np.subtract(a2 * b0, a0 * b2, out=cr[..., 1])
+    np.subtract(a0 * b1, a1 * b0, out=cr[..., 2])
     avec = cr.sum(axis=1) * 0.5
     area = np.linalg.norm(avec, axis=1)
-    scale = norm_into(a, t1).max(axis=1) if X.shape[1] else np.zeros(len(X))
+    scale = _norm(a).max(axis=1) if X.shape[1] else np.zeros(len(X))
     ok = area > 1e-12 * np.maximum(scale, 1e-300) ** 2
     nrm = np.zeros_like(avec)
     nrm[ok] = avec[ok] / area[ok, None]
@@ -119,22 +104,14 @@ def polygon_centroids(polys: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.nda
     wsum = w.sum(axis=1)
     good = ok & (np.abs(wsum) > 0)
     if good.all():  # the usual case: no masked copies of the (s, m, 3) arrays
-        np.add(a, b, out=b)
-        np.divide(b, 3.0, out=b)
-        off = np.einsum("sm,smk->sk", w, b) / wsum[:, None]
+        off = np.einsum("sm,smk->sk", w, (a + b) / 3.0) / wsum[:, None]
     else:
         off = np.zeros_like(avec)
         off[good] = np.einsum("sm,smk->sk", w[good], (a[good] + b[good]) / 3.0) / wsum[good, None]
     centers = m0[:, 0, :] + off
-    d = norm_into(np.subtract(X, centers[:, None, :], out=a), np.empty((s_, m_)))
-    step = a  # X's steps to the next vertex (np.roll(X, -1, axis=1) - X), over a
-    np.subtract(X[:, 1:], X[:, :-1], out=step[:, :-1])
-    np.subtract(X[:, :1], X[:, -1:], out=step[:, -1:])
-    seg = norm_into(step, np.empty((s_, m_)))
-    np.add(d[:, :-1], d[:, 1:], out=t1[:, :-1])  # d + np.roll(d, -1, axis=1)
-    np.add(d[:, -1:], d[:, :1], out=t1[:, -1:])
-    np.multiply(seg, 0.5, out=d)
-    num = np.multiply(d, t1, out=d).sum(axis=1)
+    d = _norm(X - centers[:, None, :])
+    seg = _norm(np.roll(X, -1, axis=1) - X)
+    num = (seg * 0.5 * (d + np.roll(d, -1, axis=1))).sum(axis=1)
     den = seg.sum(axis=1)
     radii = np.where(den > 0, num / np.where(den > 0, den, 1.0), 0.0)
     return centers, area, radii
