@@ -5,11 +5,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial import cKDTree
 
-
-def _norms(v: np.ndarray) -> np.ndarray:
-    """Lengths of the rows of (m, 3) float ``v``, bit for bit as np.linalg.norm(v, axis=1) sums
-    the squares ((x² + y²) + z²), by columns: several times quicker."""
-    return np.sqrt(v[:, 0] * v[:, 0] + v[:, 1] * v[:, 1] + v[:, 2] * v[:, 2])
+from .vectors import norms
 
 
 def point_triangle_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray, c: np.ndarray):
@@ -68,7 +64,7 @@ def point_triangle_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray, c: np.n
                 v = np.where(den != 0, vb[i] / den, 0.0)
                 w = np.where(den != 0, vc[i] / den, 0.0)
                 out[i] = a[i] + v[:, None] * ab[i] + w[:, None] * ac[i]
-    return _norms(p - out)
+    return norms(p - out)
 
 
 def quad_triangles(quads: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -125,7 +121,7 @@ def contacts(
         return empty
     # keep the pairs within each triangle's own reach (about half), then sort them by probe,
     # then triangle: one int key (pairs are distinct: any sort gives one order)
-    near = _norms(probes[pi] - cen[ti]) <= radius[pi] + own[ti]
+    near = norms(probes[pi] - cen[ti]) <= radius[pi] + own[ti]
     pi, ti = pi[near], ti[near]
     order = np.argsort(pi * len(tris) + ti)
     pi, ti = pi[order], ti[order]

@@ -43,6 +43,7 @@ from scipy.sparse.csgraph import connected_components, dijkstra
 from ..geometry import polyline
 from ..geometry.proximity import contacts, quad_triangles
 from ..geometry.topology import unique_rows
+from ..geometry.vectors import norms
 from ..params import LockParams
 from ..types import Diagnostic, Lock, Locks, QuadMesh
 from .roots import Head, fit_sphere, is_bowl
@@ -113,12 +114,6 @@ def _sort_unique(key: np.ndarray):
     inv = np.empty(len(key), dtype=np.int64)
     inv[order] = np.cumsum(new) - 1
     return sk[new], inv, order, new
-
-
-def _norms(v: np.ndarray) -> np.ndarray:
-    """Lengths of the rows of (m, 3) float ``v``, bit for bit as np.linalg.norm(v, axis=1)
-    sums the squares ((x² + y²) + z²), by columns: several times quicker."""
-    return np.sqrt(v[:, 0] * v[:, 0] + v[:, 1] * v[:, 1] + v[:, 2] * v[:, 2])
 
 
 def _median(v: np.ndarray) -> float:
@@ -315,7 +310,7 @@ class Slabs:
     @cached_property
     def seg_len(self) -> np.ndarray:
         """(S,) float the length of each segment (read only)."""
-        return _norms(self.seg_b - self.seg_a)
+        return norms(self.seg_b - self.seg_a)
 
     @property
     def tri_first(self) -> np.ndarray:
@@ -402,7 +397,7 @@ def level_slabs(s: Surface, level: np.ndarray) -> Slabs:
     last_side = np.where(side[2][ok], 2, 1)  # side 20, else 12
     seg_a = cut(first_side, first_side + 1)
     seg_b = cut(last_side, (last_side + 1) % 3)
-    seg_len = _norms(seg_b - seg_a)
+    seg_len = norms(seg_b - seg_a)
     width = np.bincount(pair_node[cp], seg_len, n_nodes)
     return Slabs(
         slab, width, links, pair_tri, pair_slab, pair_node,
@@ -650,7 +645,7 @@ def find_cap_pieces(
     # a cap lies at a nearly constant distance from the head centre and spans a broad patch:
     # only such pieces are tested for what touches them
     used = s.piece >= 0
-    r = _norms(s.points - head.center)
+    r = norms(s.points - head.center)
     cnt = np.maximum(np.bincount(s.piece[used], minlength=s.n_pieces), 1)
     mean = np.bincount(s.piece[used], r[used], s.n_pieces) / cnt
     var = np.bincount(s.piece[used], r[used] ** 2, s.n_pieces) / cnt - mean**2
@@ -680,7 +675,7 @@ def find_cap_pieces(
         np.stack([np.bincount(sp, pts[probe, k], s.n_pieces) for k in range(3)], 1) / cnt[:, None]
     )
     used = np.flatnonzero(s.piece >= 0)
-    far = _norms(pts[used] - root[s.piece[used]])
+    far = norms(pts[used] - root[s.piece[used]])
     order = np.lexsort((-far, s.piece[used]))
     first = order[np.r_[True, s.piece[used][order][1:] != s.piece[used][order][:-1]]]
     tip = np.zeros((s.n_pieces, 3))
@@ -707,7 +702,7 @@ def _broad(points: np.ndarray, center: np.ndarray, least: float = 0.2) -> bool:
     deviation, radians) of at least ``least`` both ways. A scalp cap does; a card lying along
     the scalp, a bang over the forehead, is a narrow strip."""
     d = points - center
-    d = d / np.maximum(_norms(d), 1e-300)[:, None]
+    d = d / np.maximum(norms(d), 1e-300)[:, None]
     m = d.mean(axis=0)
     m = m / max(float(np.linalg.norm(m)), 1e-300)
     t = d - np.outer(d @ m, m)
@@ -839,7 +834,7 @@ def wrapping(
     """
     sl = f.slabs
     rel = sl.seg_mid - head.center
-    r = _norms(rel)
+    r = norms(rel)
     u = rel / np.maximum(r, 1e-300)[:, None]
     mean = np.stack([np.bincount(sl.seg_node, u[:, k], sl.n) for k in range(3)], 1)
     mean /= np.maximum(np.linalg.norm(mean, axis=1), 1e-300)[:, None]
@@ -955,7 +950,7 @@ def _stations(s: Surface, f: _Field, tri_lock: np.ndarray, n_locks: int, cap_tri
     # slow)
     spread = np.zeros(len(ukey))
     if len(ukey):
-        spread = np.maximum.reduceat(_norms(mid - cen[inv])[order], np.flatnonzero(new))
+        spread = np.maximum.reduceat(norms(mid - cen[inv])[order], np.flatnonzero(new))
     on_cap = np.bincount(inv, seg_len * cap_tri[sl.seg_tri][ok], len(ukey)) > 0.5 * w
     bounds = np.searchsorted(ukey // stride, np.arange(n_locks + 1))
     return cen, spread, on_cap, bounds, ukey % stride

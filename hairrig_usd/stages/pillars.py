@@ -40,6 +40,7 @@ from scipy.sparse.csgraph import connected_components, dijkstra
 
 from ..geometry.topology import unique_rows
 from ..geometry.triangulate import cdt
+from ..geometry.vectors import norms
 from ..params import PillarParams
 from ..types import Belts, Diagnostic, Pillar, Pillars, QuadMesh
 
@@ -58,13 +59,6 @@ def roundness(area: np.ndarray | float, perimeter: np.ndarray | float) -> np.nda
     with np.errstate(divide="ignore", invalid="ignore"):
         q = 4.0 * np.pi * a / (p * p)
     return np.where(p > 0, q, 0.0)
-
-
-def _norm(v: np.ndarray) -> np.ndarray:
-    """``np.linalg.norm(v, axis=-1)`` of 3-vectors: the same sums without the reduction's
-    per-row overhead."""
-    x, y, z = v[..., 0], v[..., 1], v[..., 2]
-    return np.sqrt((x * x + y * y) + z * z)
 
 
 def polygon_centroids(polys: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -96,7 +90,7 @@ def polygon_centroids(polys: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.nda
     np.subtract(a0 * b1, a1 * b0, out=cr[..., 2])
     avec = cr.sum(axis=1) * 0.5
     area = np.linalg.norm(avec, axis=1)
-    scale = _norm(a).max(axis=1) if X.shape[1] else np.zeros(len(X))
+    scale = norms(a).max(axis=1) if X.shape[1] else np.zeros(len(X))
     ok = area > 1e-12 * np.maximum(scale, 1e-300) ** 2
     nrm = np.zeros_like(avec)
     nrm[ok] = avec[ok] / area[ok, None]
@@ -109,8 +103,8 @@ def polygon_centroids(polys: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.nda
         off = np.zeros_like(avec)
         off[good] = np.einsum("sm,smk->sk", w[good], (a[good] + b[good]) / 3.0) / wsum[good, None]
     centers = m0[:, 0, :] + off
-    d = _norm(X - centers[:, None, :])
-    seg = _norm(np.roll(X, -1, axis=1) - X)
+    d = norms(X - centers[:, None, :])
+    seg = norms(np.roll(X, -1, axis=1) - X)
     num = (seg * 0.5 * (d + np.roll(d, -1, axis=1))).sum(axis=1)
     den = seg.sum(axis=1)
     radii = np.where(den > 0, num / np.where(den > 0, den, 1.0), 0.0)
@@ -176,7 +170,7 @@ def _loop_shapes(pts: np.ndarray, ring_v: np.ndarray, off: np.ndarray, which: np
     mom = np.add.reduceat(w[:, None] * (a + b) / 3.0, sub_off[:-1], axis=0)
     ok = np.abs(wsum) > 1e-300
     c = m0[which] + np.where(ok[:, None], mom / np.where(ok, wsum, 1.0)[:, None], 0.0)
-    dist = _norm(P - np.take(c, of, axis=0))
+    dist = norms(P - np.take(c, of, axis=0))
     centre[which] = c
     rmax[which] = np.maximum.reduceat(dist, sub_off[:-1])
     return area, centre, rmax

@@ -21,6 +21,7 @@ import numpy as np
 from scipy import sparse
 
 from ..geometry import polyline
+from ..geometry.vectors import norms
 from ..types import Belts, Pillars, QuadMesh, StrandKind
 
 
@@ -336,16 +337,12 @@ def _flips(first: np.ndarray, last: np.ndarray, groups: list[list[int]]) -> np.n
         return flip
     gstart = np.cumsum(size) - size
 
-    def dist(a, b):
-        d = a - b
-        return np.sqrt((d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1]) + d[:, 2] * d[:, 2])
-
     c, p = np.arange(1, n), np.arange(n - 1)
     keep = np.ones(n - 1, dtype=bool)
     keep[gstart[1:] - 1] = False  # no predecessor across groups
     # with the predecessor as it is (a: kept, b: reversed), and reversed (the sums swap)
-    a = dist(first[c], first[p]) + dist(last[c], last[p])
-    b = dist(last[c], first[p]) + dist(first[c], last[p])
+    a = norms(first[c] - first[p]) + norms(last[c] - last[p])
+    b = norms(last[c] - first[p]) + norms(first[c] - last[p])
     if_kept = np.zeros(n, dtype=bool)
     if_flipped = np.zeros(n, dtype=bool)
     if_kept[1:] = keep & (b < a)
@@ -368,12 +365,6 @@ class _BeltGeometry:
     length: np.ndarray  # (b,) float centre-line length
     first: np.ndarray  # (b, 3) float first point of each line
     last: np.ndarray  # (b, 3) float last point of each line
-
-
-def _norm3(d: np.ndarray) -> np.ndarray:
-    """``np.linalg.norm(d, axis=1)`` of (n, 3) float rows: the same sums, fewer temporaries."""
-    x, y, z = d[:, 0], d[:, 1], d[:, 2]
-    return np.sqrt((x * x + y * y) + z * z)
 
 
 def _run_medians(v: np.ndarray, first: np.ndarray, count: np.ndarray) -> np.ndarray:
@@ -410,8 +401,8 @@ def _belt_geometry(points: np.ndarray, belts: Belts) -> _BeltGeometry:
     e = np.take(points, ne, axis=0)  # np.take gathers rows 5x faster than indexing
     # e.mean(axis=1) and np.linalg.norm(axis=1), their arithmetic without their overhead
     centre = (e[:, 0] + e[:, 1]) / 2.0
-    el = _norm3(e[:, 0] - e[:, 1])
-    step = _norm3(centre[1:] - centre[:-1])
+    el = norms(e[:, 0] - e[:, 1])
+    step = norms(centre[1:] - centre[:-1])
     same = owner[1:] == owner[:-1]
     length = np.bincount(owner[1:][same], step[same], n)
     first = np.concatenate([[0], cut])
