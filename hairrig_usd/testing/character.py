@@ -36,6 +36,19 @@ def _translate(p) -> np.ndarray:
     return m
 
 
+def _new_stage(path: Path, fps: float, frames: tuple[float, float] | None) -> Usd.Stage:
+    """A new Y-up, metre stage at ``fps``, over ``frames`` (first, last) when given."""
+    stage = Usd.Stage.CreateNew(str(path))
+    UsdGeom.SetStageUpAxis(stage, UsdGeom.Tokens.y)
+    UsdGeom.SetStageMetersPerUnit(stage, 1.0)
+    stage.SetTimeCodesPerSecond(fps)
+    stage.SetFramesPerSecond(fps)
+    if frames is not None:
+        stage.SetStartTimeCode(frames[0])
+        stage.SetEndTimeCode(frames[1])
+    return stage
+
+
 def write_character(
     path: str | Path,
     chains: Sequence[np.ndarray],
@@ -54,14 +67,7 @@ def write_character(
     arrays (else the preview falls back to defaults).
     """
     path = Path(path)
-    stage = Usd.Stage.CreateNew(str(path))
-    UsdGeom.SetStageUpAxis(stage, UsdGeom.Tokens.y)
-    UsdGeom.SetStageMetersPerUnit(stage, 1.0)
-    stage.SetTimeCodesPerSecond(fps)
-    stage.SetFramesPerSecond(fps)
-    if head_keys:
-        stage.SetStartTimeCode(min(head_keys))
-        stage.SetEndTimeCode(max(head_keys))
+    stage = _new_stage(path, fps, (min(head_keys), max(head_keys)) if head_keys else None)
     root = UsdSkel.Root.Define(stage, "/Char")
     stage.SetDefaultPrim(root.GetPrim())
     skel = UsdSkel.Skeleton.Define(stage, "/Char/Skel")
@@ -185,13 +191,7 @@ def write_shot(
     position), a SkelAnimation naming every joint that turns the head ``degrees`` about +Y
     over frames 1..``frames`` (the rest held elsewhere), and ``parts`` skinned to it."""
     path = Path(path)
-    stage = Usd.Stage.CreateNew(str(path))
-    UsdGeom.SetStageUpAxis(stage, UsdGeom.Tokens.y)
-    UsdGeom.SetStageMetersPerUnit(stage, 1.0)
-    stage.SetTimeCodesPerSecond(fps)
-    stage.SetFramesPerSecond(fps)
-    stage.SetStartTimeCode(1)
-    stage.SetEndTimeCode(frames)
+    stage = _new_stage(path, fps, (1, frames))
     skel_root = UsdSkel.Root.Define(stage, root)
     stage.SetDefaultPrim(skel_root.GetPrim())
     skel = UsdSkel.Skeleton.Define(stage, f"{root}/Skel")
