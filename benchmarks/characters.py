@@ -66,7 +66,7 @@ def _usdskel(shot) -> dict:
 
 def _blender(shot, tmp: Path) -> dict:
     from hairrig_usd.testing.pose import skinned_over_time
-    from hairrig_usd.testing.shots import blender_import, root_rows
+    from hairrig_usd.testing.shots import blender_import, body_vertices, root_rows
 
     info, arrays = blender_import(shot.rigged, tmp / f"{shot.name}_rigged.npz")
     _, plain = blender_import(shot.shot, tmp / f"{shot.name}_plain.npz")
@@ -85,16 +85,8 @@ def _blender(shot, tmp: Path) -> dict:
         worst = max(worst, float((err[ok] / disp[ok]).max()))
     body = 0.0  # every vertex that is not hair, whole meshes and the rest of mixed ones
     hair_of = {p.rsplit("/", 1)[-1]: shot.result.hair_prims[p] for p in shot.result.prims}
-    for k, v in plain.items():
-        if not k.startswith("points:"):
-            continue
-        hp = hair_of.get(k[7:])
-        keep = np.arange(v.shape[1])
-        if hp is not None:
-            if hp.vertices is None:
-                continue
-            keep = np.setdiff1d(keep, hp.vertices)
-        body = max(body, float(np.abs(v[:, keep] - arrays[k][:, keep]).max()))
+    for k, keep in body_vertices(plain, hair_of):
+        body = max(body, float(np.abs(plain[k][:, keep] - arrays[k][:, keep]).max()))
     return {"armatures": len(info["armatures"]), "follow": worst, "body_diff": body}
 
 

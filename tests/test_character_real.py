@@ -21,7 +21,13 @@ from pxr import Usd, UsdSkel
 from hairrig_usd.testing import data
 from hairrig_usd.testing.pose import follow_error, open_rig, pose, skinned_over_time
 from hairrig_usd.testing.shots import CharacterShot as Shot
-from hairrig_usd.testing.shots import blender_import, godette_shot, root_rows, seedsan_shot
+from hairrig_usd.testing.shots import (
+    blender_import,
+    body_vertices,
+    godette_shot,
+    root_rows,
+    seedsan_shot,
+)
 
 HAS_BPY = importlib.util.find_spec("bpy") is not None
 FRAMES = range(1, 25)
@@ -181,16 +187,8 @@ def test_blender_plays_the_hair_with_the_head(character, blender_runs):
     # every vertex that is not hair moves exactly as in the shot without the rig
     hair_of = {o: character.result.hair_prims[p] for p, o in _objects(character).items()}
     compared = 0
-    for key, pts in plain.items():
-        if not key.startswith("points:"):
-            continue
-        hp = hair_of.get(key[7:])
-        keep = np.arange(pts.shape[1])
-        if hp is not None:
-            if hp.vertices is None:
-                continue
-            keep = np.setdiff1d(keep, hp.vertices)  # the rest of a mesh with hair inside
-        assert np.array_equal(pts[:, keep], rigged[key][:, keep]), key
+    for key, keep in body_vertices(plain, hair_of):
+        assert np.array_equal(plain[key][:, keep], rigged[key][:, keep]), key
         compared += len(keep)
     assert compared > 1000
     _, b = character.stages()

@@ -179,3 +179,20 @@ def root_rows(shot: CharacterShot, points: dict[str, np.ndarray], k: int = 4) ->
         d = np.linalg.norm(points[path][0][mine][:, None] - bind[ids, 3, :3][None], axis=2)
         out[path] = mine[np.unique(np.argsort(d, axis=0)[:k].ravel())]
     return out
+
+
+def body_vertices(points: dict[str, np.ndarray], hair_of: dict):
+    """``(key, vertex indices)`` of the vertices that are not hair in each of Blender's
+    ``points:<object>`` arrays: all of a mesh without hair, the rest of a mesh with hair inside
+    (``hair_of``: object name -> its hair prim's result, whose ``vertices`` None means the whole
+    mesh is hair, which is left out)."""
+    for key, pts in points.items():
+        if not key.startswith("points:"):
+            continue
+        hp = hair_of.get(key[7:])
+        keep = np.arange(pts.shape[1])
+        if hp is not None:
+            if hp.vertices is None:
+                continue
+            keep = np.setdiff1d(keep, hp.vertices)
+        yield key, keep
