@@ -160,26 +160,16 @@ def main(argv: list[str] | None = None) -> int:
         "faces", "strands", *PHASES, "total s", "floor s", "total/floor", "floor+weights s",
         "total/(floor+weights)", "peak MB", "floor MB",
     ]  # fmt: skip
-    table_rows = []
-    for r in rows:
-        if "error" in r:
-            table_rows.append([r["target"], f"FAILED: {r['error'][:100]}"])
-            continue
-        table_rows.append(
-            [
-                r["faces"],
-                r["strands"],
-                *[r["phases"][p] for p in PHASES],
-                r["total"],
-                r["floor"],
-                r["ratio"],
-                r["floor_weights"],
-                r["ratio_weights"],
-                r["maxrss_mb"],
-                r["floor_maxrss_mb"],
-            ]
-        )
-    text = fmt_table(head, table_rows)
+    text = _table(
+        head,
+        rows,
+        "target",
+        lambda r: [
+            r["faces"], r["strands"], *[r["phases"][p] for p in PHASES], r["total"], r["floor"],
+            r["ratio"], r["floor_weights"], r["ratio_weights"], r["maxrss_mb"],
+            r["floor_maxrss_mb"],
+        ],
+    )  # fmt: skip
     f = [r["faces"] for r in ok]
     b_total = exponent(f, [r["total"] for r in ok])
     b_phase = {p: exponent(f, [r["phases"][p] for r in ok]) for p in PHASES}
@@ -243,19 +233,23 @@ def real_table(rows: list[dict]) -> str:
         "model", "faces", *PHASES, "total s", "floor+weights s", "total/(floor+weights)",
         "us/face", "synthetic faces", "synthetic us/face",
     ]  # fmt: skip
-    body = []
-    for r in rows:
-        if "error" in r:
-            body.append([r["model"], f"FAILED: {r['error'][:100]}"])
-            continue
-        body.append(
-            [
-                r["model"], r["faces"], *[r["phases"][p] for p in PHASES], r["total"],
-                r["floor_weights"], r["ratio_weights"], r["us_per_face"],
-                r.get("synthetic_faces", "-"), r.get("synthetic_us_per_face", float("nan")),
-            ]
-        )  # fmt: skip
-    return "real hair (usdrig --all)\n\n" + fmt_table(head, body)
+    return "real hair (usdrig --all)\n\n" + _table(
+        head,
+        rows,
+        "model",
+        lambda r: [
+            r["model"], r["faces"], *[r["phases"][p] for p in PHASES], r["total"],
+            r["floor_weights"], r["ratio_weights"], r["us_per_face"],
+            r.get("synthetic_faces", "-"), r.get("synthetic_us_per_face", float("nan")),
+        ],
+    )  # fmt: skip
+
+
+def _table(head: list[str], rows: list[dict], label: str, cells) -> str:
+    """A Markdown table of measured ``rows`` (``cells(row)`` each); a failed row shows its
+    ``label`` and the error."""
+    body = [[r[label], f"FAILED: {r['error'][:100]}"] if "error" in r else cells(r) for r in rows]
+    return fmt_table(head, body)
 
 
 if __name__ == "__main__":
