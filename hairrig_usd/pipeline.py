@@ -20,7 +20,7 @@ from .naming import joint_label
 from .params import RigParams
 from .stages.belts import find_belts
 from .stages.chains import blob_bones, budget_chains, hair_surface, lock_chains
-from .stages.locks import find_locks, refit_on_caps
+from .stages.locks import LockSurface, find_locks, lock_surface, refit_on_caps
 from .stages.pillars import find_pillars
 from .stages.preprocess import check_mesh, preprocess
 from .stages.roots import Head, locate_head
@@ -71,8 +71,7 @@ class _Mesh:
     balls: list[np.ndarray] = field(default_factory=list)  # closed round pieces' quads
     locks: Locks | None = None
     chains: Chains | None = None
-    # the lock phase's surface and geodesic solver, kept for a second cut round a refitted head
-    lock_cache: dict = field(default_factory=dict)
+    lock_surface: LockSurface | None = None  # kept for the cut round a refitted head
 
     def head(self, head: Head, option_given: bool) -> Head:
         """A prim's own root hint is its head (unless the head-center option overrides)."""
@@ -208,12 +207,14 @@ def _solids(work: list[_Mesh], diag: float) -> list[np.ndarray]:
 def _cut_locks(work: list[_Mesh], head: Head, params: RigParams, diag: float) -> None:
     given = params.chains.head_center is not None or params.chains.head_near is not None
     for w in work:
-        balls = np.zeros(w.quads.n_quads, dtype=bool)
-        for pq in w.balls:
-            balls[pq] = True
         with _timed(w.seconds, "locks"):
+            if w.lock_surface is None:  # the same for every head: made at the first cut
+                balls = np.zeros(w.quads.n_quads, dtype=bool)
+                for pq in w.balls:
+                    balls[pq] = True
+                w.lock_surface = lock_surface(w.quads, params.locks, exclude=balls)
             w.locks = find_locks(
-                w.quads, w.strands, w.head(head, given), params.locks, diag, exclude=balls,
+                w.quads, w.strands, w.head(head, given), params.locks, diag,
                 sheets=w.belts.sheets, sheet_max_aspect=params.chains.sheet_max_aspect,
-                reuse=w.lock_cache,
+                prepared=w.lock_surface,
             )  # fmt: skip

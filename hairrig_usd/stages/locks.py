@@ -1421,6 +1421,27 @@ def _report(params: LockParams, n_small: int, n_cap: int) -> tuple[Diagnostic, .
     return tuple(diags)
 
 
+@dataclass(frozen=True)
+class LockSurface:
+    """What the lock phase makes of a mesh before it knows where the head is: its surface and
+    the geodesic solver over it (None when it has no pieces). The heat method's factorisation is
+    most of a small mesh's cost, so the cut round a refitted head reuses it."""
+
+    surface: Surface
+    geodesics: Geodesics | None
+
+
+def lock_surface(
+    quads: QuadMesh, params: LockParams, exclude: np.ndarray | None = None
+) -> LockSurface:
+    """The surface of ``quads`` less the ``exclude`` (q,) bool quads, and its solver."""
+    keep = np.ones(quads.n_quads, dtype=bool) if exclude is None else ~np.asarray(exclude, bool)
+    s = surface(quads, keep)
+    if s.n_pieces == 0:
+        return LockSurface(s, None)
+    return LockSurface(s, Geodesics(s, params.geodesics, params.robust_heat, params.heat_limit))
+
+
 def find_locks(
     quads: QuadMesh,
     strands: list[Strand],
@@ -1431,7 +1452,7 @@ def find_locks(
     exclude: np.ndarray | None = None,
     sheets: tuple[tuple[int, ...], ...] = (),
     sheet_max_aspect: float = 0.5,
-    reuse: dict | None = None,
+    prepared: LockSurface | None = None,
 ) -> Locks:
     """The locks of one mesh (see the module notes).
 
@@ -1440,33 +1461,19 @@ def find_locks(
     ``exclude`` (q,) bool marks quads handled elsewhere (hair balls). A lock wider than
     ``sheet_max_aspect`` x its length gets evenly spaced chains, as a card does.
 
-    ``reuse``: a dict kept by the caller for one mesh across calls (the locks cut again round a
-    refitted head): the surface and its geodesic solver do not depend on the head, and the heat
-    method's factorisation is most of a small mesh's cost. Same ``quads`` and ``exclude`` only.
+    ``prepared``: :func:`lock_surface` of these ``quads``, ``params`` and ``exclude``, made
+    once for the cuts round each head the pipeline tries (built here when not given).
     """
     nq = quads.n_quads
-    keep = np.ones(nq, dtype=bool) if exclude is None else ~np.asarray(exclude, bool)
-    setup = (params.geodesics, params.robust_heat, params.heat_limit)
-    if (
-        reuse is not None
-        and reuse.get("quads") is quads
-        and reuse.get("setup") == setup
-        and np.array_equal(reuse["keep"], keep)
-    ):
-        s, geo = reuse["surface"], reuse["geodesics"]
-        if geo.fell_back:  # a new solver might get these sources right
-            geo = None
-    else:
-        s, geo = surface(quads, keep), None
-    if s.n_pieces == 0:
+    prepared = prepared or lock_surface(quads, params, exclude)
+    s, geo = prepared.surface, prepared.geodesics
+    if geo is None:
         none = np.full(nq, -1, np.int64)
         return Locks((), none, none, np.zeros(0, np.int64))
+    if geo.fell_back:  # a heat solve went wrong in an earlier cut: a new solver may not
+        geo = Geodesics(s, params.geodesics, params.robust_heat, params.heat_limit)
     sources, methods, caps = _roots_and_caps(s, head, params, diag)
     small = s.sizes < params.min_piece * diag
-    if geo is None:
-        geo = Geodesics(s, *setup)
-        if reuse is not None:
-            reuse.update(quads=quads, keep=keep, setup=setup, surface=s, geodesics=geo)
     f = _field(s, geo, sources, params, diag)
     again = _reroot(s, f, sources, head, params.split_margin)
     if not np.array_equal(again, sources):
