@@ -47,7 +47,7 @@ from ..geometry.vectors import norms
 from ..params import LockParams
 from ..types import Diagnostic, Lock, Locks, QuadMesh
 from .roots import Head, fit_sphere, is_bowl
-from .strands import Strand, sheet_chain_count
+from .strands import Strand, sheet_chain_count, short_median
 
 # ----------------------------------------------------------------------------- the surface
 
@@ -114,17 +114,6 @@ def _sort_unique(key: np.ndarray):
     inv = np.empty(len(key), dtype=np.int64)
     inv[order] = np.cumsum(new) - 1
     return sk[new], inv, order, new
-
-
-def _median(v: np.ndarray) -> float:
-    """float(np.median(v)) for a short (k,) float ``v``, bit for bit (the middle value, or the
-    mean of the middle two, of the sorted values) without np.median's overhead, which costs
-    more than the sort on the short rows of widths here."""
-    s = np.sort(v)
-    h = len(s) // 2
-    if len(s) == 0 or np.isnan(s[-1]):  # nothing or a NaN: np.median's own answer
-        return float(np.median(v))
-    return float(s[h]) if len(s) % 2 else float((s[h - 1] + s[h]) / 2.0)
 
 
 def _distances(points: np.ndarray, i: np.ndarray, j: np.ndarray) -> np.ndarray:
@@ -1086,7 +1075,9 @@ def merge_layers(locks: list[Lock], quads: QuadMesh, closeness: float) -> list[L
 
     f = np.linspace(0.0, 1.0, 12)
     samples = np.stack([polyline.at_fractions(lk.line, f) for lk in locks])  # (n, 12, 3)
-    width = np.array([max(_median(lk.widths) if len(lk.widths) else 0.0, 1e-12) for lk in locks])
+    width = np.array(
+        [max(short_median(lk.widths) if len(lk.widths) else 0.0, 1e-12) for lk in locks]
+    )
     length = np.array([polyline.length(lk.line) for lk in locks])
     from scipy.spatial import cKDTree
 
@@ -1338,7 +1329,7 @@ def _lock_lines(
         line = polyline.smooth(cen[a:b], params.smooth)
         widths = 2.0 * spread[a:b]
         n = sheet_chain_count(
-            _median(widths), polyline.length(line), sheet_max_aspect, params.max_bands
+            short_median(widths), polyline.length(line), sheet_max_aspect, params.max_bands
         )
         if n == 1:
             found.setdefault(piece, []).append((method, line, widths, q, edge))

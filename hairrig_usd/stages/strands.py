@@ -150,7 +150,7 @@ def _pillar_strands(
             continue
         glines = _aligned([lines[i] for i in order])
         gw = widths[order]
-        long = _median([polyline.length(x) for x in glines])
+        long = short_median([polyline.length(x) for x in glines])
         n = sheet_chain_count(float(gw.sum()), long, max_aspect, len(order))
         plan.append((order, glines, gw, _bands(gw, n)))
     jobs = [([x[1][k] for k in b], x[2][b]) for x in plan if x[1] is not None for b in x[3]]
@@ -226,10 +226,14 @@ def _dist(a: np.ndarray, b: np.ndarray) -> float:
     return math.sqrt(d.dot(d))
 
 
-def _median(x) -> float:
-    """``np.median`` of a short non-empty sequence of floats (no NaNs), without its overhead."""
+def short_median(x) -> float:
+    """``float(np.median(x))`` of a short sequence of floats, bit for bit (the middle value, or
+    the mean of the middle two), without its overhead, which costs more than the sort on the
+    short rows of lengths and widths here; np.median's own answer when empty or with a NaN."""
     v = sorted(float(a) for a in x)
     n = len(v)
+    if n == 0 or any(a != a for a in v):
+        return float(np.median(np.asarray(x, dtype=float)))
     return v[n // 2] if n % 2 else (v[n // 2 - 1] + v[n // 2]) / 2.0
 
 
@@ -462,7 +466,7 @@ def find_strands(
         ]
         widths = flat_w[at : at + k]
         at += k
-        long = _median([belt_len[b] for b in sheet])
+        long = short_median([belt_len[b] for b in sheet])
         n_chains = sheet_chain_count(float(widths.sum()), long, sheet_max_aspect, k)
         sheet_lines.append((sheet, lines, widths, n_chains))
     # (sheet, lines, widths, first and end belt position of one band, whole sheet?)
