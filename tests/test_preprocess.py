@@ -160,6 +160,28 @@ def test_degenerate_faces_are_dropped_with_reasons():
     assert "distinct" in msgs and "zero area" in msgs and "corners" in msgs
 
 
+def test_collapsed_faces_count_in_the_hausdorff_estimate_on_or_off_the_result():
+    pts = np.array(
+        [[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0], [1e-5, 0, 0], [0.5, 0.5, 0.4], [0.5, 0.5, 0.4]]
+    )
+    # face 1 welds onto the quad's edge 0-1 (skipped: within the weld's displacement), face 2
+    # onto the segment 0-5 above the quad (measured)
+    for counts, idx, far in (
+        ([4, 3], [0, 1, 2, 3, 0, 4, 1], False),
+        ([4, 3], [0, 1, 2, 3, 0, 5, 6], True),
+    ):
+        p = PreprocessParams(weld_tolerance=1e-5)
+        r = preprocess(mg.hair_mesh(pts, counts, idx), p)
+        assert r.stats["degenerate_dropped"] == 1
+        deg = np.array([idx[4:7]])
+        on = pre._welded_onto(r.vertex_map[deg], pre._as_triangles(r.quads), len(r.points))
+        assert on.tolist() == [not far]
+        sampled = pre._one_sided(pts, deg, r.points, pre._as_triangles(r.quads), 4, 8)
+        assert sampled / r.stats["diag"] <= r.stats["hausdorff"] + 1e-12
+        if far:
+            assert r.stats["hausdorff"] * r.stats["diag"] == pytest.approx(sampled)
+
+
 def test_welding_turns_a_quad_into_a_triangle_that_still_pairs():
     pts = np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0], [1, 1 + 1e-9, 0]], float)
     # quad 0,1,4,2 collapses to triangle 0,1,2 (4 welds onto 2); triangle 0,2,3 pairs with it

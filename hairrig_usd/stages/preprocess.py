@@ -1368,7 +1368,10 @@ def preprocess(
     if degenerate.any():
         sel = np.isin(topology.corner_faces(counts), np.flatnonzero(degenerate))
         deg_tris = _as_triangles((counts[degenerate], indices[sel]))
-        h = max(h, _one_sided(points_in, deg_tris, points, _as_triangles(quads), 4, 8))
+        result = _as_triangles(quads)
+        deg_tris = deg_tris[~_welded_onto(vertex_map[deg_tris], result, len(points))]
+        if len(deg_tris):
+            h = max(h, _one_sided(points_in, deg_tris, points, result, 4, 8))
 
     n_tri_in = int(np.sum(counts == 3))
     n_pool = len(tris)
@@ -1451,6 +1454,36 @@ def preprocess(
         stats=stats,
         diagnostics=tuple(diagnostics),
     )
+
+
+def _welded_onto(welded: np.ndarray, result: np.ndarray, n: int) -> np.ndarray:
+    """Triangles ``(k,) bool`` whose welded corners ``welded`` ``(k, 3)`` are one vertex or two
+    (a collapsed face) that are a vertex or an edge of the ``result`` triangles.
+
+    Such a triangle's lattice samples map, by the weld, onto lattice samples of the result
+    (one per edge parameter ``i / 4``), so each lies within the largest weld displacement of
+    its corners (already in the Hausdorff estimate) of a sample there: the sampled distance
+    adds nothing but rounding, and the triangles need no search of the surface.
+    """
+    s = np.sort(welded, axis=1)
+    one = s[:, 0] == s[:, 2]
+    two = ~one & ((s[:, 0] == s[:, 1]) | (s[:, 1] == s[:, 2]))
+    out = np.zeros(len(welded), dtype=bool)
+    if len(result) == 0:
+        return out
+    in_result = np.zeros(n, dtype=bool)
+    in_result[result] = True
+    out[one] = in_result[s[one, 0]]
+    # edges among the few vertices asked about only, not all of the result's
+    asked = np.zeros(n, dtype=bool)
+    asked[s[two]] = True
+    r = result[asked[result].sum(axis=1) >= 2]
+    ekeys = np.unique(topology.edge_keys(r, r[:, [1, 2, 0]], n))
+    keys = topology.edge_keys(s[two, 0], s[two, 2], n)
+    if len(ekeys):
+        at = np.minimum(np.searchsorted(ekeys, keys), len(ekeys) - 1)
+        out[two] = ekeys[at] == keys
+    return out
 
 
 def _remove_bumps(
