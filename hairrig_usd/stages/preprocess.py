@@ -545,7 +545,7 @@ def pair_scores(
     return _pair_scores_block(cols, q, max_fold_deg)
 
 
-_SCORE_BLOCK = 65536
+_SCORE_BLOCK = 8192  # ~40 temporaries of 64 KB stay in L2 (65536: 2-3x slower on 40k pairs)
 
 
 def _pair_scores_block(
