@@ -72,7 +72,6 @@ from ..geometry.quads import (
     QuadAdjacency,
     core_axis,
     quad_adjacency,
-    unit_rows,
 )
 from ..params import BeltParams
 from ..types import Belt, Belts, Diagnostic, QuadMesh
@@ -156,6 +155,9 @@ def find_belts(quads: QuadMesh, params: BeltParams) -> Belts:
 # --- transitions -----------------------------------------------------------------------------
 
 
+_BLOCK = 8192  # quads or steps per vectorised block: the temporaries stay in L2
+
+
 def _transitions(
     pts: np.ndarray,
     qd: np.ndarray,
@@ -167,48 +169,70 @@ def _transitions(
     core lengths (as :func:`hairrig_usd.geometry.quads.face_cores`); and the smooth steps
     across manifold edges as ``(2, k)`` state pairs, each once."""
     nq = qd.shape[0]
-    corners = np.take(pts, qd, axis=0)  # (q, 4, 3); np.take gathers rows 5x faster
-    # Slot midpoints in place (few large temporaries: fresh pages are dear).
-    mid = np.empty_like(corners)
-    np.add(corners[:, :3], corners[:, 1:], out=mid[:, :3])
-    np.add(corners[:, 3], corners[:, 0], out=mid[:, 3])
-    mid *= 0.5
-    # Core a (0, 1) leaves through slot a + 2 and, negated, through slot a.
-    core = mid[:, 2:4] - mid[:, 0:2]  # (q, 2, 3)
-    lengths = np.sqrt(np.einsum("ijk,ijk->ij", core, core))
+    cols = np.ascontiguousarray(pts.T)
+    lengths = np.empty((nq, 2))
+    # Unit cores (row 2 f + a) and unit normals as one contiguous array per coordinate, made
+    # in blocks of quads: every temporary is a short 1-d array (fresh pages are dear). The
+    # sums keep einsum's and np.linalg.norm's orders of the terms, so the bits are theirs.
+    ucore = np.empty((3, nq, 2))
+    normal = np.empty((3, nq))
+    for lo in range(0, nq, _BLOCK):
+        hi = min(lo + _BLOCK, nq)
+        q = qd[lo:hi]
+        c = [[cols[d][q[:, i]] for d in range(3)] for i in range(4)]  # c[corner][coordinate]
+        mid = [[(c[i][d] + c[(i + 1) % 4][d]) * 0.5 for d in range(3)] for i in range(4)]
+        # Core a (0, 1) leaves through slot a + 2 and, negated, through slot a.
+        for a in range(2):
+            v = [mid[a + 2][d] - mid[a][d] for d in range(3)]
+            ln = np.sqrt((v[0] * v[0] + v[2] * v[2]) + v[1] * v[1])  # einsum's order
+            lengths[lo:hi, a] = ln
+            pos = ln > 0
+            for d in range(3):
+                np.divide(v[d], ln, out=v[d], where=pos)
+                v[d][~pos] = 0.0
+                ucore[d, lo:hi, a] = v[d]
+        # the normal: the cross product of the diagonals
+        d1 = [c[2][d] - c[0][d] for d in range(3)]
+        d2 = [c[3][d] - c[1][d] for d in range(3)]
+        n = [d1[j] * d2[k] - d1[k] * d2[j] for j, k in ((1, 2), (2, 0), (0, 1))]
+        ln = np.sqrt((n[0] * n[0] + n[1] * n[1]) + n[2] * n[2])  # np.linalg.norm's order
+        pos = ln > 0
+        for d in range(3):
+            unit = np.zeros(hi - lo)
+            np.divide(n[d], ln, out=unit, where=pos)
+            normal[d, lo:hi] = unit
+    ucore = ucore.reshape(3, 2 * nq)
     flat_len = lengths.reshape(-1)
-    positive = lengths > 0
-    np.divide(core, lengths[..., None], out=core, where=positive[..., None])
-    core[~positive] = 0.0
-    ucore = core.reshape(2 * nq, 3)  # row 2 f + a
     # A quad may be crossed along a core of at least min_core_ratio of its longer one.
-    enterable = positive.reshape(-1)
+    enterable = flat_len > 0
     if params.min_core_ratio > 0:
         enterable &= flat_len >= params.min_core_ratio * np.repeat(lengths.max(axis=1), 2)
-    d1 = corners[:, 2] - corners[:, 0]
-    d2 = corners[:, 3] - corners[:, 1]
-    normals = np.empty_like(d1)  # the cross product of the diagonals, as np.cross
-    for i, j, k in ((0, 1, 2), (1, 2, 0), (2, 0, 1)):
-        np.multiply(d1[:, j], d2[:, k], out=normals[:, i])
-        normals[:, i] -= d1[:, k] * d2[:, j]
-    normals = unit_rows(normals)
     flat = qd.reshape(-1)
     cos_turn = math.cos(math.radians(params.max_turn_deg)) - _ANGLE_EPS
     cos_fold = math.cos(math.radians(params.max_fold_deg)) - _ANGLE_EPS
 
+    def dot(u: np.ndarray, i: np.ndarray, j: np.ndarray) -> np.ndarray:
+        """Dot products of the rows ``i`` and ``j`` of ``(3, k)`` columns, in einsum's order."""
+        return (u[0][i] * u[0][j] + u[2][i] * u[2][j]) + u[1][i] * u[1][j]
+
     def smooth(sa: np.ndarray, sb: np.ndarray) -> np.ndarray:
         """Is the step between slots ``sa`` and ``sb`` (on one edge) smooth (either way: it is
         symmetric)?"""
-        fa, fb = sa >> 2, sb >> 2
-        na, nb = 2 * fa + (sa & 1), 2 * fb + (sb & 1)  # core rows
-        # Both leave along +core or both along -core: the turn is minus the cores' dot.
-        turn = np.einsum("ij,ij->i", np.take(ucore, na, axis=0), np.take(ucore, nb, axis=0))
-        turn = np.where((sa & 2) == (sb & 2), -turn, turn)
-        fold = np.einsum("ij,ij->i", np.take(normals, fa, axis=0), np.take(normals, fb, axis=0))
-        # Shared edge walked in opposite directions (its first vertices differ) = consistent
-        # winding; else flip a normal.
-        fold = np.where(flat[sa] != flat[sb], fold, -fold)
-        return enterable[na] & enterable[nb] & (turn >= cos_turn) & (fold >= cos_fold)
+        out = np.empty(len(sa), dtype=bool)
+        for lo in range(0, len(sa), _BLOCK):
+            a, b = sa[lo : lo + _BLOCK], sb[lo : lo + _BLOCK]
+            fa, fb = a >> 2, b >> 2
+            na, nb = 2 * fa + (a & 1), 2 * fb + (b & 1)  # core rows
+            # Both leave along +core or both along -core: the turn is minus the cores' dot.
+            turn = dot(ucore, na, nb)
+            turn = np.where((a & 2) == (b & 2), -turn, turn)
+            fold = dot(normal, fa, fb)
+            # Shared edge walked in opposite directions (its first vertices differ) =
+            # consistent winding; else flip a normal.
+            fold = np.where(flat[a] != flat[b], fold, -fold)
+            ok = enterable[na] & enterable[nb] & (turn >= cos_turn) & (fold >= cos_fold)
+            out[lo : lo + _BLOCK] = ok
+        return out
 
     partner = adj.partner
     sa = np.flatnonzero(partner > np.arange(4 * nq))  # each manifold edge once
