@@ -667,8 +667,10 @@ def _find_sheets(
     nq = face_belt.shape[0]
     state = np.arange(4 * nq)
     partner = adj.partner
-    # Side slots of every quad in its belt; pairs of them across manifold edges, once each.
-    is_side = ((state & 1) != (np.repeat(face_entry, 4) & 1)) & (partner >= 0)
+    # Side slots of every quad in its belt (slot parity other than the entry's, by broadcasting
+    # over the (q, 4) slots); pairs of them across manifold edges, once each.
+    slot_odd = np.array([0, 1, 0, 1])
+    is_side = (slot_odd[None, :] != (face_entry & 1)[:, None]).reshape(-1) & (partner >= 0)
     sa = np.flatnonzero(is_side & (partner > state))
     sb = partner[sa]
     ba_, bb_ = face_belt[sa >> 2], face_belt[sb >> 2]
@@ -762,12 +764,19 @@ def _find_sheets(
         paths.append(path)
     # Any side contact at all between two belts (to spot a tube closed by a weak link): the
     # ends of a path of three or more touching make a tube, not a card.
-    touching = np.unique(np.minimum(b0, b1) * nb + np.maximum(b0, b1))
     ends_key = np.array(
         [min(p[0], p[-1]) * nb + max(p[0], p[-1]) if len(p) > 2 else -1 for p in paths],
         dtype=np.int64,
     )
-    tube = np.isin(ends_key, touching)
+    tube = np.zeros(len(paths), dtype=bool)
+    if (ends_key >= 0).any():  # look the few end pairs up among the contacts, not all of them
+        want = np.unique(ends_key[ends_key >= 0])
+        touching = np.minimum(b0, b1) * nb + np.maximum(b0, b1)
+        at = np.minimum(np.searchsorted(want, touching), len(want) - 1)
+        found = np.zeros(len(want), dtype=bool)
+        found[at[want[at] == touching]] = True
+        at = np.minimum(np.searchsorted(want, ends_key), len(want) - 1)
+        tube = (want[at] == ends_key) & found[at]
     sheets = [tuple(p) for p, t in zip(paths, tube.tolist(), strict=True) if not t]
     sheets.sort()
     return tuple(sheets)
