@@ -531,8 +531,8 @@ def _node_loops(L, R, inst_station, ks_inst, n_points):
         a, b = sl[i], sl[i + 1]
         two = (a >= 0) & (b >= 0) & (a != b)
         pair_l.append((np.minimum(a, b)[two], np.maximum(a, b)[two]))
-    big = np.repeat(gsize > 2, gsize)
-    if big.any():
+    if (gsize > 2).any():
+        big = np.repeat(gsize > 2, gsize)
         gk, bl, bh = 2 * ukey[big], s_lo[big], s_hi[big]
         hl, hh = bl >= 0, bh >= 0
         rows = unique_rows((np.r_[gk[hl], gk[hh] + 1], np.r_[bl[hl], bh[hh]]))
@@ -543,7 +543,7 @@ def _node_loops(L, R, inst_station, ks_inst, n_points):
     s1, s2 = s1[keep], s2[keep]
     # A slot is good when all its pairs are with one partner: scatter one partner per slot,
     # then any pair that disagrees with it spoils the slot.
-    x, y = np.r_[s1, s2], np.r_[s2, s1]
+    x, y = np.concatenate([s1, s2]), np.concatenate([s2, s1])
     partner = np.full(2 * U, -1, dtype=np.int64)
     partner[x] = y
     good = np.zeros(2 * U, dtype=bool)
