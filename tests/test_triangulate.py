@@ -7,7 +7,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from hairrig_usd.geometry.triangulate import cdt, has_triangle, loop_order
+from hairrig_usd.geometry.triangulate import cdt, has_triangle, loop_cdt, loop_order
 
 ENGINES = ["triangle", "earclip"] if has_triangle() else ["earclip"]
 
@@ -121,6 +121,29 @@ def test_bad_input_raises(engine):
         cdt(P[:, :1], seg, engine=engine)
     with pytest.raises(ValueError):
         cdt(P, seg, engine="nope")
+
+
+@pytest.mark.parametrize("engine", ENGINES)
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(simple_polygons(), st.booleans())
+def test_loop_cdt_is_cdt_of_the_loop(engine, poly, flip):
+    P, seg = poly
+    P = P[loop_order(seg)]  # vertices in boundary order
+    if flip:
+        P = P[::-1]
+    n = len(P)
+    ring = np.c_[np.arange(n), (np.arange(n) + 1) % n]
+    assert np.array_equal(loop_cdt(P, engine), cdt(P, ring, engine))
+
+
+@pytest.mark.parametrize("engine", ENGINES)
+def test_loop_cdt_bad_input_raises(engine):
+    P = np.array([[0, 0], [1, 1], [1, 0], [0, 1]], dtype=float)  # a bow tie
+    for bad in (P, P[:, :1], np.r_[P[:3], P[:1]], np.r_[P[:3], [[np.nan, 0.0]]]):
+        with pytest.raises(ValueError):
+            loop_cdt(bad, engine)
+    with pytest.raises(ValueError):
+        loop_cdt(P, "nope")
 
 
 def test_loop_order_rejects_two_loops():

@@ -21,6 +21,7 @@ For points in general position both engines give the same triangles (the CDT is 
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
@@ -88,6 +89,53 @@ def cdt(points2d: np.ndarray, segments: np.ndarray, engine: str = "auto") -> np.
     if engine == "triangle":
         return _cdt_triangle(pts, seg)
     return _cdt_earclip(pts, seg)
+
+
+def loop_cdt(points2d: np.ndarray, engine: str = "auto") -> np.ndarray:
+    """:func:`cdt` of the polygon whose vertices ``points2d`` ``(n, 2)`` are in boundary order
+    (segments ``i -> i + 1 mod n``), with the checks that only a built segment list needs left
+    out and the rest in plain Python: a node loop has tens of vertices, where numpy's per-call
+    cost is most of the time. Same triangles, in the same order, as :func:`cdt`."""
+    pts = np.asarray(points2d, dtype=np.float64)
+    if pts.ndim != 2 or pts.shape[1] != 2:
+        raise ValueError(f"points2d must be (n, 2), got {pts.shape}")
+    n = len(pts)
+    seg = np.empty((n, 2), dtype=np.int64)
+    seg[:, 0] = np.arange(n)
+    seg[:, 1] = seg[:, 0] + 1
+    if n:
+        seg[-1, 1] = 0
+    if engine not in ENGINES:
+        raise ValueError(f"unknown cdt engine {engine!r}; expected one of {ENGINES}")
+    if engine == "auto":
+        engine = "triangle" if has_triangle() else "earclip"
+    if engine != "triangle" or n > 64:
+        return cdt(pts, seg, engine)
+    tr = _load_triangle()
+    if tr is None:
+        raise ValueError("cdt engine 'triangle' needs the 'triangle' package")
+    xs: list[float] = pts[:, 0].tolist()
+    ys: list[float] = pts[:, 1].tolist()
+    if not all(map(math.isfinite, xs + ys)):
+        raise ValueError("points2d must be finite")
+    if n < 3:
+        return np.zeros((0, 3), dtype=np.int64)
+    # equal rows by value, as _has_repeats (n = 1 or 2 would join a point to itself)
+    if len(set(zip(xs, ys, strict=True))) != n:
+        raise ValueError("points2d has repeated points")
+    out = tr.triangulate({"vertices": pts, "segments": seg}, "pQ")
+    if len(out["vertices"]) != n:
+        raise ValueError("triangle added Steiner points: the segments cross or touch")
+    rows = np.asarray(out.get("triangles", np.zeros((0, 3))), dtype=np.int64).reshape(-1, 3)
+    # counter-clockwise rows, as _ccw: the same products and differences in plain floats
+    tl = rows.tolist()
+    flip = [
+        (xs[b] - xs[a]) * (ys[c] - ys[a]) - (ys[b] - ys[a]) * (xs[c] - xs[a]) < 0 for a, b, c in tl
+    ]
+    if any(flip):
+        tl = [[a, c, b] if f else [a, b, c] for (a, b, c), f in zip(tl, flip, strict=True)]
+        return np.array(tl, dtype=np.int64).reshape(-1, 3)
+    return rows.copy()
 
 
 def _cdt_triangle(pts: np.ndarray, seg: np.ndarray) -> np.ndarray:

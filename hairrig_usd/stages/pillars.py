@@ -39,7 +39,7 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components, dijkstra
 
 from ..geometry.topology import unique_rows
-from ..geometry.triangulate import cdt
+from ..geometry.triangulate import loop_cdt
 from ..geometry.vectors import norms
 from ..params import PillarParams
 from ..types import Belts, Diagnostic, Pillar, Pillars, QuadMesh
@@ -256,12 +256,7 @@ def partition_loop(
     n = len(P)
     if n == 4 and _quad_merges(P, min_roundness, merge_ratio):
         return [np.arange(4, dtype=np.int64)]
-    seg = np.empty((n, 2), dtype=np.int64)  # the loop's edges, i -> i + 1 (mod n)
-    seg[:, 0] = np.arange(n)
-    seg[:, 1] = seg[:, 0] + 1
-    if n:
-        seg[-1, 1] = 0
-    tri = cdt(P, seg, engine=engine)
+    tri = loop_cdt(P, engine=engine)  # the loop's edges, i -> i + 1 (mod n)
     if len(tri) == 0:
         raise ValueError("empty triangulation")
     if len(tri) == 1:
@@ -339,33 +334,45 @@ def partition_loop(
         adj[r].pop(s, None)
 
     tol = 1e-12
-    # A pair's gain changes only when one of the two regions merges: keep it until then (and
-    # each region's roundness, q_of, likewise).
-    gains: dict[tuple[int, int], float] = {}
+    # Each step merges the pair of greatest gain, the first in (region, neighbour) order on
+    # ties. Every region r keeps its best pair (r, s > r), first of the largest gain among its
+    # neighbours in order: a merge changes only the pairs and neighbour lists of the merged
+    # region and its neighbours, so only theirs are found again, and a step scans one best per
+    # region rather than every pair (the same pair as scanning all of them, ties included).
     q_reg = {i: q_of(i) for i in reg_area}
+    best_gain: dict[int, float] = {}  # in region order, as adj
+    best_nbr: dict[int, int] = {}
+
+    def find_best(r: int) -> None:
+        g_best, s_best = -math.inf, -1
+        pr, ar, qr = reg_perim[r], reg_area[r], q_reg[r]
+        for s, shared_len in adj[r].items():
+            if s <= r:
+                continue
+            p = pr + reg_perim[s] - 2 * shared_len  # q_union(r, s), inline
+            qu = four_pi * (ar + reg_area[s]) / (p * p) if p > 0 else 0.0
+            gain = qu - merge_ratio * max(qr, q_reg[s])
+            if gain > g_best:
+                g_best, s_best = gain, s
+        best_gain[r] = g_best
+        best_nbr[r] = s_best
+
+    for r in adj:
+        find_best(r)
     while True:
-        best, pair = tol, None
-        for r, nbrs in adj.items():
-            for s in nbrs:
-                if s <= r:
-                    continue
-                gain = gains.get((r, s))
-                if gain is None:
-                    p = reg_perim[r] + reg_perim[s] - 2 * nbrs[s]  # q_union(r, s), inline
-                    qu = four_pi * (reg_area[r] + reg_area[s]) / (p * p) if p > 0 else 0.0
-                    gain = qu - merge_ratio * max(q_reg[r], q_reg[s])
-                    gains[(r, s)] = gain
-                if gain > best:
-                    best, pair = gain, (r, s)
-        if pair is None:
+        best, pick = tol, -1
+        for r, g in best_gain.items():
+            if g > best:
+                best, pick = g, r
+        if pick < 0:
             break
-        r, s = pair
-        for u in (*adj[r], *adj[s]):
-            gains.pop((min(r, u), max(r, u)), None)
-            gains.pop((min(s, u), max(s, u)), None)
+        r, s = pick, best_nbr[pick]
         merge(r, s)
         q_reg[r] = q_of(r)
-        del q_reg[s]
+        del q_reg[s], best_gain[s], best_nbr[s]
+        find_best(r)
+        for u in adj[r]:
+            find_best(u)
 
     # Clean-up: no region stays too far from a disc or without a belt of its own.
     while len(reg_area) > 1:
