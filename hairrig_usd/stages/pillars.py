@@ -111,6 +111,9 @@ def polygon_centroids(polys: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.nda
     return centers, area, radii
 
 
+_CENTROID_BLOCK = 8192
+
+
 def _batched_centroids(polys: list[np.ndarray], pts: np.ndarray):
     """:func:`polygon_centroids` of many ``(s_i, m_i)`` vertex-index arrays in few numpy calls.
 
@@ -131,7 +134,15 @@ def _batched_centroids(polys: list[np.ndarray], pts: np.ndarray):
                 v = np.concatenate([v, np.repeat(v[:, -1:], w - v.shape[1], axis=1)], axis=1)
             rows.append(v)
         stacked = np.concatenate(rows)
-        c, _, r = polygon_centroids(np.take(pts, stacked, axis=0))
+        # blocks of ~8192 corners: the (s, w, 3) temporaries stay in cache (each row's numbers
+        # are its own, whatever the block)
+        step = max(1, _CENTROID_BLOCK // w)
+        parts = [
+            polygon_centroids(np.take(pts, stacked[lo : lo + step], axis=0))
+            for lo in range(0, len(stacked), step)
+        ]
+        c = np.concatenate([x[0] for x in parts])
+        r = np.concatenate([x[2] for x in parts])
         cuts = np.cumsum([polys[i].shape[0] for i in ids.tolist()])[:-1]
         for i, ci, ri in zip(ids.tolist(), np.split(c, cuts), np.split(r, cuts), strict=True):
             out_c[i], out_r[i] = ci, ri
