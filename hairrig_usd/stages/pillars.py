@@ -35,7 +35,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy.sparse import coo_matrix
+from scipy.sparse import coo_matrix, csr_matrix
 from scipy.sparse.csgraph import connected_components, dijkstra
 
 from ..geometry.topology import unique_rows
@@ -573,9 +573,12 @@ def _node_loops(L, R, inst_station, ks_inst, n_points):
     ok = elig.copy()
     ok[elig] &= elig[p0[elig]] & elig[p1[elig]]
     src = np.nonzero(ok)[0]
-    g = coo_matrix(
-        (np.ones(2 * len(src)), (np.r_[src, src], np.r_[p0[src], p1[src]])), shape=(U, U)
-    ).tocsr()
+    # each eligible edge's row holds its two partners: the CSR built directly, no sort
+    indptr = np.zeros(U + 1, dtype=np.int64)
+    indptr[src + 1] = 2
+    np.cumsum(indptr, out=indptr)
+    nbrs = np.stack([p0[src], p1[src]], axis=1).reshape(-1)
+    g = csr_matrix((np.ones(len(nbrs)), nbrs, indptr), shape=(U, U))
     _, comp = connected_components(g, directed=False)
     bad_comp = np.bincount(
         comp, weights=(~ok).astype(np.float64), minlength=comp.max() + 1 if U else 0
