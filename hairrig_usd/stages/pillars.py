@@ -383,7 +383,8 @@ def partition_loop(
         del q_reg[s], best_gain[s], best_nbr[s]
         find_best(r)
         for u in adj[r]:
-            find_best(u)
+            if u < s:  # a neighbour above s pairs with neither r nor s (both below it)
+                find_best(u)
 
     # Clean-up: no region stays too far from a disc or without a belt of its own.
     while len(reg_area) > 1:
