@@ -224,16 +224,20 @@ def _gather(pts: np.ndarray, idx: np.ndarray) -> _Vec:
 def _polygon_area(pts: np.ndarray, cols: list[np.ndarray]) -> np.ndarray:
     """Area (norm of the area vector) of polygons held as ``k`` corner columns, over points held
     as ``(3, p)`` coordinate rows, relative to corner 0 for accuracy."""
-    p0 = _gather(pts, cols[0])
-    prev = _sub(_gather(pts, cols[1]), p0)
-    vec = None
-    for j in range(2, len(cols)):  # fan from corner 0
-        cur = _sub(_gather(pts, cols[j]), p0)
-        cr = _cross3(prev, cur)
-        vec = cr if vec is None else _add(vec, cr)
-        prev = cur
-    v = np.stack(vec, axis=1)  # type: ignore[arg-type]
-    return 0.5 * np.sqrt(_dot(v, v))  # _dot as ever: its order of the terms
+    out = np.empty(len(cols[0]))
+    for lo in range(0, len(out), _SCORE_BLOCK):  # blocks: the temporaries stay in cache
+        c = [x[lo : lo + _SCORE_BLOCK] for x in cols]
+        p0 = _gather(pts, c[0])
+        prev = _sub(_gather(pts, c[1]), p0)
+        vec = None
+        for j in range(2, len(c)):  # fan from corner 0
+            cur = _sub(_gather(pts, c[j]), p0)
+            cr = _cross3(prev, cur)
+            vec = cr if vec is None else _add(vec, cr)
+            prev = cur
+        x, y, z = vec  # type: ignore[misc]
+        out[lo : lo + _SCORE_BLOCK] = 0.5 * np.sqrt((x * x + z * z) + y * y)  # _dot's order
+    return out
 
 
 def _face_rows(
