@@ -147,14 +147,19 @@ def _close_pairs(points: np.ndarray, tol: float) -> np.ndarray | None:
     nxt = np.flatnonzero(ukey[1:] == ukey[:-1] + 1)  # (0, 0, 1)
     cu.append(nxt)
     cv.append(nxt + 1)
+    m = len(ukey)
     for dx, dy in ((0, 1), (1, -1), (1, 0), (1, 1)):
         want = ukey + (dx * dims[1] + dy) * dims[2]
         at = np.searchsorted(ukey, want - 1)
+        # the keys are sorted: a cell whose first candidate is past want + 1 has none (most
+        # cells, the tolerance being far below the point spacing)
+        cand = np.flatnonzero(ukey[np.minimum(at, m - 1)] <= want + 1)
+        cand = cand[at[cand] < m]
         for j in range(3):
-            t = np.minimum(at + j, len(ukey) - 1)
-            hit = np.flatnonzero((ukey[t] <= want + 1) & (at + j < len(ukey)))
-            cu.append(hit)
-            cv.append(t[hit])
+            t = np.minimum(at[cand] + j, m - 1)
+            ok = (ukey[t] <= want[cand] + 1) & (at[cand] + j < m)
+            cu.append(cand[ok])
+            cv.append(t[ok])
     u, v = np.concatenate(cu), np.concatenate(cv)
     # every point pair of every cell pair (in one cell: the later point second)
     size = count[u] * count[v]
