@@ -460,3 +460,13 @@ def test_scalp_dome_is_flagged_stubby():
     assert kinds.count("tube") == 2
     stubby = [d for d in res.diagnostics if d.code == "pillar-stubby"]
     assert len(stubby) == kinds.count("cap") == 1
+
+
+def test_batched_planes_are_each_rings_plane_bit_for_bit():
+    from hairrig_usd.stages.pillars import _plane_2d, _planes_2d
+
+    rng = np.random.default_rng(5)
+    pts = rng.standard_normal((400, 3)) * 30 + rng.standard_normal(3) * 100
+    rings = [rng.choice(400, int(n), replace=False) for n in rng.integers(4, 60, 40)]
+    for ring, flat in zip(rings, _planes_2d(rings, pts), strict=True):
+        assert np.array_equal(flat, _plane_2d(pts[ring]))

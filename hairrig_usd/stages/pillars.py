@@ -194,6 +194,27 @@ def _plane_2d(P: np.ndarray) -> np.ndarray:
     return c @ vt[:2].T
 
 
+def _planes_2d(rings: list[np.ndarray], pts: np.ndarray) -> list[np.ndarray | None]:
+    """:func:`_plane_2d` of the points of many vertex rings, the rings of one length in one
+    batched SVD (the same numbers, ring by ring); None for a ring of a batch whose SVD failed
+    (:func:`_plane_2d` of it raises where it is needed)."""
+    out: list[np.ndarray | None] = [None] * len(rings)
+    by_n: dict[int, list[int]] = {}
+    for i, r in enumerate(rings):
+        by_n.setdefault(len(r), []).append(i)
+    for ids in by_n.values():
+        X = np.take(pts, np.stack([rings[i] for i in ids]), axis=0)  # (k, n, 3)
+        c = X - X.mean(axis=1, keepdims=True)
+        try:
+            _, _, vt = np.linalg.svd(c, full_matrices=False)
+        except np.linalg.LinAlgError:
+            continue
+        flat = c @ np.swapaxes(vt[:, :2], 1, 2)
+        for j, i in enumerate(ids):
+            out[i] = flat[j]
+    return out
+
+
 def _quad_merges(P: np.ndarray, min_roundness: float, merge_ratio: float) -> bool:
     """Whether :func:`partition_loop` surely keeps the quadrilateral ``P`` ((4, 2) float) whole,
     whichever diagonal its triangulation takes: convex, no angle near 0 or 180 degrees and no
@@ -793,6 +814,18 @@ def find_pillars(quads: QuadMesh, belts: Belts, params: PillarParams | None = No
     ends: list[tuple[np.ndarray, np.ndarray, float, list[int]]] = []
     n_interp = 0
     n_fail = 0
+    # The largest loop of every bundle of more than three vertices a loop, projected on its
+    # plane for the partition, all at once.
+    split: list[int] = []
+    rings: list[np.ndarray] = []
+    for ci in long_b.tolist():
+        a, b = int(cuts[ci]), int(cuts[ci + 1])
+        n = int(nn[a])
+        if n > 3:
+            rep = int(np.argmax(loop_area[order[a:b]]))
+            split.append(ci)
+            rings.append(cverts[cstart[a] + rep * n : cstart[a] + (rep + 1) * n])
+    plane_of = dict(zip(split, _planes_2d(rings, pts), strict=True))
     for ci in long_b.tolist():  # one pass per bundle (a lone loop has no tip: not a bundle)
         a, b = int(cuts[ci]), int(cuts[ci + 1])
         lps = order[a:b]
@@ -802,12 +835,15 @@ def find_pillars(quads: QuadMesh, belts: Belts, params: PillarParams | None = No
         verts = cverts[cstart[a] : cstart[b]].reshape(b - a, n)
         edges = cedges[cstart[a] : cstart[b]].reshape(b - a, n)
         tip = tip_of[ci]
-        rep = int(np.argmax(loop_area[lps]))
         regions = [j]
         if n > 3:
             try:
+                flat = plane_of[ci]
+                if flat is None:
+                    rep = int(np.argmax(loop_area[lps]))
+                    flat = _plane_2d(pts[verts[rep]])
                 regions = partition_loop(
-                    _plane_2d(pts[verts[rep]]),
+                    flat,
                     min_roundness=params.min_roundness,
                     merge_ratio=params.merge_ratio,
                     engine=params.engine,
