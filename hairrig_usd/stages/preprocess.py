@@ -282,12 +282,19 @@ def _clean_faces(
     status = np.full(m, _KEPT, dtype=np.int64)
     twin = np.full(m, -1, dtype=np.int64)
     status[counts < 3] = _TOO_FEW
-    # a corner equal to the next one around the face is a collapsed edge: drop it
-    drop = np.flatnonzero(indices == indices[topology.next_corners(counts)])
+    # a corner equal to the next one around the face is a collapsed edge: drop it (the next
+    # corner is the next in the list but at a face's last corner, which wraps to its first)
+    same = np.empty(len(indices), dtype=bool)
+    np.equal(indices[:-1], indices[1:], out=same[:-1])
+    offsets = topology.face_offsets(counts)
+    nonempty = counts > 0
+    last = offsets[1:][nonempty] - 1
+    same[last] = indices[last] == indices[offsets[:-1][nonempty]]
+    drop = np.flatnonzero(same)
     new_counts = np.asarray(counts, dtype=np.int64).copy()
     new_indices = indices
     if len(drop):  # few: their faces by a search instead of a pass over all corners
-        face = np.searchsorted(topology.face_offsets(counts), drop, side="right") - 1
+        face = np.searchsorted(offsets, drop, side="right") - 1
         np.subtract.at(new_counts, face, 1)
         new_indices = np.delete(indices, drop)
     kept = (status == _KEPT) & (new_counts >= 3)
