@@ -758,7 +758,8 @@ def _find_sheets(
         path = [start]
         prev, cur = -1, start
         while len(path) < len(members):
-            nxt = next(n for n in neighbours[cur] if n != prev)
+            nbrs = neighbours[cur]  # one or two: each side links to its best neighbour only
+            nxt = nbrs[0] if nbrs[0] != prev else nbrs[1]
             path.append(nxt)
             prev, cur = cur, nxt
         paths.append(path)
