@@ -329,3 +329,53 @@ def test_cli_chain_options(tmp_path):
     for bad in (["--smooth", "-1"], ["--sheet-aspect", "0"]):
         with pytest.raises(SystemExit):
             main([str(src), "-q", *bad])
+
+
+# ----------------------------------------------------------------------------- round or flat
+
+
+def _quad_mesh(points, quads):
+    from hairrig_usd.types import QuadMesh
+
+    n, q = len(points), len(quads)
+    return QuadMesh(
+        np.asarray(points, float), np.asarray(quads, np.int64), np.arange(n),
+        np.stack([np.arange(q), np.full(q, -1)], axis=1), np.arange(q), np.full(q, -1),
+    )  # fmt: skip
+
+
+def _svd_round(quads, q, line) -> bool:
+    """``is_round``'s definition spelt out: per run, the two largest singular values."""
+    verts = np.unique(quads.quads[q])
+    pts = quads.points[verts]
+    _, at = polyline.point_segment_distance(pts, line)
+    cum = polyline.arc_length(line)
+    foot = np.stack([np.interp(at, cum, line[:, k]) for k in range(3)], axis=1)
+    run = np.minimum((at / cum[-1] * 8).astype(int), 7)
+    ratios = []
+    for k in range(8):
+        o = (pts - foot)[run == k]
+        if len(o) >= 6:
+            sv = np.linalg.svd(o - o.mean(axis=0), compute_uv=False)
+            ratios.append(sv[1] / sv[0])
+    return float(np.median(ratios)) > 0.35
+
+
+def test_is_round_tells_tubes_and_folds_from_cards():
+    from hairrig_usd.stages.chains import is_round
+
+    s = np.linspace(0.0, 1.0, 40)
+    line = np.stack([0.05 * np.sin(3 * s), -s, 0.02 * s], axis=1)
+    rng = np.random.default_rng(3)
+    shapes = {
+        "tube": (tube(line, 0.04, sides=8), True),
+        "card": (card(line, 0.05, 3, np.array([1.0, 0.0, 0.0])), False),
+    }
+    pts, quads = card(line, 0.05, 6, np.array([1.0, 0.0, 0.0]))
+    u = np.tile(np.linspace(-1.0, 1.0, 7), len(line))  # the card folded into a U
+    shapes["fold"] = ((pts + np.outer(0.05 * (1.0 - u**2), [0.0, 0.0, 1.0]), quads), True)
+    for name, ((pts, quads), want) in shapes.items():
+        qm = _quad_mesh(pts + rng.normal(scale=1e-4, size=pts.shape), quads)
+        q = np.arange(len(quads))
+        assert is_round(qm, q, line) is want, name
+        assert _svd_round(qm, q, line) is want, name

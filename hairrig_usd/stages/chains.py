@@ -39,6 +39,7 @@ from ..geometry.proximity import contacts, quad_triangles
 from ..params import ChainParams, joint_spacing, resolve_length
 from ..types import Chain, Chains, Diagnostic, Locks, QuadMesh
 from .roots import Head, inside_hull
+from .strands import short_median
 
 _SAMPLES = 16  # points per chain when chains are compared for the budget
 DROP_FACTOR = 3.0  # a merge keeps both strands' motion on their mean line; a drop loses one's own
@@ -229,7 +230,9 @@ def is_round(quads: QuadMesh, q: np.ndarray, line: np.ndarray) -> bool:
 
     The vertices' offsets from their nearest points on the line, in eight runs along it: in
     each, the spread of the offsets across their widest direction over along it (the two
-    largest singular values); the median over the runs against :data:`ROUND`.
+    largest singular values, the square roots of the two largest eigenvalues of the run's
+    scatter matrix: eight 3 x 3 eigenproblems in one call); the median over the runs against
+    :data:`ROUND`.
     """
     verts = np.unique(quads.quads[q])
     if len(verts) < 16 or len(line) < 2:
@@ -242,15 +245,15 @@ def is_round(quads: QuadMesh, q: np.ndarray, line: np.ndarray) -> bool:
     foot = np.stack([np.interp(at, cum, line[:, k]) for k in range(3)], axis=1)
     off = pts - foot
     run = np.minimum((at / max(float(cum[-1]), 1e-300) * 8).astype(np.int64), 7)
-    ratios = []
-    for k in range(8):  # eight runs along the line
-        o = off[run == k]
-        if len(o) < 6:
-            continue
-        sv = np.linalg.svd(o - o.mean(axis=0), compute_uv=False)
-        if sv[0] > 0:
-            ratios.append(sv[1] / sv[0])
-    return bool(ratios) and float(np.median(ratios)) > ROUND
+    count = np.bincount(run, minlength=8)
+    mean = np.stack([np.bincount(run, off[:, k], 8) for k in range(3)], axis=1)
+    off -= mean[run] / np.maximum(count, 1)[run, None]
+    pairs = off[:, :, None] * off[:, None, :]  # (v, 3, 3)
+    scatter = np.stack([np.bincount(run, pairs[:, i, j], 8) for i in range(3) for j in range(3)])
+    ev = np.linalg.eigvalsh(scatter.T.reshape(8, 3, 3)[count >= 6])  # ascending
+    ev = ev[ev[:, 2] > 0]
+    ratios = np.sqrt(np.maximum(ev[:, 1], 0.0) / ev[:, 2])
+    return len(ratios) > 0 and short_median(ratios.tolist()) > ROUND
 
 
 def lock_chains(
