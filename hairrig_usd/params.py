@@ -225,18 +225,20 @@ class LockParams:
     robust_heat: bool = True  # the heat method on an intrinsic (mollified) triangulation
     heat_limit: int = 60_000  # "auto": heat up to this many vertices, Dijkstra above
     smooth: int = 4  # Laplacian passes over a level-set centre line (its ends stay put)
-    # Locks lying on one another (layered sheets) are one when their lines run this x their
-    # mean width apart or nearer (locks side by side are about one width apart).
     max_bands: int = 8  # chains across a lock wide for its length, at most
     cap_lead: float = 2.0  # a chain below a cap starts this many lock widths above its edge
+    # Locks lying on one another (layered sheets) are one when their lines run this x their
+    # mean width apart or nearer across their width (locks side by side are about one width
+    # apart) and layer_depth x it off their faces (stacked cards lie a gap or a few apart)
     merge_layers: bool = True
     layer_closeness: float = 0.35
+    layer_depth: float = 0.5
     strand_lines: bool = True  # a lock that is exactly one clean strand takes its centre line
 
     def __post_init__(self) -> None:
         for name in ("min_length", "min_piece", "root_band", "split_margin", "touch", "slab"):
             _real(self, name, 0, 1)
-        for name in ("min_aspect", "fork_aspect", "cap_lead", "layer_closeness"):
+        for name in ("min_aspect", "fork_aspect", "cap_lead", "layer_closeness", "layer_depth"):
             _real(self, name, 0)
         _real(self, "fork_ratio", 1)
         _int(self, "min_slabs", 1)

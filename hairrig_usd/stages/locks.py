@@ -1058,21 +1058,50 @@ def _clean_strands(
     return []
 
 
-def merge_layers(locks: list[Lock], quads: QuadMesh, closeness: float) -> list[Lock]:
+def _width_axes(locks: list[Lock], quads: QuadMesh, samples: np.ndarray) -> np.ndarray:
+    """(n, k, 3) float: the direction across each lock at each of its ``samples`` ((n, k, 3)
+    float, along its line): the widest spread, square to the line, of the centres of its quads
+    nearest that sample (any unit vector square to the line where a section is one point)."""
+    n, k = samples.shape[:2]
+    tangent = np.gradient(samples, axis=1) if k > 1 else np.zeros_like(samples)
+    tangent = tangent / np.maximum(norms(tangent), 1e-300)[..., None]
+    owner = np.repeat(np.arange(n), [len(lk.quads) for lk in locks])
+    q = np.concatenate([lk.quads for lk in locks] + [np.zeros(0, np.int64)])
+    centre = quads.points[quads.quads[q]].mean(axis=1)
+    # each centre's nearest sample of its own lock, by coordinate planes (no (m, k, 3) array)
+    d2 = sum((centre[:, None, c] - samples[owner, :, c]) ** 2 for c in range(3))
+    at = owner * k + np.argmin(d2, axis=1)
+    rel = centre - samples.reshape(-1, 3)[at]
+    t = tangent.reshape(-1, 3)[at]
+    rel -= np.einsum("ij,ij->i", rel, t)[:, None] * t
+    cov = np.zeros((n * k, 3, 3))
+    for i in range(3):
+        for j in range(i, 3):
+            cov[:, i, j] = cov[:, j, i] = np.bincount(at, rel[:, i] * rel[:, j], n * k)
+    return np.linalg.eigh(cov)[1][:, :, 2].reshape(n, k, 3)  # eigenvalues ascend: the widest
+
+
+def merge_layers(
+    locks: list[Lock], quads: QuadMesh, closeness: float, depth: float | None = None
+) -> list[Lock]:
     """Locks that lie on one another (layered sheets, an inner and an outer shell of one lock)
     as one.
 
     Two locks are layers of one when most (60%) of the points along one's line lie beside the
-    other's line (projecting inside it, not past its ends), nearer than ``closeness`` x their
-    mean width, running the same way. Locks side by side are about a width apart, so a row of
-    neighbours never chains together. A merged lock runs along its longest layer's line (or the
-    mean of layers as long as each other) and owns all their quads.
+    other's line (projecting inside it, not past its ends), running the same way: across the
+    other lock's width nearer than ``closeness`` x their mean width, and off its surface (square
+    to its width and line) nearer than ``depth`` x that (``closeness`` when None). Locks side
+    by side are about a width apart across it, so a row of neighbours never chains together;
+    cards stacked into one lock lie over each other, a gap or a few apart off their faces. A
+    merged lock runs along its longest layer's line (or the mean of layers as long as each
+    other) and owns all their quads.
     """
     n = len(locks)
     if n < 2:
         return locks
     from scipy.sparse.csgraph import connected_components as components
 
+    depth = closeness if depth is None else depth
     f = np.linspace(0.0, 1.0, 12)
     samples = np.stack([polyline.at_fractions(lk.line, f) for lk in locks])  # (n, 12, 3)
     width = np.array(
@@ -1081,22 +1110,45 @@ def merge_layers(locks: list[Lock], quads: QuadMesh, closeness: float) -> list[L
     length = np.array([polyline.length(lk.line) for lk in locks])
     from scipy.spatial import cKDTree
 
-    # candidates: locks with several points along their lines within the largest merge distance
-    near = cKDTree(samples.reshape(-1, 3)).query_pairs(
-        r=closeness * float(width.max()), output_type="ndarray"
-    )
+    # candidates: locks with several points along their lines within either's merge distance;
+    # the samples of two lines beside each other lie up to half a sample spacing apart along them
+    reach = np.hypot(closeness, depth) * width + 0.5 * length / (len(f) - 1)
+    flat = samples.reshape(-1, 3)
+    near = cKDTree(flat).query_pairs(r=float(reach.max()), output_type="ndarray")
     who = near // len(f)
-    who = who[who[:, 0] != who[:, 1]]
+    gap = norms(flat[near[:, 0]] - flat[near[:, 1]])
+    who = who[(who[:, 0] != who[:, 1]) & (gap <= np.maximum(reach[who[:, 0]], reach[who[:, 1]]))]
     lock_pairs, hits = _unique_rows(np.sort(who, axis=1), return_counts=True)
     pairs = lock_pairs[hits >= 4]
     blob = np.array([lk.kind == "blob" for lk in locks])
     pairs = pairs[~(blob[pairs[:, 0]] | blob[pairs[:, 1]])]
+    if len(pairs) == 0:
+        return locks
     # both directions of every pair, a's samples against b's line, all pairs at once
     ab = np.concatenate([pairs, pairs[:, ::-1]])
     a, b = ab[:, 0], ab[:, 1]
-    d, at = _project_rows(samples[a], [lk.line for lk in locks], b)
-    tol = closeness * 0.5 * (width[a] + width[b])
-    beside = (d <= tol[:, None]) & (at > 0) & (at < length[b][:, None])
+    d, at, off, tangent = _project_rows(samples[a], [lk.line for lk in locks], b)
+    inside = (at > 0) & (at < length[b][:, None])
+    beside = inside & (d <= closeness * 0.5 * (width[a] + width[b])[:, None])
+    # ... or over it: the offset split across b's width and off its face, at b's sample nearest
+    # each foot, where only that can put most of a beside b (a narrow lock lying on a wide one
+    # is not its layer)
+    narrow = np.minimum(width[a], width[b])[:, None]
+    could = inside & (d <= np.hypot(closeness, depth) * narrow)
+    r = np.flatnonzero(((beside | could).mean(axis=1) >= 0.6) & (beside.mean(axis=1) < 0.6))
+    if len(r):
+        used = np.unique(b[r])
+        axes = np.zeros_like(samples)
+        axes[used] = _width_axes([locks[i] for i in used], quads, samples[used])
+        frac = np.clip(at[r] / np.maximum(length[b[r]], 1e-300)[:, None], 0.0, 1.0)
+        across = axes[b[r][:, None], np.rint(frac * (len(f) - 1)).astype(np.int64)]
+        t = tangent[r]
+        across -= np.einsum("rkc,rkc->rk", across, t)[..., None] * t
+        across /= np.maximum(norms(across), 1e-300)[..., None]
+        lateral = np.abs(np.einsum("rkc,rkc->rk", off[r], across))
+        normal = np.sqrt(np.maximum(d[r] ** 2 - lateral**2, 0.0))
+        over = (lateral <= closeness * narrow[r]) & (normal <= depth * narrow[r])
+        beside[r] |= could[r] & over
     # the same way: the first and last points beside it run along it from root to tip
     first = np.argmax(beside, axis=1)
     last = beside.shape[1] - 1 - np.argmax(beside[:, ::-1], axis=1)
@@ -1131,17 +1183,19 @@ def merge_layers(locks: list[Lock], quads: QuadMesh, closeness: float) -> list[L
 
 def _project_rows(
     pts: np.ndarray, lines: list[np.ndarray], which: np.ndarray
-) -> tuple[np.ndarray, np.ndarray]:
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Distance from every point of each row of ``pts`` ((r, k, 3) float) to the line
-    ``lines[which[row]]`` and the arc-length position of its nearest point ((r, k) each), all
-    rows at once: each point tries every segment of its row's line, the first of the nearest
-    wins, by :func:`polyline.point_segment_distance`'s formulas (a call per line costs far more
-    on the short lines here; its einsum sums the coordinates otherwise: last-bit
-    differences)."""
+    ``lines[which[row]]`` and the arc-length position of its nearest point ((r, k) each), the
+    offset from that nearest point to the point and the direction of the segment it lies on
+    ((r, k, 3) each; zero for a line of one point), all rows at once: each point tries every
+    segment of its row's line, the first of the nearest wins, by
+    :func:`polyline.point_segment_distance`'s formulas (a call per line costs far more on the
+    short lines here; its einsum sums the coordinates otherwise: last-bit differences)."""
     r, k = pts.shape[:2]
     dist, pos = np.zeros((r, k)), np.zeros((r, k))
+    off, tangent = np.zeros((r, k, 3)), np.zeros((r, k, 3))
     if r == 0:
-        return dist, pos
+        return dist, pos, off, tangent
     used = np.unique(which)
     single = np.array([len(lines[i]) < 2 for i in used], dtype=bool)
     # each line's segments: start, direction, squared length (1 if none), start's arc length
@@ -1177,10 +1231,14 @@ def _project_rows(
         col = np.arange(k)
         dist[rows] = np.sqrt(least)
         pos[rows] = cum0[seg[best]] + t[best, col] * seg_len[seg[best]]
+        step = dr[seg[best]]  # (rows, k, 3)
+        tangent[rows] = step / np.maximum(norms(step), 1e-300)[..., None]
+        for c in range(3):
+            off[rows, :, c] = x[c][best, col]
     for i in used[single]:  # one point: the distance to it
         mine = np.flatnonzero(which == i)
         dist[mine] = np.linalg.norm(pts[mine] - np.asarray(lines[i], float)[0], axis=2)
-    return dist, pos
+    return dist, pos, off, tangent
 
 
 def refit_on_caps(
@@ -1499,7 +1557,7 @@ def find_locks(
     locks, evidence = _with_evidence(found, quads, paper)
     layered = len(locks)
     if params.merge_layers:
-        locks = merge_layers(locks, quads, params.layer_closeness)
+        locks = merge_layers(locks, quads, params.layer_closeness, params.layer_depth)
     layered -= len(locks)
     quad_lock = np.full(nq, -1, dtype=np.int64)
     for k, lk in enumerate(locks):
