@@ -1,0 +1,90 @@
+"""The lock phase's layer merging: cards stacked into one lock are one, neighbours are not."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from hairrig_usd.params import ChainParams, RigParams
+from hairrig_usd.pipeline import run
+from hairrig_usd.stages.locks import merge_layers
+from hairrig_usd.testing import realistic as R
+from hairrig_usd.types import HairMesh, Lock, QuadMesh
+
+WIDTH = 0.2
+
+
+def _cards(offsets: list[tuple[float, float]], lengths: list[float]):
+    """Flat cards hanging down -y, WIDTH across x, each ``(x, z)`` off the first, as a
+    QuadMesh and one Lock per card along its middle."""
+    points, quads, locks = [], [], []
+    for (x, z), length in zip(offsets, lengths):
+        ys = -np.linspace(0.0, length, 21)
+        xs = x + np.array([-0.5, 0.0, 0.5]) * WIDTH
+        grid = np.stack(np.meshgrid(xs, ys, indexing="ij"), axis=-1).reshape(-1, 2)
+        base = sum(len(p) for p in points)
+        points.append(np.c_[grid[:, 0], grid[:, 1], np.full(len(grid), z)])
+        i, j = np.meshgrid(np.arange(2), np.arange(20), indexing="ij")
+        v = base + 21 * i.ravel() + j.ravel()
+        own = np.stack([v, v + 21, v + 22, v + 1], axis=1)
+        first = sum(len(q) for q in quads)
+        quads.append(own)
+        line = np.c_[np.full(21, x), ys, np.full(21, z)]
+        locks.append(Lock("lock", 0, line, np.full(21, WIDTH), first + np.arange(len(own)), "test"))
+    pts, qs = np.concatenate(points), np.concatenate(quads)
+    qm = QuadMesh(
+        pts,
+        qs,
+        np.arange(len(pts)),
+        np.c_[np.arange(len(qs)), np.full(len(qs), -1)],
+        np.arange(len(qs)),
+        np.full(len(qs), -1),
+    )
+    return qm, locks
+
+
+def test_stacked_cards_are_one_lock():
+    # each card half a width off the one below and a fifth across it: too far for the line
+    # distance alone (0.35 x width), but lying over it; lengths differ so samples stagger
+    qm, locks = _cards([(0.0, 0.0), (0.04, 0.09), (0.0, 0.18)], [1.0, 0.86, 0.93])
+    merged = merge_layers(locks, qm, 0.35, 0.5)
+    assert len(merged) == 1
+    assert len(merged[0].quads) == qm.n_quads
+
+
+def test_cards_side_by_side_stay_apart():
+    qm, locks = _cards([(0.0, 0.0), (WIDTH, 0.0), (2 * WIDTH, 0.01)], [1.0, 0.9, 0.95])
+    assert len(merge_layers(locks, qm, 0.35, 0.5)) == 3
+
+
+def test_cards_far_off_each_others_face_stay_apart():
+    qm, locks = _cards([(0.0, 0.0), (0.0, 0.8 * WIDTH)], [1.0, 0.95])
+    assert len(merge_layers(locks, qm, 0.35, 0.5)) == 2
+
+
+@pytest.mark.parametrize("style", ["layered", "bob"])
+def test_realistic_layered_locks_get_one_chain(style):
+    hair = R.make_head(style, 0)
+    meshes = []
+    for p in hair.prims:
+        (v0, v1), (f0, f1) = p.vertices, p.faces
+        meshes.append(
+            HairMesh(
+                name=f"/Hair/{p.name}",
+                points=hair.points[v0:v1],
+                face_counts=hair.face_counts[f0:f1],
+                face_indices=hair.face_indices[3 * f0 : 3 * f1] - v0,
+            )
+        )
+    rig = run(meshes, RigParams(chains=ChainParams(up=tuple(float(u) for u in hair.up))))
+    face_lock = hair.face_lock()
+    chains = {i: 0 for i, lk in enumerate(hair.locks) if lk.kind == "layered"}
+    assert chains
+    for p, mr in zip(hair.prims, rig.meshes):
+        qlock = face_lock[p.faces[0] : p.faces[1]][mr.quads.quad_source[:, 0]]
+        qc = mr.chains.quad_chain
+        for c in np.unique(qc[qc >= 0]):  # a chain counts on the lock owning most of its quads
+            owner = np.bincount(qlock[qc == c]).argmax()
+            if owner in chains:
+                chains[owner] += 1
+    assert all(n == 1 for n in chains.values()), chains
