@@ -1062,9 +1062,9 @@ def _width_axes(locks: list[Lock], quads: QuadMesh, samples: np.ndarray) -> np.n
     """(n, k, 3) float: the direction across each lock at each of its ``samples`` ((n, k, 3)
     float, along its line): the widest spread, square to the line, of the centres of its quads
     nearest that sample (any unit vector square to the line where a section is one point)."""
-    n, k = samples.shape[:2]
-    tangent = np.gradient(samples, axis=1) if k > 1 else np.zeros_like(samples)
-    tangent = tangent / np.maximum(norms(tangent), 1e-300)[..., None]
+    n, k = samples.shape[:2]  # k >= 2
+    tangent = np.gradient(samples, axis=1)
+    tangent /= np.maximum(norms(tangent), 1e-300)[..., None]
     owner = np.repeat(np.arange(n), [len(lk.quads) for lk in locks])
     q = np.concatenate([lk.quads for lk in locks] + [np.zeros(0, np.int64)])
     centre = quads.points[quads.quads[q]].mean(axis=1)
@@ -1088,8 +1088,9 @@ def merge_layers(
     as one.
 
     Two locks are layers of one when most (60%) of the points along one's line lie beside the
-    other's line (projecting inside it, not past its ends), running the same way: across the
-    other lock's width nearer than ``closeness`` x their mean width, and off its surface (square
+    other's line (projecting inside it, not past its ends), running the same way. A point is
+    beside a line nearer than ``closeness`` x the locks' mean width, or over it: across the
+    other lock's width nearer than ``closeness`` x the narrower width and off its face (square
     to its width and line) nearer than ``depth`` x that (``closeness`` when None). Locks side
     by side are about a width apart across it, so a row of neighbours never chains together;
     cards stacked into one lock lie over each other, a gap or a few apart off their faces. A
