@@ -14,13 +14,15 @@ from hairrig_usd.types import HairMesh, Lock, QuadMesh
 WIDTH = 0.2
 
 
-def _cards(offsets: list[tuple[float, float]], lengths: list[float]):
-    """Flat cards hanging down -y, WIDTH across x, each ``(x, z)`` off the first, as a
-    QuadMesh and one Lock per card along its middle."""
+def _cards(
+    offsets: list[tuple[float, float]], lengths: list[float], widths: list[float] | None = None
+):
+    """Flat cards hanging down -y, ``widths`` (default WIDTH) across x, each ``(x, z)`` off the
+    first, as a QuadMesh and one Lock per card along its middle."""
     points, quads, locks = [], [], []
-    for (x, z), length in zip(offsets, lengths):
+    for (x, z), length, width in zip(offsets, lengths, widths or [WIDTH] * len(offsets)):
         ys = -np.linspace(0.0, length, 21)
-        xs = x + np.array([-0.5, 0.0, 0.5]) * WIDTH
+        xs = x + np.array([-0.5, 0.0, 0.5]) * width
         grid = np.stack(np.meshgrid(xs, ys, indexing="ij"), axis=-1).reshape(-1, 2)
         base = sum(len(p) for p in points)
         points.append(np.c_[grid[:, 0], grid[:, 1], np.full(len(grid), z)])
@@ -30,7 +32,7 @@ def _cards(offsets: list[tuple[float, float]], lengths: list[float]):
         first = sum(len(q) for q in quads)
         quads.append(own)
         line = np.c_[np.full(21, x), ys, np.full(21, z)]
-        locks.append(Lock("lock", 0, line, np.full(21, WIDTH), first + np.arange(len(own)), "test"))
+        locks.append(Lock("lock", 0, line, np.full(21, width), first + np.arange(len(own)), "test"))
     pts, qs = np.concatenate(points), np.concatenate(quads)
     qm = QuadMesh(
         pts,
@@ -60,6 +62,16 @@ def test_cards_side_by_side_stay_apart():
 def test_cards_far_off_each_others_face_stay_apart():
     qm, locks = _cards([(0.0, 0.0), (0.0, 0.8 * WIDTH)], [1.0, 0.95])
     assert len(merge_layers(locks, qm, 0.35, 0.5)) == 2
+
+
+def test_narrow_strip_on_a_wide_card_is_its_own_lock():
+    # a strip a sixth of the card's width, lying on its face a strip's width from its middle:
+    # within 0.35 of the two widths' mean of the card's line, but a lock an artist bones apart
+    qm, locks = _cards([(0.0, 0.0), (WIDTH / 6, 0.01)], [1.0, 0.9], [WIDTH, WIDTH / 6])
+    assert len(merge_layers(locks, qm, 0.35, 0.5)) == 2
+    # the same strip on its own line's middle is a layer of the card
+    qm, locks = _cards([(0.0, 0.0), (0.0, 0.005)], [1.0, 0.9], [WIDTH, WIDTH / 6])
+    assert len(merge_layers(locks, qm, 0.35, 0.5)) == 1
 
 
 @pytest.mark.parametrize("style", ["layered", "bob"])

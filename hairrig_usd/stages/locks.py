@@ -1089,7 +1089,7 @@ def merge_layers(
 
     Two locks are layers of one when most (60%) of the points along one's line lie beside the
     other's line (projecting inside it, not past its ends), running the same way. A point is
-    beside a line nearer than ``closeness`` x the locks' mean width, or over it: across the
+    beside a line nearer than ``closeness`` x the narrower lock's width, or over it: across the
     other lock's width nearer than ``closeness`` x the narrower width and off its face (square
     to its width and line) nearer than ``depth`` x that (``closeness`` when None). Locks side
     by side are about a width apart across it, so a row of neighbours never chains together;
@@ -1130,11 +1130,12 @@ def merge_layers(
     a, b = ab[:, 0], ab[:, 1]
     d, at, off, tangent = _project_rows(samples[a], [lk.line for lk in locks], b)
     inside = (at > 0) & (at < length[b][:, None])
-    beside = inside & (d <= closeness * 0.5 * (width[a] + width[b])[:, None])
-    # ... or over it: the offset split across b's width and off its face, at b's sample nearest
-    # each foot, where only that can put most of a beside b (a narrow lock lying on a wide one
-    # is not its layer)
+    # beside, against the narrower width: a narrow strip lying on a wide card, near its line, is
+    # a lock of its own (artists bone such strips apart), not a layer of the card
     narrow = np.minimum(width[a], width[b])[:, None]
+    beside = inside & (d <= closeness * narrow)
+    # ... or over it: the offset split across b's width and off its face, at b's sample nearest
+    # each foot, where only that can put most of a beside b
     could = inside & (d <= np.hypot(closeness, depth) * narrow)
     r = np.flatnonzero(((beside | could).mean(axis=1) >= 0.6) & (beside.mean(axis=1) < 0.6))
     if len(r):
