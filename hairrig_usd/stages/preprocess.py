@@ -1272,7 +1272,6 @@ def preprocess(
         diag = bbox_diagonal(points_in)
     diag = float(diag) if diag and np.isfinite(diag) and diag > 0 else 1.0
     tol = params.weld_tolerance * diag
-    diagnostics: list[Diagnostic] = []
 
     points, vertex_map = weld(points_in, tol)
     fidx = vertex_map[indices]
@@ -1299,95 +1298,21 @@ def preprocess(
             area_eps,
         )
         n_bump = int(np.sum(status == _BUMP))
-    # pieces: (quads, quad source face) and the pool of triangles to pair
-    kept = status == _KEPT
-    sel4 = kept & (ncounts == 4)
-    sel3 = kept & (ncounts == 3)
-    f4 = np.flatnonzero(sel4)
-    f3 = np.flatnonzero(sel3)
-    rows4, cface = _face_rows(nidx, ncounts, sel4, 4)
-    rows3, cface = _face_rows(nidx, ncounts, sel3, 3, cface)
-    quad_parts = [rows4]
-    quad_src = [f4]
-    tri_parts = [rows3]
-    tri_src = [f3]
-    n_ngons = 0
-    for k in np.unique(ncounts[kept & (ncounts >= 5)]):
-        fk = np.flatnonzero(kept & (ncounts == k))
-        n_ngons += len(fk)
-        rows, cface = _face_rows(nidx, ncounts, kept & (ncounts == k), int(k), cface)
-        q, qp, t, tp = topology.split_polygon_strips(points, rows)
-        quad_parts.append(q)
-        quad_src.append(fk[qp])
-        tri_parts.append(t)
-        tri_src.append(fk[tp])
-    base_quads = np.concatenate(quad_parts).astype(np.int64)
-    base_src = np.concatenate(quad_src).astype(np.int64)
-    tris = np.concatenate(tri_parts).astype(np.int64)
-    tsrc = np.concatenate(tri_src).astype(np.int64)
-    # pool triangles in face order so the lower face of a pair gives its winding
-    o = np.argsort(tsrc, kind="stable")
-    tris, tsrc = tris[o], tsrc[o]
+    base_quads, base_src, tris, tsrc, n_ngons = _pieces(points, status, ncounts, nidx)
 
-    # quad edges the triangles must not be paired across: only those between two triangle
-    # vertices can be a triangle's edge
-    in_tri = np.zeros(len(points), dtype=bool)
-    in_tri[tris] = True
-    ends = np.take(in_tri, base_quads)
-    qe = np.flatnonzero(ends & ends[:, [1, 2, 3, 0]])
-    qa = base_quads.ravel()[qe]
-    qb = base_quads.ravel()[qe + np.where(qe % 4 == 3, -3, 1)]
-    qkeys = topology.edge_keys(qa, qb, len(points))
+    qkeys = _blocked_keys(points, base_quads, tris)
     pairs, pquads, pscore, pinfo = pair_triangles(points, tris, params, blocked_keys=qkeys)
     paired = np.zeros(len(tris), dtype=bool)
     paired[pairs.ravel()] = True
     lone = np.flatnonzero(~paired)
     trap = _trapezoids(points, tris[lone])
 
-    quads = np.concatenate([base_quads, pquads, trap])
-    src = np.concatenate(
-        [
-            np.c_[base_src, np.full(len(base_src), -1)],
-            np.c_[tsrc[pairs[:, 0]], tsrc[pairs[:, 1]]],
-            np.c_[tsrc[lone], np.full(len(lone), -1)],
-        ]
-    ).astype(np.int64)
-    # quads in the order of their first source face (one stable sort of a packed key, fast on
-    # the long sorted runs the pieces come in)
-    o = np.argsort(src[:, 0] * np.int64(len(counts) + 1) + (src[:, 1] + 1), kind="stable")
-    quads, src = np.take(quads, o, axis=0), np.take(src, o, axis=0)
-    m = len(counts)
-    face_quad = np.full(m, -1, dtype=np.int64)
-    qi = np.arange(len(quads), dtype=np.int64)
-    # a face split into several pieces maps to its first one
-    first_quad = np.full(m, len(quads), dtype=np.int64)
-    np.minimum.at(first_quad, src[:, 0], qi)
-    has2 = src[:, 1] >= 0
-    np.minimum.at(first_quad, src[has2, 1], qi[has2])
-    face_quad[first_quad < len(quads)] = first_quad[first_quad < len(quads)]
+    quads, src, face_quad = _assemble(
+        len(counts), base_quads, base_src, pquads, tsrc[pairs], trap, tsrc[lone]
+    )
     face_twin = np.where(status == _DUPLICATE, twin, -1)
 
-    # Hausdorff: with no points moved but the weld, every kept face maps to its welded image,
-    # so the largest vertex displacement bounds the deviation; dropped degenerate faces are
-    # measured explicitly against the result.
-    used = np.zeros(len(points_in), dtype=bool)
-    used[indices] = True
-    if not binfo.get("collapsed", 0):
-        # a point alone in its weld group stays exactly where it was (its mean is itself)
-        used &= np.bincount(vertex_map, minlength=len(points))[vertex_map] > 1
-    disp = np.linalg.norm(points_in[used] - np.take(points, vertex_map[used], axis=0), axis=1)
-    h = float(disp.max()) if len(disp) else 0.0
-    # faces removed with bumps: collapsed ones map onto their neighbours (see
-    # collapse_short_edges), loose parts were measured when they were chosen
-    h = max(h, float(binfo.get("loose_distance", 0.0)))
-    degenerate = np.isin(status, [_COLLAPSED, _NONSIMPLE, _ZERO_AREA])
-    if degenerate.any():
-        sel = np.isin(topology.corner_faces(counts), np.flatnonzero(degenerate))
-        deg_tris = _as_triangles((counts[degenerate], indices[sel]))
-        result = _as_triangles(quads)
-        deg_tris = deg_tris[~_welded_onto(vertex_map[deg_tris], result, len(points))]
-        if len(deg_tris):
-            h = max(h, _one_sided(points_in, deg_tris, points, result, 4, 8))
+    h = _deviation(points_in, counts, indices, points, vertex_map, status, quads, binfo)
 
     n_tri_in = int(np.sum(counts == 3))
     n_pool = len(tris)
@@ -1395,7 +1320,7 @@ def preprocess(
         "diag": diag,
         "n_points_in": float(len(points_in)),
         "n_points_out": float(len(points)),
-        "n_faces_in": float(m),
+        "n_faces_in": float(len(counts)),
         "n_triangles_in": float(n_tri_in),
         "n_quads_in": float(np.sum(counts == 4)),
         "n_ngons_in": float(np.sum(counts >= 5)),
@@ -1417,49 +1342,7 @@ def preprocess(
         "bump_faces_removed": float(n_bump),
         "bump_loose_faces": float(binfo.get("loose_faces", 0)),
     }
-    for code, reason in _REASONS.items():
-        c = int(np.sum(status == code))
-        if c:
-            diagnostics.append(
-                Diagnostic(
-                    "faces-dropped",
-                    f"{c} face(s) dropped: {reason}",
-                    "warning",
-                    prim=mesh.name,
-                    count=c,
-                )
-            )
-    c = int(stats["duplicates_dropped"])
-    if c:
-        diagnostics.append(
-            Diagnostic(
-                "faces-duplicate",
-                f"{c} face(s) repeat another face (double-sided?) and were set aside",
-                "info",
-                prim=mesh.name,
-                count=c,
-            )
-        )
-    if len(lone):
-        diagnostics.append(
-            Diagnostic(
-                "triangles-unpaired",
-                f"{len(lone)} triangle(s) found no partner and became trapezoids",
-                "info",
-                prim=mesh.name,
-                count=len(lone),
-            )
-        )
-    if n_ngons:
-        diagnostics.append(
-            Diagnostic(
-                "ngons-split",
-                f"{n_ngons} n-gon(s) split into quads",
-                "info",
-                prim=mesh.name,
-                count=n_ngons,
-            )
-        )
+    diagnostics = _diagnostics(mesh.name, status, len(lone), n_ngons)
     return QuadMesh(
         points=points,
         quads=quads,
@@ -1468,8 +1351,144 @@ def preprocess(
         face_quad=face_quad,
         face_twin=face_twin,
         stats=stats,
-        diagnostics=tuple(diagnostics),
+        diagnostics=diagnostics,
     )
+
+
+def _pieces(
+    points: np.ndarray, status: np.ndarray, ncounts: np.ndarray, nidx: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, int]:
+    """The kept faces as quads and a pool of triangles to pair, each with its source face:
+    quads (q, 4), their faces (q,), triangles (t, 3) in face order (so the lower face of a pair
+    gives its winding), their faces (t,), and how many n-gons were split into strips."""
+    kept = status == _KEPT
+    sel4 = kept & (ncounts == 4)
+    sel3 = kept & (ncounts == 3)
+    rows4, cface = _face_rows(nidx, ncounts, sel4, 4)
+    rows3, cface = _face_rows(nidx, ncounts, sel3, 3, cface)
+    quad_parts, quad_src = [rows4], [np.flatnonzero(sel4)]
+    tri_parts, tri_src = [rows3], [np.flatnonzero(sel3)]
+    n_ngons = 0
+    for k in np.unique(ncounts[kept & (ncounts >= 5)]):  # polygon sizes: few
+        fk = np.flatnonzero(kept & (ncounts == k))
+        n_ngons += len(fk)
+        rows, cface = _face_rows(nidx, ncounts, kept & (ncounts == k), int(k), cface)
+        q, qp, t, tp = topology.split_polygon_strips(points, rows)
+        quad_parts.append(q)
+        quad_src.append(fk[qp])
+        tri_parts.append(t)
+        tri_src.append(fk[tp])
+    tris = np.concatenate(tri_parts).astype(np.int64)
+    tsrc = np.concatenate(tri_src).astype(np.int64)
+    o = np.argsort(tsrc, kind="stable")
+    return (
+        np.concatenate(quad_parts).astype(np.int64), np.concatenate(quad_src).astype(np.int64),
+        tris[o], tsrc[o], n_ngons,
+    )  # fmt: skip
+
+
+def _blocked_keys(points: np.ndarray, quads: np.ndarray, tris: np.ndarray) -> np.ndarray:
+    """Edge keys of the quad edges triangles must not be paired across: only those between two
+    triangle vertices can be a triangle's edge."""
+    in_tri = np.zeros(len(points), dtype=bool)
+    in_tri[tris] = True
+    ends = np.take(in_tri, quads)
+    qe = np.flatnonzero(ends & ends[:, [1, 2, 3, 0]])
+    qa = quads.ravel()[qe]
+    qb = quads.ravel()[qe + np.where(qe % 4 == 3, -3, 1)]
+    return topology.edge_keys(qa, qb, len(points))
+
+
+def _assemble(
+    m: int,
+    quads: np.ndarray,
+    quad_face: np.ndarray,
+    paired: np.ndarray,
+    pair_faces: np.ndarray,
+    trapezoids: np.ndarray,
+    trap_face: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The quads of the result (the faces' own, paired triangles, trapezoids) in the order of
+    their first source face, their source faces (q, 2) (-1: one face) and each of the ``m``
+    original faces' first quad (-1: set aside)."""
+    out = np.concatenate([quads, paired, trapezoids])
+    src = np.concatenate(
+        [
+            np.c_[quad_face, np.full(len(quad_face), -1)],
+            pair_faces,
+            np.c_[trap_face, np.full(len(trap_face), -1)],
+        ]
+    ).astype(np.int64)
+    # one stable sort of a packed key, fast on the long sorted runs the pieces come in
+    o = np.argsort(src[:, 0] * np.int64(m + 1) + (src[:, 1] + 1), kind="stable")
+    out, src = np.take(out, o, axis=0), np.take(src, o, axis=0)
+    face_quad = np.full(m, -1, dtype=np.int64)
+    qi = np.arange(len(out), dtype=np.int64)
+    # a face split into several pieces maps to its first one
+    first_quad = np.full(m, len(out), dtype=np.int64)
+    np.minimum.at(first_quad, src[:, 0], qi)
+    has2 = src[:, 1] >= 0
+    np.minimum.at(first_quad, src[has2, 1], qi[has2])
+    face_quad[first_quad < len(out)] = first_quad[first_quad < len(out)]
+    return out, src, face_quad
+
+
+def _deviation(
+    points_in: np.ndarray,
+    counts: np.ndarray,
+    indices: np.ndarray,
+    points: np.ndarray,
+    vertex_map: np.ndarray,
+    status: np.ndarray,
+    quads: np.ndarray,
+    binfo: dict[str, float],
+) -> float:
+    """How far (scene units) the result may lie from the input surface, a Hausdorff bound.
+
+    With no points moved but the weld, every kept face maps to its welded image, so the largest
+    vertex displacement bounds the deviation; dropped degenerate faces are measured explicitly
+    against the result.
+    """
+    used = np.zeros(len(points_in), dtype=bool)
+    used[indices] = True
+    if not binfo.get("collapsed", 0):
+        # a point alone in its weld group stays exactly where it was (its mean is itself)
+        used &= np.bincount(vertex_map, minlength=len(points))[vertex_map] > 1
+    disp = np.linalg.norm(points_in[used] - np.take(points, vertex_map[used], axis=0), axis=1)
+    h = float(disp.max()) if len(disp) else 0.0
+    # faces removed with bumps: collapsed ones map onto their neighbours (see
+    # collapse_short_edges), loose parts were measured when they were chosen
+    h = max(h, float(binfo.get("loose_distance", 0.0)))
+    degenerate = np.isin(status, [_COLLAPSED, _NONSIMPLE, _ZERO_AREA])
+    if degenerate.any():
+        sel = np.isin(topology.corner_faces(counts), np.flatnonzero(degenerate))
+        deg_tris = _as_triangles((counts[degenerate], indices[sel]))
+        result = _as_triangles(quads)
+        deg_tris = deg_tris[~_welded_onto(vertex_map[deg_tris], result, len(points))]
+        if len(deg_tris):
+            h = max(h, _one_sided(points_in, deg_tris, points, result, 4, 8))
+    return h
+
+
+def _diagnostics(prim: str, status: np.ndarray, n_lone: int, n_ngons: int) -> tuple:
+    """What preprocessing tells the user: faces dropped (by reason), duplicates set aside,
+    triangles left unpaired, n-gons split."""
+    out = [
+        Diagnostic("faces-dropped", f"{c} face(s) dropped: {reason}", "warning", prim=prim,
+                   count=c)
+        for code, reason in _REASONS.items()
+        if (c := int(np.sum(status == code)))
+    ]  # fmt: skip
+    notes = (
+        (int(np.sum(status == _DUPLICATE)), "faces-duplicate",
+         "face(s) repeat another face (double-sided?) and were set aside"),
+        (n_lone, "triangles-unpaired", "triangle(s) found no partner and became trapezoids"),
+        (n_ngons, "ngons-split", "n-gon(s) split into quads"),
+    )  # fmt: skip
+    out += [
+        Diagnostic(code, f"{c} {text}", "info", prim=prim, count=c) for c, code, text in notes if c
+    ]
+    return tuple(out)
 
 
 def _welded_onto(welded: np.ndarray, result: np.ndarray, n: int) -> np.ndarray:
