@@ -63,10 +63,17 @@ def _wquantile(x: np.ndarray, w: np.ndarray, q: float) -> float:
     return float(x[order][min(int(np.searchsorted(cw, q * cw[-1])), len(x) - 1)])
 
 
+def _cross(u: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """``np.cross`` of two (3,) vectors, the same products without its broadcasting set-up."""
+    return np.array(
+        [u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2], u[0] * v[1] - u[1] * v[0]]
+    )
+
+
 def _horizontal_basis(up: np.ndarray) -> np.ndarray:
     a = np.array([1.0, 0.0, 0.0]) if abs(up[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
-    e1 = _unit(np.cross(up, a))
-    return np.stack([e1, np.cross(up, e1)])
+    e1 = _unit(_cross(up, a))
+    return np.stack([e1, _cross(up, e1)])
 
 
 def estimate_head_center(
@@ -346,7 +353,7 @@ def _footprint_fill(points: np.ndarray, tris: np.ndarray, center: np.ndarray) ->
     vertices that the mapped triangles cover. A cap over the scalp fills its footprint; two
     locks meeting over the crown (a V or an arch seen from the centre) leave most of it empty.
     """
-    from scipy.spatial import ConvexHull, Delaunay, QhullError
+    from scipy.spatial import ConvexHull, QhullError
 
     v = points - center
     r = np.linalg.norm(v, axis=1)
@@ -364,15 +371,21 @@ def _footprint_fill(points: np.ndarray, tris: np.ndarray, center: np.ndarray) ->
     n = 32
     lo, hi = p2.min(axis=0), p2.max(axis=0)
     step = np.maximum((hi - lo) / (n - 1), 1e-300)
-    axes = [np.linspace(lo[k], hi[k], n) for k in range(2)]
-    g = np.stack(np.meshgrid(*axes, indexing="xy"), -1).reshape(-1, 2)  # cell = iy * n + ix
-    inside = Delaunay(p2[hull.vertices]).find_simplex(g) >= 0
+    axes = np.linspace(lo, hi, n)  # (n, 2): both axes' grid lines, as one linspace per axis
+    g = np.empty((n * n, 2))  # cell = iy * n + ix
+    g[:, 0] = np.tile(axes[:, 0], n)
+    g[:, 1] = np.repeat(axes[:, 1], n)
+    # inside the footprint's hull: on the inner side of every edge (its outward unit normals)
+    eq = hull.equations
+    tol = 1e-12 * float(np.abs(p2).max() or 1.0)
+    inside = (g @ eq[:, :2].T + eq[:, 2]).max(axis=1) <= tol
     if not inside.any():
         return 0.0
     # each triangle against the grid cells inside its bounding box only
     corners = p2[tris]
-    first = np.clip(np.ceil((corners.min(axis=1) - lo) / step - 1e-9), 0, n - 1).astype(int)
-    last = np.clip(np.floor((corners.max(axis=1) - lo) / step + 1e-9), 0, n - 1).astype(int)
+    first = np.minimum(np.maximum(np.ceil((corners.min(axis=1) - lo) / step - 1e-9), 0), n - 1)
+    last = np.minimum(np.maximum(np.floor((corners.max(axis=1) - lo) / step + 1e-9), 0), n - 1)
+    first, last = first.astype(int), last.astype(int)
     span = np.maximum(last - first + 1, 0)
     count = span[:, 0] * span[:, 1]
     t = np.repeat(np.arange(len(tris)), count)
@@ -391,8 +404,11 @@ def _footprint_fill(points: np.ndarray, tris: np.ndarray, center: np.ndarray) ->
 def is_bowl(points: np.ndarray, tris: np.ndarray, center: np.ndarray) -> bool:
     """True if a surface (points, triangles into them) lies over the head like a cap: at a
     nearly constant distance from ``center`` and filling the patch of directions it spans."""
+    if len(points) < 6:
+        return False
     r = np.linalg.norm(points - center, axis=1)
-    if len(points) < 6 or np.median(r) <= 0 or np.std(r) > 0.15 * np.median(r):
+    med = np.median(r)
+    if med <= 0 or np.std(r) > 0.15 * med:
         return False
     return _footprint_fill(points, tris, center) >= 0.7
 
