@@ -154,19 +154,31 @@ def banded_weights(
     n = len(t)
     if bones < 1:
         return np.zeros((n, 1), dtype=np.int64), np.ones((n, 1))
-    last = np.clip(np.searchsorted(at, t, side="right") - 1, 0, bones - 1)  # bone holding t
-    ks = last[:, None] + np.arange(-(BAND - 2), 1)[None, :]  # joints whose ramps may be live
-    live = ks >= 1
-    kc = np.clip(ks, 0, bones - 1)
-    r = np.where(live, _ramp((t[:, None] - at[kc]) / span[kc]), 1.0)  # R_0 = 1
-    np.minimum.accumulate(r, axis=1, out=r)  # nested ramps: no weight goes negative
-    w = np.empty((n, BAND))
-    w[:, 0] = 1.0 - r[:, 0]  # the bone before the window, its ramp complete
-    w[:, 1:-1] = r[:, :-1] - r[:, 1:]
-    w[:, -1] = r[:, -1]
-    idx = np.concatenate([ks[:, :1] - 1, ks], axis=1)
-    w = np.where(idx >= 0, w, 0.0)
-    return np.clip(idx, 0, bones - 1), w
+    last = np.searchsorted(at, t, side="right") - 1  # bone holding t
+    np.clip(last, 0, bones - 1, out=last)
+    # Window row j holds joint last - (BAND - 2) + j, looked up at last + j in joint arrays
+    # padded in front: joints before the first one past the root carry R = 1, a ramp whose
+    # argument is +inf (the same 1.0). Rows by window slot, (BAND - 1, n): long rows for the
+    # element-wise passes; the results are their transposes.
+    pad = BAND - 1
+    at_p = np.concatenate([np.full(pad, -np.inf), at[1:bones]])
+    span_p = np.concatenate([np.ones(pad), span[1:bones]])
+    slot = last[None, :] + np.arange(BAND - 1)[:, None]  # (BAND - 1, n)
+    r = (t - at_p[slot]) / span_p[slot]
+    np.maximum(r, 0.0, out=r)
+    np.minimum(r, 1.0, out=r)
+    np.subtract(1.0, r, out=r)
+    r **= 2
+    np.subtract(1.0, r, out=r)  # _ramp's arithmetic
+    np.minimum.accumulate(r, axis=0, out=r)  # nested ramps: no weight goes negative
+    w = np.empty((BAND, n))
+    np.subtract(1.0, r[0], out=w[0])  # the bone before the window, its ramp complete
+    np.subtract(r[:-1], r[1:], out=w[1:-1])
+    w[-1] = r[-1]
+    idx = last[None, :] + np.arange(-(BAND - 1), 1)[:, None]  # (BAND, n)
+    w[idx < 0] = 0.0
+    np.maximum(idx, 0, out=idx)
+    return idx.T, w.T
 
 
 def chain_weights(
