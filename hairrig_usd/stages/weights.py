@@ -206,7 +206,9 @@ def _positions(chain: Chain, pts: np.ndarray, far: bool) -> tuple[np.ndarray, np
     if len(line) > 64:
         step = float(cum[-1]) / (len(line) - 1)
         stride = max(1, int(0.25 * float(chain.width) / max(step, 1e-300)))
-        keep = np.unique(np.r_[np.arange(0, len(line), stride), len(line) - 1])
+        keep = np.arange(0, len(line), stride)
+        if keep[-1] != len(line) - 1:  # and the last station
+            keep = np.append(keep, len(line) - 1)
         coarse = line[keep]
         d, tc = polyline.point_segment_distance(pts, coarse)
         t = np.interp(tc, polyline.arc_length(coarse), cum[keep])
@@ -354,10 +356,12 @@ def _top_k(mat: sparse.csr_matrix, k: int) -> tuple[np.ndarray, np.ndarray]:
     # equal weights in joint order
     key = coo.row.astype(np.float64) + 0.5 * (1.0 - np.clip(coo.data, 0.0, 1.0))
     order = np.argsort(key, kind="stable")
-    r, c, v = coo.row[order], coo.col[order], coo.data[order]
-    start = np.searchsorted(r, np.arange(n))
-    rank = np.arange(len(r)) - start[r]
+    # the rows stay in the CSR's order (the key sorts by row first): each row's entries start
+    # at its indptr
+    r = coo.row
+    rank = np.arange(len(r)) - mat.indptr[r]
     ok = rank < k
-    idx[r[ok], rank[ok]] = c[ok]
-    w[r[ok], rank[ok]] = v[ok]
+    flat = r[ok] * k + rank[ok]  # into the (n, k) outputs' C-order storage
+    idx.reshape(-1)[flat] = coo.col[order[ok]]
+    w.reshape(-1)[flat] = coo.data[order[ok]]
     return idx, w
