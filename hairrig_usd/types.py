@@ -111,7 +111,7 @@ class QuadMesh:
         return int(self.quads.shape[0])
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, init=False)
 class Belt:
     """A strip of quads linked across node edges (§3.2 (2)), in strip order.
 
@@ -124,8 +124,19 @@ class Belt:
     node_edges: np.ndarray  # (k + 1, 2) int64 vertex pairs
     closed: bool = False
 
-    def __post_init__(self) -> None:
-        _freeze(self, "faces", "node_edges")
+    def __init__(self, faces: np.ndarray, node_edges: np.ndarray, closed: bool = False) -> None:
+        # A mesh has thousands of belts, most made of read-only views: the fields go straight
+        # into the instance's dict (what the generated frozen __init__ does, less its
+        # overhead), and only arrays still writeable (or not plain arrays) are frozen.
+        d = self.__dict__
+        d["faces"], d["node_edges"], d["closed"] = faces, node_edges, closed
+        if (
+            faces.__class__ is not np.ndarray
+            or node_edges.__class__ is not np.ndarray
+            or faces.flags.writeable
+            or node_edges.flags.writeable
+        ):
+            _freeze(self, "faces", "node_edges")
 
     @property
     def n_faces(self) -> int:
