@@ -297,6 +297,22 @@ def _inside(planes: tuple[np.ndarray, float], probes: np.ndarray) -> np.ndarray:
     out = np.ones(len(p), dtype=bool)
     if len(eq) == 0:
         return out
+    if len(eq) > 64 and len(p) > 64:
+        # Most probes outside lie outside one of a few facets spread over the hull: those are
+        # settled by them (beyond one facet is beyond the hull), the rest by every facet.
+        few = eq[:: len(eq) // 32]
+        v = p @ few[:, :3].T
+        v += few[:, 3]
+        out = v.max(axis=1) <= tol
+        todo = np.flatnonzero(out)
+        out[todo] = _inside_all(eq, tol, p[todo])
+        return out
+    return _inside_all(eq, tol, p)
+
+
+def _inside_all(eq: np.ndarray, tol: float, p: np.ndarray) -> np.ndarray:
+    """:func:`_inside` against every facet plane."""
+    out = np.ones(len(p), dtype=bool)
     step = 64  # rows per block: a multiple of the product's row blocking, one reused buffer
     buf = np.empty((min(step, len(p)), len(eq)))
     for lo in range(0, len(p), step):
