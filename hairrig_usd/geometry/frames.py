@@ -5,8 +5,14 @@ from __future__ import annotations
 import numpy as np
 
 
+def _norm(v: np.ndarray, keepdims: bool = False) -> np.ndarray:
+    """``np.linalg.norm(v, axis=-1)``'s arithmetic without its Python overhead (one chain's
+    joints at a time)."""
+    return np.sqrt(np.add.reduce(v * v, axis=-1, keepdims=keepdims))
+
+
 def _unit(v: np.ndarray) -> np.ndarray:
-    n = np.linalg.norm(v, axis=-1, keepdims=True)
+    n = _norm(v, keepdims=True)
     return v / np.where(n > 0, n, 1.0)
 
 
@@ -20,9 +26,9 @@ def bone_directions(joints: np.ndarray) -> np.ndarray:
     j = len(joints)
     if j < 2:
         return np.array([[0.0, 1.0, 0.0]])
-    y = np.diff(joints, axis=0)
+    y = joints[1:] - joints[:-1]
     y = np.concatenate([y, y[-1:]], axis=0)
-    ok = np.linalg.norm(y, axis=1) > 1e-12 * max(1.0, float(np.abs(joints).max()))
+    ok = _norm(y) > 1e-12 * max(1.0, float(np.abs(joints).max()))
     if not ok.any():
         return np.tile([0.0, 1.0, 0.0], (j, 1))
     idx = np.where(ok, np.arange(j), 0)
@@ -38,7 +44,7 @@ def _transport_all(x0: np.ndarray, y: np.ndarray) -> np.ndarray:
     ``x - (x . b) / (1 + a . b) (a + b)`` for ``x`` normal to ``a``. A half turn (``a . b``
     near -1) flips ``x``. Plain floats: the loop runs over the joints of one chain."""
     ys = y.tolist()
-    x = [float(v) for v in x0]
+    x = x0.tolist()
     out = [x]
     for i in range(1, len(ys)):  # joints of one chain
         a, b = ys[i - 1], ys[i]
@@ -75,17 +81,24 @@ def chain_frames(joints: np.ndarray, up_hint: np.ndarray | None = None) -> np.nd
     j = len(joints)
     y = bone_directions(joints)
     ref = np.array([0.0, 0.0, 1.0]) if up_hint is None else _unit(np.asarray(up_hint, float))
-    x0 = np.cross(y[0], ref)
+    x0 = _cross(y[0], ref)
     for alt in ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0)):
         if np.linalg.norm(x0) >= 1e-6:
             break
-        x0 = np.cross(y[0], alt)
+        x0 = _cross(y[0], alt)
     xs = _transport_all(_unit(x0), y)
-    zs = np.cross(xs, y)
     m = np.zeros((j, 4, 4))
     m[:, 0, :3] = xs
     m[:, 1, :3] = y
-    m[:, 2, :3] = zs
+    m[:, 2, :3] = _cross(xs.T, y.T).T
     m[:, 3, :3] = joints
     m[:, 3, 3] = 1.0
     return m
+
+
+def _cross(u: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """``np.cross`` of 3-vectors by their first axis ((3,) or (3, j)): the same products
+    without its broadcasting set-up, which costs more than the products on one chain."""
+    return np.array(
+        [u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2], u[0] * v[1] - u[1] * v[0]]
+    )
