@@ -213,7 +213,19 @@ class Lock:
 
     @property
     def width(self) -> float:
-        return float(np.median(self.widths)) if len(self.widths) else 0.0
+        """The median width: ``np.median``'s middle value (the mean of the two middle ones
+        for an even count), from one partition without its overhead."""
+        w = self.widths
+        n = len(w)
+        if n == 0:
+            return 0.0
+        if n < 3 or np.isnan(w).any():
+            return float(np.median(w))
+        k = n // 2
+        if n % 2:
+            return float(np.partition(w, k)[k])
+        part = np.partition(w, (k - 1, k))
+        return float((part[k - 1] + part[k]) / 2.0)
 
 
 @dataclass(frozen=True)

@@ -311,7 +311,8 @@ def compute_weights(
     else:
         mat = sparse.csr_matrix((n, 1))
     idx, w = _top_k(mat, k)
-    unweighted = w.sum(axis=1) <= 0
+    total = w.sum(axis=1)
+    unweighted = total <= 0
     if unweighted.any():
         # Vertices no quad uses (isolated, or only on set-aside faces) copy their nearest
         # weighted neighbour; with none at all, the hair root joint.
@@ -323,7 +324,8 @@ def compute_weights(
         else:
             idx[unweighted], w[unweighted] = RIGID_JOINT, 0.0
             w[unweighted, 0] = 1.0
-    w /= w.sum(axis=1, keepdims=True)
+        total[unweighted] = w[unweighted].sum(axis=1)  # the rows changed, summed alike
+    w /= total[:, None]
     # As many influences per vertex as any vertex uses (at most K): no padding of zeros.
     used = max(1, int((w > 0).sum(axis=1).max(initial=1)))
     idx, w = idx[:, :used], w[:, :used]
@@ -338,7 +340,7 @@ def compute_weights(
     else:
         w32[:, 0] = 1.0
     vm = quads.vertex_map
-    return Weights(indices=idx[vm].astype(np.int32), weights=w32[vm])
+    return Weights(indices=idx.astype(np.int32)[vm], weights=w32[vm])
 
 
 def _top_k(mat: sparse.csr_matrix, k: int) -> tuple[np.ndarray, np.ndarray]:
