@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-_BLOCK = 1 << 21  # largest (points x segments) block projected at once
+_SMALL_BLOCK = 1 << 15  # largest (points x segments) block projected at once
 
 
 def arc_length(line: np.ndarray) -> np.ndarray:
@@ -43,21 +43,22 @@ def drop_repeats(line: np.ndarray, eps: float = 0.0) -> np.ndarray:
 
 
 def _project_brute(points, a, ab, denom, cum, seg_len):
-    """Nearest point on any segment, by trying them all (blocks of points)."""
+    """Nearest point on any segment, by trying them all: (segments, points) blocks of
+    :func:`_segment_d2` (the first nearest of equals, as an argmin over the segments)."""
     n = len(points)
     dist = np.empty(n)
     pos = np.empty(n)
-    step = max(1, _BLOCK // len(a))
-    for lo in range(0, n, step):  # blocks of points, not single points
-        p = points[lo : lo + step]
-        ap = p[:, None, :] - a[None, :, :]
-        t = np.clip(np.einsum("nsj,sj->ns", ap, ab) / denom, 0.0, 1.0)
-        diff = ap - t[..., None] * ab[None]
-        d2 = np.einsum("nsj,nsj->ns", diff, diff)
-        seg = np.argmin(d2, axis=1)
-        rows = np.arange(len(p))
-        dist[lo : lo + step] = np.sqrt(d2[rows, seg])
-        pos[lo : lo + step] = cum[seg] + t[rows, seg] * seg_len[seg]
+    a_c = [a[:, j : j + 1] for j in range(3)]
+    ab_c = [ab[:, j : j + 1] for j in range(3)]
+    den = denom[:, None]
+    points_t = np.ascontiguousarray(points.T)
+    step = max(1, _SMALL_BLOCK // len(a))
+    for lo in range(0, n, step):  # blocks of points that stay in cache
+        d2, t = _segment_d2(points_t[:, lo : lo + step], a_c, ab_c, den)
+        seg = np.argmin(d2, axis=0)
+        cols = np.arange(d2.shape[1])
+        dist[lo : lo + step] = np.sqrt(d2[seg, cols])
+        pos[lo : lo + step] = cum[seg] + t[seg, cols] * seg_len[seg]
     return dist, pos
 
 
@@ -185,9 +186,6 @@ def distance_to(points: np.ndarray, line: np.ndarray) -> np.ndarray:
         d2, _ = _segment_d2(points_t[:, lo : lo + step], a_c, ab_c, denom)
         np.sqrt(np.minimum.reduce(d2, axis=0), out=out[lo : lo + step])
     return out
-
-
-_SMALL_BLOCK = 1 << 15
 
 
 def point_at(line: np.ndarray, at: np.ndarray) -> np.ndarray:
