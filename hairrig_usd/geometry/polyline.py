@@ -34,8 +34,14 @@ def drop_repeats(line: np.ndarray, eps: float = 0.0) -> np.ndarray:
     """Remove consecutive points closer than ``eps`` (keeps the first and last point)."""
     if len(line) < 2:
         return line
-    step = np.linalg.norm(np.diff(line, axis=0), axis=1)
-    keep = np.concatenate([[True], step > eps])
+    d = line[1:] - line[:-1]
+    if d.dtype.kind != "f":
+        d = d.astype(float)
+    # np.linalg.norm(d, axis=1)'s arithmetic without its overhead (called twice per chain)
+    step = np.sqrt(np.add.reduce(d * d, axis=1))
+    keep = np.empty(len(line), dtype=bool)
+    keep[0] = True
+    np.greater(step, eps, out=keep[1:])
     out = line[keep]
     if not keep[-1] and len(out) > 1:
         out[-1] = line[-1]
