@@ -204,16 +204,15 @@ def estimate_head_center(
         ub[even] = first[0]
         rest = np.nonzero(~even)[0]
         if best[1] >= 0:
-            # the least bound over the even corners of each point's cell (none: no bound)
-            lim = np.full(len(rest), np.inf)
-            base = ijk[rest] & ~1
-            for off in np.ndindex(2, 2, 2):
-                nb = base + 2 * np.array(off)
-                nb_ok = (nb < steps).all(axis=1)
-                flat = np.ravel_multi_index(np.minimum(nb, steps - 1).T, (steps,) * 3)
-                u = ub[flat] + 5.0 * np.linalg.norm(c[rest] - c[flat], axis=1)
-                u = np.where(nb_ok & ~np.isnan(u), u, np.inf)
-                np.minimum(lim, u, out=lim)
+            # the least bound over the even corners of each point's cell (none: no bound), the
+            # eight corners as one (8, rest) batch
+            nb = (ijk[rest] & ~1)[None] + 2 * np.array(list(np.ndindex(2, 2, 2)))[:, None]
+            nb_ok = (nb < steps).all(axis=2)
+            np.minimum(nb, steps - 1, out=nb)
+            flat = (nb[..., 0] * steps + nb[..., 1]) * steps + nb[..., 2]  # C order
+            u = ub[flat] + 5.0 * np.linalg.norm(c[rest][None] - c[flat], axis=2)
+            u = np.where(nb_ok & ~np.isnan(u), u, np.inf)
+            lim = u.min(axis=0)
             margin = 1e-9 * (float(np.abs(c).max()) + float(np.ptp(c, axis=0).max()))
             rest = rest[lim >= best[0] - margin]
         if bound_scores(c, rest, best) is None:
