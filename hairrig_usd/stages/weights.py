@@ -90,8 +90,9 @@ def straight_run(joints: np.ndarray, at: np.ndarray, tol: float, limit: float) -
     valid = m <= reach[:, None]
     mc = np.minimum(m, j - 1)
     arc = np.maximum(at[mc] - at[k], 1e-300)
-    chord = np.linalg.norm(joints[mc] - joints[k], axis=2)
-    sag = arc * np.sqrt(24.0 * np.clip(1.0 - chord / arc, 0.0, None)) / 8.0
+    dj = joints[mc] - joints[k]
+    chord = np.sqrt(np.add.reduce(dj * dj, axis=2))  # np.linalg.norm's arithmetic
+    sag = arc * np.sqrt(24.0 * np.maximum(1.0 - chord / arc, 0.0)) / 8.0
     bent = (sag > tol) & valid
     first_bent = np.where(bent.any(axis=1), np.argmax(bent, axis=1), width)
     run = np.full(j - 1, float(limit))
@@ -100,7 +101,7 @@ def straight_run(joints: np.ndarray, at: np.ndarray, tol: float, limit: float) -
     idx = np.minimum(k[:, 0] + 1 + last_ok, j - 1)
     run[stop] = at[idx[stop]] - at[:-1][stop]
     # never less than the joint's own bone
-    return np.maximum(run, np.diff(at)) if np.isfinite(limit) else run
+    return np.maximum(run, at[1:] - at[:-1]) if np.isfinite(limit) else run
 
 
 BAND = 8  # a joint's hand-over ends within this many joints: at most BAND bones per vertex
@@ -115,7 +116,7 @@ def _spans(
         dtype=float,
     )
     bones = len(at) - 1
-    bone_len = np.maximum(np.diff(at), 1e-30)
+    bone_len = np.maximum(at[1:] - at[:-1], 1e-30)
     span = np.maximum(max(float(params.blend), 1e-6) * bone_len, 1e-30)
     # A tube's skin lies all round its chain; a card or ribbon swings out of its plane, where
     # it has no thickness, so it keeps the plain hand-over.
