@@ -246,11 +246,14 @@ def is_round(quads: QuadMesh, q: np.ndarray, line: np.ndarray) -> bool:
     off = pts - foot
     run = np.minimum((at / max(float(cum[-1]), 1e-300) * 8).astype(np.int64), 7)
     count = np.bincount(run, minlength=8)
-    mean = np.stack([np.bincount(run, off[:, k], 8) for k in range(3)], axis=1)
+    # per-run sums of several columns in one bincount over (run, column) bins: each bin adds
+    # its values in vertex order, as one bincount per column does
+    mean = np.bincount((run[:, None] * 3 + np.arange(3)).ravel(), off.ravel(), 24).reshape(8, 3)
     off -= mean[run] / np.maximum(count, 1)[run, None]
     pairs = off[:, :, None] * off[:, None, :]  # (v, 3, 3)
-    scatter = np.stack([np.bincount(run, pairs[:, i, j], 8) for i in range(3) for j in range(3)])
-    ev = np.linalg.eigvalsh(scatter.T.reshape(8, 3, 3)[count >= 6])  # ascending
+    bins = (run[:, None] * 9 + np.arange(9)).ravel()
+    scatter = np.bincount(bins, pairs.ravel(), 72).reshape(8, 3, 3)
+    ev = np.linalg.eigvalsh(scatter[count >= 6])  # ascending
     ev = ev[ev[:, 2] > 0]
     ratios = np.sqrt(np.maximum(ev[:, 1], 0.0) / ev[:, 2])
     return len(ratios) > 0 and short_median(ratios.tolist()) > ROUND
