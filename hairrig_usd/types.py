@@ -30,10 +30,16 @@ def frozen_array(a: np.ndarray | list | tuple, dtype: type | None = None) -> np.
 
 
 def _freeze(obj: object, *names: str) -> None:
+    d = obj.__dict__  # a frozen dataclass's fields, set as its generated __init__ does
     for name in names:
-        value = getattr(obj, name)
-        if isinstance(value, np.ndarray) and value.flags.writeable:
-            object.__setattr__(obj, name, frozen_array(value))
+        value = d[name]
+        if value.__class__ is np.ndarray:  # frozen_array's view, without its asarray
+            if value.flags.writeable:
+                value = value.view()
+                value.flags.writeable = False
+                d[name] = value
+        elif isinstance(value, np.ndarray) and value.flags.writeable:
+            d[name] = frozen_array(value)
 
 
 Severity = Literal["info", "warning", "error"]
