@@ -30,10 +30,16 @@ def frozen_array(a: np.ndarray | list | tuple, dtype: type | None = None) -> np.
 
 
 def _freeze(obj: object, *names: str) -> None:
+    d = obj.__dict__  # a frozen dataclass's fields, set as its generated __init__ does
     for name in names:
-        value = getattr(obj, name)
-        if isinstance(value, np.ndarray) and value.flags.writeable:
-            object.__setattr__(obj, name, frozen_array(value))
+        value = d[name]
+        if value.__class__ is np.ndarray:  # frozen_array's view, without its asarray
+            if value.flags.writeable:
+                value = value.view()
+                value.flags.writeable = False
+                d[name] = value
+        elif isinstance(value, np.ndarray) and value.flags.writeable:
+            d[name] = frozen_array(value)
 
 
 Severity = Literal["info", "warning", "error"]
@@ -111,7 +117,7 @@ class QuadMesh:
         return int(self.quads.shape[0])
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, init=False)
 class Belt:
     """A strip of quads linked across node edges (§3.2 (2)), in strip order.
 
@@ -124,8 +130,19 @@ class Belt:
     node_edges: np.ndarray  # (k + 1, 2) int64 vertex pairs
     closed: bool = False
 
-    def __post_init__(self) -> None:
-        _freeze(self, "faces", "node_edges")
+    def __init__(self, faces: np.ndarray, node_edges: np.ndarray, closed: bool = False) -> None:
+        # A mesh has thousands of belts, most made of read-only views: the fields go straight
+        # into the instance's dict (what the generated frozen __init__ does, less its
+        # overhead), and only arrays still writeable (or not plain arrays) are frozen.
+        d = self.__dict__
+        d["faces"], d["node_edges"], d["closed"] = faces, node_edges, closed
+        if (
+            faces.__class__ is not np.ndarray
+            or node_edges.__class__ is not np.ndarray
+            or faces.flags.writeable
+            or node_edges.flags.writeable
+        ):
+            _freeze(self, "faces", "node_edges")
 
     @property
     def n_faces(self) -> int:
@@ -202,7 +219,19 @@ class Lock:
 
     @property
     def width(self) -> float:
-        return float(np.median(self.widths)) if len(self.widths) else 0.0
+        """The median width: ``np.median``'s middle value (the mean of the two middle ones
+        for an even count), from one partition without its overhead."""
+        w = self.widths
+        n = len(w)
+        if n == 0:
+            return 0.0
+        if n < 3 or np.isnan(w).any():
+            return float(np.median(w))
+        k = n // 2
+        if n % 2:
+            return float(np.partition(w, k)[k])
+        part = np.partition(w, (k - 1, k))
+        return float((part[k - 1] + part[k]) / 2.0)
 
 
 @dataclass(frozen=True)

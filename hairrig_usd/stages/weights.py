@@ -90,8 +90,9 @@ def straight_run(joints: np.ndarray, at: np.ndarray, tol: float, limit: float) -
     valid = m <= reach[:, None]
     mc = np.minimum(m, j - 1)
     arc = np.maximum(at[mc] - at[k], 1e-300)
-    chord = np.linalg.norm(joints[mc] - joints[k], axis=2)
-    sag = arc * np.sqrt(24.0 * np.clip(1.0 - chord / arc, 0.0, None)) / 8.0
+    dj = joints[mc] - joints[k]
+    chord = np.sqrt(np.add.reduce(dj * dj, axis=2))  # np.linalg.norm's arithmetic
+    sag = arc * np.sqrt(24.0 * np.maximum(1.0 - chord / arc, 0.0)) / 8.0
     bent = (sag > tol) & valid
     first_bent = np.where(bent.any(axis=1), np.argmax(bent, axis=1), width)
     run = np.full(j - 1, float(limit))
@@ -100,7 +101,7 @@ def straight_run(joints: np.ndarray, at: np.ndarray, tol: float, limit: float) -
     idx = np.minimum(k[:, 0] + 1 + last_ok, j - 1)
     run[stop] = at[idx[stop]] - at[:-1][stop]
     # never less than the joint's own bone
-    return np.maximum(run, np.diff(at)) if np.isfinite(limit) else run
+    return np.maximum(run, at[1:] - at[:-1]) if np.isfinite(limit) else run
 
 
 BAND = 8  # a joint's hand-over ends within this many joints: at most BAND bones per vertex
@@ -115,7 +116,7 @@ def _spans(
         dtype=float,
     )
     bones = len(at) - 1
-    bone_len = np.maximum(np.diff(at), 1e-30)
+    bone_len = np.maximum(at[1:] - at[:-1], 1e-30)
     span = np.maximum(max(float(params.blend), 1e-6) * bone_len, 1e-30)
     # A tube's skin lies all round its chain; a card or ribbon swings out of its plane, where
     # it has no thickness, so it keeps the plain hand-over.
@@ -154,19 +155,31 @@ def banded_weights(
     n = len(t)
     if bones < 1:
         return np.zeros((n, 1), dtype=np.int64), np.ones((n, 1))
-    last = np.clip(np.searchsorted(at, t, side="right") - 1, 0, bones - 1)  # bone holding t
-    ks = last[:, None] + np.arange(-(BAND - 2), 1)[None, :]  # joints whose ramps may be live
-    live = ks >= 1
-    kc = np.clip(ks, 0, bones - 1)
-    r = np.where(live, _ramp((t[:, None] - at[kc]) / span[kc]), 1.0)  # R_0 = 1
-    np.minimum.accumulate(r, axis=1, out=r)  # nested ramps: no weight goes negative
-    w = np.empty((n, BAND))
-    w[:, 0] = 1.0 - r[:, 0]  # the bone before the window, its ramp complete
-    w[:, 1:-1] = r[:, :-1] - r[:, 1:]
-    w[:, -1] = r[:, -1]
-    idx = np.concatenate([ks[:, :1] - 1, ks], axis=1)
-    w = np.where(idx >= 0, w, 0.0)
-    return np.clip(idx, 0, bones - 1), w
+    last = np.searchsorted(at, t, side="right") - 1  # bone holding t
+    np.clip(last, 0, bones - 1, out=last)
+    # Window row j holds joint last - (BAND - 2) + j, looked up at last + j in joint arrays
+    # padded in front: joints before the first one past the root carry R = 1, a ramp whose
+    # argument is +inf (the same 1.0). Rows by window slot, (BAND - 1, n): long rows for the
+    # element-wise passes; the results are their transposes.
+    pad = BAND - 1
+    at_p = np.concatenate([np.full(pad, -np.inf), at[1:bones]])
+    span_p = np.concatenate([np.ones(pad), span[1:bones]])
+    slot = last[None, :] + np.arange(BAND - 1)[:, None]  # (BAND - 1, n)
+    r = (t - at_p[slot]) / span_p[slot]
+    np.maximum(r, 0.0, out=r)
+    np.minimum(r, 1.0, out=r)
+    np.subtract(1.0, r, out=r)
+    r **= 2
+    np.subtract(1.0, r, out=r)  # _ramp's arithmetic
+    np.minimum.accumulate(r, axis=0, out=r)  # nested ramps: no weight goes negative
+    w = np.empty((BAND, n))
+    np.subtract(1.0, r[0], out=w[0])  # the bone before the window, its ramp complete
+    np.subtract(r[:-1], r[1:], out=w[1:-1])
+    w[-1] = r[-1]
+    idx = last[None, :] + np.arange(-(BAND - 1), 1)[:, None]  # (BAND, n)
+    w[idx < 0] = 0.0
+    np.maximum(idx, 0, out=idx)
+    return idx.T, w.T
 
 
 def chain_weights(
@@ -194,7 +207,9 @@ def _positions(chain: Chain, pts: np.ndarray, far: bool) -> tuple[np.ndarray, np
     if len(line) > 64:
         step = float(cum[-1]) / (len(line) - 1)
         stride = max(1, int(0.25 * float(chain.width) / max(step, 1e-300)))
-        keep = np.unique(np.r_[np.arange(0, len(line), stride), len(line) - 1])
+        keep = np.arange(0, len(line), stride)
+        if keep[-1] != len(line) - 1:  # and the last station
+            keep = np.append(keep, len(line) - 1)
         coarse = line[keep]
         d, tc = polyline.point_segment_distance(pts, coarse)
         t = np.interp(tc, polyline.arc_length(coarse), cum[keep])
@@ -297,7 +312,8 @@ def compute_weights(
     else:
         mat = sparse.csr_matrix((n, 1))
     idx, w = _top_k(mat, k)
-    unweighted = w.sum(axis=1) <= 0
+    total = w.sum(axis=1)
+    unweighted = total <= 0
     if unweighted.any():
         # Vertices no quad uses (isolated, or only on set-aside faces) copy their nearest
         # weighted neighbour; with none at all, the hair root joint.
@@ -309,7 +325,8 @@ def compute_weights(
         else:
             idx[unweighted], w[unweighted] = RIGID_JOINT, 0.0
             w[unweighted, 0] = 1.0
-    w /= w.sum(axis=1, keepdims=True)
+        total[unweighted] = w[unweighted].sum(axis=1)  # the rows changed, summed alike
+    w /= total[:, None]
     # As many influences per vertex as any vertex uses (at most K): no padding of zeros.
     used = max(1, int((w > 0).sum(axis=1).max(initial=1)))
     idx, w = idx[:, :used], w[:, :used]
@@ -324,7 +341,7 @@ def compute_weights(
     else:
         w32[:, 0] = 1.0
     vm = quads.vertex_map
-    return Weights(indices=idx[vm].astype(np.int32), weights=w32[vm])
+    return Weights(indices=idx.astype(np.int32)[vm], weights=w32[vm])
 
 
 def _top_k(mat: sparse.csr_matrix, k: int) -> tuple[np.ndarray, np.ndarray]:
@@ -342,10 +359,12 @@ def _top_k(mat: sparse.csr_matrix, k: int) -> tuple[np.ndarray, np.ndarray]:
     # equal weights in joint order
     key = coo.row.astype(np.float64) + 0.5 * (1.0 - np.clip(coo.data, 0.0, 1.0))
     order = np.argsort(key, kind="stable")
-    r, c, v = coo.row[order], coo.col[order], coo.data[order]
-    start = np.searchsorted(r, np.arange(n))
-    rank = np.arange(len(r)) - start[r]
+    # the rows stay in the CSR's order (the key sorts by row first): each row's entries start
+    # at its indptr
+    r = coo.row
+    rank = np.arange(len(r)) - mat.indptr[r]
     ok = rank < k
-    idx[r[ok], rank[ok]] = c[ok]
-    w[r[ok], rank[ok]] = v[ok]
+    flat = r[ok] * k + rank[ok]  # into the (n, k) outputs' C-order storage
+    idx.reshape(-1)[flat] = coo.col[order[ok]]
+    w.reshape(-1)[flat] = coo.data[order[ok]]
     return idx, w
