@@ -747,7 +747,87 @@ def find_pillars(quads: QuadMesh, belts: Belts, params: PillarParams | None = No
         return _empty(nb, stats={"pillars": 0.0, "loops": 0.0})
     diags: list[Diagnostic] = []
 
-    # --- bundles: loops chained through belts ------------------------------------------------
+    comp, station, order, sig, tau = _bundles(loops, E, L, inst_belt, inst_station, diags)
+    jobs, ends, n_interp, n_fail = _bundle_jobs(
+        pts, quads, loops, comp, order, station, sig, tau, params
+    )
+    results = _node_faces(jobs, pts)
+    npil = len(results)
+    if npil == 0:
+        return _empty(nb, diags, {"pillars": 0.0, "loops": float(nloop)})
+
+    # Belts vote for the pillar holding most of their node edges (instances of each edge).
+    e_start = np.searchsorted(E[by_e], np.arange(len(loops.edge_loop) + 1))
+    belt_pillar, mb_l, cut_l, flip_l = _votes(results, by_e, e_start, inst_belt, inst_station, nb)
+
+    pillars: list[Pillar] = []
+    remap = np.full(npil, -1, dtype=np.int64)
+    flipped: list[bool] = []
+    for pi, (c, r, _, _) in enumerate(results):
+        if cut_l[pi] == cut_l[pi + 1]:
+            continue
+        flip = flip_l[pi]  # the first belt runs against the bundle's station order
+        if flip:
+            c, r = c[::-1], r[::-1]
+        remap[pi] = len(pillars)
+        flipped.append(flip)
+        pillars.append(Pillar(belts=tuple(mb_l[cut_l[pi] : cut_l[pi + 1]]), centers=c, radii=r))
+    belt_pillar = np.where(belt_pillar >= 0, remap[np.maximum(belt_pillar, 0)], -1)
+    ends = [(v, c, r, [int(remap[i]) for i in m if remap[i] >= 0], k) for v, c, r, m, k in ends]
+    before = belt_pillar
+    belt_pillar, n_cap = _absorb_caps(quads, belts, belt_pillar, pillars, ends)
+    if n_cap:
+        pillars = _close_capped_ends(quads, belts, before, belt_pillar, pillars, ends, flipped)
+    stubby = sum(
+        float(np.linalg.norm(np.diff(p.centers, axis=0), axis=1).sum()) < float(p.radii.max())
+        for p in pillars
+    )
+    if stubby:
+        # A dome (a scalp cap, a hair ball) is a closed tube too, but not an elongated bundle.
+        diags.append(
+            Diagnostic(
+                "pillar-stubby",
+                "pillars shorter than they are wide (a dome or a ball rather than a bundle)",
+                severity="info",
+                count=int(stubby),
+            )
+        )
+    if n_fail:
+        diags.append(
+            Diagnostic(
+                "pillar-cdt-failed",
+                "cross-sections that could not be triangulated were kept whole",
+                count=n_fail,
+            )
+        )
+    stats = {
+        "pillars": float(len(pillars)),
+        "loops": float(nloop),
+        "pillar_belts": float((belt_pillar >= 0).sum()),
+        "interpolated_stations": float(n_interp),
+        "cap_belts": float(n_cap),
+    }
+    return Pillars(
+        pillars=tuple(pillars),
+        belt_pillar=belt_pillar.astype(np.int64),
+        stats=stats,
+        diagnostics=tuple(diags),
+    )
+
+
+def _bundles(
+    loops: _Loops,
+    E: np.ndarray,
+    L: np.ndarray,
+    inst_belt: np.ndarray,
+    inst_station: np.ndarray,
+    diags: list[Diagnostic],
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Bundles: node loops chained through belts (junctions of more than two left out, cycles
+    broken). Each loop's bundle ``comp``, its ``station`` from the bundle's lowest-numbered end
+    loop, the loops in (bundle, station) ``order``, and the rotation and reflection (``sig``,
+    ``tau``) that put each loop's ring in its bundle's canonical vertex order."""
+    nloop = len(loops.n)
     links = _link_loops(loops, E, L, inst_belt, inst_station)
     deg = np.bincount(links[:, :2].ravel(), minlength=nloop)
     junction = deg > 2
@@ -778,12 +858,26 @@ def find_pillars(quads: QuadMesh, belts: Belts, params: PillarParams | None = No
     nl = loops.n
     order = np.lexsort((station, comp))
     sig, tau = _compose_links(links, pred, nl)
+    return comp, station, order, sig, tau
 
-    # Instances of each unique edge, for belt votes and tips.
-    e_start = np.searchsorted(E[by_e], np.arange(len(loops.edge_loop) + 1))
+
+def _bundle_jobs(
+    pts: np.ndarray,
+    quads: QuadMesh,
+    loops: _Loops,
+    comp: np.ndarray,
+    order: np.ndarray,
+    station: np.ndarray,
+    sig: np.ndarray,
+    tau: np.ndarray,
+    params: PillarParams,
+) -> tuple[list, list, int, int]:
+    """One job per near-circular region of each bundle of two or more loops: (stations, region
+    edges (S, k), cone tips, vertex ids (S, m)); the bundles' open ends (no tip) for end caps:
+    (ring vertices, centre, reach, job indices, which end); the stations interpolated, and the
+    cross-sections that could not be partitioned."""
+    nl = loops.n
     Qall = np.asarray(quads.quads, dtype=np.int64)
-
-    # --- per bundle: partition and node faces -------------------------------------------------
     comp_order = comp[order]
     cuts = np.r_[0, np.nonzero(np.diff(comp_order))[0] + 1, len(order)]
     long_b = np.nonzero(np.diff(cuts) > 1)[0]  # bundles of two or more loops
@@ -874,7 +968,12 @@ def find_pillars(quads: QuadMesh, belts: Belts, params: PillarParams | None = No
                     )
                     reach = 1.25 * float(loop_rmax[lp]) + 1.5 * step
                     ends.append((verts[end], loop_centre[lp], reach, mine, k))
+    return jobs, ends, n_interp, n_fail
 
+
+def _node_faces(jobs: list, pts: np.ndarray) -> list:
+    """Each job's node-face centres and radii per station (missing stations interpolated, a
+    cone's tip added as a radius-0 end), with its region edges and stations."""
     centres, radii = _batched_centroids([jb[3] for jb in jobs], pts) if jobs else ([], [])
     results: list[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]] = []
     for (st, redges, tip, _), c, r in zip(jobs, centres, radii, strict=True):
@@ -890,11 +989,21 @@ def find_pillars(quads: QuadMesh, belts: Belts, params: PillarParams | None = No
             c = np.vstack([c, pts[tip[1]][None]])
             r = np.r_[r, 0.0]
         results.append((c, r, redges, st))
+    return results
 
-    # --- belts vote for the pillar holding most of their node edges --------------------------
+
+def _votes(
+    results: list,
+    by_e: np.ndarray,
+    e_start: np.ndarray,
+    inst_belt: np.ndarray,
+    inst_station: np.ndarray,
+    nb: int,
+) -> tuple[np.ndarray, list[int], list[int], list[bool]]:
+    """Each belt joins the pillar holding most of its node edges. Returns every belt's pillar
+    (-1: none), the pillars' members (most voted first, ties by belt) as a flat list cut by
+    ``cut`` and whether each pillar's first belt runs against its bundle's station order."""
     npil = len(results)
-    if npil == 0:
-        return _empty(nb, diags, {"pillars": 0.0, "loops": float(nloop)})
     # every instance of every pillar's edges, pillar by pillar, in one gather
     es_all = np.concatenate([es.ravel() for _, _, es, _ in results])
     es_pil = np.repeat(np.arange(npil), [es.size for _, _, es, _ in results])
@@ -940,60 +1049,7 @@ def find_pillars(quads: QuadMesh, belts: Belts, params: PillarParams | None = No
     mb_l = mb.tolist()
     cut_l = mcut.tolist()
     flip_l = (flip_p & has_m).tolist()
-
-    pillars: list[Pillar] = []
-    remap = np.full(npil, -1, dtype=np.int64)
-    flipped: list[bool] = []
-    for pi, (c, r, _, _) in enumerate(results):
-        if cut_l[pi] == cut_l[pi + 1]:
-            continue
-        flip = flip_l[pi]  # the first belt runs against the bundle's station order
-        if flip:
-            c, r = c[::-1], r[::-1]
-        remap[pi] = len(pillars)
-        flipped.append(flip)
-        pillars.append(Pillar(belts=tuple(mb_l[cut_l[pi] : cut_l[pi + 1]]), centers=c, radii=r))
-    belt_pillar = np.where(belt_pillar >= 0, remap[np.maximum(belt_pillar, 0)], -1)
-    ends = [(v, c, r, [int(remap[i]) for i in m if remap[i] >= 0], k) for v, c, r, m, k in ends]
-    before = belt_pillar
-    belt_pillar, n_cap = _absorb_caps(quads, belts, belt_pillar, pillars, ends)
-    if n_cap:
-        pillars = _close_capped_ends(quads, belts, before, belt_pillar, pillars, ends, flipped)
-    stubby = sum(
-        float(np.linalg.norm(np.diff(p.centers, axis=0), axis=1).sum()) < float(p.radii.max())
-        for p in pillars
-    )
-    if stubby:
-        # A dome (a scalp cap, a hair ball) is a closed tube too, but not an elongated bundle.
-        diags.append(
-            Diagnostic(
-                "pillar-stubby",
-                "pillars shorter than they are wide (a dome or a ball rather than a bundle)",
-                severity="info",
-                count=int(stubby),
-            )
-        )
-    if n_fail:
-        diags.append(
-            Diagnostic(
-                "pillar-cdt-failed",
-                "cross-sections that could not be triangulated were kept whole",
-                count=n_fail,
-            )
-        )
-    stats = {
-        "pillars": float(len(pillars)),
-        "loops": float(nloop),
-        "pillar_belts": float((belt_pillar >= 0).sum()),
-        "interpolated_stations": float(n_interp),
-        "cap_belts": float(n_cap),
-    }
-    return Pillars(
-        pillars=tuple(pillars),
-        belt_pillar=belt_pillar.astype(np.int64),
-        stats=stats,
-        diagnostics=tuple(diags),
-    )
+    return belt_pillar, mb_l, cut_l, flip_l
 
 
 def _gather(by_e: np.ndarray, e_start: np.ndarray, ee: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
