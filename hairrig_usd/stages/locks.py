@@ -41,7 +41,7 @@ from scipy import sparse
 from scipy.sparse.csgraph import connected_components, dijkstra
 
 from ..geometry import polyline
-from ..geometry.proximity import contacts, quad_triangles
+from ..geometry.proximity import contacts, point_triangle_distance, quad_triangles
 from ..geometry.topology import unique_rows
 from ..geometry.vectors import norms
 from ..params import LockParams
@@ -96,6 +96,27 @@ class Surface:
         """The vertices of piece ``p``, ascending (``piece == p`` without a pass over all)."""
         end = self.piece_start[p + 1] if p + 1 < self.n_pieces else len(self.by_piece)
         return self.by_piece[self.piece_start[p] : end]
+
+    @cached_property
+    def _piece_tris(self) -> tuple[np.ndarray, np.ndarray]:
+        """The triangles by piece, stably, and where each piece's start ((n_pieces + 1,))."""
+        order = np.argsort(self.tri_piece, kind="stable")
+        count = np.bincount(self.tri_piece, minlength=self.n_pieces)
+        return order, np.r_[0, np.cumsum(count)]
+
+    def tris_of(self, p: int) -> np.ndarray:
+        """The triangles of piece ``p``, ascending (``tri_piece == p`` without a pass over
+        all)."""
+        order, start = self._piece_tris
+        return order[start[p] : start[p + 1]]
+
+    @cached_property
+    def local(self) -> np.ndarray:
+        """(p,) int each vertex's index among its piece's (:meth:`vertices_of`; -1: in none)."""
+        out = np.full(len(self.points), -1, dtype=np.int64)
+        count = np.diff(np.r_[self.piece_start, len(self.by_piece)])
+        out[self.by_piece] = np.arange(len(self.by_piece)) - np.repeat(self.piece_start, count)
+        return out
 
     def per_piece(self, values: np.ndarray, fn) -> np.ndarray:
         """``fn`` (np.minimum, np.maximum) of ``values`` ((p, ...) per vertex) over each
@@ -624,8 +645,6 @@ def find_cap_pieces(
     much scalp potential (hair leaves the scalp; locks lying side by side do not grow from
     each other).
     """
-    from scipy.spatial import cKDTree
-
     out = np.zeros(s.n_pieces, dtype=bool)
     growers = np.zeros(s.n_pieces, dtype=bool)
     probe = np.flatnonzero(sources & (s.piece >= 0))
@@ -639,21 +658,15 @@ def find_cap_pieces(
     mean = np.bincount(s.piece[used], r[used], s.n_pieces) / cnt
     var = np.bincount(s.piece[used], r[used] ** 2, s.n_pieces) / cnt - mean**2
     flat = np.sqrt(np.maximum(var, 0.0)) <= 0.15 * mean
-    flat &= [_broad(s.points[s.vertices_of(p)], head.center) if flat[p] else False
-             for p in range(s.n_pieces)]  # fmt: skip
+    flat &= _broad_pieces(s, flat, head.center)
     if not flat.any():
         return out, growers
-    cand = flat[s.tri_piece]
     # the 32 most root-like vertices of each root region are enough to tell what it touches
     phi = head.potential(s.points[probe])
     order = np.lexsort((phi, s.piece[probe]))
     rank = np.arange(len(order)) - np.searchsorted(s.piece[probe][order], s.piece[probe][order])
     probe = probe[order[rank < 32]]
-    cand_tris = np.flatnonzero(cand)
-    pi, ti, _ = contacts(s.points[probe], np.full(len(probe), touch), s.points, s.tris[cand_tris])
-    touched, starter = s.tri_piece[cand_tris[ti]], s.piece[probe[pi]]
-    other = touched != starter
-    pairs = _unique_rows(np.stack([touched[other], starter[other]], axis=1))
+    pairs = _touching(s, probe, flat, touch)
     if len(pairs) == 0:
         return out, growers
     # each starter's root centre, far end and length
@@ -672,31 +685,90 @@ def find_cap_pieces(
     tip[s.piece[used][first]] = pts[used][first]
     length[s.piece[used][first]] = far[first]
     gain = head.potential(tip) - head.potential(root)
-    tp = s.tri_piece
     for c in np.unique(pairs[:, 0]):  # pieces others start on: few
         starters = pairs[pairs[:, 0] == c, 1]
         if len(starters) < min_roots:
             continue
-        vid, inv = np.unique(s.tris[tp == c], return_inverse=True)
-        away, _ = cKDTree(pts[vid]).query(tip[starters])
+        vid = s.vertices_of(c)
+        v = pts[vid]
+        # each starter's far end from the nearest vertex of the cap (starters: a few)
+        away = np.array([norms(v - tip[k]).min() for k in starters])
         grow = (away >= 0.25 * length[starters]) & (gain[starters] >= 0.25 * length[starters])
-        if grow.sum() >= min_roots and len(vid) >= 6 and _broad(pts[vid], head.center):
-            out[c] = is_bowl(pts[vid], inv.reshape(-1, 3), head.center)
+        # (c is a flat piece: already found broad)
+        if grow.sum() >= min_roots and len(vid) >= 6:
+            out[c] = is_bowl(v, s.local[s.tris[s.tris_of(c)]], head.center)
             growers[starters[grow]] = out[c]
     return out, growers
 
 
-def _broad(points: np.ndarray, center: np.ndarray, least: float = 0.2) -> bool:
-    """True if ``points`` cover a broad patch of directions from ``center``: a spread (standard
-    deviation, radians) of at least ``least`` both ways. A scalp cap does; a card lying along
-    the scalp, a bang over the forehead, is a narrow strip."""
-    d = points - center
+def _touching(s: Surface, probe: np.ndarray, flat: np.ndarray, touch: float) -> np.ndarray:
+    """(m, 2) int distinct (flat piece, other piece) pairs, sorted, where a ``probe`` vertex of
+    the other piece lies within ``touch`` of the flat piece's triangles, as :func:`contacts`
+    finds them, with far fewer exact tests: none of a probe against its own piece (it lies on
+    it), none for pairs of pieces a probe already touches at a corner (within ``touch`` of it,
+    less a hair for rounding: the triangle is nearer still)."""
+    from scipy.spatial import cKDTree
+
+    pts, n = s.points, s.n_pieces
+    at = pts[probe]
+    probe_piece = s.piece[probe]
+    probe_tree = cKDTree(at)
+    fv = s.by_piece[flat[s.piece[s.by_piece]]]
+    slack = 1e-9 * touch + 1e-12 * float(np.abs(pts[fv]).max(initial=1.0))
+    m = probe_tree.sparse_distance_matrix(cKDTree(pts[fv]), touch - slack, output_type="ndarray")
+    sure = s.piece[fv[m["j"]]] * n + probe_piece[m["i"]]
+    sure = np.unique(sure[s.piece[fv[m["j"]]] != probe_piece[m["i"]]])
+    # the candidates as contacts searches them: triangles in groups of about equal reach
+    tri = np.flatnonzero(flat[s.tri_piece])
+    corners = pts[s.tris[tri]]
+    cen = (corners[:, 0] + corners[:, 1] + corners[:, 2]) / 3.0
+    rel = corners - cen[:, None]
+    x, y, z = rel[..., 0], rel[..., 1], rel[..., 2]
+    far = np.sqrt(x * x + y * y + z * z)
+    own = np.maximum(np.maximum(far[:, 0], far[:, 1]), far[:, 2])
+    typical = max(float(np.median(own)), 1e-300)
+    group = np.ceil(np.log2(np.maximum(own / typical, 1.0))).astype(np.int64)
+    pis, tis = [], []
+    for g in np.unique(group):  # groups: a handful
+        mine = np.flatnonzero(group == g)
+        reach = (touch + float(own[mine].max())) * (1.0 + 1e-9)
+        got = probe_tree.sparse_distance_matrix(cKDTree(cen[mine]), reach, output_type="ndarray")
+        pis.append(got["i"].astype(np.int64))
+        tis.append(mine[got["j"]])
+    a, b = np.concatenate(pis), np.concatenate(tis)
+    key = s.tri_piece[tri[b]] * n + probe_piece[a]
+    ok = (s.tri_piece[tri[b]] != probe_piece[a]) & ~np.isin(key, sure)
+    a, b, key = a[ok], b[ok], key[ok]
+    ok = norms(at[a] - cen[b]) <= touch + own[b]
+    a, b, key = a[ok], b[ok], key[ok]
+    d = point_triangle_distance(at[a], corners[b, 0], corners[b, 1], corners[b, 2])
+    key = np.unique(np.concatenate([sure, key[d <= touch]]))
+    return np.stack(np.divmod(key, n), axis=1)
+
+
+def _broad_pieces(s: Surface, which: np.ndarray, center: np.ndarray, least: float = 0.2):
+    """(n_pieces,) bool: the pieces of ``which`` whose vertices cover a broad patch of
+    directions from ``center``: a spread (standard deviation, radians) of at least ``least``
+    both ways. A scalp cap does; a card lying along the scalp, a bang over the forehead, is a
+    narrow strip. All pieces at once: the middle eigenvalue of each piece's covariance of its
+    directions, less their mean direction (a piece's squared singular values over its size)."""
+    out = np.zeros(s.n_pieces, dtype=bool)
+    v = s.by_piece[which[s.piece[s.by_piece]]]
+    if len(v) == 0:
+        return out
+    p = s.piece[v]
+    pieces, start, n = np.unique(p, return_index=True, return_counts=True)
+    d = s.points[v] - center
     d = d / np.maximum(norms(d), 1e-300)[:, None]
-    m = d.mean(axis=0)
-    m = m / max(float(np.linalg.norm(m)), 1e-300)
-    t = d - np.outer(d @ m, m)
-    sv = np.linalg.svd(t - t.mean(axis=0), compute_uv=False) / np.sqrt(len(points))
-    return bool(sv[1] >= least)
+    m = np.add.reduceat(d, start, axis=0)
+    m = m / np.maximum(norms(m), 1e-300)[:, None]
+    m = m[np.repeat(np.arange(len(pieces)), n)]
+    t = d - np.einsum("ij,ij->i", d, m)[:, None] * m
+    t = t - (np.add.reduceat(t, start, axis=0) / n[:, None])[np.repeat(np.arange(len(pieces)), n)]
+    cov = np.add.reduceat(t[:, :, None] * t[:, None, :], start, axis=0) / n[:, None, None]
+    mid = np.linalg.eigvalsh(cov)[:, 1]  # ascending: the middle one
+    out[pieces] = np.sqrt(np.maximum(mid, 0.0)) >= least
+    return out
 
 
 # ----------------------------------------------------------------------------- the phase
