@@ -98,6 +98,16 @@ class Surface:
         return self.by_piece[self.piece_start[p] : end]
 
     @cached_property
+    def columns(self) -> np.ndarray:
+        """(3, p) float the points by coordinate, contiguous (read only)."""
+        return np.ascontiguousarray(np.asarray(self.points, dtype=float).T)
+
+    @cached_property
+    def twin_tris(self) -> tuple[np.ndarray, np.ndarray]:
+        """The triangles of each twin's two sides ((m,) int each)."""
+        return self.twins[:, 0] // 3, self.twins[:, 1] // 3
+
+    @cached_property
     def _piece_tris(self) -> tuple[np.ndarray, np.ndarray]:
         """The triangles by piece, stably, and where each piece's start ((n_pieces + 1,))."""
         order = np.argsort(self.tri_piece, kind="stable")
@@ -356,17 +366,29 @@ def level_slabs(s: Surface, level: np.ndarray) -> Slabs:
     fl = fv[tris]
     lo = np.minimum(np.minimum(fl[:, 0], fl[:, 1]), fl[:, 2])
     hi = np.maximum(np.maximum(fl[:, 0], fl[:, 1]), fl[:, 2])
-    pair_tri, pair_slab = _ranges(lo, hi)
-    first = np.cumsum(hi - lo + 1) - (hi - lo + 1)  # pair index of (t, lo[t])
+    # every (triangle, slab) it spans, triangle by triangle (by repeats, not gathers)
+    span = hi - lo + 1
+    first = np.cumsum(span) - span  # pair index of (t, lo[t])
+    n_pairs = int(first[-1] + span[-1]) if len(span) else 0
+    pair_tri = np.repeat(np.arange(len(tris)), span)
+    pair_slab = np.arange(n_pairs) + np.repeat(lo - first, span)
 
-    # triangles sharing an edge are joined in every slab the edge crosses
-    ta, tb = s.twins[:, 0] // 3, s.twins[:, 1] // 3
-    fe = fv[s.twin_ends]
-    row, k = _ranges(np.minimum(fe[:, 0], fe[:, 1]), np.maximum(fe[:, 0], fe[:, 1]))
+    # triangles sharing an edge are joined in every slab the edge crosses: its first slab for
+    # every edge, then the rest of the few that cross more (the order of a graph's edges
+    # does not change its components' labels)
+    ta, tb = s.twin_tris
+    fa, fb = fv[s.twin_ends[:, 0]], fv[s.twin_ends[:, 1]]
+    k_lo, k_hi = np.minimum(fa, fb), np.maximum(fa, fb)
     base = first - lo  # pair of (t, k): base[t] + k
-    pa = base[ta][row] + k
-    pb = base[tb][row] + k
-    n_pairs = len(pair_tri)
+    more = np.flatnonzero(k_hi > k_lo)
+    row, k = _ranges(k_lo[more] + 1, k_hi[more])
+    m = len(ta)
+    pa, pb = np.empty(m + len(row), dtype=np.int64), np.empty(m + len(row), dtype=np.int64)
+    np.add(base[ta], k_lo, out=pa[:m])
+    np.add(base[tb], k_lo, out=pb[:m])
+    more = more[row]
+    np.add(pa[more], k - k_lo[more], out=pa[m:])  # base[ta] + k
+    np.add(pb[more], k - k_lo[more], out=pb[m:])
     g = sparse.coo_matrix((np.ones(len(pa)), (pa, pb)), shape=(n_pairs, n_pairs))
     n_nodes, pair_node = connected_components(g, directed=False)
     slab = np.zeros(n_nodes, dtype=np.int64)
@@ -390,7 +412,7 @@ def level_slabs(s: Surface, level: np.ndarray) -> Slabs:
     cp, D = cp[ok].ravel(), D[ok].ravel()
     corner = tris[pair_tri[cp]].ravel()
     rows = 3 * np.arange(len(cp))  # flat indices: quicker than (row, column) pairs
-    cols = np.ascontiguousarray(np.asarray(s.points, dtype=float).T)
+    cols = s.columns
 
     def cut(i: np.ndarray, j: np.ndarray) -> np.ndarray:
         """Where side (i, j) of each row's triangle crosses mid (by coordinate columns:
