@@ -47,7 +47,7 @@ from ..geometry.vectors import norms
 from ..params import LockParams
 from ..types import Diagnostic, Lock, Locks, QuadMesh
 from .roots import Head, fit_sphere, is_bowl
-from .strands import Strand, sheet_chain_count, short_median
+from .strands import Strand, point_distance, sheet_chain_count, short_median
 
 # ----------------------------------------------------------------------------- the surface
 
@@ -1040,11 +1040,9 @@ def _stations(s: Surface, f: _Field, tri_lock: np.ndarray, n_locks: int, cap_tri
 
 
 def _bands(
-    s: Surface,
     f: _Field,
     quads: QuadMesh,
-    tri_lock: np.ndarray,
-    lock: int,
+    segs: np.ndarray,
     slabs: np.ndarray,
     n: int,
     head: Head,
@@ -1053,14 +1051,15 @@ def _bands(
 ) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
     """A wide lock's ``n`` evenly spaced bands: (line, widths, quads) each, root first.
 
-    Each of its cross-sections in ``slabs`` is cut into ``n`` parts of equal length in order
-    across it (round the up axis, where hair wraps round the head; else along its widest
-    direction); a band's line joins its parts' centroids. Quads ``q`` go to the nearest band.
+    Each of its cross-sections (of its iso-curve segments ``segs``, ascending) in ``slabs`` is
+    cut into ``n`` parts of equal length in order across it (round the up axis, where hair
+    wraps round the head; else along its widest direction); a band's line joins its parts'
+    centroids. Quads ``q`` go to the nearest band.
     """
     sl = f.slabs
-    sel = (tri_lock[sl.seg_tri] == lock) & np.isin(sl.slab[sl.seg_node], slabs)
+    sel = segs[np.isin(sl.slab[sl.seg_node[segs]], slabs)]
     mid, length = sl.seg_mid[sel], sl.seg_len[sel]
-    slab = sl.slab[sl.seg_node][sel]
+    slab = sl.slab[sl.seg_node[sel]]
     rel = mid - head.center
     flat = rel - np.outer(rel @ head.up, head.up) if head.up is not None else None
     toward = flat.sum(axis=0) if flat is not None else None
@@ -1090,7 +1089,9 @@ def _bands(
             lines.append((polyline.smooth(c, passes), w))
     if len(lines) < 2:
         return []
-    near = _nearest_line(quads.points[quads.quads[q]].mean(axis=1), [ln for ln, _ in lines])
+    qc = quads.points[quads.quads[q]]
+    centre = (((qc[:, 0] + qc[:, 1]) + qc[:, 2]) + qc[:, 3]) / 4.0  # mean(axis=1), its order
+    near = _nearest_line(centre, [ln for ln, _ in lines])
     for k, (ln, w) in enumerate(lines):
         if (near == k).any():
             out.append((ln, w, q[near == k]))
@@ -1367,8 +1368,11 @@ def _strand_locks(
     lines = []
     for st in paper:
         c = np.asarray(st.centerline, float)
-        flip = np.linalg.norm(c[-1] - root) < np.linalg.norm(c[0] - root)
+        flip = point_distance(c[-1], root) < point_distance(c[0], root)
         lines.append(c[::-1] if flip else c)
+    if len(paper) == 1 and len(q):  # one strand (most such locks): it has every quad
+        st, c = paper[0], lines[0]
+        return [Lock(st.kind, piece, c, np.full(len(c), st.width), q.copy(), method, cap_edge)]
     band = np.full(len(q), -1, dtype=np.int64)
     mine = np.zeros(quads.n_quads, dtype=bool)
     for j, st in enumerate(paper):  # membership by a mask over the quads: no sort
@@ -1461,6 +1465,7 @@ def _lock_lines(
     by_lock = np.argsort(lock_quads, kind="stable")
     lock_start = np.searchsorted(lock_quads[by_lock], np.arange(len(tip_nodes) + 1))
     found: dict[int, list[tuple[str, np.ndarray, np.ndarray, np.ndarray, np.ndarray | None]]] = {}
+    seg_start = seg_by_lock = None  # each lock's iso-curve segments, made for the first wide one
     for k, tip in enumerate(tip_nodes):  # locks: tens to hundreds
         a, b = bounds[k], bounds[k + 1]
         q = by_lock[lock_start[k] : lock_start[k + 1]]
@@ -1487,8 +1492,13 @@ def _lock_lines(
         if n == 1:
             found.setdefault(piece, []).append((method, line, widths, q, edge))
             continue
+        if seg_by_lock is None:
+            seg_lock = tri_lock[f.slabs.seg_tri]
+            seg_by_lock = np.argsort(seg_lock, kind="stable")
+            seg_start = np.searchsorted(seg_lock[seg_by_lock], np.arange(len(tip_nodes) + 1))
+        segs = seg_by_lock[seg_start[k] : seg_start[k + 1]]
         for band_line, band_w, band_q in _bands(
-            s, f, quads, tri_lock, k, row_slab[a:b], n, head, q, params.smooth
+            f, quads, segs, row_slab[a:b], n, head, q, params.smooth
         ):
             found.setdefault(piece, []).append((method, band_line, band_w, band_q, edge))
     return found

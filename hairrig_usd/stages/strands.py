@@ -214,13 +214,13 @@ def _aligned(lines: list[np.ndarray]) -> list[np.ndarray]:
     out = [lines[0]]
     for line in lines[1:]:
         ref = out[-1]
-        same = _dist(line[0], ref[0]) + _dist(line[-1], ref[-1])
-        flip = _dist(line[-1], ref[0]) + _dist(line[0], ref[-1])
+        same = point_distance(line[0], ref[0]) + point_distance(line[-1], ref[-1])
+        flip = point_distance(line[-1], ref[0]) + point_distance(line[0], ref[-1])
         out.append(line[::-1] if flip < same else line)
     return out
 
 
-def _dist(a: np.ndarray, b: np.ndarray) -> float:
+def point_distance(a: np.ndarray, b: np.ndarray) -> float:
     """``np.linalg.norm(a - b)`` of two points (its arithmetic: the root of a dot product)."""
     d = a - b
     return math.sqrt(d.dot(d))
@@ -332,7 +332,7 @@ def _flips(first: np.ndarray, last: np.ndarray, groups: list[list[int]]) -> np.n
     the groups' lines in order; ``first``, ``last`` ((n, 3) float) are the lines' end points.
 
     A line is reversed when its ends lie nearer the other way round to its (aligned)
-    predecessor's; the distances are :func:`_dist`'s, decided group by group in lockstep.
+    predecessor's; the distances are :func:`point_distance`'s, decided group by group in lockstep.
     """
     size = np.array([len(g) for g in groups], dtype=np.int64)
     n = int(size.sum())
