@@ -1433,6 +1433,10 @@ def _roots_and_caps(s: Surface, head: Head, params: LockParams, diag: float):
     return sources, methods, caps
 
 
+# per piece, each lock's (root method, centre line, widths, quads, cap edge, line length)
+_Found = dict[int, list[tuple[str, np.ndarray, np.ndarray, np.ndarray, np.ndarray | None, float]]]
+
+
 def _lock_lines(
     s: Surface,
     f: _Field,
@@ -1446,8 +1450,9 @@ def _lock_lines(
     rows: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray],
     methods: list[str],
     min_length: float,
-) -> dict[int, list[tuple[str, np.ndarray, np.ndarray, np.ndarray, np.ndarray | None]]]:
-    """Per piece, each lock's (root method, centre line, widths, quads, cap edge), root first.
+) -> _Found:
+    """Per piece, each lock's (root method, centre line, widths, quads, cap edge, line length),
+    root first.
 
     ``rows``: the locks' cross-section stations (centroids, half widths, on a cap, bounds per
     lock, slab). Below a cap a lock's line starts ``cap_lead`` lock widths above where it leaves
@@ -1464,7 +1469,7 @@ def _lock_lines(
     # each lock's quads, ascending: one sort instead of a pass over all quads per lock
     by_lock = np.argsort(lock_quads, kind="stable")
     lock_start = np.searchsorted(lock_quads[by_lock], np.arange(len(tip_nodes) + 1))
-    found: dict[int, list[tuple[str, np.ndarray, np.ndarray, np.ndarray, np.ndarray | None]]] = {}
+    found: _Found = {}
     seg_start = seg_by_lock = None  # each lock's iso-curve segments, made for the first wide one
     for k, tip in enumerate(tip_nodes):  # locks: tens to hundreds
         a, b = bounds[k], bounds[k + 1]
@@ -1486,11 +1491,10 @@ def _lock_lines(
         # centroids of coarse or irregular triangles wobble about the axis: smooth them
         line = polyline.smooth(cen[a:b], params.smooth)
         widths = 2.0 * spread[a:b]
-        n = sheet_chain_count(
-            short_median(widths), polyline.length(line), sheet_max_aspect, params.max_bands
-        )
+        length = polyline.length(line)
+        n = sheet_chain_count(short_median(widths), length, sheet_max_aspect, params.max_bands)
         if n == 1:
-            found.setdefault(piece, []).append((method, line, widths, q, edge))
+            found.setdefault(piece, []).append((method, line, widths, q, edge, length))
             continue
         if seg_by_lock is None:
             seg_lock = tri_lock[f.slabs.seg_tri]
@@ -1500,7 +1504,8 @@ def _lock_lines(
         for band_line, band_w, band_q in _bands(
             f, quads, segs, row_slab[a:b], n, head, q, params.smooth
         ):
-            found.setdefault(piece, []).append((method, band_line, band_w, band_q, edge))
+            band = (method, band_line, band_w, band_q, edge, polyline.length(band_line))
+            found.setdefault(piece, []).append(band)
     return found
 
 
@@ -1533,7 +1538,7 @@ def _with_evidence(found, quads: QuadMesh, paper: _Paper | None) -> tuple[list[L
         # (the corners of a wide card's edge).
         whole = np.concatenate([it[3] for it in items])
         split = any(m == "split at the scalp" for m, *_ in items)
-        lengths = [polyline.length(it[1]) for it in items]
+        lengths = [it[5] for it in items]
         strands = clean(whole, max(lengths)) if len(items) >= 2 and not split else []
         if strands:
             main = max(items, key=lambda it: len(it[3]))
@@ -1542,7 +1547,7 @@ def _with_evidence(found, quads: QuadMesh, paper: _Paper | None) -> tuple[list[L
                 "strand lines",
             )
             continue
-        for (method, line, widths, q, edge), length in zip(items, lengths):
+        for method, line, widths, q, edge, length in items:
             strands = clean(q, length)
             if strands:
                 add(_strand_locks(quads, q, line[0], strands, piece, method, edge), "strand lines")
