@@ -80,10 +80,16 @@ class Surface:
         return got[1]
 
     @cached_property
-    def sizes(self) -> np.ndarray:
-        """(n_pieces,) float: the diagonal of each piece's bounding box."""
+    def boxes(self) -> tuple[np.ndarray, np.ndarray]:
+        """Each piece's bounding box: its least and greatest corners ((n_pieces, 3) float)."""
         p = self.points[self.by_piece]
         lo, hi = (f.reduceat(p, self.piece_start, axis=0) for f in (np.minimum, np.maximum))
+        return lo, hi
+
+    @cached_property
+    def sizes(self) -> np.ndarray:
+        """(n_pieces,) float: the diagonal of each piece's bounding box."""
+        lo, hi = self.boxes
         ext = np.square(hi - lo)
         return np.sqrt(ext[:, 0] + ext[:, 1] + ext[:, 2])
 
@@ -740,8 +746,22 @@ def _touching(s: Surface, probe: np.ndarray, flat: np.ndarray, touch: float) -> 
     m = probe_tree.sparse_distance_matrix(cKDTree(pts[fv]), touch - slack, output_type="ndarray")
     sure = s.piece[fv[m["j"]]] * n + probe_piece[m["i"]]
     sure = np.unique(sure[s.piece[fv[m["j"]]] != probe_piece[m["i"]]])
+    # Only the probes inside the bounding box (grown by touch) of a flat piece not their own
+    # whose touching is in doubt are searched, against that piece's triangles: the rest lie
+    # too far from every triangle they might touch.
+    caps = np.flatnonzero(flat)
+    lo, hi = s.boxes[0][caps], s.boxes[1][caps]
+    grow = touch + slack
+    inside = ((at[:, None] >= lo - grow) & (at[:, None] <= hi + grow)).all(axis=2)
+    inside &= caps != probe_piece[:, None]
+    inside &= ~np.isin(caps * n + probe_piece[:, None], sure)
+    ask, caps = np.flatnonzero(inside.any(axis=1)), caps[inside.any(axis=0)]
+    if len(ask) == 0:
+        return np.stack(np.divmod(sure, n), axis=1)
+    at, probe_piece = at[ask], probe_piece[ask]
+    probe_tree = cKDTree(at)
     # the candidates as contacts searches them: triangles in groups of about equal reach
-    tri = np.flatnonzero(flat[s.tri_piece])
+    tri = np.concatenate([s.tris_of(c) for c in caps])
     corners = pts[s.tris[tri]]
     cen = (corners[:, 0] + corners[:, 1] + corners[:, 2]) / 3.0
     rel = corners - cen[:, None]
