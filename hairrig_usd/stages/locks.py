@@ -41,13 +41,13 @@ from scipy import sparse
 from scipy.sparse.csgraph import connected_components, dijkstra
 
 from ..geometry import polyline
-from ..geometry.proximity import contacts, quad_triangles
+from ..geometry.proximity import contacts, point_triangle_distance, quad_triangles
 from ..geometry.topology import unique_rows
 from ..geometry.vectors import norms
 from ..params import LockParams
 from ..types import Diagnostic, Lock, Locks, QuadMesh
 from .roots import Head, fit_sphere, is_bowl
-from .strands import Strand, sheet_chain_count, short_median
+from .strands import Strand, point_distance, sheet_chain_count, short_median
 
 # ----------------------------------------------------------------------------- the surface
 
@@ -80,10 +80,16 @@ class Surface:
         return got[1]
 
     @cached_property
-    def sizes(self) -> np.ndarray:
-        """(n_pieces,) float: the diagonal of each piece's bounding box."""
+    def boxes(self) -> tuple[np.ndarray, np.ndarray]:
+        """Each piece's bounding box: its least and greatest corners ((n_pieces, 3) float)."""
         p = self.points[self.by_piece]
         lo, hi = (f.reduceat(p, self.piece_start, axis=0) for f in (np.minimum, np.maximum))
+        return lo, hi
+
+    @cached_property
+    def sizes(self) -> np.ndarray:
+        """(n_pieces,) float: the diagonal of each piece's bounding box."""
+        lo, hi = self.boxes
         ext = np.square(hi - lo)
         return np.sqrt(ext[:, 0] + ext[:, 1] + ext[:, 2])
 
@@ -96,6 +102,37 @@ class Surface:
         """The vertices of piece ``p``, ascending (``piece == p`` without a pass over all)."""
         end = self.piece_start[p + 1] if p + 1 < self.n_pieces else len(self.by_piece)
         return self.by_piece[self.piece_start[p] : end]
+
+    @cached_property
+    def columns(self) -> np.ndarray:
+        """(3, p) float the points by coordinate, contiguous (read only)."""
+        return np.ascontiguousarray(np.asarray(self.points, dtype=float).T)
+
+    @cached_property
+    def twin_tris(self) -> tuple[np.ndarray, np.ndarray]:
+        """The triangles of each twin's two sides ((m,) int each)."""
+        return self.twins[:, 0] // 3, self.twins[:, 1] // 3
+
+    @cached_property
+    def _piece_tris(self) -> tuple[np.ndarray, np.ndarray]:
+        """The triangles by piece, stably, and where each piece's start ((n_pieces + 1,))."""
+        order = np.argsort(self.tri_piece, kind="stable")
+        count = np.bincount(self.tri_piece, minlength=self.n_pieces)
+        return order, np.r_[0, np.cumsum(count)]
+
+    def tris_of(self, p: int) -> np.ndarray:
+        """The triangles of piece ``p``, ascending (``tri_piece == p`` without a pass over
+        all)."""
+        order, start = self._piece_tris
+        return order[start[p] : start[p + 1]]
+
+    @cached_property
+    def local(self) -> np.ndarray:
+        """(p,) int each vertex's index among its piece's (:meth:`vertices_of`; -1: in none)."""
+        out = np.full(len(self.points), -1, dtype=np.int64)
+        count = np.diff(np.r_[self.piece_start, len(self.by_piece)])
+        out[self.by_piece] = np.arange(len(self.by_piece)) - np.repeat(self.piece_start, count)
+        return out
 
     def per_piece(self, values: np.ndarray, fn) -> np.ndarray:
         """``fn`` (np.minimum, np.maximum) of ``values`` ((p, ...) per vertex) over each
@@ -335,17 +372,29 @@ def level_slabs(s: Surface, level: np.ndarray) -> Slabs:
     fl = fv[tris]
     lo = np.minimum(np.minimum(fl[:, 0], fl[:, 1]), fl[:, 2])
     hi = np.maximum(np.maximum(fl[:, 0], fl[:, 1]), fl[:, 2])
-    pair_tri, pair_slab = _ranges(lo, hi)
-    first = np.cumsum(hi - lo + 1) - (hi - lo + 1)  # pair index of (t, lo[t])
+    # every (triangle, slab) it spans, triangle by triangle (by repeats, not gathers)
+    span = hi - lo + 1
+    first = np.cumsum(span) - span  # pair index of (t, lo[t])
+    n_pairs = int(first[-1] + span[-1]) if len(span) else 0
+    pair_tri = np.repeat(np.arange(len(tris)), span)
+    pair_slab = np.arange(n_pairs) + np.repeat(lo - first, span)
 
-    # triangles sharing an edge are joined in every slab the edge crosses
-    ta, tb = s.twins[:, 0] // 3, s.twins[:, 1] // 3
-    fe = fv[s.twin_ends]
-    row, k = _ranges(np.minimum(fe[:, 0], fe[:, 1]), np.maximum(fe[:, 0], fe[:, 1]))
+    # triangles sharing an edge are joined in every slab the edge crosses: its first slab for
+    # every edge, then the rest of the few that cross more (the order of a graph's edges
+    # does not change its components' labels)
+    ta, tb = s.twin_tris
+    fa, fb = fv[s.twin_ends[:, 0]], fv[s.twin_ends[:, 1]]
+    k_lo, k_hi = np.minimum(fa, fb), np.maximum(fa, fb)
     base = first - lo  # pair of (t, k): base[t] + k
-    pa = base[ta][row] + k
-    pb = base[tb][row] + k
-    n_pairs = len(pair_tri)
+    more = np.flatnonzero(k_hi > k_lo)
+    row, k = _ranges(k_lo[more] + 1, k_hi[more])
+    m = len(ta)
+    pa, pb = np.empty(m + len(row), dtype=np.int64), np.empty(m + len(row), dtype=np.int64)
+    np.add(base[ta], k_lo, out=pa[:m])
+    np.add(base[tb], k_lo, out=pb[:m])
+    more = more[row]
+    np.add(pa[more], k - k_lo[more], out=pa[m:])  # base[ta] + k
+    np.add(pb[more], k - k_lo[more], out=pb[m:])
     g = sparse.coo_matrix((np.ones(len(pa)), (pa, pb)), shape=(n_pairs, n_pairs))
     n_nodes, pair_node = connected_components(g, directed=False)
     slab = np.zeros(n_nodes, dtype=np.int64)
@@ -369,7 +418,7 @@ def level_slabs(s: Surface, level: np.ndarray) -> Slabs:
     cp, D = cp[ok].ravel(), D[ok].ravel()
     corner = tris[pair_tri[cp]].ravel()
     rows = 3 * np.arange(len(cp))  # flat indices: quicker than (row, column) pairs
-    cols = np.ascontiguousarray(np.asarray(s.points, dtype=float).T)
+    cols = s.columns
 
     def cut(i: np.ndarray, j: np.ndarray) -> np.ndarray:
         """Where side (i, j) of each row's triangle crosses mid (by coordinate columns:
@@ -624,8 +673,6 @@ def find_cap_pieces(
     much scalp potential (hair leaves the scalp; locks lying side by side do not grow from
     each other).
     """
-    from scipy.spatial import cKDTree
-
     out = np.zeros(s.n_pieces, dtype=bool)
     growers = np.zeros(s.n_pieces, dtype=bool)
     probe = np.flatnonzero(sources & (s.piece >= 0))
@@ -639,21 +686,15 @@ def find_cap_pieces(
     mean = np.bincount(s.piece[used], r[used], s.n_pieces) / cnt
     var = np.bincount(s.piece[used], r[used] ** 2, s.n_pieces) / cnt - mean**2
     flat = np.sqrt(np.maximum(var, 0.0)) <= 0.15 * mean
-    flat &= [_broad(s.points[s.vertices_of(p)], head.center) if flat[p] else False
-             for p in range(s.n_pieces)]  # fmt: skip
+    flat &= _broad_pieces(s, flat, head.center)
     if not flat.any():
         return out, growers
-    cand = flat[s.tri_piece]
     # the 32 most root-like vertices of each root region are enough to tell what it touches
     phi = head.potential(s.points[probe])
     order = np.lexsort((phi, s.piece[probe]))
     rank = np.arange(len(order)) - np.searchsorted(s.piece[probe][order], s.piece[probe][order])
     probe = probe[order[rank < 32]]
-    cand_tris = np.flatnonzero(cand)
-    pi, ti, _ = contacts(s.points[probe], np.full(len(probe), touch), s.points, s.tris[cand_tris])
-    touched, starter = s.tri_piece[cand_tris[ti]], s.piece[probe[pi]]
-    other = touched != starter
-    pairs = _unique_rows(np.stack([touched[other], starter[other]], axis=1))
+    pairs = _touching(s, probe, flat, touch)
     if len(pairs) == 0:
         return out, growers
     # each starter's root centre, far end and length
@@ -672,31 +713,104 @@ def find_cap_pieces(
     tip[s.piece[used][first]] = pts[used][first]
     length[s.piece[used][first]] = far[first]
     gain = head.potential(tip) - head.potential(root)
-    tp = s.tri_piece
     for c in np.unique(pairs[:, 0]):  # pieces others start on: few
         starters = pairs[pairs[:, 0] == c, 1]
         if len(starters) < min_roots:
             continue
-        vid, inv = np.unique(s.tris[tp == c], return_inverse=True)
-        away, _ = cKDTree(pts[vid]).query(tip[starters])
+        vid = s.vertices_of(c)
+        v = pts[vid]
+        # each starter's far end from the nearest vertex of the cap (starters: a few)
+        away = np.array([norms(v - tip[k]).min() for k in starters])
         grow = (away >= 0.25 * length[starters]) & (gain[starters] >= 0.25 * length[starters])
-        if grow.sum() >= min_roots and len(vid) >= 6 and _broad(pts[vid], head.center):
-            out[c] = is_bowl(pts[vid], inv.reshape(-1, 3), head.center)
+        # (c is a flat piece: already found broad)
+        if grow.sum() >= min_roots and len(vid) >= 6:
+            out[c] = is_bowl(v, s.local[s.tris[s.tris_of(c)]], head.center)
             growers[starters[grow]] = out[c]
     return out, growers
 
 
-def _broad(points: np.ndarray, center: np.ndarray, least: float = 0.2) -> bool:
-    """True if ``points`` cover a broad patch of directions from ``center``: a spread (standard
-    deviation, radians) of at least ``least`` both ways. A scalp cap does; a card lying along
-    the scalp, a bang over the forehead, is a narrow strip."""
-    d = points - center
+def _touching(s: Surface, probe: np.ndarray, flat: np.ndarray, touch: float) -> np.ndarray:
+    """(m, 2) int distinct (flat piece, other piece) pairs, sorted, where a ``probe`` vertex of
+    the other piece lies within ``touch`` of the flat piece's triangles, as :func:`contacts`
+    finds them, with far fewer exact tests: none of a probe against its own piece (it lies on
+    it), none for pairs of pieces a probe already touches at a corner (within ``touch`` of it,
+    less a hair for rounding: the triangle is nearer still)."""
+    from scipy.spatial import cKDTree
+
+    pts, n = s.points, s.n_pieces
+    at = pts[probe]
+    probe_piece = s.piece[probe]
+    probe_tree = cKDTree(at)
+    fv = s.by_piece[flat[s.piece[s.by_piece]]]
+    slack = 1e-9 * touch + 1e-12 * float(np.abs(pts[fv]).max(initial=1.0))
+    m = probe_tree.sparse_distance_matrix(cKDTree(pts[fv]), touch - slack, output_type="ndarray")
+    sure = s.piece[fv[m["j"]]] * n + probe_piece[m["i"]]
+    sure = np.unique(sure[s.piece[fv[m["j"]]] != probe_piece[m["i"]]])
+    # Only the probes inside the bounding box (grown by touch) of a flat piece not their own
+    # whose touching is in doubt are searched, against that piece's triangles: the rest lie
+    # too far from every triangle they might touch.
+    caps = np.flatnonzero(flat)
+    lo, hi = s.boxes[0][caps], s.boxes[1][caps]
+    grow = touch + slack
+    inside = ((at[:, None] >= lo - grow) & (at[:, None] <= hi + grow)).all(axis=2)
+    inside &= caps != probe_piece[:, None]
+    inside &= ~np.isin(caps * n + probe_piece[:, None], sure)
+    ask, caps = np.flatnonzero(inside.any(axis=1)), caps[inside.any(axis=0)]
+    if len(ask) == 0:
+        return np.stack(np.divmod(sure, n), axis=1)
+    at, probe_piece = at[ask], probe_piece[ask]
+    probe_tree = cKDTree(at)
+    # the candidates as contacts searches them: triangles in groups of about equal reach
+    tri = np.concatenate([s.tris_of(c) for c in caps])
+    corners = pts[s.tris[tri]]
+    cen = (corners[:, 0] + corners[:, 1] + corners[:, 2]) / 3.0
+    rel = corners - cen[:, None]
+    x, y, z = rel[..., 0], rel[..., 1], rel[..., 2]
+    far = np.sqrt(x * x + y * y + z * z)
+    own = np.maximum(np.maximum(far[:, 0], far[:, 1]), far[:, 2])
+    typical = max(float(np.median(own)), 1e-300)
+    group = np.ceil(np.log2(np.maximum(own / typical, 1.0))).astype(np.int64)
+    pis, tis = [], []
+    for g in np.unique(group):  # groups: a handful
+        mine = np.flatnonzero(group == g)
+        reach = (touch + float(own[mine].max())) * (1.0 + 1e-9)
+        got = probe_tree.sparse_distance_matrix(cKDTree(cen[mine]), reach, output_type="ndarray")
+        pis.append(got["i"].astype(np.int64))
+        tis.append(mine[got["j"]])
+    a, b = np.concatenate(pis), np.concatenate(tis)
+    key = s.tri_piece[tri[b]] * n + probe_piece[a]
+    ok = (s.tri_piece[tri[b]] != probe_piece[a]) & ~np.isin(key, sure)
+    a, b, key = a[ok], b[ok], key[ok]
+    ok = norms(at[a] - cen[b]) <= touch + own[b]
+    a, b, key = a[ok], b[ok], key[ok]
+    d = point_triangle_distance(at[a], corners[b, 0], corners[b, 1], corners[b, 2])
+    key = np.unique(np.concatenate([sure, key[d <= touch]]))
+    return np.stack(np.divmod(key, n), axis=1)
+
+
+def _broad_pieces(s: Surface, which: np.ndarray, center: np.ndarray, least: float = 0.2):
+    """(n_pieces,) bool: the pieces of ``which`` whose vertices cover a broad patch of
+    directions from ``center``: a spread (standard deviation, radians) of at least ``least``
+    both ways. A scalp cap does; a card lying along the scalp, a bang over the forehead, is a
+    narrow strip. All pieces at once: the middle eigenvalue of each piece's covariance of its
+    directions, less their mean direction (a piece's squared singular values over its size)."""
+    out = np.zeros(s.n_pieces, dtype=bool)
+    v = s.by_piece[which[s.piece[s.by_piece]]]
+    if len(v) == 0:
+        return out
+    p = s.piece[v]
+    pieces, start, n = np.unique(p, return_index=True, return_counts=True)
+    d = s.points[v] - center
     d = d / np.maximum(norms(d), 1e-300)[:, None]
-    m = d.mean(axis=0)
-    m = m / max(float(np.linalg.norm(m)), 1e-300)
-    t = d - np.outer(d @ m, m)
-    sv = np.linalg.svd(t - t.mean(axis=0), compute_uv=False) / np.sqrt(len(points))
-    return bool(sv[1] >= least)
+    m = np.add.reduceat(d, start, axis=0)
+    m = m / np.maximum(norms(m), 1e-300)[:, None]
+    m = m[np.repeat(np.arange(len(pieces)), n)]
+    t = d - np.einsum("ij,ij->i", d, m)[:, None] * m
+    t = t - (np.add.reduceat(t, start, axis=0) / n[:, None])[np.repeat(np.arange(len(pieces)), n)]
+    cov = np.add.reduceat(t[:, :, None] * t[:, None, :], start, axis=0) / n[:, None, None]
+    mid = np.linalg.eigvalsh(cov)[:, 1]  # ascending: the middle one
+    out[pieces] = np.sqrt(np.maximum(mid, 0.0)) >= least
+    return out
 
 
 # ----------------------------------------------------------------------------- the phase
@@ -946,11 +1060,9 @@ def _stations(s: Surface, f: _Field, tri_lock: np.ndarray, n_locks: int, cap_tri
 
 
 def _bands(
-    s: Surface,
     f: _Field,
     quads: QuadMesh,
-    tri_lock: np.ndarray,
-    lock: int,
+    segs: np.ndarray,
     slabs: np.ndarray,
     n: int,
     head: Head,
@@ -959,14 +1071,15 @@ def _bands(
 ) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
     """A wide lock's ``n`` evenly spaced bands: (line, widths, quads) each, root first.
 
-    Each of its cross-sections in ``slabs`` is cut into ``n`` parts of equal length in order
-    across it (round the up axis, where hair wraps round the head; else along its widest
-    direction); a band's line joins its parts' centroids. Quads ``q`` go to the nearest band.
+    Each of its cross-sections (of its iso-curve segments ``segs``, ascending) in ``slabs`` is
+    cut into ``n`` parts of equal length in order across it (round the up axis, where hair
+    wraps round the head; else along its widest direction); a band's line joins its parts'
+    centroids. Quads ``q`` go to the nearest band.
     """
     sl = f.slabs
-    sel = (tri_lock[sl.seg_tri] == lock) & np.isin(sl.slab[sl.seg_node], slabs)
+    sel = segs[np.isin(sl.slab[sl.seg_node[segs]], slabs)]
     mid, length = sl.seg_mid[sel], sl.seg_len[sel]
-    slab = sl.slab[sl.seg_node][sel]
+    slab = sl.slab[sl.seg_node[sel]]
     rel = mid - head.center
     flat = rel - np.outer(rel @ head.up, head.up) if head.up is not None else None
     toward = flat.sum(axis=0) if flat is not None else None
@@ -996,7 +1109,9 @@ def _bands(
             lines.append((polyline.smooth(c, passes), w))
     if len(lines) < 2:
         return []
-    near = _nearest_line(quads.points[quads.quads[q]].mean(axis=1), [ln for ln, _ in lines])
+    qc = quads.points[quads.quads[q]]
+    centre = (((qc[:, 0] + qc[:, 1]) + qc[:, 2]) + qc[:, 3]) / 4.0  # mean(axis=1), its order
+    near = _nearest_line(centre, [ln for ln, _ in lines])
     for k, (ln, w) in enumerate(lines):
         if (near == k).any():
             out.append((ln, w, q[near == k]))
@@ -1274,8 +1389,11 @@ def _strand_locks(
     lines = []
     for st in paper:
         c = np.asarray(st.centerline, float)
-        flip = np.linalg.norm(c[-1] - root) < np.linalg.norm(c[0] - root)
+        flip = point_distance(c[-1], root) < point_distance(c[0], root)
         lines.append(c[::-1] if flip else c)
+    if len(paper) == 1 and len(q):  # one strand (most such locks): it has every quad
+        st, c = paper[0], lines[0]
+        return [Lock(st.kind, piece, c, np.full(len(c), st.width), q.copy(), method, cap_edge)]
     band = np.full(len(q), -1, dtype=np.int64)
     mine = np.zeros(quads.n_quads, dtype=bool)
     for j, st in enumerate(paper):  # membership by a mask over the quads: no sort
@@ -1336,6 +1454,10 @@ def _roots_and_caps(s: Surface, head: Head, params: LockParams, diag: float):
     return sources, methods, caps
 
 
+# per piece, each lock's (root method, centre line, widths, quads, cap edge, line length)
+_Found = dict[int, list[tuple[str, np.ndarray, np.ndarray, np.ndarray, np.ndarray | None, float]]]
+
+
 def _lock_lines(
     s: Surface,
     f: _Field,
@@ -1349,8 +1471,9 @@ def _lock_lines(
     rows: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray],
     methods: list[str],
     min_length: float,
-) -> dict[int, list[tuple[str, np.ndarray, np.ndarray, np.ndarray, np.ndarray | None]]]:
-    """Per piece, each lock's (root method, centre line, widths, quads, cap edge), root first.
+) -> _Found:
+    """Per piece, each lock's (root method, centre line, widths, quads, cap edge, line length),
+    root first.
 
     ``rows``: the locks' cross-section stations (centroids, half widths, on a cap, bounds per
     lock, slab). Below a cap a lock's line starts ``cap_lead`` lock widths above where it leaves
@@ -1367,7 +1490,8 @@ def _lock_lines(
     # each lock's quads, ascending: one sort instead of a pass over all quads per lock
     by_lock = np.argsort(lock_quads, kind="stable")
     lock_start = np.searchsorted(lock_quads[by_lock], np.arange(len(tip_nodes) + 1))
-    found: dict[int, list[tuple[str, np.ndarray, np.ndarray, np.ndarray, np.ndarray | None]]] = {}
+    found: _Found = {}
+    seg_start = seg_by_lock = None  # each lock's iso-curve segments, made for the first wide one
     for k, tip in enumerate(tip_nodes):  # locks: tens to hundreds
         a, b = bounds[k], bounds[k + 1]
         q = by_lock[lock_start[k] : lock_start[k + 1]]
@@ -1388,16 +1512,21 @@ def _lock_lines(
         # centroids of coarse or irregular triangles wobble about the axis: smooth them
         line = polyline.smooth(cen[a:b], params.smooth)
         widths = 2.0 * spread[a:b]
-        n = sheet_chain_count(
-            short_median(widths), polyline.length(line), sheet_max_aspect, params.max_bands
-        )
+        length = polyline.length(line)
+        n = sheet_chain_count(short_median(widths), length, sheet_max_aspect, params.max_bands)
         if n == 1:
-            found.setdefault(piece, []).append((method, line, widths, q, edge))
+            found.setdefault(piece, []).append((method, line, widths, q, edge, length))
             continue
+        if seg_by_lock is None:
+            seg_lock = tri_lock[f.slabs.seg_tri]
+            seg_by_lock = np.argsort(seg_lock, kind="stable")
+            seg_start = np.searchsorted(seg_lock[seg_by_lock], np.arange(len(tip_nodes) + 1))
+        segs = seg_by_lock[seg_start[k] : seg_start[k + 1]]
         for band_line, band_w, band_q in _bands(
-            s, f, quads, tri_lock, k, row_slab[a:b], n, head, q, params.smooth
+            f, quads, segs, row_slab[a:b], n, head, q, params.smooth
         ):
-            found.setdefault(piece, []).append((method, band_line, band_w, band_q, edge))
+            band = (method, band_line, band_w, band_q, edge, polyline.length(band_line))
+            found.setdefault(piece, []).append(band)
     return found
 
 
@@ -1430,7 +1559,7 @@ def _with_evidence(found, quads: QuadMesh, paper: _Paper | None) -> tuple[list[L
         # (the corners of a wide card's edge).
         whole = np.concatenate([it[3] for it in items])
         split = any(m == "split at the scalp" for m, *_ in items)
-        lengths = [polyline.length(it[1]) for it in items]
+        lengths = [it[5] for it in items]
         strands = clean(whole, max(lengths)) if len(items) >= 2 and not split else []
         if strands:
             main = max(items, key=lambda it: len(it[3]))
@@ -1439,7 +1568,7 @@ def _with_evidence(found, quads: QuadMesh, paper: _Paper | None) -> tuple[list[L
                 "strand lines",
             )
             continue
-        for (method, line, widths, q, edge), length in zip(items, lengths):
+        for method, line, widths, q, edge, length in items:
             strands = clean(q, length)
             if strands:
                 add(_strand_locks(quads, q, line[0], strands, piece, method, edge), "strand lines")
