@@ -32,22 +32,15 @@ SPACES = ("vrm", "zup_cm", "mmd")
 
 def diagnose(hair) -> tuple[list[dict], dict]:
     """Per-lock phase figures of one head, and head-level facts."""
+    from hairrig_usd.params import ChainParams, RigParams
     from hairrig_usd.pipeline import run
-    from hairrig_usd.types import HairMesh
 
-    meshes = []
-    for p in hair.prims:
-        (v0, v1), (f0, f1) = p.vertices, p.faces
-        meshes.append(
-            HairMesh(
-                name=f"/Hair/{p.name}",
-                points=hair.points[v0:v1],
-                face_counts=hair.face_counts[f0:f1],
-                face_indices=hair.face_indices[3 * f0 : 3 * f1] - v0,
-            )
-        )
+    meshes = hair.meshes()
+    # the head's own up axis, as usdrig reads it from the stage: a Z-up or MMD head rigged
+    # with the default +Y falls into fragments and the figures would describe those
+    params = RigParams(chains=ChainParams(up=tuple(float(u) for u in hair.up)))
     t0 = time.perf_counter()
-    rig = run(meshes)
+    rig = run(meshes, params)
     seconds = time.perf_counter() - t0
     fl_all = hair.face_lock()
     rows = {i: _empty(lk) for i, lk in enumerate(hair.locks)}

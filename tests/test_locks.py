@@ -9,7 +9,7 @@ from hairrig_usd.params import ChainParams, RigParams
 from hairrig_usd.pipeline import run
 from hairrig_usd.stages.locks import merge_layers
 from hairrig_usd.testing import realistic as R
-from hairrig_usd.types import HairMesh, Lock, QuadMesh
+from hairrig_usd.types import Lock, QuadMesh
 
 WIDTH = 0.2
 
@@ -77,18 +77,7 @@ def test_narrow_strip_on_a_wide_card_is_its_own_lock():
 @pytest.mark.parametrize("style", ["layered", "bob"])
 def test_realistic_layered_locks_get_one_chain(style):
     hair = R.make_head(style, 0)
-    meshes = []
-    for p in hair.prims:
-        (v0, v1), (f0, f1) = p.vertices, p.faces
-        meshes.append(
-            HairMesh(
-                name=f"/Hair/{p.name}",
-                points=hair.points[v0:v1],
-                face_counts=hair.face_counts[f0:f1],
-                face_indices=hair.face_indices[3 * f0 : 3 * f1] - v0,
-            )
-        )
-    rig = run(meshes, RigParams(chains=ChainParams(up=tuple(float(u) for u in hair.up))))
+    rig = run(hair.meshes(), RigParams(chains=ChainParams(up=tuple(float(u) for u in hair.up))))
     face_lock = hair.face_lock()
     chains = {i: 0 for i, lk in enumerate(hair.locks) if lk.kind == "layered"}
     assert chains

@@ -35,6 +35,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..stages.strands import sheet_chain_count
+from ..types import HairMesh
 from .synth import _frames, _unit, make_hair
 
 HEAD_CENTER = np.array([0.0, 1.6, 0.0])
@@ -173,6 +174,22 @@ class RealisticHair:
     def triangles(self) -> np.ndarray:
         """``(m, 3) int64`` face corners."""
         return self.face_indices.reshape(-1, 3)
+
+    def meshes(self, root: str = "/Hair") -> list[HairMesh]:
+        """One :class:`~hairrig_usd.types.HairMesh` per prim (its own points, indices
+        renumbered), named ``<root>/<prim>``, as the stage writer lays them out."""
+        out = []
+        for p in self.prims:
+            (v0, v1), (f0, f1) = p.vertices, p.faces
+            out.append(
+                HairMesh(
+                    name=f"{root}/{p.name}",
+                    points=self.points[v0:v1],
+                    face_counts=self.face_counts[f0:f1],
+                    face_indices=self.face_indices[3 * f0 : 3 * f1] - v0,
+                )
+            )
+        return out
 
 
 @dataclass(frozen=True)
