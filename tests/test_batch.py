@@ -16,7 +16,7 @@ import pytest
 
 from hairrig_usd import cli
 from hairrig_usd.testing import bombs
-from hairrig_usd.testing.synth import make_hair
+from hairrig_usd.testing.synth import make_hair, scaled_hair
 from hairrig_usd.testing.usdstage import write_stage
 
 try:
@@ -332,8 +332,10 @@ def test_timeout_fails_the_asset_alone_and_frees_its_worker(cluster, tmp_path):
     lib = tmp_path / "lib"
     slow = lib / "slow.usda"
     lib.mkdir()
-    # about 8 s of rigging (4x the timeout; the quick ones take a tenth of it)
-    write_stage(slow, make_hair(("curly", "tube"), n_strands=120, seed=1, segments=40))
+    # 400k faces: about 5 s of rigging here, so past the timeout on a machine twice as fast
+    # too (a 47k-face asset stopped being slow enough once the phases got faster); the quick
+    # ones take a few hundredths of a second
+    write_stage(slow, scaled_hair(400_000, seed=1))
     quick = [_asset(lib / f"q{i}.usda", i) for i in range(3)]
     with distributed.Client(cluster, timeout="30s") as client:
         result = rig_many([lib], tmp_path / "out", client=client, timeout=2.0)
