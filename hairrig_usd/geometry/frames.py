@@ -4,15 +4,11 @@ from __future__ import annotations
 
 import numpy as np
 
-
-def _norm(v: np.ndarray, keepdims: bool = False) -> np.ndarray:
-    """``np.linalg.norm(v, axis=-1)``'s arithmetic without its Python overhead (one chain's
-    joints at a time)."""
-    return np.sqrt(np.add.reduce(v * v, axis=-1, keepdims=keepdims))
+from .vectors import cross, norms
 
 
 def _unit(v: np.ndarray) -> np.ndarray:
-    n = _norm(v, keepdims=True)
+    n = norms(v)[..., None]
     return v / np.where(n > 0, n, 1.0)
 
 
@@ -28,7 +24,7 @@ def bone_directions(joints: np.ndarray) -> np.ndarray:
         return np.array([[0.0, 1.0, 0.0]])
     y = joints[1:] - joints[:-1]
     y = np.concatenate([y, y[-1:]], axis=0)
-    ok = _norm(y) > 1e-12 * max(1.0, float(np.abs(joints).max()))
+    ok = norms(y) > 1e-12 * max(1.0, float(np.abs(joints).max()))
     if not ok.any():
         return np.tile([0.0, 1.0, 0.0], (j, 1))
     idx = np.where(ok, np.arange(j), 0)
@@ -81,24 +77,16 @@ def chain_frames(joints: np.ndarray, up_hint: np.ndarray | None = None) -> np.nd
     j = len(joints)
     y = bone_directions(joints)
     ref = np.array([0.0, 0.0, 1.0]) if up_hint is None else _unit(np.asarray(up_hint, float))
-    x0 = _cross(y[0], ref)
+    x0 = cross(y[0], ref)
     for alt in ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0)):
         if np.linalg.norm(x0) >= 1e-6:
             break
-        x0 = _cross(y[0], alt)
+        x0 = cross(y[0], alt)
     xs = _transport_all(_unit(x0), y)
     m = np.zeros((j, 4, 4))
     m[:, 0, :3] = xs
     m[:, 1, :3] = y
-    m[:, 2, :3] = _cross(xs.T, y.T).T
+    m[:, 2, :3] = cross(xs, y)
     m[:, 3, :3] = joints
     m[:, 3, 3] = 1.0
     return m
-
-
-def _cross(u: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """``np.cross`` of 3-vectors by their first axis ((3,) or (3, j)): the same products
-    without its broadcasting set-up, which costs more than the products on one chain."""
-    return np.array(
-        [u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2], u[0] * v[1] - u[1] * v[0]]
-    )

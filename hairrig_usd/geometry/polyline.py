@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from .vectors import norms
+
 _SMALL_BLOCK = 1 << 15  # largest (points x segments) block projected at once
 
 
@@ -37,8 +39,7 @@ def drop_repeats(line: np.ndarray, eps: float = 0.0) -> np.ndarray:
     d = line[1:] - line[:-1]
     if d.dtype.kind != "f":
         d = d.astype(float)
-    # np.linalg.norm(d, axis=1)'s arithmetic without its overhead (called twice per chain)
-    step = np.sqrt(np.add.reduce(d * d, axis=1))
+    step = norms(d)  # np.linalg.norm(d, axis=1)'s arithmetic, without its overhead
     keep = np.empty(len(line), dtype=bool)
     keep[0] = True
     np.greater(step, eps, out=keep[1:])

@@ -11,3 +11,15 @@ def norms(v: np.ndarray) -> np.ndarray:
     arrays, without the reduction's per-row overhead."""
     x, y, z = v[..., 0], v[..., 1], v[..., 2]
     return np.sqrt((x * x + y * y) + z * z)
+
+
+def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``np.cross(a, b)`` of 3-vectors by the last axis (``(3,)`` or ``(..., 3)`` float), bit
+    for bit (each term ``a1 b2 - a2 b1``, as numpy computes it), without its broadcasting
+    set-up, which costs more than the products on one vector or a chain's joints."""
+    terms = [
+        a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1],
+        a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2],
+        a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0],
+    ]
+    return np.array(terms) if a.ndim == b.ndim == 1 else np.stack(terms, axis=-1)

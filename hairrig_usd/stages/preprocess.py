@@ -28,6 +28,7 @@ from scipy.spatial import cKDTree
 
 from ..errors import GeometryError
 from ..geometry import topology
+from ..geometry.vectors import cross
 from ..params import PreprocessParams
 from ..types import Diagnostic, HairMesh, QuadMesh
 
@@ -486,7 +487,7 @@ def _area_vectors(points: np.ndarray, counts: np.ndarray, indices: np.ndarray) -
     face = topology.corner_faces(counts)
     first = indices[topology.face_offsets(counts)[:-1]][face]
     rel = points[indices] - points[first]
-    cr = _cross(rel, rel[topology.next_corners(counts)])
+    cr = cross(rel, rel[topology.next_corners(counts)])
     return 0.5 * np.stack(
         [np.bincount(face, weights=cr[:, c], minlength=len(counts)) for c in range(3)], axis=1
     )
@@ -494,18 +495,6 @@ def _area_vectors(points: np.ndarray, counts: np.ndarray, indices: np.ndarray) -
 
 # ----------------------------------------------------------------------------------------------
 # triangle pairing
-
-
-def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Row-wise cross product of ``(k, 3)`` arrays (faster than ``np.cross`` for long arrays)."""
-    return np.stack(
-        [
-            a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1],
-            a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2],
-            a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0],
-        ],
-        axis=1,
-    )
 
 
 _Vec = tuple[np.ndarray, np.ndarray, np.ndarray]

@@ -26,6 +26,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..geometry.vectors import cross
 from ..types import QuadMesh
 from .strands import Strand
 
@@ -63,17 +64,10 @@ def _wquantile(x: np.ndarray, w: np.ndarray, q: float) -> float:
     return float(x[order][min(int(np.searchsorted(cw, q * cw[-1])), len(x) - 1)])
 
 
-def _cross(u: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """``np.cross`` of two (3,) vectors, the same products without its broadcasting set-up."""
-    return np.array(
-        [u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2], u[0] * v[1] - u[1] * v[0]]
-    )
-
-
 def _horizontal_basis(up: np.ndarray) -> np.ndarray:
     a = np.array([1.0, 0.0, 0.0]) if abs(up[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
-    e1 = _unit(_cross(up, a))
-    return np.stack([e1, _cross(up, e1)])
+    e1 = _unit(cross(up, a))
+    return np.stack([e1, cross(up, e1)])
 
 
 def estimate_head_center(

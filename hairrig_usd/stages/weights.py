@@ -32,6 +32,7 @@ from scipy import sparse
 from scipy.spatial import cKDTree
 
 from ..geometry import polyline
+from ..geometry.vectors import norms
 from ..params import WeightParams
 from ..types import Chain, Chains, QuadMesh, Weights
 
@@ -90,8 +91,7 @@ def straight_run(joints: np.ndarray, at: np.ndarray, tol: float, limit: float) -
     valid = m <= reach[:, None]
     mc = np.minimum(m, j - 1)
     arc = np.maximum(at[mc] - at[k], 1e-300)
-    dj = joints[mc] - joints[k]
-    chord = np.sqrt(np.add.reduce(dj * dj, axis=2))  # np.linalg.norm's arithmetic
+    chord = norms(joints[mc] - joints[k])
     sag = arc * np.sqrt(24.0 * np.maximum(1.0 - chord / arc, 0.0)) / 8.0
     bent = (sag > tol) & valid
     first_bent = np.where(bent.any(axis=1), np.argmax(bent, axis=1), width)
