@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 from scipy.spatial import cKDTree
 
@@ -82,13 +84,16 @@ def contacts(
     radius: np.ndarray,
     points: np.ndarray,
     tris: np.ndarray,
+    skip: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Pairs (probe, triangle) closer than the probe's ``radius``.
 
     probes (k, 3) float, radius (k,) float, points (n, 3) float, tris (t, 3) int. Returns
     probe indices, triangle indices and distances, each (pairs,). Candidates come from a k-d
     tree of triangle centroids searched to ``radius`` plus the largest centroid-to-corner
-    distance, then are tested exactly.
+    distance, then are tested exactly. ``skip(probe indices, triangle indices)``, when given,
+    marks candidates the caller needs no answer for ((pairs,) bool): they are left out before
+    the exact tests, which cost the most.
     """
     empty = (np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0))
     if len(probes) == 0 or len(tris) == 0:
@@ -122,6 +127,8 @@ def contacts(
     # keep the pairs within each triangle's own reach (about half), then sort them by probe,
     # then triangle: one int key (pairs are distinct: any sort gives one order)
     near = norms(probes[pi] - cen[ti]) <= radius[pi] + own[ti]
+    if skip is not None:
+        near &= ~skip(pi, ti)
     pi, ti = pi[near], ti[near]
     order = np.argsort(pi * len(tris) + ti)
     pi, ti = pi[order], ti[order]

@@ -41,7 +41,7 @@ from scipy import sparse
 from scipy.sparse.csgraph import connected_components, dijkstra
 
 from ..geometry import polyline
-from ..geometry.proximity import contacts, point_triangle_distance, quad_triangles
+from ..geometry.proximity import contacts, quad_triangles
 from ..geometry.topology import unique_rows
 from ..geometry.vectors import norms
 from ..params import LockParams
@@ -759,32 +759,15 @@ def _touching(s: Surface, probe: np.ndarray, flat: np.ndarray, touch: float) -> 
     if len(ask) == 0:
         return np.stack(np.divmod(sure, n), axis=1)
     at, probe_piece = at[ask], probe_piece[ask]
-    probe_tree = cKDTree(at)
-    # the candidates as contacts searches them: triangles in groups of about equal reach
     tri = np.concatenate([s.tris_of(c) for c in caps])
-    corners = pts[s.tris[tri]]
-    cen = (corners[:, 0] + corners[:, 1] + corners[:, 2]) / 3.0
-    rel = corners - cen[:, None]
-    x, y, z = rel[..., 0], rel[..., 1], rel[..., 2]
-    far = np.sqrt(x * x + y * y + z * z)
-    own = np.maximum(np.maximum(far[:, 0], far[:, 1]), far[:, 2])
-    typical = max(float(np.median(own)), 1e-300)
-    group = np.ceil(np.log2(np.maximum(own / typical, 1.0))).astype(np.int64)
-    pis, tis = [], []
-    for g in np.unique(group):  # groups: a handful
-        mine = np.flatnonzero(group == g)
-        reach = (touch + float(own[mine].max())) * (1.0 + 1e-9)
-        got = probe_tree.sparse_distance_matrix(cKDTree(cen[mine]), reach, output_type="ndarray")
-        pis.append(got["i"].astype(np.int64))
-        tis.append(mine[got["j"]])
-    a, b = np.concatenate(pis), np.concatenate(tis)
-    key = s.tri_piece[tri[b]] * n + probe_piece[a]
-    ok = (s.tri_piece[tri[b]] != probe_piece[a]) & ~np.isin(key, sure)
-    a, b, key = a[ok], b[ok], key[ok]
-    ok = norms(at[a] - cen[b]) <= touch + own[b]
-    a, b, key = a[ok], b[ok], key[ok]
-    d = point_triangle_distance(at[a], corners[b, 0], corners[b, 1], corners[b, 2])
-    key = np.unique(np.concatenate([sure, key[d <= touch]]))
+    tri_piece = s.tri_piece[tri]
+
+    def known(pi: np.ndarray, ti: np.ndarray) -> np.ndarray:
+        key = tri_piece[ti] * n + probe_piece[pi]
+        return (tri_piece[ti] == probe_piece[pi]) | np.isin(key, sure)
+
+    pi, ti, _ = contacts(at, np.full(len(at), touch), pts, s.tris[tri], skip=known)
+    key = np.unique(np.concatenate([sure, tri_piece[ti] * n + probe_piece[pi]]))
     return np.stack(np.divmod(key, n), axis=1)
 
 

@@ -1,0 +1,49 @@
+"""The geometry kernels the phases share: the 3-vector ones give numpy's answers bit for bit,
+and contacts finds exactly the probe-triangle pairs within reach."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from hairrig_usd.geometry.vectors import cross, norms
+
+
+@pytest.mark.parametrize("shape", [(3,), (7, 3), (2, 5, 3), (10_000, 3)])
+def test_norms_and_cross_are_numpys(shape):
+    rng = np.random.default_rng(len(shape))
+    a = rng.normal(size=shape) * 10.0 ** rng.integers(-6, 6, size=shape)
+    b = rng.normal(size=shape)
+    assert np.array_equal(norms(a), np.linalg.norm(a, axis=-1))
+    assert np.array_equal(cross(a, b), np.cross(a, b))
+
+
+def test_cross_broadcasts_one_vector_against_rows():
+    rows = np.random.default_rng(0).normal(size=(6, 3))
+    up = np.array([0.0, 0.0, 1.0])
+    assert np.array_equal(cross(rows, up), np.cross(rows, up))
+    assert np.array_equal(cross(up, rows), np.cross(up, rows))
+
+
+def test_contacts_are_the_pairs_within_reach_and_skip_leaves_some_out():
+    from hairrig_usd.geometry.proximity import contacts, point_triangle_distance
+
+    rng = np.random.default_rng(5)
+    points = rng.uniform(size=(60, 3))
+    tris = rng.integers(0, 60, size=(40, 3))
+    probes = rng.uniform(size=(30, 3))
+    radius = rng.uniform(0.05, 0.3, size=30)
+    c = points[tris]
+    d = point_triangle_distance(
+        np.repeat(probes, len(tris), axis=0), *(np.tile(c[:, k], (30, 1)) for k in range(3))
+    ).reshape(30, len(tris))
+    want = {(int(p), int(t)) for p, t in zip(*np.nonzero(d <= radius[:, None]), strict=True)}
+    assert len(want) > 10 and any(sum(pt) % 2 for pt in want)
+    pi, ti, dist = contacts(probes, radius, points, tris)
+    assert set(zip(pi.tolist(), ti.tolist(), strict=True)) == want
+    assert np.allclose(dist, d[pi, ti])
+    odd = lambda p, t: (p + t) % 2 == 1  # noqa: E731
+    pi, ti, _ = contacts(probes, radius, points, tris, skip=odd)
+    assert set(zip(pi.tolist(), ti.tolist(), strict=True)) == {
+        pt for pt in want if sum(pt) % 2 == 0
+    }
