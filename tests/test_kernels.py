@@ -47,3 +47,17 @@ def test_contacts_are_the_pairs_within_reach_and_skip_leaves_some_out():
     assert set(zip(pi.tolist(), ti.tolist(), strict=True)) == {
         pt for pt in want if sum(pt) % 2 == 0
     }
+
+
+def test_group_scatter_sums_each_groups_outer_products():
+    from hairrig_usd.geometry.vectors import group_scatter
+
+    rng = np.random.default_rng(2)
+    x = rng.normal(size=(500, 3))
+    group = rng.integers(0, 7, size=500)
+    got = group_scatter(x, group, 9)  # two groups empty
+    for g in range(9):
+        mine = x[group == g]
+        assert np.allclose(got[g], mine.T @ mine)
+    assert np.array_equal(got, np.swapaxes(got, 1, 2))
+    assert not got[7:].any()

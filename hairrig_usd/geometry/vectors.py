@@ -23,3 +23,13 @@ def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
         a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0],
     ]
     return np.array(terms) if a.ndim == b.ndim == 1 else np.stack(terms, axis=-1)
+
+
+def group_scatter(x: np.ndarray, group: np.ndarray, n: int) -> np.ndarray:
+    """(n, 3, 3) float: each group's sum of the outer products of its rows of ``x`` ((m, 3)
+    float, ``group`` (m,) int in [0, n)), added in row order: the scatter matrices behind a
+    batch of small eigenproblems (how round a lock is, which way it is widest), in one
+    ``bincount``."""
+    bins = (np.asarray(group, dtype=np.int64)[:, None] * 9 + np.arange(9)).ravel()
+    pairs = x[:, :, None] * x[:, None, :]
+    return np.bincount(bins, pairs.ravel(), 9 * n).reshape(n, 3, 3)

@@ -36,6 +36,7 @@ import numpy as np
 
 from ..geometry import polyline
 from ..geometry.proximity import contacts, quad_triangles
+from ..geometry.vectors import group_scatter
 from ..params import ChainParams, joint_spacing, resolve_length
 from ..types import Chain, Chains, Diagnostic, Locks, QuadMesh
 from .roots import Head, inside_hull
@@ -250,9 +251,7 @@ def is_round(quads: QuadMesh, q: np.ndarray, line: np.ndarray) -> bool:
     # its values in vertex order, as one bincount per column does
     mean = np.bincount((run[:, None] * 3 + np.arange(3)).ravel(), off.ravel(), 24).reshape(8, 3)
     off -= mean[run] / np.maximum(count, 1)[run, None]
-    pairs = off[:, :, None] * off[:, None, :]  # (v, 3, 3)
-    bins = (run[:, None] * 9 + np.arange(9)).ravel()
-    scatter = np.bincount(bins, pairs.ravel(), 72).reshape(8, 3, 3)
+    scatter = group_scatter(off, run, 8)
     ev = np.linalg.eigvalsh(scatter[count >= 6])  # ascending
     ev = ev[ev[:, 2] > 0]
     ratios = np.sqrt(np.maximum(ev[:, 1], 0.0) / ev[:, 2])

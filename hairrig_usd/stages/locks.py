@@ -43,7 +43,7 @@ from scipy.sparse.csgraph import connected_components, dijkstra
 from ..geometry import polyline
 from ..geometry.proximity import contacts, quad_triangles
 from ..geometry.topology import unique_rows
-from ..geometry.vectors import norms
+from ..geometry.vectors import group_scatter, norms
 from ..params import LockParams
 from ..types import Diagnostic, Lock, Locks, QuadMesh
 from .roots import Head, fit_sphere, is_bowl
@@ -787,9 +787,10 @@ def _broad_pieces(s: Surface, which: np.ndarray, center: np.ndarray, least: floa
     d = d / np.maximum(norms(d), 1e-300)[:, None]
     m = np.add.reduceat(d, start, axis=0)
     m = m / np.maximum(norms(m), 1e-300)[:, None]
-    m = m[np.repeat(np.arange(len(pieces)), n)]
+    rank = np.repeat(np.arange(len(pieces)), n)  # each vertex's piece among ``pieces``
+    m = m[rank]
     t = d - np.einsum("ij,ij->i", d, m)[:, None] * m
-    t = t - (np.add.reduceat(t, start, axis=0) / n[:, None])[np.repeat(np.arange(len(pieces)), n)]
+    t = t - (np.add.reduceat(t, start, axis=0) / n[:, None])[rank]
     cov = np.add.reduceat(t[:, :, None] * t[:, None, :], start, axis=0) / n[:, None, None]
     mid = np.linalg.eigvalsh(cov)[:, 1]  # ascending: the middle one
     out[pieces] = np.sqrt(np.maximum(mid, 0.0)) >= least
@@ -1172,11 +1173,8 @@ def _width_axes(locks: list[Lock], quads: QuadMesh, samples: np.ndarray) -> np.n
     rel = centre - samples.reshape(-1, 3)[at]
     t = tangent.reshape(-1, 3)[at]
     rel -= np.einsum("ij,ij->i", rel, t)[:, None] * t
-    cov = np.zeros((n * k, 3, 3))
-    for i in range(3):
-        for j in range(i, 3):
-            cov[:, i, j] = cov[:, j, i] = np.bincount(at, rel[:, i] * rel[:, j], n * k)
-    return np.linalg.eigh(cov)[1][:, :, 2].reshape(n, k, 3)  # eigenvalues ascend: the widest
+    vecs = np.linalg.eigh(group_scatter(rel, at, n * k))[1]  # eigenvalues ascend
+    return vecs[:, :, 2].reshape(n, k, 3)  # the widest
 
 
 def merge_layers(
