@@ -146,11 +146,16 @@ class PreprocessParams:
     max_hausdorff: float = 0.005  # fraction of diag the preprocessed surface may deviate
     pair_min_quality: float = 0.35  # lowest rectangularity (0..1) a tri pair may have
     pair_max_fold_deg: float = 40.0  # largest fold between two paired triangles
+    # Where the mesh has UVs, the weld leaves apart two islands meeting along their length,
+    # each at least this long (fraction of diag): cards side by side (geometry.uv.seams_apart)
+    uv_seams: bool = True
+    uv_seam_length: float = 0.05
 
     def __post_init__(self) -> None:
-        for name in ("weld_tolerance", "bump_tolerance", "max_hausdorff"):
+        for name in ("weld_tolerance", "bump_tolerance", "max_hausdorff", "uv_seam_length"):
             _real(self, name, 0, 1)
         _bool(self, "drop_duplicates")
+        _bool(self, "uv_seams")
         _real(self, "pair_min_quality", 0, 1)
         _real(self, "pair_max_fold_deg", 0, 180)
 

@@ -61,6 +61,7 @@ def test_every_style_has_the_kinds_it_promises(heads):
     assert kinds["clean"] == set(R.CLEAN_KINDS)
     assert {"bang", "side_lock", "twin_tail", "tail_patch", "ahoge"} <= kinds["twintail_girl"]
     assert kinds["tails_only"] <= {"twin_tail", "open_tube", "layered"}
+    assert kinds["fused_cards"] == {"cap", "fused_card"}
     for h in heads.values():
         assert h.triangles().shape == (h.n_faces, 3) and np.all(h.face_counts == 3)
         for lk in h.locks:
@@ -194,6 +195,26 @@ def test_fused_pieces_are_one_surface_after_welding(heads):
         assert len(np.unique(comp[faces])) == 1, group
     # ...but split at the UV seams when nothing is welded: more vertices than positions
     assert len(np.unique(np.round(h.points, 9), axis=0)) < len(h.points)
+
+
+def test_fused_cards_are_one_surface_of_islands_side_by_side(heads):
+    """Cards sharing the edges between them: a weld makes each curtain one surface, but every
+    card is its own UV island, and their truth lines lie a card's width apart."""
+    h = heads["fused_cards"]
+    comp = _welded_components(h.points, h.triangles())
+    fl = h.face_lock()
+    cards = [k for k, lk in enumerate(h.locks) if lk.kind == "fused_card"]
+    assert 6 <= len(cards) <= 8
+    curtains = {int(np.unique(comp[fl == k])[0]) for k in cards}
+    assert len(curtains) == 2  # two curtains of three or four cards
+    for k in cards:
+        lk = h.locks[k]
+        assert len(lk.islands) == 1 and set(h.face_island[fl == k]) == set(lk.islands)
+    for a, b in zip(cards[:-1], cards[1:]):
+        ca, cb = h.locks[a].chains[0], h.locks[b].chains[0]
+        if np.unique(comp[fl == a])[0] == np.unique(comp[fl == b])[0]:  # neighbours
+            apart = np.linalg.norm(ca[0] - cb[0])
+            assert 1.5 * h.locks[a].radius < apart < 2.5 * h.locks[a].radius
 
 
 def test_tails_only_cut_leaves_the_head_out():

@@ -3,7 +3,11 @@
 The steps, all vectorised over faces:
 
 1. *Weld* vertices closer than ``weld_tolerance * diag`` (connected components of close pairs;
-   the welded position is the members' mean). Cards split at UV seams join up again.
+   the welded position is the members' mean). Cards split at UV seams join up again, except
+   where the mesh's UVs show two cards side by side, each its own island, meeting along
+   their length (``uv_seams``, :func:`~hairrig_usd.geometry.uv.seams_apart`): a weld would
+   fuse them into one wide card, so they stay apart. The UV layout is kept per quad
+   (``QuadMesh.quad_island``, ``quad_uv``) as evidence for later phases.
 2. *Clean*: faces with fewer than three distinct corners after welding, non-simple ones (a corner
    repeated around the face) and zero-area ones are dropped; faces repeating another face's
    vertex set (either winding, as double-sided cards have) are set aside with ``face_twin``.
@@ -28,6 +32,7 @@ from scipy.spatial import cKDTree
 
 from ..errors import GeometryError
 from ..geometry import topology
+from ..geometry.uv import corner_uvs, face_islands, face_mean_uv, seams_apart
 from ..geometry.vectors import cross
 from ..params import PreprocessParams
 from ..types import Diagnostic, HairMesh, QuadMesh
@@ -1263,6 +1268,11 @@ def preprocess(
     tol = params.weld_tolerance * diag
 
     points, vertex_map = weld(points_in, tol)
+    uv = corner_uvs(mesh.uv, len(indices))
+    if uv is not None and params.uv_seams:
+        points, vertex_map = _part_seams(
+            points, vertex_map, counts, indices, uv, params.uv_seam_length * diag
+        )
     fidx = vertex_map[indices]
     area_eps = 0.5 * max(tol, 1e-9 * diag) ** 2
     status, twin, ncounts, nidx = _clean_faces(
@@ -1332,6 +1342,12 @@ def preprocess(
         "bump_loose_faces": float(binfo.get("loose_faces", 0)),
     }
     diagnostics = _diagnostics(mesh.name, status, len(lone), n_ngons)
+    # the UV layout, evidence for the locks: each quad's island and place in it
+    quad_island = quad_uv = None
+    if uv is not None and len(quads):
+        first = src[:, 0]
+        quad_island = face_islands(counts, vertex_map[indices], uv)[first]
+        quad_uv = face_mean_uv(counts, uv)[first]
     return QuadMesh(
         points=points,
         quads=quads,
@@ -1341,7 +1357,42 @@ def preprocess(
         face_twin=face_twin,
         stats=stats,
         diagnostics=diagnostics,
+        quad_island=quad_island,
+        quad_uv=quad_uv,
     )
+
+
+def _part_seams(
+    points: np.ndarray,
+    vertex_map: np.ndarray,
+    counts: np.ndarray,
+    indices: np.ndarray,
+    uv: np.ndarray,
+    min_length: float,
+) -> tuple[np.ndarray, np.ndarray]:
+    """The weld undone along the UV seams between cards side by side (:func:`seams_apart`):
+    each original vertex there goes to a copy of its welded vertex for its own side. An
+    original vertex that faces on both sides share (one vertex, two UVs) stays welded."""
+    corners = vertex_map[indices]
+    parted = seams_apart(points, counts, corners, uv, min_length)
+    if parted is corners:
+        return points, vertex_map
+    n, big = len(points), np.iinfo(np.int64).max
+    lo = np.full(len(vertex_map), big)
+    hi = np.full(len(vertex_map), -1)
+    np.minimum.at(lo, indices, parted)
+    np.maximum.at(hi, indices, parted)
+    vm = np.where((hi >= 0) & (lo == hi), lo, vertex_map)
+    moved = vm >= n
+    if not moved.any():
+        return points, vertex_map
+    # only the copies some original vertex uses, numbered on from the welded vertices
+    copy_of = np.zeros(int(parted.max()) - n + 1, dtype=np.int64)
+    new = parted >= n
+    copy_of[parted[new] - n] = corners[new]
+    extra = np.unique(vm[moved])
+    vm[moved] = n + np.searchsorted(extra, vm[moved])
+    return np.concatenate([points, points[copy_of[extra - n]]]), vm
 
 
 def _pieces(

@@ -5,7 +5,8 @@ strand per piece), this module builds hair the way character exports come: locks
 surfaces (a tube with an open seam, a folded card, a shell open toward the head), several cards
 layered into one lock, twin tails and the band joining them over the head as one connected
 surface, a lock that branches into fingers, bangs and side locks hanging from the scalp cap in the
-same mesh, an ahoge growing up, and wide capes of hair. Every asset then takes the damage a real
+same mesh, an ahoge growing up, wide capes of hair, and curtains of cards side by side whose
+shared edges a weld fuses (each card its own UV island). Every asset then takes the damage a real
 export does: rows of varying vertex counts zipped into irregular triangles, random edge flips and
 fan splits, vertices split at UV seams, duplicate (double-sided) shells, slight noise.
 
@@ -52,6 +53,7 @@ RIGGED_KINDS = (
     "side_lock",
     "ahoge",
     "cape",
+    "fused_card",
     *CLEAN_KINDS,
 )
 RIGID_KINDS = ("cap", "tail_patch")
@@ -69,6 +71,7 @@ STYLES = (
     "twintail_girl",
     "bob",
     "long_hair",
+    "fused_cards",
 )
 
 # name: (up axis, metres per unit, head centre in that space's units, yaw of the face)
@@ -187,6 +190,7 @@ class RealisticHair:
                     points=self.points[v0:v1],
                     face_counts=self.face_counts[f0:f1],
                     face_indices=self.face_indices[3 * f0 : 3 * f1] - v0,
+                    uv=None if self.st is None else self.st[3 * f0 : 3 * f1],
                 )
             )
         return out
@@ -1297,6 +1301,55 @@ def _cape(H: _Head, a: int, name: str) -> None:
     H.locks[lk].radius = 0.5 * width / k
 
 
+def _fused_cards(H: _Head, a: int, n: int, phi_mid: float, theta0: float) -> None:
+    """``n`` flat cards hanging side by side round the head from ``theta0``, each a lock of its
+    own, as one surface: neighbours share the vertices of the edge between them down to where
+    the shorter one ends (its tip), and each card is its own UV island (so the export splits
+    those vertices again, at the same positions: a weld fuses the cards along their length)."""
+    rng = H.rng
+    hw = rng.uniform(0.011, 0.016)  # half-width of each card
+    lift = CAP_OFFSET + 0.004
+    L = rng.uniform(0.2, 0.3)
+    lens = L * rng.uniform(0.9, 1.0, n)
+    edge = H.edge(0.007)
+    dphi = 2 * hw / ((HEAD_RADIUS + lift) * np.sin(theta0))
+    phis = phi_mid + (np.arange(n + 1) - 0.5 * n) * dphi  # the borders between cards
+    st = _stations(L, edge, rng, H.d.fragment)  # rows along every card and border alike
+    borders = []
+    for ph in phis:  # straight borders (no sway): neighbours stay side by side
+        path = _hang_path(theta0, ph, L, lift, lift + 0.006, rng, flare=0.08)
+        borders.append(_at(path, st))
+    # each card's last row; a border is shared down to the shorter of its two cards
+    last = [int(np.searchsorted(st, lens[j] - 1e-12)) for j in range(n)]
+    border_ids: dict[tuple[int, int, int], int] = {}
+
+    def border_id(b: int, r: int, card: int) -> int:
+        near = [j for j in (b - 1, b) if 0 <= j < n]
+        shared = r <= min(last[j] for j in near)
+        key = (b, r, -1 if shared else card)
+        if key not in border_ids:
+            border_ids[key] = int(H.assets[a].add(borders[b][r])[0])
+        return border_ids[key]
+
+    for j in range(n):
+        lk = H.lock(f"fused_card_{j}", "fused_card", a, radius=hw)
+        isl = H.island(lk)
+        rows, centres, regular = [], [], None
+        for r in range(last[j] + 1):
+            p0, p1 = borders[j][r], borders[j + 1][r]
+            k = _count(float(np.linalg.norm(p1 - p0)), edge, rng, H.d.fragment, 2, regular)
+            regular = k
+            u = _jittered(k, rng, 0.35 * H.d.fragment)
+            inner = H.assets[a].add(p0 + u[1:-1, None] * (p1 - p0)) if k > 2 else []
+            ids = np.r_[border_id(j, r, j), np.asarray(inner, int), border_id(j + 1, r, j)]
+            rows.append(_Row(ids, u, np.stack([u, np.full(k, st[r] / L)], 1)))
+            centres.append(0.5 * (p0 + p1))
+        for r0, r1 in zip(rows[:-1], rows[1:]):
+            H.assets[a].zip(r0, r1, lk, isl)
+        H.assets[a].edge[lk] = edge
+        H.locks[lk].chains.append(np.asarray(centres))
+
+
 def _ring_locks(H: _Head, a: int, kinds: Sequence[str], n: int, phi_range, theta=(0.85, 1.05)):
     """``n`` separate locks of ``kinds`` (cycled) in a ring over ``phi_range``, in one asset."""
     rng = H.rng
@@ -1554,6 +1607,14 @@ def _build(H: _Head, style: str, n_locks: int, seed: int) -> bool:
         a = H.asset("hair")
         _cap_bangs(H, a, bangs=False, sides=False)
         _cape(H, H.asset("back"), "cape")
+    elif style == "fused_cards":
+        a = H.asset("hair")
+        _cap_bangs(H, a, bangs=False, sides=False)
+        c = H.asset("cards")
+        for k in range(2):  # two curtains, left and right of the back
+            _fused_cards(
+                H, c, int(rng.integers(3, 5)), np.pi + (k - 0.5) * 1.2, rng.uniform(0.9, 1.05)
+            )
     elif style == "tails_only":
         if rng.random() < 0.7:
             _twin_tails(H, None, band=False)
@@ -1604,8 +1665,9 @@ def make_head(
     style : a lock shape ("open_tube", "folded_sheet", "shell", "layered", "fingers",
         "tapered": ``n_locks`` of them round the sides and back, over a rigid cap), "cap_bangs",
         "twin_tails", "ahoge", "cape", "tails_only" (only tails: no scalp, the head is not inside
-        the hair), "clean" (synth.py's clean strand kinds), or a character: "twintail_girl",
-        "bob", "long_hair".
+        the hair), "clean" (synth.py's clean strand kinds), a character: "twintail_girl",
+        "bob", "long_hair", or "fused_cards" (two curtains of three or four flat cards side by
+        side, neighbours sharing the edge between them, each card its own UV island).
     space : a key of :data:`SPACES` (up axis, units, placement).
     defects : the export's damage (:class:`Defects`; ``CLEAN``, ``EXPORT``, ``HEAVY``).
     prims : "assets" (one mesh per asset, as built), "one" (everything in one mesh).

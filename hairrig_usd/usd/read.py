@@ -181,10 +181,11 @@ def read_mesh(prim: Usd.Prim, time: Usd.TimeCode, source: str) -> HairPrim:
     with np.errstate(all="ignore"):  # non-finite points are reported by the pipeline's check
         world = pts @ xf[:3, :3] + xf[3, :3]
     display = prim.GetMetadata("displayName")
+    uv = corner_st(prim, time, indices)
     return HairPrim(
         path=path,
         mesh=HairMesh(
-            path, world, counts, indices, read_settings(prim), str(display) if display else None
+            path, world, counts, indices, read_settings(prim), str(display) if display else None, uv
         ),
         local_to_world=xf,
         instance_root=_instance_root(prim),
@@ -221,7 +222,7 @@ def choose_hair(
         if r.broken:  # points or faces unreadable: read_mesh says why
             out.append(read_mesh(r.prim, time, source))
             continue
-        out.append(_hair_prim(r, v))
+        out.append(_hair_prim(r, v, time))
     return out, choice
 
 
@@ -235,20 +236,55 @@ def whole_prim(hp: HairPrim) -> HairPrim:
     return HairPrim(hp.path, mesh, hp.local_to_world, hp.instance_root, skin=hp.skin)
 
 
-def _hair_prim(r, v) -> HairPrim:
+def corner_st(prim: Usd.Prim, time: Usd.TimeCode, indices: np.ndarray) -> np.ndarray | None:
+    """The prim's texture coordinates per face corner ((len(indices), 2) float64): its ``st``
+    primvar (else its first texCoord2f primvar), faceVarying or per vertex, indexed or not.
+    None when it has none, or none that fits (another interpolation, the wrong size, values
+    that are not finite): UVs are optional evidence, never a reason to fail."""
+    api = UsdGeom.PrimvarsAPI(prim)
+    pv = api.GetPrimvar("st")
+    if not (pv and pv.HasValue()):
+        tex2 = Sdf.ValueTypeNames.TexCoord2fArray
+        pv = next((p for p in api.GetPrimvars() if p.GetTypeName() == tex2 and p.HasValue()), None)
+    if pv is None:
+        return None
+    try:
+        vals = np.asarray(pv.ComputeFlattened(time), dtype=np.float64)
+    except Exception:  # a broken primvar (bad indices, another type) is no evidence
+        return None
+    if vals.ndim != 2 or vals.shape[1] != 2:
+        return None
+    n = len(indices)
+    interp = pv.GetInterpolation()
+    if interp in (UsdGeom.Tokens.vertex, UsdGeom.Tokens.varying):
+        idx = np.asarray(indices, dtype=np.int64)
+        if n and (idx.min() < 0 or idx.max() >= len(vals)):
+            return None
+        vals = vals[idx]
+    elif interp != UsdGeom.Tokens.faceVarying:
+        return None
+    if len(vals) != n or not np.isfinite(vals).all():
+        return None
+    return vals
+
+
+def _hair_prim(r, v, time: Usd.TimeCode) -> HairPrim:
     f = r.facts
     prim = r.prim
     display = prim.GetMetadata("displayName")
     display = str(display) if display else None
     settings = read_settings(prim)
+    uv = corner_st(prim, time, f.face_indices)
     if v.faces is None:
-        mesh = HairMesh(f.path, f.points, f.face_counts, f.face_indices, settings, display)
+        mesh = HairMesh(f.path, f.points, f.face_counts, f.face_indices, settings, display, uv)
         return HairPrim(f.path, mesh, r.to_world, _instance_root(prim), skin=r.skin)
     counts = np.asarray(f.face_counts, dtype=np.int64)
     corner_face = np.repeat(np.arange(len(counts)), counts)
-    corners = f.face_indices[v.faces[corner_face]]
+    mine = v.faces[corner_face]
+    corners = f.face_indices[mine]
     used, local = np.unique(corners, return_inverse=True)
-    mesh = HairMesh(f.path, f.points[used], counts[v.faces], local.reshape(-1), settings, display)
+    mesh = HairMesh(f.path, f.points[used], counts[v.faces], local.reshape(-1), settings, display,
+                    None if uv is None else uv[mine])  # fmt: skip
     return HairPrim(f.path, mesh, r.to_world, _instance_root(prim), v.faces, used, f, r.skin)
 
 
