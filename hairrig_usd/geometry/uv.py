@@ -8,6 +8,8 @@ surface runs on.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 from scipy import sparse
 from scipy.sparse.csgraph import connected_components
@@ -24,45 +26,75 @@ def corner_uvs(uv: np.ndarray | None, n_corners: int) -> np.ndarray | None:
     return a
 
 
+@dataclass(frozen=True)
+class Sides:
+    """The sides of polygons (side ``i`` runs from corner ``i`` to corner ``nxt[i]`` of face
+    ``face[i]``) and the pairs of sides on one edge: ``s1[k]``, ``s2[k]`` (consecutive sides
+    of an edge in a sort by its two vertices; an edge of j faces makes j - 1 pairs)."""
+
+    face: np.ndarray  # (sum,) int
+    nxt: np.ndarray  # (sum,) int
+    s1: np.ndarray  # (e,) int
+    s2: np.ndarray  # (e,) int
+
+    @classmethod
+    def of(cls, counts: np.ndarray, corners: np.ndarray) -> Sides:
+        counts = np.asarray(counts, dtype=np.int64)
+        corners = np.asarray(corners, dtype=np.int64)
+        n = len(corners)
+        face = np.repeat(np.arange(len(counts)), counts)
+        start = np.cumsum(counts) - counts
+        nxt = np.arange(n) + 1
+        has = counts > 0
+        nxt[(start + counts - 1)[has]] = start[has]
+        a, b = corners, corners[nxt]
+        real = np.flatnonzero(a != b)
+        nv = int(corners.max(initial=0)) + 1
+        key = np.minimum(a[real], b[real]) * nv + np.maximum(a[real], b[real])
+        order = np.argsort(key, kind="stable")
+        same = np.flatnonzero(key[order][1:] == key[order][:-1])
+        return cls(face, nxt, real[order[same]], real[order[same + 1]])
+
+    def at(self, corners: np.ndarray, side: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """The corner of vertex ``v`` on ``side`` (one of its two ends)."""
+        return np.where(corners[side] == v, side, self.nxt[side])
+
+
 def face_islands(
-    counts: np.ndarray, corners: np.ndarray, uv: np.ndarray, tol: float = 1e-6
+    counts: np.ndarray,
+    corners: np.ndarray,
+    uv: np.ndarray,
+    tol: float = 1e-6,
+    sides: Sides | None = None,
 ) -> np.ndarray:
     """(m,) int64 UV island of each face.
 
     ``counts`` (m,) corners per face, ``corners`` (sum,) the (welded) vertex of each corner,
     ``uv`` (sum, 2) its texture coordinates. Two faces are in one island when they share an
-    edge whose two ends have the same vertex and the same UV (within ``tol``, on a grid) in
-    both faces. Islands are numbered by their first face.
+    edge whose two ends have the same UV (within ``tol``) in both faces. Islands are numbered
+    by their first face. ``sides``: :meth:`Sides.of` these faces, when made already.
     """
     counts = np.asarray(counts, dtype=np.int64)
     m = len(counts)
     if m == 0:
         return np.zeros(0, dtype=np.int64)
-    n = int(counts.sum())
-    face = np.repeat(np.arange(m), counts)
-    start = np.cumsum(counts) - counts
-    nxt = np.arange(n) + 1
-    last = start + counts - 1
-    nxt[last[counts > 0]] = start[counts > 0]
-    q = np.round(np.asarray(uv, dtype=np.float64) / tol).astype(np.int64)
-    key = np.stack([np.asarray(corners, dtype=np.int64), q[:, 0], q[:, 1]], axis=1)
-    _, cid = np.unique(key, axis=0, return_inverse=True)
-    cid = cid.reshape(-1)
-    a, b = cid, cid[nxt]
-    edge = np.stack([np.minimum(a, b), np.maximum(a, b)], axis=1)
-    _, eid = np.unique(edge, axis=0, return_inverse=True)
-    eid = eid.reshape(-1)
-    # each face linked to the first face holding each of its edges
-    order = np.argsort(eid, kind="stable")
-    first = np.r_[True, eid[order][1:] != eid[order][:-1]]
-    head = order[np.maximum.accumulate(np.where(first, np.arange(n), 0))]
-    g = sparse.coo_matrix((np.ones(n), (face[order], face[head])), shape=(m, m)).tocsr()
+    corners = np.asarray(corners, dtype=np.int64)
+    uv = np.asarray(uv, dtype=np.float64)
+    sd = sides if sides is not None else Sides.of(counts, corners)
+    s1, s2 = sd.s1, sd.s2
+    match = np.ones(len(s1), dtype=bool)
+    for end in (corners[s1], corners[sd.nxt[s1]]):  # both ends of the edge
+        d = np.abs(uv[sd.at(corners, s1, end)] - uv[sd.at(corners, s2, end)])
+        match &= (d[:, 0] <= tol) & (d[:, 1] <= tol)
+    f1, f2 = sd.face[s1[match]], sd.face[s2[match]]
+    g = sparse.coo_matrix((np.ones(len(f1)), (f1, f2)), shape=(m, m)).tocsr()
     _, lab = connected_components(g, directed=False)
     # number the islands by their first face
-    _, first_face, inv = np.unique(lab, return_index=True, return_inverse=True)
-    rank = np.empty(len(first_face), dtype=np.int64)
-    rank[np.argsort(first_face, kind="stable")] = np.arange(len(first_face))
-    return rank[inv.reshape(-1)]
+    first = np.full(int(lab.max()) + 1, m, dtype=np.int64)
+    np.minimum.at(first, lab, np.arange(m))
+    rank = np.empty(len(first), dtype=np.int64)
+    rank[np.argsort(first, kind="stable")] = np.arange(len(first))
+    return rank[lab]
 
 
 def face_mean_uv(counts: np.ndarray, uv: np.ndarray) -> np.ndarray:
@@ -75,6 +107,23 @@ def face_mean_uv(counts: np.ndarray, uv: np.ndarray) -> np.ndarray:
 
 def _norms(v: np.ndarray) -> np.ndarray:
     return np.sqrt(np.einsum("ij,ij->i", v, v))
+
+
+def _group_range(group: np.ndarray, values: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Least and greatest of ``values`` ((k,) or (k, d) float) per group ((k,) int in [0, n);
+    inf and -inf for a group with none), by one sort and reduceat (``np.minimum.at`` is far
+    slower)."""
+    order = np.argsort(group, kind="stable")
+    count = np.bincount(group, minlength=n)
+    some = count > 0
+    start = (np.cumsum(count) - count)[some]
+    v = values[order]
+    lo = np.full((n, *values.shape[1:]), np.inf)
+    hi = np.full((n, *values.shape[1:]), -np.inf)
+    if len(v):
+        lo[some] = np.minimum.reduceat(v, start, axis=0)
+        hi[some] = np.maximum.reduceat(v, start, axis=0)
+    return lo, hi
 
 
 def _fan(counts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -96,9 +145,10 @@ def seams_apart(
     min_length: float,
     along: float = 0.5,
     apart: float = 0.35,
-) -> np.ndarray:
-    """(sum,) int64: the vertex of each face corner once the seams between cards side by side
-    are parted (``corners`` itself when none is).
+) -> tuple[np.ndarray, np.ndarray]:
+    """The vertex of each face corner once the seams between cards side by side are parted
+    ((sum,) int64: ``corners`` itself when none is), and each face's UV island ((m,) int64,
+    :func:`face_islands`; parting does not change them).
 
     ``points`` (p, 3) welded vertices, ``counts`` (m,) and ``corners`` (sum,) the faces over
     them, ``uv`` (sum, 2) per corner. Artists lay each card or lock out as its own island,
@@ -116,123 +166,82 @@ def seams_apart(
       side that is about 1 (0.5 for double-sided cards, whose area counts twice); nearer than
       0.35 widths the lock phase would merge them again as layers of one lock.
 
-    A vertex on a parted border gets one copy per side (numbered from ``len(points)`` up);
-    corners on either side keep one vertex where the faces round it join across edges not
-    parted.
+    A vertex on a parted border gets one copy per side (numbered from ``len(points)`` up):
+    the corners joined round it across edges not parted make one vertex.
     """
     points = np.asarray(points, dtype=np.float64)
     corners = np.asarray(corners, dtype=np.int64)
-    out = corners
-    island = face_islands(counts, corners, uv)
-    if len(island) == 0 or island.max() == 0:
-        return out
-    tri_c, tri_f = _fan(counts)
-    tv = corners[tri_c]
-    ok = (tv[:, 0] != tv[:, 1]) & (tv[:, 1] != tv[:, 2]) & (tv[:, 0] != tv[:, 2])
-    tri_c, tri_f, tv = tri_c[ok], tri_f[ok], tv[ok]
-    if len(tv) == 0:
-        return out
-    # sides of triangles on one edge, as pairs (3 t + k: the side from corner k to k + 1)
-    a, b = tv.ravel(), tv[:, [1, 2, 0]].ravel()
-    n = len(points)
-    key = np.minimum(a, b) * n + np.maximum(a, b)
-    order = np.argsort(key, kind="stable")
-    same = np.flatnonzero(key[order][1:] == key[order][:-1])
-    s1, s2 = order[same], order[same + 1]
-    f1, f2 = tri_f[s1 // 3], tri_f[s2 // 3]
+    counts = np.asarray(counts, dtype=np.int64)
+    sd = Sides.of(counts, corners)
+    island = face_islands(counts, corners, uv, sides=sd)
+    n_isl = int(island.max(initial=-1)) + 1
+    f1, f2 = sd.face[sd.s1], sd.face[sd.s2]
     seam = island[f1] != island[f2]
     if not seam.any():
-        return out
-    # each island's extent, area, centroid and range of v
-    _, isl = np.unique(island, return_inverse=True)
-    isl = isl.reshape(-1)
-    n_isl = int(isl.max()) + 1
-    ti = isl[tri_f]
-    cp = points[tv]
-    area = 0.5 * _norms(np.cross(cp[:, 1] - cp[:, 0], cp[:, 2] - cp[:, 0]))
-    lo = np.full((n_isl, 3), np.inf)
-    hi = np.full((n_isl, 3), -np.inf)
-    np.minimum.at(lo, ti, cp.min(axis=1))
-    np.maximum.at(hi, ti, cp.max(axis=1))
+        return corners, island
+    # each meeting pair's border length against the islands' extents (bounding box diagonals)
+    lo, hi = _group_range(island[sd.face], points[corners], n_isl)
     extent = _norms(hi - lo)
+    s1 = sd.s1[seam]
+    ia, ib = island[f1[seam]], island[f2[seam]]
+    pairs, inv = np.unique(np.minimum(ia, ib) * n_isl + np.maximum(ia, ib), return_inverse=True)
+    inv = inv.reshape(-1)
+    border = np.bincount(inv, _norms(points[corners[s1]] - points[corners[sd.nxt[s1]]]))
+    pa, pb = np.divmod(pairs, n_isl)
+    cut_pair = (np.minimum(extent[pa], extent[pb]) >= min_length) & (
+        border >= along * np.maximum(extent[pa], extent[pb])
+    )
+    if not cut_pair.any():  # most layouts: no island runs along another
+        return corners, island
+    # the v each island spans, and its faces beside the border on either side
+    fv = face_mean_uv(counts, uv)[:, 1]
+    v_lo, v_hi = _group_range(island, fv, n_isl)
+    v_range = v_hi - v_lo
+    swap = ia > ib
+    for f, p in (
+        (np.where(swap, f2[seam], f1[seam]), pa),
+        (np.where(swap, f1[seam], f2[seam]), pb),
+    ):
+        lo_, hi_ = _group_range(inv, fv[f], len(pairs))
+        cut_pair &= (v_range[p] > 0) & (hi_ - lo_ >= along * v_range[p])
+    # side by side: centroids a width apart (area over extent)
+    tri_c, tri_f = _fan(counts)
+    cp = points[corners[tri_c]]
+    area = 0.5 * _norms(np.cross(cp[:, 1] - cp[:, 0], cp[:, 2] - cp[:, 0]))
+    ti = island[tri_f]
     tot = np.maximum(np.bincount(ti, area, n_isl), 1e-300)
     mid = cp.mean(axis=1)
     cen = np.stack([np.bincount(ti, area * mid[:, k], n_isl) for k in range(3)], 1) / tot[:, None]
     width = tot / np.maximum(extent, 1e-300)
-    fv = face_mean_uv(counts, uv)[:, 1]
-    v_lo = np.full(n_isl, np.inf)
-    v_hi = np.full(n_isl, -np.inf)
-    np.minimum.at(v_lo, isl, fv)
-    np.maximum.at(v_hi, isl, fv)
-    v_range = v_hi - v_lo
-    # each meeting pair's border length, and the v its faces span on either side
-    ia, ib = isl[f1[seam]], isl[f2[seam]]
-    swap = ia > ib
-    fa = np.where(swap, f2[seam], f1[seam])  # the face on the lower island's side
-    fb = np.where(swap, f1[seam], f2[seam])
-    pairs, inv = np.unique(np.minimum(ia, ib) * n_isl + np.maximum(ia, ib), return_inverse=True)
-    inv = inv.reshape(-1)
-    ea, eb = a[s1[seam]], b[s1[seam]]
-    border = np.bincount(inv, _norms(points[ea] - points[eb]), len(pairs))
-    pa, pb = np.divmod(pairs, n_isl)
-
-    def v_span(f: np.ndarray) -> np.ndarray:
-        lo_, hi_ = np.full(len(pairs), np.inf), np.full(len(pairs), -np.inf)
-        np.minimum.at(lo_, inv, fv[f])
-        np.maximum.at(hi_, inv, fv[f])
-        return hi_ - lo_
-
-    cut_pair = (
-        (np.minimum(extent[pa], extent[pb]) >= min_length)
-        & (np.minimum(v_range[pa], v_range[pb]) > 0)
-        & (border >= along * np.maximum(extent[pa], extent[pb]))
-        & (v_span(fa) >= along * v_range[pa])
-        & (v_span(fb) >= along * v_range[pb])
-        & (_norms(cen[pa] - cen[pb]) >= apart * np.minimum(width[pa], width[pb]))
-    )
+    cut_pair &= _norms(cen[pa] - cen[pb]) >= apart * np.minimum(width[pa], width[pb])
     if not cut_pair.any():
-        return out
+        return corners, island
     # Corners of one vertex stay one vertex unless it lies on a parted edge; then the corners
-    # joined round it across edges not parted (and the corners of one face) make one each.
-    cut_edge = np.zeros(len(s1), dtype=bool)
-    cut_edge[np.flatnonzero(seam)[cut_pair[inv]]] = True
+    # joined round it across edges not parted make one each.
+    cut = np.zeros(len(sd.s1), dtype=bool)
+    cut[np.flatnonzero(seam)[cut_pair[inv]]] = True
+    n, nc = len(points), len(corners)
     on_cut = np.zeros(n, dtype=bool)
-    on_cut[a[s1[cut_edge]]] = True
-    on_cut[b[s1[cut_edge]]] = True
-    flat_c = tri_c.ravel()  # the face corner of each triangle corner
-    keep = ~cut_edge
-    k1, k2 = s1[keep], s2[keep]
-    links = []
-    for v in (a[k1], b[k1]):
-        links.append(np.stack([_corner_at(tv, k1, v), _corner_at(tv, k2, v)], 1))
-    plain = np.flatnonzero(~on_cut[tv.ravel()])  # corners of vertices not on a cut: one
+    on_cut[corners[sd.s1[cut]]] = True
+    on_cut[corners[sd.nxt[sd.s1[cut]]]] = True
+    k1, k2 = sd.s1[~cut], sd.s2[~cut]
+    links = [
+        np.stack([sd.at(corners, k1, v), sd.at(corners, k2, v)], 1)
+        for v in (corners[k1], corners[sd.nxt[k1]])
+    ]
+    plain = np.flatnonzero(~on_cut[corners])  # corners of vertices on no cut: one vertex
     first = np.full(n, -1, dtype=np.int64)
-    first[tv.ravel()[plain][::-1]] = plain[::-1]
-    links.append(np.stack([plain, first[tv.ravel()[plain]]], 1))
-    # triangle corners of one face corner (a fan shares corners) are one
-    first_c = np.full(len(corners), -1, dtype=np.int64)
-    first_c[flat_c[::-1]] = np.arange(len(flat_c))[::-1]
-    links.append(np.stack([np.arange(len(flat_c)), first_c[flat_c]], 1))
+    first[corners[plain][::-1]] = plain[::-1]
+    links.append(np.stack([plain, first[corners[plain]]], 1))
     e = np.concatenate(links)
-    nc = len(flat_c)
     g = sparse.coo_matrix((np.ones(len(e)), (e[:, 0], e[:, 1])), shape=(nc, nc)).tocsr()
     _, lab = connected_components(g, directed=False)
     # one vertex per (vertex, group): the group with the first corner keeps its index
-    groups, g_first, g_inv = np.unique(lab, return_index=True, return_inverse=True)
-    g_vert = tv.ravel()[g_first]
+    g_first = np.full(int(lab.max()) + 1, nc, dtype=np.int64)
+    np.minimum.at(g_first, lab, np.arange(nc))
+    g_vert = corners[g_first]
     o = np.lexsort((g_first, g_vert))
     again = np.r_[False, g_vert[o][1:] == g_vert[o][:-1]]
-    new_id = np.empty(len(groups), dtype=np.int64)
+    new_id = np.empty(len(g_first), dtype=np.int64)
     new_id[o] = np.where(again, n + np.cumsum(again) - 1, g_vert[o])
-    out = corners.copy()
-    out[flat_c] = new_id[g_inv.reshape(-1)]
-    return out
-
-
-def _corner_at(tv: np.ndarray, side: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """The triangle corner (3 t + j) holding vertex ``v`` on side ``side`` (3 t + k: corners
-    k and k + 1)."""
-    t3 = side - side % 3
-    c = side
-    nxt = t3 + (side % 3 + 1) % 3
-    return np.where(tv.ravel()[c] == v, c, nxt)
+    return new_id[lab], island

@@ -32,7 +32,7 @@ from scipy.spatial import cKDTree
 
 from ..errors import GeometryError
 from ..geometry import topology
-from ..geometry.uv import corner_uvs, face_islands, face_mean_uv, seams_apart
+from ..geometry.uv import corner_uvs, face_mean_uv, seams_apart
 from ..geometry.vectors import cross
 from ..params import PreprocessParams
 from ..types import Diagnostic, HairMesh, QuadMesh
@@ -1269,10 +1269,12 @@ def preprocess(
 
     points, vertex_map = weld(points_in, tol)
     uv = corner_uvs(mesh.uv, len(indices))
-    if uv is not None and params.uv_seams:
-        points, vertex_map = _part_seams(
-            points, vertex_map, counts, indices, uv, params.uv_seam_length * diag
-        )
+    island = None
+    if uv is not None:
+        points, vertex_map, island = _part_seams(
+            points, vertex_map, counts, indices, uv,
+            params.uv_seam_length * diag if params.uv_seams else np.inf,
+        )  # fmt: skip
     fidx = vertex_map[indices]
     area_eps = 0.5 * max(tol, 1e-9 * diag) ** 2
     status, twin, ncounts, nidx = _clean_faces(
@@ -1344,9 +1346,9 @@ def preprocess(
     diagnostics = _diagnostics(mesh.name, status, len(lone), n_ngons)
     # the UV layout, evidence for the locks: each quad's island and place in it
     quad_island = quad_uv = None
-    if uv is not None and len(quads):
+    if island is not None and len(quads):
         first = src[:, 0]
-        quad_island = face_islands(counts, vertex_map[indices], uv)[first]
+        quad_island = island[first]
         quad_uv = face_mean_uv(counts, uv)[first]
     return QuadMesh(
         points=points,
@@ -1369,14 +1371,15 @@ def _part_seams(
     indices: np.ndarray,
     uv: np.ndarray,
     min_length: float,
-) -> tuple[np.ndarray, np.ndarray]:
-    """The weld undone along the UV seams between cards side by side (:func:`seams_apart`):
-    each original vertex there goes to a copy of its welded vertex for its own side. An
-    original vertex that faces on both sides share (one vertex, two UVs) stays welded."""
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The weld undone along the UV seams between cards side by side, each island at least
+    ``min_length`` long (:func:`seams_apart`): each original vertex there goes to a copy of its
+    welded vertex for its own side. An original vertex that faces on both sides share (one
+    vertex, two UVs) stays welded. Returns points, vertex map and each face's UV island."""
     corners = vertex_map[indices]
-    parted = seams_apart(points, counts, corners, uv, min_length)
+    parted, island = seams_apart(points, counts, corners, uv, min_length)
     if parted is corners:
-        return points, vertex_map
+        return points, vertex_map, island
     n, big = len(points), np.iinfo(np.int64).max
     lo = np.full(len(vertex_map), big)
     hi = np.full(len(vertex_map), -1)
@@ -1385,14 +1388,14 @@ def _part_seams(
     vm = np.where((hi >= 0) & (lo == hi), lo, vertex_map)
     moved = vm >= n
     if not moved.any():
-        return points, vertex_map
+        return points, vertex_map, island
     # only the copies some original vertex uses, numbered on from the welded vertices
     copy_of = np.zeros(int(parted.max()) - n + 1, dtype=np.int64)
     new = parted >= n
     copy_of[parted[new] - n] = corners[new]
     extra = np.unique(vm[moved])
     vm[moved] = n + np.searchsorted(extra, vm[moved])
-    return np.concatenate([points, points[copy_of[extra - n]]]), vm
+    return np.concatenate([points, points[copy_of[extra - n]]]), vm, island
 
 
 def _pieces(
