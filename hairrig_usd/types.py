@@ -110,16 +110,9 @@ class QuadMesh:
     face_twin: np.ndarray  # (m,) int64 original face a set-aside duplicate repeats, else -1
     stats: Mapping[str, float] = field(default_factory=dict)
     diagnostics: tuple[Diagnostic, ...] = ()
-    # The mesh's UV layout per quad (None without UVs): the island of its first source face
-    # (faces joined across edges whose corners match in UV too) and that face's mean uv.
-    quad_island: np.ndarray | None = None  # (q,) int64
-    quad_uv: np.ndarray | None = None  # (q, 2) float64
 
     def __post_init__(self) -> None:
-        _freeze(
-            self, "points", "quads", "vertex_map", "quad_source", "face_quad", "face_twin",
-            "quad_island", "quad_uv",
-        )  # fmt: skip
+        _freeze(self, "points", "quads", "vertex_map", "quad_source", "face_quad", "face_twin")
 
     @property
     def n_quads(self) -> int:

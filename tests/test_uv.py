@@ -51,20 +51,6 @@ def test_unusable_uvs_are_none():
     assert corner_uvs(np.zeros((3, 2)), 3).shape == (3, 2)
 
 
-def test_preprocess_keeps_each_quads_island_and_uv():
-    pts, quads = grid_strip(2, 6)
-    n = len(quads)
-    counts, idx = np.full(n, 4), quads.reshape(-1)
-    left = pts[quads].mean(axis=1)[:, 0] < 0
-    uv = np.c_[pts[idx, 0] + np.repeat(np.where(left, 0.0, 10.0), 4), pts[idx, 1]]
-    qm = preprocess(HairMesh("h", pts, counts, idx, uv=uv))
-    isl = qm.quad_island[qm.face_quad]
-    assert len(np.unique(isl[left])) == 1 and len(np.unique(isl[~left])) == 1
-    assert isl[left][0] != isl[~left][0]
-    assert np.allclose(qm.quad_uv[qm.face_quad][:, 1], pts[quads].mean(axis=1)[:, 1])
-    assert preprocess(HairMesh("h", pts, counts, idx)).quad_island is None
-
-
 # ----------------------------------------------------------------------------- reading st
 
 

@@ -6,8 +6,7 @@ The steps, all vectorised over faces:
    the welded position is the members' mean). Cards split at UV seams join up again, except
    where the mesh's UVs show two cards side by side, each its own island, meeting along
    their length (``uv_seams``, :func:`~hairrig_usd.geometry.uv.seams_apart`): a weld would
-   fuse them into one wide card, so they stay apart. The UV layout is kept per quad
-   (``QuadMesh.quad_island``, ``quad_uv``) as evidence for later phases.
+   fuse them into one wide card, so they stay apart.
 2. *Clean*: faces with fewer than three distinct corners after welding, non-simple ones (a corner
    repeated around the face) and zero-area ones are dropped; faces repeating another face's
    vertex set (either winding, as double-sided cards have) are set aside with ``face_twin``.
@@ -32,7 +31,7 @@ from scipy.spatial import cKDTree
 
 from ..errors import GeometryError
 from ..geometry import topology
-from ..geometry.uv import corner_uvs, face_mean_uv, seams_apart
+from ..geometry.uv import corner_uvs, seams_apart
 from ..geometry.vectors import cross
 from ..params import PreprocessParams
 from ..types import Diagnostic, HairMesh, QuadMesh
@@ -1268,13 +1267,11 @@ def preprocess(
     tol = params.weld_tolerance * diag
 
     points, vertex_map = weld(points_in, tol)
-    uv = corner_uvs(mesh.uv, len(indices))
-    island = None
+    uv = corner_uvs(mesh.uv, len(indices)) if params.uv_seams else None
     if uv is not None:
-        points, vertex_map, island = _part_seams(
-            points, vertex_map, counts, indices, uv,
-            params.uv_seam_length * diag if params.uv_seams else np.inf,
-        )  # fmt: skip
+        points, vertex_map = _part_seams(
+            points, vertex_map, counts, indices, uv, params.uv_seam_length * diag
+        )
     fidx = vertex_map[indices]
     area_eps = 0.5 * max(tol, 1e-9 * diag) ** 2
     status, twin, ncounts, nidx = _clean_faces(
@@ -1344,12 +1341,6 @@ def preprocess(
         "bump_loose_faces": float(binfo.get("loose_faces", 0)),
     }
     diagnostics = _diagnostics(mesh.name, status, len(lone), n_ngons)
-    # the UV layout, evidence for the locks: each quad's island and place in it
-    quad_island = quad_uv = None
-    if island is not None and len(quads):
-        first = src[:, 0]
-        quad_island = island[first]
-        quad_uv = face_mean_uv(counts, uv)[first]
     return QuadMesh(
         points=points,
         quads=quads,
@@ -1359,8 +1350,6 @@ def preprocess(
         face_twin=face_twin,
         stats=stats,
         diagnostics=diagnostics,
-        quad_island=quad_island,
-        quad_uv=quad_uv,
     )
 
 
@@ -1371,15 +1360,15 @@ def _part_seams(
     indices: np.ndarray,
     uv: np.ndarray,
     min_length: float,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+) -> tuple[np.ndarray, np.ndarray]:
     """The weld undone along the UV seams between cards side by side, each island at least
     ``min_length`` long (:func:`seams_apart`): each original vertex there goes to a copy of its
     welded vertex for its own side. An original vertex that faces on both sides share (one
-    vertex, two UVs) stays welded. Returns points, vertex map and each face's UV island."""
+    vertex, two UVs) stays welded. Returns the points and the vertex map."""
     corners = vertex_map[indices]
-    parted, island = seams_apart(points, counts, corners, uv, min_length)
+    parted, _ = seams_apart(points, counts, corners, uv, min_length)
     if parted is corners:
-        return points, vertex_map, island
+        return points, vertex_map
     n, big = len(points), np.iinfo(np.int64).max
     lo = np.full(len(vertex_map), big)
     hi = np.full(len(vertex_map), -1)
@@ -1388,14 +1377,14 @@ def _part_seams(
     vm = np.where((hi >= 0) & (lo == hi), lo, vertex_map)
     moved = vm >= n
     if not moved.any():
-        return points, vertex_map, island
+        return points, vertex_map
     # only the copies some original vertex uses, numbered on from the welded vertices
     copy_of = np.zeros(int(parted.max()) - n + 1, dtype=np.int64)
     new = parted >= n
     copy_of[parted[new] - n] = corners[new]
     extra = np.unique(vm[moved])
     vm[moved] = n + np.searchsorted(extra, vm[moved])
-    return np.concatenate([points, points[copy_of[extra - n]]]), vm, island
+    return np.concatenate([points, points[copy_of[extra - n]]]), vm
 
 
 def _pieces(
