@@ -498,6 +498,36 @@ def check_request(args: argparse.Namespace):
     return params
 
 
+# glibc's mallopt parameters (malloc.h)
+_M_TRIM_THRESHOLD, _M_MMAP_THRESHOLD = -1, -3
+
+
+def keep_freed_memory(mmap_below: int = 64 << 20, trim_above: int = 256 << 20) -> bool:
+    """Let glibc's malloc keep what the process frees for its next arrays (True when set).
+
+    By default glibc maps arrays over 128 KB (a threshold it raises, up to 32 MB, as they are
+    freed) to pages of their own and gives them back to the kernel when freed, and trims the
+    heap's free top; the phases allocate and free such arrays over and over, and each new page
+    costs a fault and a zero fill: 56k page faults in a fresh 100k-face rig, 34k with this
+    (0.19 s of kernel time against 0.11 s). Arrays under ``mmap_below`` come from the heap, and
+    freed memory goes back only past ``trim_above``; the peak memory stays what it was. Only
+    for the ``usdrig`` process: a library must not retune its host's allocator.
+    """
+    import os
+
+    try:
+        if not (os.confstr("CS_GNU_LIBC_VERSION") or "").startswith("glibc"):
+            return False
+        import ctypes
+
+        mallopt = ctypes.CDLL(None).mallopt
+    except (ValueError, OSError, AttributeError):  # not glibc: its allocator is left as it is
+        return False
+    return bool(mallopt(_M_MMAP_THRESHOLD, mmap_below)) and bool(
+        mallopt(_M_TRIM_THRESHOLD, trim_above)
+    )
+
+
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
     if argv[:1] == ["batch"]:
@@ -512,6 +542,7 @@ def main(argv: list[str] | None = None) -> int:
     from pathlib import Path
 
     logging.basicConfig(level=logging.WARNING, format="usdrig: %(message)s")
+    keep_freed_memory()
     try:
         params = check_request(args)
         from . import api

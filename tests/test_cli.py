@@ -165,3 +165,42 @@ def test_output_path_that_is_a_folder(asset, tmp_path, capsys):
     assert main([str(asset), "-o", str(tmp_path / "taken.usda")]) == 5
     assert "cannot write" in _err(capsys)
     assert [p.name for p in tmp_path.iterdir() if p.name.startswith(".")] == []
+
+
+_REUSE = """
+import resource, sys
+from hairrig_usd.cli import keep_freed_memory
+if sys.argv[1] == "keep":
+    assert keep_freed_memory()
+b = bytearray(48 << 20)
+del b
+before = resource.getrusage(resource.RUSAGE_SELF).ru_minflt
+b = bytearray(48 << 20)
+print(resource.getrusage(resource.RUSAGE_SELF).ru_minflt - before)
+"""
+
+
+@pytest.mark.skipif(
+    not sys.platform.startswith("linux") or not hasattr(os, "confstr"), reason="glibc malloc"
+)
+def test_keep_freed_memory_reuses_freed_arrays():
+    """After keep_freed_memory a freed 48 MB buffer is reused (no new pages), where glibc's
+    default maps a new one (12k page faults): what spares a fresh usdrig its faults."""
+    if not (os.confstr("CS_GNU_LIBC_VERSION") or "").startswith("glibc"):
+        pytest.skip("not glibc")
+
+    def faults(mode: str) -> int:
+        out = subprocess.run([sys.executable, "-c", _REUSE, mode], capture_output=True,
+                             text=True, check=True)  # fmt: skip
+        return int(out.stdout.split()[-1])
+
+    pages = (48 << 20) // 4096
+    assert faults("default") > pages // 2
+    assert faults("keep") < pages // 20
+
+
+def test_keep_freed_memory_leaves_other_allocators(monkeypatch):
+    from hairrig_usd import cli
+
+    monkeypatch.setattr(os, "confstr", lambda name: "musl")
+    assert cli.keep_freed_memory() is False
