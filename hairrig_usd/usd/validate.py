@@ -42,8 +42,24 @@ def joint_errors(joints: Sequence[str], first: int = 0) -> list[str]:
     out: list[str] = []
     seen: dict[str, int] = {}
     leaves: dict[str, int] = {}
+    # Tokens of ``mine`` that are relative prim paths of identifiers, canonical: one more
+    # identifier after one of them is one too, so a chain's joints (each its parent's token
+    # and a leaf) skip USD's path parser, which costs far more (20 ms for 500 joints).
+    paths: set[str] = set()
     for i, token in enumerate(map(str, joints)):
         mine = i >= first
+        parent, _, leaf = token.rpartition("/")
+        if mine and parent in paths and Sdf.Path.IsValidIdentifier(leaf):
+            if token in seen:
+                out.append(f"joint {i} {token!r} repeats joint {seen[token]}")
+                continue
+            if leaf in leaves:
+                out.append(f"joint {i} {token!r}: leaf name {leaf!r} repeats joint "
+                           f"{leaves[leaf]} (DCCs name bones by the leaf)")  # fmt: skip
+            seen[token] = i
+            leaves.setdefault(leaf, i)
+            paths.add(token)
+            continue
         ok, why = Sdf.Path.IsValidPathString(token) if token else (False, "empty token")
         parts = token.split("/")
         if not mine:
@@ -69,6 +85,7 @@ def joint_errors(joints: Sequence[str], first: int = 0) -> list[str]:
                        f"{leaves[parts[-1]]} (DCCs name bones by the leaf)")  # fmt: skip
         seen[token] = i
         leaves.setdefault(parts[-1], i)
+        paths.add(token)
     if not out:
         ok, why = UsdSkel.Topology([Sdf.Path(t) for t in map(str, joints)]).Validate()
         if not ok:
