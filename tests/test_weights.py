@@ -253,3 +253,16 @@ def test_twin_tails_swing_without_the_band_over_the_head(tmp_path):
     assert len(band) == 2
     assert max(band) < 0.01, band
     assert min(tips) > 0.3, tips
+
+
+def test_hand_over_of_uneven_bones_stays_a_partition():
+    """A long bone's slow ramp followed by a short bone's quick one: the ramps are nested (a
+    running minimum), so no weight goes negative and each row still sums to one."""
+    at = np.array([0.0, 0.1, 0.11, 0.3, 0.31, 0.6])
+    joints = np.stack([0 * at, -at, 0 * at], axis=1)
+    t = np.linspace(-0.05, 0.65, 701)
+    chain = Chain(0, "belt", (0,), joints, "c", line=joints, joint_at=at, width=0.02)
+    w = chain_weights(chain, t, WeightParams(blend=3.0, min_blend_widths=0))
+    assert np.allclose(w.sum(axis=1), 1.0)
+    assert w.min() >= 0.0
+    assert (w[:, 2] > 0.3).any()  # the long bone's hand-over is not cut short
