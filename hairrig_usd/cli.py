@@ -420,9 +420,11 @@ def _adapter_options(args: argparse.Namespace):
     )
 
 
-def rig_kwargs(args: argparse.Namespace, params=None) -> dict:
+def rig_kwargs(args: argparse.Namespace, params=None, adapters: bool = True) -> dict:
     """``api.rig`` keyword arguments from parsed rig options (see :func:`add_rig_options`);
-    ``params``: the RigParams already made from them (by :func:`check_rig_options`)."""
+    ``params``: the RigParams already made from them (by :func:`check_rig_options`).
+    ``adapters`` false: no adapter options (a USD input opens without them; importing the
+    adapters would cost a fresh ``usdrig`` 12 ms for nothing)."""
     return dict(
         params=params if params is not None else _params(args),
         prims=args.prim,
@@ -433,7 +435,7 @@ def rig_kwargs(args: argparse.Namespace, params=None) -> dict:
         head_joint=args.head_joint,
         own_skeleton=args.own_skeleton,
         dry_run=args.dry_run,
-        adapter_options=_adapter_options(args),
+        adapter_options=_adapter_options(args) if adapters else None,
         max_input_bytes=args.max_input_bytes,
     )
 
@@ -547,7 +549,8 @@ def main(argv: list[str] | None = None) -> int:
         params = check_request(args)
         from . import api
 
-        kwargs = rig_kwargs(args, params)
+        usd_input = Path(args.input).suffix.lower() in USD_SUFFIXES
+        kwargs = rig_kwargs(args, params, adapters=not usd_input)
         dry_run = kwargs.pop("dry_run")
         result = api.prepare(
             args.input, args.output, will_write=not dry_run, validate=args.validate, **kwargs

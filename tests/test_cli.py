@@ -204,3 +204,29 @@ def test_keep_freed_memory_leaves_other_allocators(monkeypatch):
 
     monkeypatch.setattr(os, "confstr", lambda name: "musl")
     assert cli.keep_freed_memory() is False
+
+
+_MODULES = """
+import sys
+from hairrig_usd.cli import main
+assert main(sys.argv[1:]) == 0
+print(" ".join(sorted(m for m in sys.modules if m.startswith("hairrig_adapters"))))
+"""
+
+
+def test_a_usd_input_rigs_without_the_adapters(asset, tmp_path):
+    """A USD file opens without the adapters, so a fresh usdrig does not import them; an OBJ
+    file still goes through them (with the adapter options the command line gives)."""
+    out = subprocess.run([sys.executable, "-c", _MODULES, str(asset), "-q"],
+                         capture_output=True, text=True, check=True)  # fmt: skip
+    assert out.stdout.strip() == ""
+    hair = make_hair(("ribbon",), n_strands=2, seed=0)
+    obj = tmp_path / "hair.obj"
+    lines = [f"v {x} {y} {z}" for x, y, z in hair.points]
+    at = np.cumsum(hair.face_counts) - hair.face_counts
+    for a, n in zip(at, hair.face_counts):
+        lines.append("f " + " ".join(str(i + 1) for i in hair.face_indices[a : a + n]))
+    obj.write_text("\n".join(lines) + "\n")
+    out = subprocess.run([sys.executable, "-c", _MODULES, str(obj), "--all", "-q"],
+                         capture_output=True, text=True, check=True)  # fmt: skip
+    assert "hairrig_adapters" in out.stdout.split()
