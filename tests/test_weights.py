@@ -266,3 +266,30 @@ def test_hand_over_of_uneven_bones_stays_a_partition():
     assert np.allclose(w.sum(axis=1), 1.0)
     assert w.min() >= 0.0
     assert (w[:, 2] > 0.3).any()  # the long bone's hand-over is not cut short
+
+
+def test_a_vertex_shared_with_rigid_quads_splits_by_its_quads():
+    """A 2 x 2 grid of quads, one a chain's and three rigid: the middle vertex follows the
+    chain by a quarter (one of its four quads) and the hair root by three quarters; the
+    corners of the chain's quad alone follow the chain only."""
+    from hairrig_usd.stages.weights import compute_weights
+    from hairrig_usd.types import Chains, QuadMesh
+
+    x, y = np.meshgrid([0.0, 0.01, 0.02], [1.6, 1.59, 1.58])
+    points = np.stack([x.ravel(), y.ravel(), 0 * x.ravel()], axis=1)
+    quads = np.array([[0, 1, 4, 3], [1, 2, 5, 4], [3, 4, 7, 6], [4, 5, 8, 7]])
+    n = len(points)
+    mesh = QuadMesh(points, quads, np.arange(n), np.stack([np.arange(4), -np.ones(4, int)], 1),
+                    np.arange(4), np.full(4, -1))  # fmt: skip
+    joints = np.array([[0.005, 1.6, 0.0], [0.005, 1.59, 0.0], [0.005, 1.58, 0.0]])
+    chain = Chain(0, "belt", (0,), joints, "c", line=joints, joint_at=np.array([0, 0.01, 0.02]),
+                  width=0.01)  # fmt: skip
+    chains = Chains((chain,), np.array([0, -1, -1, -1]), "test")
+    w = compute_weights(mesh, chains, [1], WeightParams(cap_blend=0.0))
+    dense = np.zeros((n, 3))
+    np.add.at(dense, (np.repeat(np.arange(n), w.indices.shape[1]), w.indices.ravel()),
+              w.weights.ravel())  # fmt: skip
+    assert np.allclose(dense.sum(axis=1), 1.0)
+    assert np.isclose(dense[4, 0], 0.75) and np.isclose(dense[4, 1:].sum(), 0.25)
+    assert np.isclose(dense[0, 1:].sum(), 1.0)  # the chain's own corner
+    assert np.isclose(dense[8, 0], 1.0)  # a rigid quad's own corner

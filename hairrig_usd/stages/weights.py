@@ -274,8 +274,12 @@ def compute_weights(
         counts = _incidence(quads, quad_chain).tocsc()
         total = np.asarray(counts.sum(axis=1)).ravel()
         referenced = total > 0
-        share = sparse.diags(1.0 / np.maximum(total, 1.0)) @ counts  # (n, chains + 1)
-        share = share.tocsc()
+        # each vertex's quad counts over its quads, (n, chains + 1): the entries scaled in
+        # place (what multiplying by a diagonal matrix computes, without its conversions)
+        scale = 1.0 / np.maximum(total, 1.0)
+        share = sparse.csc_matrix(
+            (scale[counts.indices] * counts.data, counts.indices, counts.indptr), counts.shape
+        )
         # Columns straight from the CSC arrays (rows in stored order, as slicing gives them):
         # slicing one column out of a sparse matrix costs a millisecond each.
         ptr, rows_of, frac_of = share.indptr, share.indices, share.data
