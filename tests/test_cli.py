@@ -165,3 +165,68 @@ def test_output_path_that_is_a_folder(asset, tmp_path, capsys):
     assert main([str(asset), "-o", str(tmp_path / "taken.usda")]) == 5
     assert "cannot write" in _err(capsys)
     assert [p.name for p in tmp_path.iterdir() if p.name.startswith(".")] == []
+
+
+_REUSE = """
+import resource, sys
+from hairrig_usd.cli import keep_freed_memory
+if sys.argv[1] == "keep":
+    assert keep_freed_memory()
+b = bytearray(48 << 20)
+del b
+before = resource.getrusage(resource.RUSAGE_SELF).ru_minflt
+b = bytearray(48 << 20)
+print(resource.getrusage(resource.RUSAGE_SELF).ru_minflt - before)
+"""
+
+
+@pytest.mark.skipif(
+    not sys.platform.startswith("linux") or not hasattr(os, "confstr"), reason="glibc malloc"
+)
+def test_keep_freed_memory_reuses_freed_arrays():
+    """After keep_freed_memory a freed 48 MB buffer is reused (no new pages), where glibc's
+    default maps a new one (12k page faults): what spares a fresh usdrig its faults."""
+    if not (os.confstr("CS_GNU_LIBC_VERSION") or "").startswith("glibc"):
+        pytest.skip("not glibc")
+
+    def faults(mode: str) -> int:
+        out = subprocess.run([sys.executable, "-c", _REUSE, mode], capture_output=True,
+                             text=True, check=True)  # fmt: skip
+        return int(out.stdout.split()[-1])
+
+    pages = (48 << 20) // 4096
+    assert faults("default") > pages // 2
+    assert faults("keep") < pages // 20
+
+
+def test_keep_freed_memory_leaves_other_allocators(monkeypatch):
+    from hairrig_usd import cli
+
+    monkeypatch.setattr(os, "confstr", lambda name: "musl")
+    assert cli.keep_freed_memory() is False
+
+
+_MODULES = """
+import sys
+from hairrig_usd.cli import main
+assert main(sys.argv[1:]) == 0
+print(" ".join(sorted(m for m in sys.modules if m.startswith("hairrig_adapters"))))
+"""
+
+
+def test_a_usd_input_rigs_without_the_adapters(asset, tmp_path):
+    """A USD file opens without the adapters, so a fresh usdrig does not import them; an OBJ
+    file still goes through them (with the adapter options the command line gives)."""
+    out = subprocess.run([sys.executable, "-c", _MODULES, str(asset), "-q"],
+                         capture_output=True, text=True, check=True)  # fmt: skip
+    assert out.stdout.strip() == ""
+    hair = make_hair(("ribbon",), n_strands=2, seed=0)
+    obj = tmp_path / "hair.obj"
+    lines = [f"v {x} {y} {z}" for x, y, z in hair.points]
+    at = np.cumsum(hair.face_counts) - hair.face_counts
+    for a, n in zip(at, hair.face_counts):
+        lines.append("f " + " ".join(str(i + 1) for i in hair.face_indices[a : a + n]))
+    obj.write_text("\n".join(lines) + "\n")
+    out = subprocess.run([sys.executable, "-c", _MODULES, str(obj), "--all", "-q"],
+                         capture_output=True, text=True, check=True)  # fmt: skip
+    assert "hairrig_adapters" in out.stdout.split()

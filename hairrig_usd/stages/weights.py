@@ -171,7 +171,8 @@ def banded_weights(
     np.subtract(1.0, r, out=r)
     r **= 2
     np.subtract(1.0, r, out=r)  # _ramp's arithmetic
-    np.minimum.accumulate(r, axis=0, out=r)  # nested ramps: no weight goes negative
+    for j in range(1, BAND - 1):  # nested ramps: no weight goes negative (a running minimum,
+        np.minimum(r[j - 1], r[j], out=r[j])  # row by row: 4x quicker than accumulate's)
     w = np.empty((BAND, n))
     np.subtract(1.0, r[0], out=w[0])  # the bone before the window, its ramp complete
     np.subtract(r[:-1], r[1:], out=w[1:-1])
@@ -273,8 +274,12 @@ def compute_weights(
         counts = _incidence(quads, quad_chain).tocsc()
         total = np.asarray(counts.sum(axis=1)).ravel()
         referenced = total > 0
-        share = sparse.diags(1.0 / np.maximum(total, 1.0)) @ counts  # (n, chains + 1)
-        share = share.tocsc()
+        # each vertex's quad counts over its quads, (n, chains + 1): the entries scaled in
+        # place (what multiplying by a diagonal matrix computes, without its conversions)
+        scale = 1.0 / np.maximum(total, 1.0)
+        share = sparse.csc_matrix(
+            (scale[counts.indices] * counts.data, counts.indices, counts.indptr), counts.shape
+        )
         # Columns straight from the CSC arrays (rows in stored order, as slicing gives them):
         # slicing one column out of a sparse matrix costs a millisecond each.
         ptr, rows_of, frac_of = share.indptr, share.indices, share.data
