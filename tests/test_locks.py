@@ -1,15 +1,19 @@
-"""The lock phase's layer merging: cards stacked into one lock are one, neighbours are not."""
+"""The lock phase's layer merging: cards stacked into one lock are one, neighbours are not;
+wide sheets get evenly spaced chains by their width along the surface."""
 
 from __future__ import annotations
+
+from dataclasses import replace
 
 import numpy as np
 import pytest
 
-from hairrig_usd.params import ChainParams, RigParams
+from hairrig_usd.geometry import polyline
+from hairrig_usd.params import ChainParams, LockParams, RigParams
 from hairrig_usd.pipeline import run
 from hairrig_usd.stages.locks import merge_layers
 from hairrig_usd.testing import realistic as R
-from hairrig_usd.types import Lock, QuadMesh
+from hairrig_usd.types import HairMesh, Lock, QuadMesh
 
 WIDTH = 0.2
 
@@ -89,3 +93,68 @@ def test_realistic_layered_locks_get_one_chain(style):
             if owner in chains:
                 chains[owner] += 1
     assert all(n == 1 for n in chains.values()), chains
+
+
+def _truth_chains(hair, rig) -> dict[int, list[np.ndarray]]:
+    """Each truth lock's chains (joints), a chain counting on the lock owning most of its quads."""
+    face_lock = hair.face_lock()
+    out: dict[int, list[np.ndarray]] = {}
+    for p, mr in zip(hair.prims, rig.meshes):
+        qlock = face_lock[p.faces[0] : p.faces[1]][mr.quads.quad_source[:, 0]]
+        qc = mr.chains.quad_chain
+        for c in np.unique(qc[qc >= 0]):
+            owner = int(np.bincount(qlock[qc == c]).argmax())
+            out.setdefault(owner, []).append(mr.chains.chains[c].joints)
+    return out
+
+
+SUITE_VARIANTS = [  # the realistic suite's seeds, spaces and damage
+    (0, "vrm", R.EXPORT),
+    (1, "zup_cm", R.HEAVY),
+    (2, "mmd", replace(R.EXPORT, uv="none")),
+    (3, "part", R.EXPORT),
+]
+
+
+@pytest.mark.parametrize("seed,space,defects", SUITE_VARIANTS)
+def test_realistic_cape_gets_a_chain_per_band(seed, space, defects):
+    # a cape curving round the back of the head is wider along its surface than its chord, and
+    # its level sets may start on part of its top edge (its centre line then runs long): it
+    # still gets one chain per band, each along its band
+    hair = R.make_head("cape", seed, space=space, defects=defects)
+    rig = run(hair.meshes(), RigParams(chains=ChainParams(up=tuple(float(u) for u in hair.up))))
+    (cape,) = [i for i, lk in enumerate(hair.locks) if lk.kind == "cape"]
+    joints = _truth_chains(hair, rig).get(cape, [])
+    truth = hair.locks[cape].chains
+    assert len(joints) == len(truth) >= 2
+    for band in truth:  # some chain runs along each band, root to tip
+        off = [polyline.point_segment_distance(band, j)[0].mean() for j in joints]
+        assert min(off) < 0.05 * hair.diag
+
+
+@pytest.mark.parametrize("paper", [True, False])
+def test_curved_wide_sheet_gets_evenly_spaced_chains(paper):
+    # a sheet round the back of the head, 2.6 rad of a cylinder (radius 0.12) about the up axis
+    # through the head centre, hanging 0.55 x its surface width: its chord is under half its
+    # length, its width along the surface over it: two chains, one down each half, by its
+    # locks' own lines as by the paper's strands of its belts
+    r, span = 0.12, 2.6
+    length = span * r / 0.55
+    phi = np.pi + np.linspace(-0.5, 0.5, 27) * span
+    y = -np.linspace(0.0, length, 21)
+    grid = np.stack(np.meshgrid(phi, y, indexing="ij"), axis=-1).reshape(-1, 2)
+    pts = np.c_[r * np.sin(grid[:, 0]), grid[:, 1], r * np.cos(grid[:, 0])]
+    i, j = np.meshgrid(np.arange(26), np.arange(20), indexing="ij")
+    v = 21 * i.ravel() + j.ravel()
+    quads = np.stack([v, v + 21, v + 22, v + 1], axis=1)
+    mesh = HairMesh("/Hair/cape", pts, np.full(len(quads), 4), quads.ravel())
+    params = RigParams(
+        locks=LockParams(strand_lines=paper),
+        chains=ChainParams(up=(0.0, 1.0, 0.0), head_center=(0.0, 0.0, 0.0)),
+    )
+    rig = run([mesh], params)
+    assert len(rig.chains) == 2
+    az = sorted(
+        float(np.arctan2(-ch.joints[:, 0].mean(), -ch.joints[:, 2].mean())) for ch in rig.chains
+    )  # from the back of the head, round the up axis
+    assert np.allclose(az, [-0.25 * span, 0.25 * span], atol=0.1)  # the middles of the halves

@@ -43,11 +43,15 @@ from scipy.sparse.csgraph import connected_components, dijkstra
 from ..geometry import polyline
 from ..geometry.proximity import contacts, quad_triangles
 from ..geometry.topology import unique_rows
-from ..geometry.vectors import group_scatter, norms
+from ..geometry.vectors import cross, group_scatter, norms
 from ..params import LockParams
 from ..types import Diagnostic, Lock, Locks, QuadMesh
 from .roots import Head, fit_sphere, is_bowl
 from .strands import Strand, point_distance, sheet_chain_count, short_median
+
+# An open cross-section bent no further than a semicircle is at most 1.33 times as long as twice
+# its largest distance from its centroid; a closed one (a tube, a flat two-sided card) at least 2
+_OPEN_SECTION = 1.6
 
 # ----------------------------------------------------------------------------- the surface
 
@@ -1019,10 +1023,24 @@ def _territories(s: Surface, f: _Field, small: np.ndarray, tri_node: np.ndarray)
     return np.where(tri_lock == -1, vote, tri_lock)
 
 
-def _stations(s: Surface, f: _Field, tri_lock: np.ndarray, n_locks: int, cap_tri: np.ndarray):
+def _stations(
+    s: Surface,
+    f: _Field,
+    tri_lock: np.ndarray,
+    n_locks: int,
+    cap_tri: np.ndarray,
+    tri_node: np.ndarray,
+):
     """Each lock's share of every cross-section, rows root first: centroids (m, 3), half widths
-    (m,), whether the row lies (mostly) in a cap (m,) bool, the bounds of each lock's rows
-    ((n_locks + 1,) int) and each row's slab (m,) int."""
+    (m,), widths along the surface (m,), whether the row is closed (m,) bool, areas (m,), whether
+    the row lies (mostly) in a cap (m,) bool, the bounds of each lock's rows ((n_locks + 1,) int)
+    and each row's slab (m,) int.
+
+    An open row's width along the surface is its iso-curve's run square to the lock's line (a
+    level set cutting a card aslant is longer than the card is wide; a sheet curving round the
+    head is wider than its chord); a closed row (a tube, a two-sided card) is as wide as its
+    chord. A row's area is that of its lock's triangles in its slab, less the root region's.
+    """
     sl = f.slabs
     seg_lock = tri_lock[sl.seg_tri]
     ok = seg_lock >= 0
@@ -1039,8 +1057,32 @@ def _stations(s: Surface, f: _Field, tri_lock: np.ndarray, n_locks: int, cap_tri
     if len(ukey):
         spread = np.maximum.reduceat(norms(mid - cen[inv])[order], np.flatnonzero(new))
     on_cap = np.bincount(inv, seg_len * cap_tri[sl.seg_tri][ok], len(ukey)) > 0.5 * w
-    bounds = np.searchsorted(ukey // stride, np.arange(n_locks + 1))
-    return cen, spread, on_cap, bounds, ukey % stride
+    lock = ukey // stride
+    bounds = np.searchsorted(lock, np.arange(n_locks + 1))
+    # the line's direction at each row: from the row before it to the row after, in its lock
+    row = np.arange(len(ukey))
+    last = max(len(ukey) - 1, 0)
+    nxt, prv = np.minimum(row + 1, last), np.maximum(row - 1, 0)
+    nxt, prv = np.where(lock[nxt] == lock, nxt, row), np.where(lock[prv] == lock, prv, row)
+    t = cen[nxt] - cen[prv]
+    t = (t / np.maximum(norms(t), 1e-300)[:, None])[inv]
+    d = (sl.seg_b - sl.seg_a)[ok]
+    run = np.bincount(inv, norms(d - np.einsum("ij,ij->i", d, t)[:, None] * t), len(ukey))
+    closed = w > _OPEN_SECTION * 2.0 * spread
+    across = np.where(closed, 2.0 * spread, run)
+    # each triangle counts in the row of its lock and the slab of its mean level; one inside
+    # the root region (every corner at distance 0) sweeps no length
+    lv = f.level[s.tris]
+    mine = np.flatnonzero(
+        (tri_lock >= 0) & (np.maximum(np.maximum(lv[:, 0], lv[:, 1]), lv[:, 2]) > 0)
+    )
+    tkey = tri_lock[mine] * stride + sl.slab[tri_node[mine]]
+    at = np.minimum(np.searchsorted(ukey, tkey), last)
+    hit = ukey[at] == tkey if len(ukey) else np.zeros(len(tkey), dtype=bool)
+    p = s.points[s.tris[mine[hit]]]
+    tri_area = 0.5 * norms(cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]))
+    area = np.bincount(at[hit], tri_area, len(ukey))
+    return cen, spread, across, closed, area, on_cap, bounds, ukey % stride
 
 
 def _bands(
@@ -1435,6 +1477,34 @@ def _roots_and_caps(s: Surface, head: Head, params: LockParams, diag: float):
     return sources, methods, caps
 
 
+def _sheet_bands(
+    chords: np.ndarray,
+    across: np.ndarray,
+    closed: np.ndarray,
+    area: np.ndarray,
+    length: float,
+    max_aspect: float,
+    most: int,
+) -> tuple[int, float]:
+    """A lock's bands by the sheet rule (:func:`sheet_chain_count`) and its length, from its rows
+    (chords, widths along the surface, closed, areas) and its line's ``length``.
+
+    An open sheet is as wide as its rows run across it along its surface (their median) and as
+    long as its area over that width: its line, through the rows' centroids, runs long where the
+    rows are not square across it (level sets from part of its top edge meet its far edge
+    aslant), and its chord cuts a sheet curving round the head short. Either reading of its size
+    can fall short (its rows' run shrinks where they slant to a line wobbling over a cap), so it
+    is banded by the one that finds it wider. A tube or a two-sided card (most rows closed) is its
+    rows' chord wide and its line long.
+    """
+    n = sheet_chain_count(short_median(chords), length, max_aspect, most)
+    if 2 * int(np.count_nonzero(closed)) >= len(closed):
+        return n, length
+    wide = short_median(across)
+    long = float(area.sum()) / max(wide, 1e-300)
+    return max(n, sheet_chain_count(wide, long, max_aspect, most)), min(length, long)
+
+
 # per piece, each lock's (root method, centre line, widths, quads, cap edge, line length)
 _Found = dict[int, list[tuple[str, np.ndarray, np.ndarray, np.ndarray, np.ndarray | None, float]]]
 
@@ -1456,13 +1526,14 @@ def _lock_lines(
     """Per piece, each lock's (root method, centre line, widths, quads, cap edge, line length),
     root first.
 
-    ``rows``: the locks' cross-section stations (centroids, half widths, on a cap, bounds per
-    lock, slab). Below a cap a lock's line starts ``cap_lead`` lock widths above where it leaves
-    it, as a rigger roots bangs at the hairline, not the crown, and a lock that hangs less than
-    ``min_length`` below it is none (the cap's rim rides with the cap); a lock wider than
-    ``sheet_max_aspect`` x its length gives evenly spaced bands.
+    ``rows``: the locks' cross-section stations (centroids, half widths, widths along the
+    surface, closed, areas, on a cap, bounds per lock, slab). Below a cap a lock's line starts
+    ``cap_lead`` lock widths above where it leaves it, as a rigger roots bangs at the hairline,
+    not the crown, and a lock that hangs less than ``min_length`` below it is none (the cap's
+    rim rides with the cap); a lock wider than ``sheet_max_aspect`` x its length (by
+    :func:`_sheet_bands`) gives evenly spaced bands.
     """
-    cen, spread, on_cap, bounds, row_slab = rows
+    cen, spread, across, closed, area, on_cap, bounds, row_slab = rows
     # a lock whose own branch starts at its piece's root region, beside another, is split there
     start = np.full(f.slabs.n, np.iinfo(np.int64).max)
     owned = f.owner >= 0
@@ -1494,7 +1565,9 @@ def _lock_lines(
         line = polyline.smooth(cen[a:b], params.smooth)
         widths = 2.0 * spread[a:b]
         length = polyline.length(line)
-        n = sheet_chain_count(short_median(widths), length, sheet_max_aspect, params.max_bands)
+        n, long = _sheet_bands(
+            widths, across[a:b], closed[a:b], area[a:b], length, sheet_max_aspect, params.max_bands
+        )
         if n == 1:
             found.setdefault(piece, []).append((method, line, widths, q, edge, length))
             continue
@@ -1506,7 +1579,10 @@ def _lock_lines(
         for band_line, band_w, band_q in _bands(
             f, quads, segs, row_slab[a:b], n, head, q, params.smooth
         ):
-            band = (method, band_line, band_w, band_q, edge, polyline.length(band_line))
+            # a band's line sweeps along the tip edge where level sets cut the sheet aslant: it
+            # runs no longer than its sheet
+            band_len = min(polyline.length(band_line), long)
+            band = (method, band_line, band_w, band_q, edge, band_len)
             found.setdefault(piece, []).append(band)
     return found
 
@@ -1644,7 +1720,9 @@ def find_locks(
     tri_node = _tri_nodes(s, f)
     cap_tri = wrapping(s, f, head, scalp)[tri_node]
     tri_lock = _territories(s, f, small, tri_node)
-    cen, spread, on_cap, bounds, row_slab = _stations(s, f, tri_lock, len(f.tips), cap_tri)
+    cen, spread, across, closed, area, on_cap, bounds, row_slab = _stations(
+        s, f, tri_lock, len(f.tips), cap_tri, tri_node
+    )
 
     # a bare bowl under the hair rides rigidly, as do small pieces: their locks are dropped
     bowls = caps & _bowls(s, f, head, caps, cen, bounds)
@@ -1657,7 +1735,8 @@ def find_locks(
         [np.arange(bounds[k], bounds[k + 1]) for k in np.flatnonzero(keep_tip)] + [np.zeros(0, int)]
     )
     bounds = np.concatenate([[0], np.cumsum(np.diff(bounds)[keep_tip])])
-    rows = (cen[kept], spread[kept], on_cap[kept], bounds, row_slab[kept])
+    rows = (cen, spread, across, closed, area, on_cap)
+    rows = (*(x[kept] for x in rows), bounds, row_slab[kept])
     # a cap the locks hang from rides rigidly; each lock owns its part below it
     lock_quads = np.full(nq, -1, dtype=np.int64)
     np.maximum.at(lock_quads, s.tri_quad, np.where(cap_tri, -2, tri_lock))  # 2 triangles a quad
