@@ -1,5 +1,5 @@
 """The lock phase's layer merging: cards stacked into one lock are one, neighbours are not;
-wide sheets get evenly spaced chains by their width along the surface."""
+wide sheets get evenly spaced chains by their width along the surface, a cap's rim no more."""
 
 from __future__ import annotations
 
@@ -158,3 +158,18 @@ def test_curved_wide_sheet_gets_evenly_spaced_chains(paper):
         float(np.arctan2(-ch.joints[:, 0].mean(), -ch.joints[:, 2].mean())) for ch in rig.chains
     )  # from the back of the head, round the up axis
     assert np.allclose(az, [-0.25 * span, 0.25 * span], atol=0.1)  # the middles of the halves
+
+
+@pytest.mark.parametrize("seed,space,defects", SUITE_VARIANTS)
+def test_realistic_cap_rim_gets_no_more_bands(seed, space, defects):
+    # a bare scalp cap reaching lower at the back (the ahoge heads: no locks grow from it, so it
+    # is no bowl) has a wide rim below where it wraps the head, its rows rings round the head
+    # near the crown: those keep their chord, and the surface measure adds no bands to the rim
+    # (the iso-curve length as the width gave two of these caps a third chain, the run square
+    # to the line one of them); the tufts keep one chain each
+    hair = R.make_head("ahoge", seed, space=space, defects=defects)
+    rig = run(hair.meshes(), RigParams(chains=ChainParams(up=tuple(float(u) for u in hair.up))))
+    chains = _truth_chains(hair, rig)
+    kinds = [lk.kind for lk in hair.locks]
+    assert len(chains.get(kinds.index("cap"), [])) <= 2
+    assert all(len(chains.get(i, [])) == 1 for i, k in enumerate(kinds) if k == "ahoge")
