@@ -163,44 +163,10 @@ def test_joint_errors(joints, problem):
         assert errors and problem in errors[0], errors
 
 
-def _joint_errors_by_parser(joints, first=0):
-    """The rules of ``joint_errors`` with every token through USD's path parser (the checks it
-    makes without the parser for a valid joint's child must agree)."""
-    from pxr import Sdf
-
-    out, seen, leaves = [], {}, {}
-    for i, token in enumerate(joints):
-        ok, why = Sdf.Path.IsValidPathString(token) if token else (False, "empty token")
-        parts = token.split("/")
-        if i < first:
-            seen.setdefault(token, i)
-            leaves.setdefault(parts[-1], i)
-            continue
-        if not ok or not all(Sdf.Path.IsValidIdentifier(e) for e in parts):
-            why = why or "an element is not an identifier"
-            out.append(f"joint {i} {token!r} is not a valid relative prim path: {why}")
-            continue
-        path = Sdf.Path(token)
-        if path.IsAbsolutePath() or not path.IsPrimPath() or str(path) != token:
-            out.append(f"joint {i} {token!r} is not a relative prim path in canonical form")
-            continue
-        if token in seen:
-            out.append(f"joint {i} {token!r} repeats joint {seen[token]}")
-            continue
-        parent = "/".join(parts[:-1])
-        if parent and seen.get(parent) is None:
-            out.append(f"joint {i} {token!r}: its parent {parent!r} is not an earlier joint")
-        if parts[-1] in leaves:
-            out.append(f"joint {i} {token!r}: leaf name {parts[-1]!r} repeats joint "
-                       f"{leaves[parts[-1]]} (DCCs name bones by the leaf)")  # fmt: skip
-        seen[token] = i
-        leaves.setdefault(parts[-1], i)
-    return out
-
-
 def test_joint_errors_agree_with_the_path_parser():
     """Random skeletons of good and bad tokens (children of bad parents, repeats, bad
-    leaves, a character's joints before ``first``): the same messages, in the same order."""
+    leaves, a character's joints before ``first``): the same messages, in the same order, as
+    when every token goes through USD's path parser."""
     from hairrig_usd.usd.validate import joint_errors
 
     rng = np.random.default_rng(3)
@@ -215,10 +181,4 @@ def test_joint_errors_agree_with_the_path_parser():
                 joints.append(("/" if rng.random() < 0.1 else "") + leaf)
         first = int(rng.integers(0, 3)) if case % 3 == 0 else 0
         got = joint_errors(joints, first)
-        want = _joint_errors_by_parser(joints, first)
-        if not want:
-            from pxr import Sdf, UsdSkel
-
-            ok, why = UsdSkel.Topology([Sdf.Path(t) for t in joints]).Validate()
-            want = [] if ok else [f"UsdSkel.Topology: {why}"]
-        assert got == want, joints
+        assert got == joint_errors(joints, first, shortcut=False), joints

@@ -29,7 +29,7 @@ def usd_errors(stage: Usd.Stage) -> list[str]:
     ]
 
 
-def joint_errors(joints: Sequence[str], first: int = 0) -> list[str]:
+def joint_errors(joints: Sequence[str], first: int = 0, *, shortcut: bool = True) -> list[str]:
     """What is wrong with a Skeleton's ``joints`` tokens (empty list: nothing); with ``first``,
     only what is wrong with the joints from there on (the ones a rig appended to a character's
     skeleton), each still checked against all before it.
@@ -38,59 +38,53 @@ def joint_errors(joints: Sequence[str], first: int = 0) -> list[str]:
     ``..``, properties or variants), in canonical spelling; its parent (the token less its last
     element) must be a joint that comes earlier; tokens and leaf names must be unique (Blender
     names bones and vertex groups by the leaf); and ``UsdSkel.Topology`` must validate.
+
+    A token that is one identifier more than a token already found a canonical relative prim
+    path is one too, so a chain's joints (each its parent's token and a leaf) skip USD's path
+    parser, which costs far more (20 ms for 500 joints); ``shortcut=False`` parses every token.
     """
     out: list[str] = []
     seen: dict[str, int] = {}
     leaves: dict[str, int] = {}
-    # Tokens of ``mine`` that are relative prim paths of identifiers, canonical: one more
-    # identifier after one of them is one too, so a chain's joints (each its parent's token
-    # and a leaf) skip USD's path parser, which costs far more (20 ms for 500 joints).
-    paths: set[str] = set()
+    paths: set[str] = set()  # tokens from ``first`` on that passed every check
     for i, token in enumerate(map(str, joints)):
-        mine = i >= first
         parent, _, leaf = token.rpartition("/")
-        if mine and parent in paths and Sdf.Path.IsValidIdentifier(leaf):
-            if token in seen:
-                out.append(f"joint {i} {token!r} repeats joint {seen[token]}")
-                continue
-            if leaf in leaves:
-                out.append(f"joint {i} {token!r}: leaf name {leaf!r} repeats joint "
-                           f"{leaves[leaf]} (DCCs name bones by the leaf)")  # fmt: skip
-            seen[token] = i
-            leaves.setdefault(leaf, i)
-            paths.add(token)
-            continue
-        ok, why = Sdf.Path.IsValidPathString(token) if token else (False, "empty token")
-        parts = token.split("/")
-        if not mine:
+        if i < first:
             seen.setdefault(token, i)
-            leaves.setdefault(parts[-1], i)
+            leaves.setdefault(leaf, i)
             continue
-        if not ok or not all(Sdf.Path.IsValidIdentifier(e) for e in parts):
-            why = why or "an element is not an identifier"
-            out.append(f"joint {i} {token!r} is not a valid relative prim path: {why}")
-            continue
-        path = Sdf.Path(token)
-        if path.IsAbsolutePath() or not path.IsPrimPath() or str(path) != token:
-            out.append(f"joint {i} {token!r} is not a relative prim path in canonical form")
-            continue
+        if not (shortcut and parent in paths and Sdf.Path.IsValidIdentifier(leaf)):
+            problem = _path_problem(token)
+            if problem:
+                out.append(f"joint {i} {token!r} {problem}")
+                continue
         if token in seen:
             out.append(f"joint {i} {token!r} repeats joint {seen[token]}")
             continue
-        parent = "/".join(parts[:-1])
         if parent and seen.get(parent) is None:
             out.append(f"joint {i} {token!r}: its parent {parent!r} is not an earlier joint")
-        if parts[-1] in leaves:
-            out.append(f"joint {i} {token!r}: leaf name {parts[-1]!r} repeats joint "
-                       f"{leaves[parts[-1]]} (DCCs name bones by the leaf)")  # fmt: skip
+        if leaf in leaves:
+            out.append(f"joint {i} {token!r}: leaf name {leaf!r} repeats joint "
+                       f"{leaves[leaf]} (DCCs name bones by the leaf)")  # fmt: skip
         seen[token] = i
-        leaves.setdefault(parts[-1], i)
+        leaves.setdefault(leaf, i)
         paths.add(token)
     if not out:
         ok, why = UsdSkel.Topology([Sdf.Path(t) for t in map(str, joints)]).Validate()
         if not ok:
             out.append(f"UsdSkel.Topology: {why}")
     return out
+
+
+def _path_problem(token: str) -> str:
+    """Why ``token`` is not a canonical relative prim path of identifiers ("" when it is)."""
+    ok, why = Sdf.Path.IsValidPathString(token) if token else (False, "empty token")
+    if not ok or not all(Sdf.Path.IsValidIdentifier(e) for e in token.split("/")):
+        return f"is not a valid relative prim path: {why or 'an element is not an identifier'}"
+    path = Sdf.Path(token)
+    if path.IsAbsolutePath() or not path.IsPrimPath() or str(path) != token:
+        return "is not a relative prim path in canonical form"
+    return ""
 
 
 def skeleton_errors(stage: Usd.Stage) -> list[str]:
