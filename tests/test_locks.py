@@ -173,3 +173,19 @@ def test_realistic_cap_rim_gets_no_more_bands(seed, space, defects):
     kinds = [lk.kind for lk in hair.locks]
     assert len(chains.get(kinds.index("cap"), [])) <= 2
     assert all(len(chains.get(i, [])) == 1 for i, k in enumerate(kinds) if k == "ahoge")
+
+
+@pytest.mark.parametrize("seed,space,defects", SUITE_VARIANTS)
+def test_realistic_bare_cap_is_the_head(seed, space, defects):
+    # the ahoge heads: a bare scalp cap only two tufts grow from (no cap by its growers) and no
+    # hanging hair; the hair's hull ends at the cap's rim, above the head centre, so the
+    # estimate sits high under the crown. The cap's own sphere is the head: refitted on it,
+    # the whole cap rides rigidly (no chain on its rim) and each tuft keeps its chain.
+    hair = R.make_head("ahoge", seed, space=space, defects=defects)
+    rig = run(hair.meshes(), RigParams(chains=ChainParams(up=tuple(float(u) for u in hair.up))))
+    assert rig.root_method == "estimated from the scalp cap"
+    assert np.linalg.norm(rig.head_center - hair.head_center) < 0.1 * hair.head_radius
+    chains = _truth_chains(hair, rig)
+    kinds = [lk.kind for lk in hair.locks]
+    assert not chains.get(kinds.index("cap"))
+    assert all(len(chains.get(i, [])) == 1 for i, k in enumerate(kinds) if k == "ahoge")

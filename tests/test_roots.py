@@ -13,7 +13,7 @@ import hairrig_usd
 from hairrig_usd import pipeline
 from hairrig_usd.errors import UsageError
 from hairrig_usd.params import ChainParams, RigParams
-from hairrig_usd.stages.roots import Head, estimate_head_center
+from hairrig_usd.stages.roots import Head, bowls_over, estimate_head_center, fit_sphere
 from hairrig_usd.testing.shapes import head_of_hair, write_usd
 from hairrig_usd.testing.synth import make_hair
 from hairrig_usd.types import HairMesh
@@ -188,3 +188,38 @@ def test_bangs_alone_are_not_a_cap():
     rig = pipeline.run([mesh], RigParams(chains=ChainParams(up=(0.0, 1.0, 0.0))))
     assert rig.meshes[0].chains.stats["cap_pieces"] == 0
     assert len(rig.chains) == len(hair.pieces)
+
+
+def _sphere_patch(center, radius, polar, azimuth, n=24):
+    """Points and triangles of a patch of a sphere (Y up): polar angles from +Y, azimuths."""
+    th, ph = np.meshgrid(np.linspace(*polar, n), np.linspace(*azimuth, n), indexing="ij")
+    d = np.stack([np.sin(th) * np.sin(ph), np.cos(th), np.sin(th) * np.cos(ph)], axis=-1)
+    pts = np.asarray(center, float) + radius * d.reshape(-1, 3)
+    i, j = np.meshgrid(np.arange(n - 1), np.arange(n - 1), indexing="ij")
+    v = (n * i + j).ravel()
+    tris = np.concatenate([np.stack([v, v + n, v + n + 1], 1), np.stack([v, v + n + 1, v + 1], 1)])
+    return pts, tris
+
+
+def test_bare_cap_sphere_is_the_head():
+    """A bare cap over the head (unit sphere at the origin) is a bowl round an estimate high
+    under its crown, and its sphere is the head; a cape hanging round the back (a wider sphere
+    the cap lies inside: hair within its sphere) and a strip along the scalp are not."""
+    up = np.array([0.0, 1.0, 0.0])
+    parts = [
+        _sphere_patch((0, 0, 0), 1.0, (0.0, 1.5), (0.0, 2 * np.pi)),  # the cap
+        _sphere_patch((0, -0.8, 0), 1.8, (0.7, 1.6), (2.0, 4.3)),  # a cape round the back
+        _sphere_patch((0, 0, 0), 1.02, (0.3, 1.4), (0.0, 0.15)),  # a strip along the scalp
+    ]
+    pts = np.concatenate([p for p, _ in parts])
+    start = np.cumsum([0] + [len(p) for p, _ in parts])
+    tris = np.concatenate([t + o for (_, t), o in zip(parts, start)])
+    tri_piece = np.repeat(np.arange(3), [len(t) for _, t in parts])
+    found = bowls_over(np.array([0.0, 0.35, 0.0]), up, pts, tris, tri_piece, pts)
+    assert len(found) == 1
+    assert np.array_equal(found[0], np.arange(start[0], start[1]))
+    center, radius = fit_sphere(pts[found[0]])
+    assert np.allclose(center, 0.0, atol=1e-6) and abs(radius - 1.0) < 1e-6
+    # alone, the cape passes for a bowl: the cap's hair inside its sphere is what tells it apart
+    p, t = parts[1]
+    assert len(bowls_over(np.array([0.0, 0.35, 0.0]), up, p, t, np.zeros(len(t), int), p)) == 1

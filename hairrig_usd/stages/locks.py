@@ -46,7 +46,7 @@ from ..geometry.topology import unique_rows
 from ..geometry.vectors import cross, group_scatter, norms
 from ..params import LockParams
 from ..types import Diagnostic, Lock, Locks, QuadMesh
-from .roots import Head, fit_sphere, is_bowl
+from .roots import Head, bowls_over, fit_sphere, is_bowl
 from .strands import Strand, point_distance, sheet_chain_count, short_median
 
 # An open cross-section bent no further than a semicircle is at most 1.33 times as long as twice
@@ -1385,10 +1385,18 @@ def refit_on_caps(
     head: Head, quads: list[QuadMesh], locks: list[Locks], diag: float
 ) -> Head | None:
     """A head estimated from the hair, refitted as the sphere through the bare scalp caps found
-    under it (None when the head was not estimated or no cap was found)."""
+    under it, and the pieces that are a bowl over the head round the estimate whatever grows
+    from them (:func:`~hairrig_usd.stages.roots.bowls_over`: a bare cap two tufts grow from);
+    None when the head was not estimated or no cap was found."""
     if not head.method.startswith("estimated"):
         return None
     pts = [q.points[np.unique(q.quads[lk.cap_quads])] for q, lk in zip(quads, locks)]
+    hair = np.concatenate([q.points for q in quads])
+    for q, lk in zip(quads, locks):
+        tris, src = quad_triangles(q.quads)
+        piece = np.asarray(lk.quad_piece)[src]
+        piece[np.isin(src, lk.cap_quads)] = -1  # found already
+        pts += [q.points[v] for v in bowls_over(head.center, head.up, q.points, tris, piece, hair)]
     pts = np.concatenate(pts + [np.zeros((0, 3))])
     if len(pts) < 4:
         return None

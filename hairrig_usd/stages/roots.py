@@ -31,6 +31,7 @@ from ..types import QuadMesh
 from .strands import Strand
 
 BETA_UP = 0.75  # weight of height against distance in the scalp potential
+BOWL_SPREAD = 0.15  # a bowl's distances from the head centre: their spread over their median
 
 
 @dataclass(frozen=True)
@@ -417,9 +418,89 @@ def is_bowl(points: np.ndarray, tris: np.ndarray, center: np.ndarray) -> bool:
         return False
     r = np.linalg.norm(points - center, axis=1)
     med = np.median(r)
-    if med <= 0 or np.std(r) > 0.15 * med:
+    if med <= 0 or np.std(r) > BOWL_SPREAD * med:
         return False
     return _footprint_fill(points, tris, center) >= 0.7
+
+
+def bowls_over(
+    estimate: np.ndarray,
+    up: np.ndarray | None,
+    points: np.ndarray,
+    tris: np.ndarray,
+    tri_piece: np.ndarray,
+    hair: np.ndarray,
+    least: float = 0.2,
+) -> list[np.ndarray]:
+    """The pieces of a surface that are a bowl over the head round an ``estimate`` of its centre
+    (each as its vertex indices), whatever grows from them.
+
+    A scalp cap lies on the skull, so the sphere fitted through it is the head: a piece is one
+    when it is a bowl about its own fitted sphere (:func:`is_bowl`), spans a broad patch seen
+    from that centre (a spread of at least ``least`` radians both ways: no strip along the
+    scalp), lies above the centre with ``up`` known (hair hangs from the head) and holds the
+    estimate inside; hair never passes through the head, so the sphere is empty of ``hair``
+    ((n, 3) float, all of it) but for the bowl's own spread (:data:`BOWL_SPREAD`; a cape
+    round the back fits a wider sphere the head's cap lies inside), and its empty ball is at
+    least as large as the estimate's (the head is the large empty ball), while the estimate's
+    empty ball falls short of the bowl by more than that spread (an estimate at the bowl's
+    centre already stands). A bare cap with little hanging hair leaves the estimate high under
+    its crown (the hair's hull ends at the rim, above the centre); its sphere does not.
+    ``points`` (p, 3), ``tris`` (t, 3) into them, ``tri_piece`` (t,) int piece of each
+    triangle (-1: none).
+    """
+    from scipy.spatial import cKDTree
+
+    keep = tri_piece >= 0
+    tris, tri_piece = tris[keep], tri_piece[keep]
+    if len(tris) == 0:
+        return []
+    vp = np.full(len(points), -1, dtype=np.int64)
+    vp[tris] = tri_piece[:, None]
+    used = np.flatnonzero(vp >= 0)
+    lab, n = vp[used], int(tri_piece.max()) + 1
+    cnt = np.bincount(lab, minlength=n)
+    # every piece's least-squares sphere at once, from each piece's sums of the fit's normal
+    # equations (coordinates about the piece's mean: well conditioned far from the origin)
+    mean = np.stack([np.bincount(lab, points[used, k], n) for k in range(3)], 1)
+    mean /= np.maximum(cnt, 1)[:, None]
+    p = points[used] - mean[lab]
+    a = np.c_[2.0 * p, np.ones(len(p))]
+    b = np.einsum("ij,ij->i", p, p)
+    ata = np.stack([np.bincount(lab, a[:, i] * a[:, j], n) for i in range(4) for j in range(4)])
+    atb = np.stack([np.bincount(lab, a[:, i] * b, n) for i in range(4)], 1)
+    x = np.einsum("pij,pj->pi", np.linalg.pinv(ata.T.reshape(n, 4, 4)), atb)
+    center = mean + x[:, :3]
+    radius = np.sqrt(np.maximum(x[:, 3] + np.einsum("ij,ij->i", x[:, :3], x[:, :3]), 0.0))
+    est = np.asarray(estimate, dtype=float)
+    maybe = (cnt >= 6) & (radius > 0) & (np.linalg.norm(center - est, axis=1) < radius)
+    if not maybe.any():
+        return []
+    tree = cKDTree(hair)
+    empty = tree.query(est)[0]
+    # an estimate whose empty ball reaches a bowl, short of the bowl's own spread, is at its
+    # centre already: only a bowl well beyond it says the estimate is off
+    maybe &= empty < (1.0 - BOWL_SPREAD) * radius
+    out = []
+    order = np.argsort(lab, kind="stable")
+    start = np.searchsorted(lab[order], np.arange(n))
+    for k in np.flatnonzero(maybe):  # pieces round the estimate: few
+        vid = used[order[start[k] : start[k] + cnt[k]]]
+        v, c = points[vid], center[k]
+        if tree.query(c)[0] < max(empty, (1.0 - BOWL_SPREAD) * radius[k]):
+            continue  # hair inside the sphere, or a smaller empty ball than the estimate's
+        d = v - c
+        d /= np.maximum(np.linalg.norm(d, axis=1), 1e-300)[:, None]
+        m = _unit(d.mean(axis=0))
+        if up is not None and m @ _unit(np.asarray(up, dtype=float)) <= 0:
+            continue
+        t = d - np.outer(d @ m, m)
+        if np.sqrt(max(np.linalg.eigvalsh(np.cov(t.T))[1], 0.0)) < least:
+            continue
+        local = np.searchsorted(vid, tris[tri_piece == k])
+        if is_bowl(v, local, c):
+            out.append(vid)
+    return out
 
 
 def locate_head(
