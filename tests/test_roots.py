@@ -191,14 +191,13 @@ def test_bangs_alone_are_not_a_cap():
 
 
 def _sphere_patch(center, radius, polar, azimuth, n=24):
-    """Points and triangles of a patch of a sphere (Y up): polar angles from +Y, azimuths."""
+    """Points and quads of a patch of a sphere (Y up): polar angles from +Y, azimuths."""
     th, ph = np.meshgrid(np.linspace(*polar, n), np.linspace(*azimuth, n), indexing="ij")
     d = np.stack([np.sin(th) * np.sin(ph), np.cos(th), np.sin(th) * np.cos(ph)], axis=-1)
     pts = np.asarray(center, float) + radius * d.reshape(-1, 3)
     i, j = np.meshgrid(np.arange(n - 1), np.arange(n - 1), indexing="ij")
     v = (n * i + j).ravel()
-    tris = np.concatenate([np.stack([v, v + n, v + n + 1], 1), np.stack([v, v + n + 1, v + 1], 1)])
-    return pts, tris
+    return pts, np.stack([v, v + n, v + n + 1, v + 1], 1)
 
 
 def test_bare_cap_sphere_is_the_head():
@@ -213,13 +212,13 @@ def test_bare_cap_sphere_is_the_head():
     ]
     pts = np.concatenate([p for p, _ in parts])
     start = np.cumsum([0] + [len(p) for p, _ in parts])
-    tris = np.concatenate([t + o for (_, t), o in zip(parts, start)])
-    tri_piece = np.repeat(np.arange(3), [len(t) for _, t in parts])
-    found = bowls_over(np.array([0.0, 0.35, 0.0]), up, pts, tris, tri_piece, pts)
+    quads = np.concatenate([q + o for (_, q), o in zip(parts, start)])
+    quad_piece = np.repeat(np.arange(3), [len(t) for _, t in parts])
+    found = bowls_over(np.array([0.0, 0.35, 0.0]), up, pts, quads, quad_piece, pts)
     assert len(found) == 1
     assert np.array_equal(found[0], np.arange(start[0], start[1]))
     center, radius = fit_sphere(pts[found[0]])
     assert np.allclose(center, 0.0, atol=1e-6) and abs(radius - 1.0) < 1e-6
     # alone, the cape passes for a bowl: the cap's hair inside its sphere is what tells it apart
-    p, t = parts[1]
-    assert len(bowls_over(np.array([0.0, 0.35, 0.0]), up, p, t, np.zeros(len(t), int), p)) == 1
+    p, q = parts[1]
+    assert len(bowls_over(np.array([0.0, 0.35, 0.0]), up, p, q, np.zeros(len(q), int), p)) == 1

@@ -1393,10 +1393,10 @@ def refit_on_caps(
     pts = [q.points[np.unique(q.quads[lk.cap_quads])] for q, lk in zip(quads, locks)]
     hair = np.concatenate([q.points for q in quads])
     for q, lk in zip(quads, locks):
-        tris, src = quad_triangles(q.quads)
-        piece = np.asarray(lk.quad_piece)[src]
-        piece[np.isin(src, lk.cap_quads)] = -1  # found already
-        pts += [q.points[v] for v in bowls_over(head.center, head.up, q.points, tris, piece, hair)]
+        piece = np.array(lk.quad_piece)
+        piece[lk.cap_quads] = -1  # found already
+        found = bowls_over(head.center, head.up, q.points, q.quads, piece, hair)
+        pts += [q.points[v] for v in found]
     pts = np.concatenate(pts + [np.zeros((0, 3))])
     if len(pts) < 4:
         return None

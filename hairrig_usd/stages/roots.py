@@ -427,8 +427,8 @@ def bowls_over(
     estimate: np.ndarray,
     up: np.ndarray | None,
     points: np.ndarray,
-    tris: np.ndarray,
-    tri_piece: np.ndarray,
+    quads: np.ndarray,
+    quad_piece: np.ndarray,
     hair: np.ndarray,
     least: float = 0.2,
 ) -> list[np.ndarray]:
@@ -446,59 +446,77 @@ def bowls_over(
     empty ball falls short of the bowl by more than that spread (an estimate at the bowl's
     centre already stands). A bare cap with little hanging hair leaves the estimate high under
     its crown (the hair's hull ends at the rim, above the centre); its sphere does not.
-    ``points`` (p, 3), ``tris`` (t, 3) into them, ``tri_piece`` (t,) int piece of each
-    triangle (-1: none).
+    ``points`` (p, 3), ``quads`` (q, 4) int into them, ``quad_piece`` (q,) int piece of each
+    quad (-1: none).
     """
-    from scipy.spatial import cKDTree
+    from ..geometry.proximity import quad_triangles
 
-    keep = tri_piece >= 0
-    tris, tri_piece = tris[keep], tri_piece[keep]
-    if len(tris) == 0:
+    keep = quad_piece >= 0
+    quads, quad_piece = quads[keep], quad_piece[keep]
+    if len(quads) == 0:
         return []
     vp = np.full(len(points), -1, dtype=np.int64)
-    vp[tris] = tri_piece[:, None]
+    vp[quads] = quad_piece[:, None]
     used = np.flatnonzero(vp >= 0)
-    lab, n = vp[used], int(tri_piece.max()) + 1
+    lab, n = vp[used], int(quad_piece.max()) + 1
     cnt = np.bincount(lab, minlength=n)
-    # every piece's least-squares sphere at once, from each piece's sums of the fit's normal
-    # equations (coordinates about the piece's mean: well conditioned far from the origin)
+    # every piece's least-squares sphere (fit_sphere) at once: about the piece's mean the
+    # normal equations part into 4 S x = 2 sum(p |p|^2) for the centre's offset x (S the sum
+    # of p p^T) and r^2 = |x|^2 + mean |p|^2
     mean = np.stack([np.bincount(lab, points[used, k], n) for k in range(3)], 1)
     mean /= np.maximum(cnt, 1)[:, None]
     p = points[used] - mean[lab]
-    a = np.c_[2.0 * p, np.ones(len(p))]
-    b = np.einsum("ij,ij->i", p, p)
-    ata = np.stack([np.bincount(lab, a[:, i] * a[:, j], n) for i in range(4) for j in range(4)])
-    atb = np.stack([np.bincount(lab, a[:, i] * b, n) for i in range(4)], 1)
-    x = np.einsum("pij,pj->pi", np.linalg.pinv(ata.T.reshape(n, 4, 4)), atb)
-    center = mean + x[:, :3]
-    radius = np.sqrt(np.maximum(x[:, 3] + np.einsum("ij,ij->i", x[:, :3], x[:, :3]), 0.0))
+    pp = np.einsum("ij,ij->i", p, p)
+    S = np.empty((n, 3, 3))
+    for i in range(3):
+        for j in range(i, 3):
+            S[:, i, j] = S[:, j, i] = np.bincount(lab, p[:, i] * p[:, j], n)
+    rhs = np.stack([np.bincount(lab, p[:, k] * pp, n) for k in range(3)], 1)
+    x = 0.5 * np.einsum("pij,pj->pi", np.linalg.pinv(S), rhs)
+    center = mean + x
+    radius = np.sqrt(np.einsum("ij,ij->i", x, x) + np.bincount(lab, pp, n) / np.maximum(cnt, 1))
     est = np.asarray(estimate, dtype=float)
-    maybe = (cnt >= 6) & (radius > 0) & (np.linalg.norm(center - est, axis=1) < radius)
+    maybe = (cnt >= 6) & (np.linalg.norm(center - est, axis=1) < radius)
     if not maybe.any():
         return []
-    tree = cKDTree(hair)
-    empty = tree.query(est)[0]
+    hair = np.asarray(hair, dtype=float)
+
+    def empty_radius(c: np.ndarray) -> float:  # a few centres: no tree
+        return float(np.sqrt(np.min(np.einsum("ij,ij->i", hair - c, hair - c))))
+
+    empty = empty_radius(est)
     # an estimate whose empty ball reaches a bowl, short of the bowl's own spread, is at its
     # centre already: only a bowl well beyond it says the estimate is off
     maybe &= empty < (1.0 - BOWL_SPREAD) * radius
+    if not maybe.any():
+        return []
+    # each piece's directions from its centre: their mean above the centre, their spread
+    # across it (the middle eigenvalue of their covariance less the mean direction) broad
+    sel = maybe[lab]
+    lab, used = lab[sel], used[sel]
+    d = points[used] - center[lab]
+    d /= np.maximum(np.linalg.norm(d, axis=1), 1e-300)[:, None]
+    m = np.stack([np.bincount(lab, d[:, k], n) for k in range(3)], 1)
+    m /= np.maximum(np.linalg.norm(m, axis=1), 1e-300)[:, None]
+    if up is not None:
+        maybe &= m @ _unit(np.asarray(up, dtype=float)) > 0
+    t = d - np.einsum("ij,ij->i", d, m[lab])[:, None] * m[lab]
+    c2 = np.empty((n, 3, 3))
+    for i in range(3):
+        for j in range(i, 3):
+            c2[:, i, j] = c2[:, j, i] = np.bincount(lab, t[:, i] * t[:, j], n)
+    tm = np.stack([np.bincount(lab, t[:, k], n) for k in range(3)], 1) / np.maximum(cnt, 1)[:, None]
+    cov = c2 / np.maximum(cnt, 1)[:, None, None] - tm[:, :, None] * tm[:, None, :]
+    maybe &= np.sqrt(np.maximum(np.linalg.eigvalsh(cov)[:, 1], 0.0)) >= least
     out = []
     order = np.argsort(lab, kind="stable")
     start = np.searchsorted(lab[order], np.arange(n))
-    for k in np.flatnonzero(maybe):  # pieces round the estimate: few
+    for k in np.flatnonzero(maybe):  # broad bowls round the estimate: few
         vid = used[order[start[k] : start[k] + cnt[k]]]
-        v, c = points[vid], center[k]
-        if tree.query(c)[0] < max(empty, (1.0 - BOWL_SPREAD) * radius[k]):
+        if empty_radius(center[k]) < max(empty, (1.0 - BOWL_SPREAD) * radius[k]):
             continue  # hair inside the sphere, or a smaller empty ball than the estimate's
-        d = v - c
-        d /= np.maximum(np.linalg.norm(d, axis=1), 1e-300)[:, None]
-        m = _unit(d.mean(axis=0))
-        if up is not None and m @ _unit(np.asarray(up, dtype=float)) <= 0:
-            continue
-        t = d - np.outer(d @ m, m)
-        if np.sqrt(max(np.linalg.eigvalsh(np.cov(t.T))[1], 0.0)) < least:
-            continue
-        local = np.searchsorted(vid, tris[tri_piece == k])
-        if is_bowl(v, local, c):
+        local = np.searchsorted(vid, quad_triangles(quads[quad_piece == k])[0])
+        if is_bowl(points[vid], local, center[k]):
             out.append(vid)
     return out
 
