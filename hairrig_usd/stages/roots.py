@@ -10,7 +10,9 @@ head is the large ball empty of hair, inside the hair's convex hull, on whose su
 strands' root ends lie; with an up axis the root end of a strand is its upper end, since hair
 hangs from the head
 (:func:`estimate_head_center`). A bare scalp cap found under the hair later refines an estimate:
-the centre of the sphere through it (:func:`~hairrig_usd.stages.locks.refit_on_caps`).
+the centre of the sphere through it (:func:`~hairrig_usd.stages.locks.refit_on_caps`), a cap
+being a bowl other pieces grow from or any bowl over the head whose sphere holds the estimate
+and lies well beyond its empty ball (:func:`bowls_over`: a bare cap with two tufts on it).
 
 **Scalp potential** ``phi(p) = |p - c| - beta (p - c) . up``: lower is more root-like, nearer
 the head centre ``c`` and higher up (``beta`` 0.75 with an up axis, else 0). Distance settles
