@@ -10,7 +10,9 @@ head is the large ball empty of hair, inside the hair's convex hull, on whose su
 strands' root ends lie; with an up axis the root end of a strand is its upper end, since hair
 hangs from the head
 (:func:`estimate_head_center`). A bare scalp cap found under the hair later refines an estimate:
-the centre of the sphere through it (:func:`~hairrig_usd.stages.locks.refit_on_caps`).
+the centre of the sphere through it (:func:`~hairrig_usd.stages.locks.refit_on_caps`), a cap
+being a bowl other pieces grow from or any bowl over the head whose sphere holds the estimate
+and lies well beyond its empty ball (:func:`bowls_over`: a bare cap with two tufts on it).
 
 **Scalp potential** ``phi(p) = |p - c| - beta (p - c) . up``: lower is more root-like, nearer
 the head centre ``c`` and higher up (``beta`` 0.75 with an up axis, else 0). Distance settles
@@ -31,6 +33,7 @@ from ..types import QuadMesh
 from .strands import Strand
 
 BETA_UP = 0.75  # weight of height against distance in the scalp potential
+BOWL_SPREAD = 0.15  # a bowl's distances from the head centre: their spread over their median
 
 
 @dataclass(frozen=True)
@@ -417,9 +420,107 @@ def is_bowl(points: np.ndarray, tris: np.ndarray, center: np.ndarray) -> bool:
         return False
     r = np.linalg.norm(points - center, axis=1)
     med = np.median(r)
-    if med <= 0 or np.std(r) > 0.15 * med:
+    if med <= 0 or np.std(r) > BOWL_SPREAD * med:
         return False
     return _footprint_fill(points, tris, center) >= 0.7
+
+
+def bowls_over(
+    estimate: np.ndarray,
+    up: np.ndarray | None,
+    points: np.ndarray,
+    quads: np.ndarray,
+    quad_piece: np.ndarray,
+    hair: np.ndarray,
+    least: float = 0.2,
+) -> list[np.ndarray]:
+    """The pieces of a surface that are a bowl over the head round an ``estimate`` of its centre
+    (each as its vertex indices), whatever grows from them.
+
+    A scalp cap lies on the skull, so the sphere fitted through it is the head: a piece is one
+    when it is a bowl about its own fitted sphere (:func:`is_bowl`), spans a broad patch seen
+    from that centre (a spread of at least ``least`` radians both ways: no strip along the
+    scalp), lies above the centre with ``up`` known (hair hangs from the head) and holds the
+    estimate inside; hair never passes through the head, so the sphere is empty of ``hair``
+    ((n, 3) float, all of it) but for the bowl's own spread (:data:`BOWL_SPREAD`; a cape
+    round the back fits a wider sphere the head's cap lies inside), and its empty ball is at
+    least as large as the estimate's (the head is the large empty ball), while the estimate's
+    empty ball falls short of the bowl by more than that spread (an estimate at the bowl's
+    centre already stands). A bare cap with little hanging hair leaves the estimate high under
+    its crown (the hair's hull ends at the rim, above the centre); its sphere does not.
+    ``points`` (p, 3), ``quads`` (q, 4) int into them, ``quad_piece`` (q,) int piece of each
+    quad (-1: none).
+    """
+    from ..geometry.proximity import quad_triangles
+
+    keep = quad_piece >= 0
+    quads, quad_piece = quads[keep], quad_piece[keep]
+    if len(quads) == 0:
+        return []
+    vp = np.full(len(points), -1, dtype=np.int64)
+    vp[quads] = quad_piece[:, None]
+    used = np.flatnonzero(vp >= 0)
+    lab, n = vp[used], int(quad_piece.max()) + 1
+    cnt = np.bincount(lab, minlength=n)
+    # every piece's least-squares sphere (fit_sphere) at once: about the piece's mean the
+    # normal equations part into 4 S x = 2 sum(p |p|^2) for the centre's offset x (S the sum
+    # of p p^T) and r^2 = |x|^2 + mean |p|^2
+    mean = np.stack([np.bincount(lab, points[used, k], n) for k in range(3)], 1)
+    mean /= np.maximum(cnt, 1)[:, None]
+    p = points[used] - mean[lab]
+    pp = np.einsum("ij,ij->i", p, p)
+    S = np.empty((n, 3, 3))
+    for i in range(3):
+        for j in range(i, 3):
+            S[:, i, j] = S[:, j, i] = np.bincount(lab, p[:, i] * p[:, j], n)
+    rhs = np.stack([np.bincount(lab, p[:, k] * pp, n) for k in range(3)], 1)
+    x = 0.5 * np.einsum("pij,pj->pi", np.linalg.pinv(S), rhs)
+    center = mean + x
+    radius = np.sqrt(np.einsum("ij,ij->i", x, x) + np.bincount(lab, pp, n) / np.maximum(cnt, 1))
+    est = np.asarray(estimate, dtype=float)
+    maybe = (cnt >= 6) & (np.linalg.norm(center - est, axis=1) < radius)
+    if not maybe.any():
+        return []
+    hair = np.asarray(hair, dtype=float)
+
+    def empty_radius(c: np.ndarray) -> float:  # a few centres: no tree
+        return float(np.sqrt(np.min(np.einsum("ij,ij->i", hair - c, hair - c))))
+
+    empty = empty_radius(est)
+    # an estimate whose empty ball reaches a bowl, short of the bowl's own spread, is at its
+    # centre already: only a bowl well beyond it says the estimate is off
+    maybe &= empty < (1.0 - BOWL_SPREAD) * radius
+    if not maybe.any():
+        return []
+    # each piece's directions from its centre: their mean above the centre, their spread
+    # across it (the middle eigenvalue of their covariance less the mean direction) broad
+    sel = maybe[lab]
+    lab, used = lab[sel], used[sel]
+    d = points[used] - center[lab]
+    d /= np.maximum(np.linalg.norm(d, axis=1), 1e-300)[:, None]
+    m = np.stack([np.bincount(lab, d[:, k], n) for k in range(3)], 1)
+    m /= np.maximum(np.linalg.norm(m, axis=1), 1e-300)[:, None]
+    if up is not None:
+        maybe &= m @ _unit(np.asarray(up, dtype=float)) > 0
+    t = d - np.einsum("ij,ij->i", d, m[lab])[:, None] * m[lab]
+    c2 = np.empty((n, 3, 3))
+    for i in range(3):
+        for j in range(i, 3):
+            c2[:, i, j] = c2[:, j, i] = np.bincount(lab, t[:, i] * t[:, j], n)
+    tm = np.stack([np.bincount(lab, t[:, k], n) for k in range(3)], 1) / np.maximum(cnt, 1)[:, None]
+    cov = c2 / np.maximum(cnt, 1)[:, None, None] - tm[:, :, None] * tm[:, None, :]
+    maybe &= np.sqrt(np.maximum(np.linalg.eigvalsh(cov)[:, 1], 0.0)) >= least
+    out = []
+    order = np.argsort(lab, kind="stable")
+    start = np.searchsorted(lab[order], np.arange(n))
+    for k in np.flatnonzero(maybe):  # broad bowls round the estimate: few
+        vid = used[order[start[k] : start[k] + cnt[k]]]
+        if empty_radius(center[k]) < max(empty, (1.0 - BOWL_SPREAD) * radius[k]):
+            continue  # hair inside the sphere, or a smaller empty ball than the estimate's
+        local = np.searchsorted(vid, quad_triangles(quads[quad_piece == k])[0])
+        if is_bowl(points[vid], local, center[k]):
+            out.append(vid)
+    return out
 
 
 def locate_head(
