@@ -1381,6 +1381,21 @@ def _project_rows(
     return dist, pos, off, tangent
 
 
+def _hull_may_cut_head(head: Head, hair: np.ndarray) -> bool:
+    """Whether the head estimate may sit too high because the hair's hull, inside which it is
+    sought, ends above the head's centre: the hair reaches less than the estimate's empty ball
+    (its distance to the nearest hair) below it, as a bare cap with a few tufts does. Longer
+    hair reaches round the head and its estimate stands (and the bare-bowl search, a pass over
+    every vertex, is spared). Up unknown: it may."""
+    if head.up is None or not len(hair):
+        return True
+    up = np.asarray(head.up, dtype=float)
+    up = up / np.linalg.norm(up)
+    c = np.asarray(head.center, dtype=float)
+    below = float(c @ up - np.min(hair @ up))
+    return below <= float(np.sqrt(np.min(np.einsum("ij,ij->i", hair - c, hair - c))))
+
+
 def refit_on_caps(
     head: Head, quads: list[QuadMesh], locks: list[Locks], diag: float
 ) -> Head | None:
@@ -1392,11 +1407,12 @@ def refit_on_caps(
         return None
     pts = [q.points[np.unique(q.quads[lk.cap_quads])] for q, lk in zip(quads, locks)]
     hair = np.concatenate([q.points for q in quads])
-    for q, lk in zip(quads, locks):
-        piece = np.array(lk.quad_piece)
-        piece[lk.cap_quads] = -1  # found already
-        found = bowls_over(head.center, head.up, q.points, q.quads, piece, hair)
-        pts += [q.points[v] for v in found]
+    if _hull_may_cut_head(head, hair):
+        for q, lk in zip(quads, locks):
+            piece = np.array(lk.quad_piece)
+            piece[lk.cap_quads] = -1  # found already
+            found = bowls_over(head.center, head.up, q.points, q.quads, piece, hair)
+            pts += [q.points[v] for v in found]
     pts = np.concatenate(pts + [np.zeros((0, 3))])
     if len(pts) < 4:
         return None

@@ -27,6 +27,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from scipy import sparse
 
 from ..geometry.vectors import cross
 from ..types import QuadMesh
@@ -425,6 +426,18 @@ def is_bowl(points: np.ndarray, tris: np.ndarray, center: np.ndarray) -> bool:
     return _footprint_fill(points, tris, center) >= 0.7
 
 
+# the upper triangle of a 3x3 matrix as pairs of columns, and the six back into the matrix
+_I, _J = np.triu_indices(3)
+_SYM = np.array([[0, 1, 2], [1, 3, 4], [2, 4, 5]])
+
+
+def _group_sum(group: np.ndarray, n: int) -> sparse.csr_matrix:
+    """(n, len(group)) sparse matrix whose product with per-row columns sums them by
+    ``group``: many columns' sums in one pass (a bincount each would pass over all rows)."""
+    m = len(group)
+    return sparse.csr_matrix((np.ones(m), (group, np.arange(m))), shape=(n, m))
+
+
 def bowls_over(
     estimate: np.ndarray,
     up: np.ndarray | None,
@@ -453,6 +466,13 @@ def bowls_over(
     """
     from ..geometry.proximity import quad_triangles
 
+    est = np.asarray(estimate, dtype=float)
+    hair = np.asarray(hair, dtype=float)
+
+    def empty_radius(c: np.ndarray) -> float:  # a few centres: no tree
+        return float(np.sqrt(np.min(np.einsum("ij,ij->i", hair - c, hair - c))))
+
+    empty = empty_radius(est)
     keep = quad_piece >= 0
     quads, quad_piece = quads[keep], quad_piece[keep]
     if len(quads) == 0:
@@ -465,28 +485,18 @@ def bowls_over(
     # every piece's least-squares sphere (fit_sphere) at once: about the piece's mean the
     # normal equations part into 4 S x = 2 sum(p |p|^2) for the centre's offset x (S the sum
     # of p p^T) and r^2 = |x|^2 + mean |p|^2
-    mean = np.stack([np.bincount(lab, points[used, k], n) for k in range(3)], 1)
-    mean /= np.maximum(cnt, 1)[:, None]
+    group = _group_sum(lab, n)
+    mean = (group @ points[used]) / np.maximum(cnt, 1)[:, None]
     p = points[used] - mean[lab]
     pp = np.einsum("ij,ij->i", p, p)
-    S = np.empty((n, 3, 3))
-    for i in range(3):
-        for j in range(i, 3):
-            S[:, i, j] = S[:, j, i] = np.bincount(lab, p[:, i] * p[:, j], n)
-    rhs = np.stack([np.bincount(lab, p[:, k] * pp, n) for k in range(3)], 1)
-    x = 0.5 * np.einsum("pij,pj->pi", np.linalg.pinv(S), rhs)
+    sums = group @ np.column_stack([p[:, _I] * p[:, _J], p * pp[:, None], pp])
+    S = sums[:, _SYM]
+    x = 0.5 * np.einsum("pij,pj->pi", np.linalg.pinv(S), sums[:, 6:9])
     center = mean + x
-    radius = np.sqrt(np.einsum("ij,ij->i", x, x) + np.bincount(lab, pp, n) / np.maximum(cnt, 1))
-    est = np.asarray(estimate, dtype=float)
+    radius = np.sqrt(np.einsum("ij,ij->i", x, x) + sums[:, 9] / np.maximum(cnt, 1))
     maybe = (cnt >= 6) & (np.linalg.norm(center - est, axis=1) < radius)
     if not maybe.any():
         return []
-    hair = np.asarray(hair, dtype=float)
-
-    def empty_radius(c: np.ndarray) -> float:  # a few centres: no tree
-        return float(np.sqrt(np.min(np.einsum("ij,ij->i", hair - c, hair - c))))
-
-    empty = empty_radius(est)
     # an estimate whose empty ball reaches a bowl, short of the bowl's own spread, is at its
     # centre already: only a bowl well beyond it says the estimate is off
     maybe &= empty < (1.0 - BOWL_SPREAD) * radius
@@ -498,16 +508,15 @@ def bowls_over(
     lab, used = lab[sel], used[sel]
     d = points[used] - center[lab]
     d /= np.maximum(np.linalg.norm(d, axis=1), 1e-300)[:, None]
-    m = np.stack([np.bincount(lab, d[:, k], n) for k in range(3)], 1)
+    group = _group_sum(lab, n)
+    m = group @ d
     m /= np.maximum(np.linalg.norm(m, axis=1), 1e-300)[:, None]
     if up is not None:
         maybe &= m @ _unit(np.asarray(up, dtype=float)) > 0
     t = d - np.einsum("ij,ij->i", d, m[lab])[:, None] * m[lab]
-    c2 = np.empty((n, 3, 3))
-    for i in range(3):
-        for j in range(i, 3):
-            c2[:, i, j] = c2[:, j, i] = np.bincount(lab, t[:, i] * t[:, j], n)
-    tm = np.stack([np.bincount(lab, t[:, k], n) for k in range(3)], 1) / np.maximum(cnt, 1)[:, None]
+    tsums = group @ np.column_stack([t[:, _I] * t[:, _J], t])
+    c2 = tsums[:, _SYM]
+    tm = tsums[:, 6:9] / np.maximum(cnt, 1)[:, None]
     cov = c2 / np.maximum(cnt, 1)[:, None, None] - tm[:, :, None] * tm[:, None, :]
     maybe &= np.sqrt(np.maximum(np.linalg.eigvalsh(cov)[:, 1], 0.0)) >= least
     out = []
