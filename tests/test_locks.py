@@ -162,13 +162,17 @@ def test_curved_wide_sheet_gets_evenly_spaced_chains(paper):
 
 @pytest.mark.parametrize("seed,space,defects", SUITE_VARIANTS)
 def test_realistic_cap_rim_gets_no_more_bands(seed, space, defects):
-    # a bare scalp cap reaching lower at the back (the ahoge heads: no locks grow from it, so it
-    # is no bowl) has a wide rim below where it wraps the head, its rows rings round the head
-    # near the crown: those keep their chord, and the surface measure adds no bands to the rim
-    # (the iso-curve length as the width gave two of these caps a third chain, the run square
-    # to the line one of them); the tufts keep one chain each
+    # a bare scalp cap reaching lower at the back (the ahoge heads), told a head centre a third
+    # of its radius too high (as the hull-bound estimate was before the bare-bowl refit), has a
+    # wide rim below where it wraps the head, its rows rings round the head near the crown:
+    # those keep their chord, and the surface measure adds no bands to the rim (the iso-curve
+    # length as the width gave two of these caps a third chain, the run square to the line one
+    # of them); the tufts keep one chain each
     hair = R.make_head("ahoge", seed, space=space, defects=defects)
-    rig = run(hair.meshes(), RigParams(chains=ChainParams(up=tuple(float(u) for u in hair.up))))
+    up = np.asarray(hair.up, dtype=float) / np.linalg.norm(hair.up)
+    high = tuple(float(v) for v in hair.head_center + hair.head_radius / 3 * up)
+    params = ChainParams(up=tuple(float(u) for u in up), head_center=high)
+    rig = run(hair.meshes(), RigParams(chains=params))
     chains = _truth_chains(hair, rig)
     kinds = [lk.kind for lk in hair.locks]
     assert len(chains.get(kinds.index("cap"), [])) <= 2
