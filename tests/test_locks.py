@@ -173,3 +173,19 @@ def test_realistic_cap_rim_gets_no_more_bands(seed, space, defects):
     kinds = [lk.kind for lk in hair.locks]
     assert len(chains.get(kinds.index("cap"), [])) <= 2
     assert all(len(chains.get(i, [])) == 1 for i, k in enumerate(kinds) if k == "ahoge")
+
+
+def test_triangle_areas_by_columns_are_the_row_formula_bit_for_bit():
+    from types import SimpleNamespace
+
+    from hairrig_usd.geometry.vectors import cross, norms
+    from hairrig_usd.stages.locks import _tri_areas, surface
+
+    rng = np.random.default_rng(3)
+    pts = rng.normal(size=(60, 3)) * [1.0, 1e-3, 1e3]
+    quads = rng.integers(0, 60, size=(40, 4))
+    s = surface(SimpleNamespace(points=pts, quads=quads))  # surface reads these two only
+    t = np.array([0, 5, 5, len(s.tris) - 1, 2])
+    p = s.points[s.tris[t]]
+    want = 0.5 * norms(cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]))
+    assert np.array_equal(_tri_areas(s, t), want)

@@ -43,7 +43,7 @@ from scipy.sparse.csgraph import connected_components, dijkstra
 from ..geometry import polyline
 from ..geometry.proximity import contacts, quad_triangles
 from ..geometry.topology import unique_rows
-from ..geometry.vectors import cross, group_scatter, norms
+from ..geometry.vectors import group_scatter, norms
 from ..params import LockParams
 from ..types import Diagnostic, Lock, Locks, QuadMesh
 from .roots import Head, fit_sphere, is_bowl
@@ -165,6 +165,20 @@ def _distances(points: np.ndarray, i: np.ndarray, j: np.ndarray) -> np.ndarray:
         x = c[i] - c[j]
         out = out + x * x if k else x * x
     return np.sqrt(out)
+
+
+def _tri_areas(s: Surface, t: np.ndarray) -> np.ndarray:
+    """(k,) float areas of triangles ``t``, bit for bit ``0.5 * norms(cross(b - a, c - a))``,
+    by coordinate columns: gathering (k, 3, 3) corners and slicing them costs several times
+    more."""
+    c = s.columns
+    i, j, k = (s.tris[t, m] for m in range(3))
+    u = [c[m][j] - c[m][i] for m in range(3)]
+    v = [c[m][k] - c[m][i] for m in range(3)]
+    x = u[1] * v[2] - u[2] * v[1]
+    y = u[2] * v[0] - u[0] * v[2]
+    z = u[0] * v[1] - u[1] * v[0]
+    return 0.5 * np.sqrt((x * x + y * y) + z * z)
 
 
 def surface(quads: QuadMesh, keep: np.ndarray | None = None) -> Surface:
@@ -1079,9 +1093,7 @@ def _stations(
     tkey = tri_lock[mine] * stride + sl.slab[tri_node[mine]]
     at = np.minimum(np.searchsorted(ukey, tkey), last)
     hit = ukey[at] == tkey if len(ukey) else np.zeros(len(tkey), dtype=bool)
-    p = s.points[s.tris[mine[hit]]]
-    tri_area = 0.5 * norms(cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]))
-    area = np.bincount(at[hit], tri_area, len(ukey))
+    area = np.bincount(at[hit], _tri_areas(s, mine[hit]), len(ukey))
     return cen, spread, across, closed, area, on_cap, bounds, ukey % stride
 
 
