@@ -379,3 +379,23 @@ def test_is_round_tells_tubes_and_folds_from_cards():
         q = np.arange(len(quads))
         assert is_round(qm, q, line) is want, name
         assert _svd_round(qm, q, line) is want, name
+
+
+def test_pillar_vertices_are_each_pillars_distinct_vertices():
+    from types import SimpleNamespace as NS
+
+    from hairrig_usd.stages.strands import _pillar_vertices
+
+    rng = np.random.default_rng(5)
+    quads = NS(points=np.zeros((30, 3)), quads=rng.integers(0, 30, size=(24, 4)))
+    belts = NS(belts=[NS(faces=np.arange(k, k + 4)) for k in range(0, 24, 4)])
+    # pillars sharing vertices (random corners), one with a repeated belt, one vertex unused
+    ps = [NS(belts=(0, 1)), NS(belts=(2,)), NS(belts=(3, 4, 3)), NS(belts=(5, 1))]
+    r, c = _pillar_vertices(quads, belts, ps)
+    want = {
+        (i, int(v))
+        for i, p in enumerate(ps)
+        for v in np.unique(quads.quads[np.concatenate([belts.belts[b].faces for b in p.belts])])
+    }
+    got = list(zip(r.tolist(), c.tolist()))
+    assert len(got) == len(set(got)) and set(got) == want

@@ -15,6 +15,7 @@ Closed round pieces such as hair balls (:func:`round_pieces`) get a single bone 
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -22,7 +23,7 @@ from scipy import sparse
 
 from ..geometry import polyline
 from ..geometry.vectors import norms
-from ..types import Belts, Pillars, QuadMesh, StrandKind
+from ..types import Belts, Pillar, Pillars, QuadMesh, StrandKind
 
 
 @dataclass(frozen=True)
@@ -105,6 +106,27 @@ def sheet_chain_count(width: float, length: float, max_aspect: float, belts: int
     return int(min(belts, max(1, math.ceil(x))))  # per sheet: no numpy scalar on the way
 
 
+def _pillar_vertices(
+    quads: QuadMesh, belts: Belts, ps: Sequence[Pillar]
+) -> tuple[np.ndarray, np.ndarray]:
+    """Every distinct (pillar, vertex) of the pillars' quads, as (pillar, vertex) (k,) int
+    arrays in no particular order, without a sort per pillar: each vertex's one pillar is
+    stamped on it (any of its pillars), and only the corners of its other pillars (the few
+    along rows two pillars share) are sorted."""
+    nv = len(quads.points)
+    bl = [b for p in ps for b in p.belts]
+    faces = [belts.belts[b].faces for b in bl]
+    per_belt = np.repeat(np.arange(len(ps)), [len(p.belts) for p in ps])
+    corner_p = np.repeat(np.repeat(per_belt, [len(f) for f in faces]), 4)
+    corner_v = quads.quads[np.concatenate(faces)].ravel()
+    stamp = np.full(nv, -1, dtype=np.int64)
+    stamp[corner_v] = corner_p
+    other = corner_p != stamp[corner_v]
+    key = np.unique(corner_p[other] * nv + corner_v[other])
+    touched = np.flatnonzero(stamp >= 0)
+    return np.concatenate([stamp[touched], key // nv]), np.concatenate([touched, key % nv])
+
+
 def _pillar_strands(
     quads: QuadMesh, belts: Belts, pillars: Pillars, max_aspect: float
 ) -> list[Strand]:
@@ -118,13 +140,7 @@ def _pillar_strands(
     lines = [np.asarray(p.centers, dtype=float) for p in ps]
     radii = [np.asarray(p.radii, dtype=float) for p in ps]
     widths = np.array([2 * float(np.mean(r)) if len(r) else 0.0 for r in radii])
-    rows, cols = [], []
-    for i, p in enumerate(ps):
-        f = np.concatenate([belts.belts[b].faces for b in p.belts])
-        v = np.unique(quads.quads[f])
-        rows.append(np.full(len(v), i))
-        cols.append(v)
-    r, c = np.concatenate(rows), np.concatenate(cols)
+    r, c = _pillar_vertices(quads, belts, ps)
     inc = sparse.csr_matrix((np.ones(len(r)), (r, c)), shape=(len(ps), len(quads.points)))
     shared = (inc @ inc.T).tocoo()
     stations = np.array([len(x) for x in lines])
