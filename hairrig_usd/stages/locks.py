@@ -100,7 +100,7 @@ class Surface:
     @cached_property
     def edge_len(self) -> np.ndarray:
         """(e,) float length of each edge."""
-        return _distances(self.points, self.edges[:, 0], self.edges[:, 1])
+        return _distances(self.columns, self.edges[:, 0], self.edges[:, 1])
 
     def vertices_of(self, p: int) -> np.ndarray:
         """The vertices of piece ``p``, ascending (``piece == p`` without a pass over all)."""
@@ -157,11 +157,12 @@ def _sort_unique(key: np.ndarray):
     return sk[new], inv, order, new
 
 
-def _distances(points: np.ndarray, i: np.ndarray, j: np.ndarray) -> np.ndarray:
-    """|points[i] - points[j]| row by row, bit for bit as np.linalg.norm(axis=1) sums the
-    squares ((x² + y²) + z²), by coordinate columns: several times quicker on long lists."""
+def _distances(columns: np.ndarray, i: np.ndarray, j: np.ndarray) -> np.ndarray:
+    """|points[i] - points[j]| row by row from the points' (3, p) ``columns``
+    (:attr:`Surface.columns`), bit for bit as np.linalg.norm(axis=1) sums the squares
+    ((x² + y²) + z²), by coordinate: several times quicker on long lists."""
     out = np.zeros(len(i))
-    for k, c in enumerate(np.ascontiguousarray(np.asarray(points, dtype=float).T)):
+    for k, c in enumerate(columns):
         x = c[i] - c[j]
         out = out + x * x if k else x * x
     return np.sqrt(out)
@@ -245,7 +246,7 @@ def _edge_graph(s: Surface, across: bool = False) -> sparse.csr_matrix:
         if not ok.all():  # a corner shared round an edge (a fold): no copy otherwise
             extra = extra[ok]
         e = np.concatenate([e, extra])
-        w = np.concatenate([w, _distances(s.points, extra[:, 0], extra[:, 1])])
+        w = np.concatenate([w, _distances(s.columns, extra[:, 0], extra[:, 1])])
     return sparse.coo_matrix((np.maximum(w, 1e-300), (e[:, 0], e[:, 1])), shape=(n, n)).tocsr()
 
 
