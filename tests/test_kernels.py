@@ -61,3 +61,19 @@ def test_group_scatter_sums_each_groups_outer_products():
         assert np.allclose(got[g], mine.T @ mine)
     assert np.array_equal(got, np.swapaxes(got, 1, 2))
     assert not got[7:].any()
+
+
+def test_components_are_scipys_labels_with_repeats_and_any_order():
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    from hairrig_usd.geometry.topology import components
+
+    rng = np.random.default_rng(2)
+    n = 300
+    a, b = rng.integers(0, n, 250), rng.integers(0, n, 250)
+    a, b = np.r_[a, a[:40], b[:7]], np.r_[b, b[:40], a[:7]]  # repeats, both ways round
+    want = connected_components(coo_matrix((np.ones(len(a)), (a, b)), shape=(n, n)), False)
+    count, labels = components(a, b, n)
+    assert count == want[0] and np.array_equal(labels, want[1])
+    assert components(a[:0], b[:0], 4)[0] == 4

@@ -228,3 +228,20 @@ def unique_rows(cols, return_counts: bool = False):
     if return_counts:
         return out, np.diff(np.r_[np.nonzero(first)[0], len(order)])
     return out
+
+
+def components(a: np.ndarray, b: np.ndarray, n: int) -> tuple[int, np.ndarray]:
+    """``connected_components`` of the undirected graph of edges ``a[i] - b[i]`` over ``n``
+    nodes (count, (n,) int labels), numbered as it numbers them (by each one's least node).
+
+    The edges go to it as COO marked canonical: its conversion to CSR then skips sorting each
+    row and summing repeats, most of the cost on long edge lists, and neither the order of a
+    row nor a repeated edge changes which nodes are joined.
+    """
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    g = coo_matrix((np.ones(len(a)), (a, b)), shape=(n, n))
+    g.has_canonical_format = True  # not so: see above
+    count, labels = connected_components(g, directed=False)
+    return int(count), labels

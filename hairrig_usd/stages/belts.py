@@ -62,8 +62,6 @@ import math
 from typing import NamedTuple
 
 import numpy as np
-from scipy.sparse import coo_matrix
-from scipy.sparse.csgraph import connected_components
 
 from ..errors import GeometryError
 from ..geometry.quads import (
@@ -73,6 +71,7 @@ from ..geometry.quads import (
     core_axis,
     quad_adjacency,
 )
+from ..geometry.topology import components
 from ..params import BeltParams
 from ..types import Belt, Belts, Diagnostic, QuadMesh
 
@@ -281,10 +280,7 @@ def _preferred_axis(
     nq = axis.shape[0]
     node_a = 2 * (links[0] >> 2) + (links[0] & 1)
     node_b = 2 * (links[1] >> 2) + (links[1] & 1)
-    graph = coo_matrix(
-        (np.ones(node_a.shape[0], dtype=np.int8), (node_a, node_b)), shape=(2 * nq, 2 * nq)
-    )
-    n_comp, label = connected_components(graph, directed=False)
+    n_comp, label = components(node_a, node_b, 2 * nq)
     n_nodes = np.bincount(label, minlength=n_comp)
     n_edges = np.bincount(label[node_a], minlength=n_comp)
     length = np.bincount(label, weights=lengths.reshape(-1), minlength=n_comp)
@@ -738,8 +734,7 @@ def _find_sheets(
     ea_, eb_ = a[link], b[link]
     if ea_.shape[0] == 0:
         return ()
-    graph = coo_matrix((np.ones(ea_.shape[0]), (ea_, eb_)), shape=(nb, nb))
-    _, label = connected_components(graph, directed=False)
+    _, label = components(ea_, eb_, nb)
     n_nodes = np.bincount(label, minlength=label.max() + 1)
     n_links = np.bincount(label[ea_], minlength=label.max() + 1)
     neighbours: dict[int, list[int]] = {}

@@ -42,7 +42,7 @@ from scipy.sparse.csgraph import connected_components, dijkstra
 
 from ..geometry import polyline
 from ..geometry.proximity import contacts, quad_triangles
-from ..geometry.topology import unique_rows
+from ..geometry.topology import components, unique_rows
 from ..geometry.vectors import group_scatter, norms
 from ..params import LockParams
 from ..types import Diagnostic, Lock, Locks, QuadMesh
@@ -414,8 +414,7 @@ def level_slabs(s: Surface, level: np.ndarray) -> Slabs:
     more = more[row]
     np.add(pa[more], k - k_lo[more], out=pa[m:])  # base[ta] + k
     np.add(pb[more], k - k_lo[more], out=pb[m:])
-    g = sparse.coo_matrix((np.ones(len(pa)), (pa, pb)), shape=(n_pairs, n_pairs))
-    n_nodes, pair_node = connected_components(g, directed=False)
+    n_nodes, pair_node = components(pa, pb, n_pairs)
     slab = np.zeros(n_nodes, dtype=np.int64)
     slab[pair_node] = pair_slab
 

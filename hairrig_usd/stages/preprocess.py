@@ -25,7 +25,7 @@ The Hausdorff deviation of the result from the input is always reported in ``sta
 from __future__ import annotations
 
 import numpy as np
-from scipy.sparse import coo_matrix, csr_matrix
+from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
@@ -96,10 +96,7 @@ def weld(points: np.ndarray, tolerance: float) -> tuple[np.ndarray, np.ndarray]:
         pairs = tree.query_pairs(float(tolerance), output_type="ndarray")
     if len(pairs) == 0:
         return points.copy(), np.arange(n, dtype=np.int64)
-    graph = coo_matrix(
-        (np.ones(len(pairs), dtype=np.int8), (pairs[:, 0], pairs[:, 1])), shape=(n, n)
-    )
-    n_groups, labels = connected_components(graph, directed=False)
+    n_groups, labels = topology.components(pairs[:, 0], pairs[:, 1], n)
     first = np.full(n_groups, n, dtype=np.int64)
     np.minimum.at(first, labels, np.arange(n, dtype=np.int64))
     relabel = np.empty(n_groups, dtype=np.int64)
@@ -1628,8 +1625,7 @@ def _small_loose_parts(
     n = len(points)
     nxt = topology.next_corners(counts)
     e0, e1 = indices[ck], indices[nxt][ck]
-    graph = coo_matrix((np.ones(len(e0), dtype=np.int8), (e0, e1)), shape=(n, n))
-    n_parts, label = connected_components(graph, directed=False)
+    n_parts, label = topology.components(e0, e1, n)
     used = np.zeros(n, dtype=bool)
     used[e0] = True
     lo = np.full((n_parts, 3), np.inf)

@@ -22,6 +22,7 @@ import numpy as np
 from scipy import sparse
 
 from ..geometry import polyline
+from ..geometry.topology import components
 from ..geometry.vectors import norms
 from ..types import Belts, Pillar, Pillars, QuadMesh, StrandKind
 
@@ -569,10 +570,7 @@ def _quad_components(q: np.ndarray, nv: int) -> np.ndarray:
     ``connected_components`` numbers the quad-by-quad graph): from the vertex graph of the
     quads' sides, far smaller than the quad-by-quad one."""
     e0, e1 = q[:, :3].ravel(), q[:, 1:].ravel()
-    graph = sparse.coo_matrix((np.ones(len(e0), dtype=np.int8), (e0, e1)), shape=(nv, nv))
-    from scipy.sparse.csgraph import connected_components
-
-    _, vlab = connected_components(graph, directed=False)
+    _, vlab = components(e0, e1, nv)
     ql = vlab[q[:, 0]]
     first = np.full(int(vlab.max()) + 1, len(ql), dtype=np.int64)
     np.minimum.at(first, ql, np.arange(len(ql)))
