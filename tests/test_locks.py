@@ -189,3 +189,17 @@ def test_triangle_areas_by_columns_are_the_row_formula_bit_for_bit():
     p = s.points[s.tris[t]]
     want = 0.5 * norms(cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]))
     assert np.array_equal(_tri_areas(s, t), want)
+
+
+def test_slab_links_are_every_distinct_pair_of_consecutive_slab_nodes_of_a_triangle():
+    from types import SimpleNamespace
+
+    from hairrig_usd.stages.locks import level_slabs, surface
+
+    rng = np.random.default_rng(4)
+    pts = rng.normal(size=(80, 3))
+    s = surface(SimpleNamespace(points=pts, quads=rng.integers(0, 80, size=(120, 4))))
+    sl = level_slabs(s, 3.0 * (pts[:, 1] - pts[:, 1].min()))
+    nxt = np.flatnonzero(sl.pair_slab < sl.tri_hi[sl.pair_tri])
+    want = np.unique(np.stack([sl.pair_node[nxt], sl.pair_node[nxt + 1]], axis=1), axis=0)
+    assert len(want) > 10 and np.array_equal(sl.links, want)

@@ -420,7 +420,11 @@ def level_slabs(s: Surface, level: np.ndarray) -> Slabs:
 
     # a triangle reaching into the next slab links its two parts
     nxt = np.flatnonzero(pair_slab < hi[pair_tri])
-    links = _unique_rows(np.stack([pair_node[nxt], pair_node[nxt + 1]], axis=1))
+    a, b = pair_node[nxt], pair_node[nxt + 1]
+    # neighbouring triangles repeat their links: drop runs of one before the sort
+    run = np.ones(len(a), dtype=bool)
+    run[1:] = (a[1:] != a[:-1]) | (b[1:] != b[:-1])
+    links = _unique_rows(np.stack([a[run], b[run]], axis=1))
 
     # mid-slab iso-curves (marching triangles)
     mid = pair_slab + 0.5
