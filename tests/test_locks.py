@@ -203,3 +203,24 @@ def test_slab_links_are_every_distinct_pair_of_consecutive_slab_nodes_of_a_trian
     nxt = np.flatnonzero(sl.pair_slab < sl.tri_hi[sl.pair_tri])
     want = np.unique(np.stack([sl.pair_node[nxt], sl.pair_node[nxt + 1]], axis=1), axis=0)
     assert len(want) > 10 and np.array_equal(sl.links, want)
+
+
+def test_dijkstra_links_join_the_corners_facing_each_shared_edge():
+    from types import SimpleNamespace
+
+    from hairrig_usd.stages.locks import _edge_graph, surface
+
+    # a strip of two quads: four triangles, three interior edges
+    pts = np.array([[0, 0, 0], [1, 0, 0], [2, 0, 0], [0, 1, 0], [1, 1, 0], [2, 1, 0]], float)
+    s = surface(SimpleNamespace(points=pts, quads=np.array([[0, 1, 4, 3], [1, 2, 5, 4]])))
+    plain, linked = _edge_graph(s), _edge_graph(s, across=True)
+    extra = (linked - plain).tocoo()
+    got = {tuple(sorted(p)) for p in zip(extra.row.tolist(), extra.col.tolist())}
+    want = set()
+    for a, b in s.twins // 3:
+        ta, tb = set(s.tris[a].tolist()), set(s.tris[b].tolist())
+        want.add(tuple(sorted((ta - tb) | (tb - ta))))
+    assert len(want) == 3 and got == want
+    assert np.allclose(
+        extra.data, [np.linalg.norm(pts[i] - pts[j]) for i, j in zip(extra.row, extra.col)]
+    )

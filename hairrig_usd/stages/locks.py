@@ -238,10 +238,13 @@ def _edge_graph(s: Surface, across: bool = False) -> sparse.csr_matrix:
     n = len(s.points)
     e, w = s.edges, s.edge_len
     if across:
-        # the corner facing each twin side (01, 12, 20 face corners 2, 0, 1), by flat index:
-        # no copy of every triangle's corners reordered
-        side = s.twins
-        extra = s.tris.ravel()[side + np.where(side % 3 == 0, 2, -1)]
+        # the corner facing each twin side (01, 12, 20 face corners 2, 0, 1): the corners
+        # rotated once by slices, then one gather by side (quicker than the flat index of
+        # each, whose % 3 costs more than the copy)
+        t = s.tris
+        facing = np.empty_like(t)
+        facing[:, 0], facing[:, 1:] = t[:, 2], t[:, :2]
+        extra = facing.ravel()[s.twins]
         ok = extra[:, 0] != extra[:, 1]
         if not ok.all():  # a corner shared round an edge (a fold): no copy otherwise
             extra = extra[ok]
