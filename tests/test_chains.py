@@ -399,3 +399,17 @@ def test_pillar_vertices_are_each_pillars_distinct_vertices():
     }
     got = list(zip(r.tolist(), c.tolist()))
     assert len(got) == len(set(got)) and set(got) == want
+
+
+@pytest.mark.parametrize("n", [1, 2, 3, 8, 71])
+def test_short_median_is_numpys_median_bit_for_bit(n):
+    from hairrig_usd.stages.strands import short_median
+
+    x = np.random.default_rng(n).normal(size=n) * 1e3
+    want = float(np.median(x))
+    for given in (x, x.tolist(), x.astype(np.float32), tuple(x)):
+        assert short_median(given) == float(np.median(np.asarray(given, dtype=float)))
+    assert short_median(x) == want
+    assert short_median(np.arange(n)[::-1]) == float(np.median(np.arange(n)))  # ints: floats
+    assert np.isnan(short_median(np.r_[x, np.nan]))
+    assert short_median(np.r_[x, np.inf, -np.inf]) == float(np.median(np.r_[x, np.inf, -np.inf]))

@@ -247,9 +247,12 @@ def short_median(x) -> float:
     """``float(np.median(x))`` of a short sequence of floats, bit for bit (the middle value, or
     the mean of the middle two), without its overhead, which costs more than the sort on the
     short rows of lengths and widths here; np.median's own answer when empty or with a NaN."""
-    v = sorted(float(a) for a in x)
+    # an array's floats by tolist and the NaN test by one sum (NaN when any is, or when
+    # infinities cancel: np.median then) run in C, not a Python step per element
+    fast = isinstance(x, np.ndarray) and x.ndim == 1 and x.dtype.kind == "f"
+    v = sorted(x.tolist() if fast else map(float, x))
     n = len(v)
-    if n == 0 or any(a != a for a in v):
+    if n == 0 or math.isnan(sum(v)):
         return float(np.median(np.asarray(x, dtype=float)))
     return v[n // 2] if n % 2 else (v[n // 2 - 1] + v[n // 2]) / 2.0
 
