@@ -224,3 +224,23 @@ def test_dijkstra_links_join_the_corners_facing_each_shared_edge():
     assert np.allclose(
         extra.data, [np.linalg.norm(pts[i] - pts[j]) for i, j in zip(extra.row, extra.col)]
     )
+
+
+@pytest.mark.parametrize("with_keep", [False, True])
+def test_surface_keeps_the_quads_triangles_with_no_repeated_corner_in_order(with_keep):
+    from types import SimpleNamespace
+
+    from hairrig_usd.geometry.proximity import quad_triangles
+    from hairrig_usd.stages.locks import surface
+
+    rng = np.random.default_rng(6)
+    quads = rng.integers(0, 50, size=(200, 4))
+    quads[::3, 3] = quads[::3, 2]  # trapezoids: the apex repeated
+    quads[::7, 1] = quads[::7, 0]
+    keep = rng.random(200) < 0.7 if with_keep else None
+    s = surface(SimpleNamespace(points=rng.normal(size=(50, 3)), quads=quads), keep)
+    tris, src = quad_triangles(quads)
+    ok = (tris[:, 0] != tris[:, 1]) & (tris[:, 1] != tris[:, 2]) & (tris[:, 0] != tris[:, 2])
+    if keep is not None:
+        ok &= keep[src]
+    assert np.array_equal(s.tris, tris[ok]) and np.array_equal(s.tri_quad, src[ok])

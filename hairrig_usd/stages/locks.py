@@ -184,12 +184,26 @@ def _tri_areas(s: Surface, t: np.ndarray) -> np.ndarray:
 
 def surface(quads: QuadMesh, keep: np.ndarray | None = None) -> Surface:
     """Triangles of ``quads`` (the kept quads only, ``keep`` (q,) bool) with edges and pieces."""
-    tris, src = quad_triangles(quads.quads)
-    ok = (tris[:, 0] != tris[:, 1]) & (tris[:, 1] != tris[:, 2]) & (tris[:, 0] != tris[:, 2])
+    # quad_triangles' two triangles per quad (012, then 023), those with no repeated corner
+    # (a trapezoid's apex repeats) of the kept quads: tested on the quads' columns and
+    # gathered once, not built whole and then masked
+    q = np.asarray(quads.quads, dtype=np.int64)
+    c0, c1, c2, c3 = q[:, 0], q[:, 1], q[:, 2], q[:, 3]
+    diag = c0 != c2
+    ok1, ok2 = diag & (c0 != c1) & (c1 != c2), diag & (c2 != c3) & (c0 != c3)
     if keep is not None:
-        ok &= np.asarray(keep, bool)[src]
-    if not ok.all():  # most meshes have no degenerate or excluded triangle: no copies
-        tris, src = tris[ok], src[ok]
+        kept = np.asarray(keep, bool)
+        ok1 &= kept
+        ok2 &= kept
+    if ok1.all() and ok2.all():  # nothing degenerate or excluded
+        tris, src = quad_triangles(q)
+    else:
+        first, second = np.flatnonzero(ok1), np.flatnonzero(ok2)
+        tris = np.empty((len(first) + len(second), 3), dtype=np.int64)
+        tris[: len(first)] = q[first, :3]
+        tris[len(first) :, 0] = c0[second]
+        tris[len(first) :, 1:] = q[second, 2:4]
+        src = np.concatenate([first, second])
     n = len(quads.points)
     # one key per side (01, 12, 20); one stable sort of them (quick on the runs neighbouring
     # faces make) gives the unique edges and the sides sharing one; built in place (these
