@@ -1231,7 +1231,8 @@ def _absorb_caps(quads, belts, belt_pillar, pillars, ends, passes: int = 4):
         used[Q[~free].ravel()] = True
         # Only belts touching an end ring can qualify: look at their faces alone.
         near = np.zeros(len(belts.belts), dtype=bool)
-        near[face_belt[free & (end_of[Q] >= 0).any(axis=1)]] = True
+        ring = np.take(end_of, Q) >= 0  # any corner on a ring, by columns (any(axis=1) is slow)
+        near[face_belt[free & (ring[:, 0] | ring[:, 1] | ring[:, 2] | ring[:, 3])]] = True
         fa = np.nonzero(free & near[face_belt])[0]
         if len(fa) == 0:
             break
