@@ -1141,7 +1141,8 @@ def _cone_tips(cverts, cstart, end_k, inner_k, Q, nv) -> list[int | None]:
     # (ring, quad) pairs: every quad with a corner on a ring, once per such corner (harmless)
     touch = np.zeros(nv, dtype=bool)
     touch[rv] = True
-    cq = np.nonzero(touch[Q].any(axis=1))[0]
+    tq = np.take(touch, Q)  # by columns: any(axis=1) over (q, 4) is slow
+    cq = np.nonzero(tq[:, 0] | tq[:, 1] | tq[:, 2] | tq[:, 3])[0]
     corner = Q[cq].ravel()
     vo = np.argsort(rv, kind="stable")
     vs = rv[vo]
