@@ -40,7 +40,7 @@ from scipy.sparse.csgraph import connected_components, dijkstra
 
 from ..geometry.topology import unique_rows
 from ..geometry.triangulate import loop_cdt
-from ..geometry.vectors import norms
+from ..geometry.vectors import cross, norms
 from ..params import PillarParams
 from ..types import Belts, Diagnostic, Pillar, Pillars, QuadMesh
 
@@ -161,9 +161,9 @@ def _loop_shapes(pts: np.ndarray, ring_v: np.ndarray, off: np.ndarray, which: np
     m0_of = np.take(m0, loop_of, axis=0)
     a = P - m0_of
     b = np.take(P, nxt, axis=0) - m0_of
-    cr = np.cross(a, b)
+    cr = cross(a, b)  # np.cross's and np.linalg.norm's numbers, without their set-up
     avec = 0.5 * np.add.reduceat(cr, off[:-1], axis=0)
-    area = np.linalg.norm(avec, axis=1)
+    area = norms(avec)
     centre = np.zeros((len(n), 3))
     rmax = np.zeros(len(n))
     if len(which) == 0:
