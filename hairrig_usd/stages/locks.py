@@ -1112,8 +1112,12 @@ def _stations(
         (tri_lock >= 0) & (np.maximum(np.maximum(lv[:, 0], lv[:, 1]), lv[:, 2]) > 0)
     )
     tkey = tri_lock[mine] * stride + sl.slab[tri_node[mine]]
-    at = np.minimum(np.searchsorted(ukey, tkey), last)
-    hit = ukey[at] == tkey if len(ukey) else np.zeros(len(tkey), dtype=bool)
+    # each triangle's row by a table over the keys (locks x slabs: small), not a search
+    size = int(max(ukey.max(initial=-1), tkey.max(initial=-1))) + 1
+    row_of = np.full(size, -1, dtype=np.int64)
+    row_of[ukey] = row
+    at = row_of[tkey]
+    hit = at >= 0
     area = np.bincount(at[hit], _tri_areas(s, mine[hit]), len(ukey))
     return cen, spread, across, closed, area, on_cap, bounds, ukey % stride
 
