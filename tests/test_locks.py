@@ -193,3 +193,74 @@ def test_realistic_bare_cap_is_the_head(seed, space, defects):
     kinds = [lk.kind for lk in hair.locks]
     assert not chains.get(kinds.index("cap"))
     assert all(len(chains.get(i, [])) == 1 for i, k in enumerate(kinds) if k == "ahoge")
+
+
+def test_triangle_areas_by_columns_are_the_row_formula_bit_for_bit():
+    from types import SimpleNamespace
+
+    from hairrig_usd.geometry.vectors import cross, norms
+    from hairrig_usd.stages.locks import _tri_areas, surface
+
+    rng = np.random.default_rng(3)
+    pts = rng.normal(size=(60, 3)) * [1.0, 1e-3, 1e3]
+    quads = rng.integers(0, 60, size=(40, 4))
+    s = surface(SimpleNamespace(points=pts, quads=quads))  # surface reads these two only
+    t = np.array([0, 5, 5, len(s.tris) - 1, 2])
+    p = s.points[s.tris[t]]
+    want = 0.5 * norms(cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]))
+    assert np.array_equal(_tri_areas(s, t), want)
+
+
+def test_slab_links_are_every_distinct_pair_of_consecutive_slab_nodes_of_a_triangle():
+    from types import SimpleNamespace
+
+    from hairrig_usd.stages.locks import level_slabs, surface
+
+    rng = np.random.default_rng(4)
+    pts = rng.normal(size=(80, 3))
+    s = surface(SimpleNamespace(points=pts, quads=rng.integers(0, 80, size=(120, 4))))
+    sl = level_slabs(s, 3.0 * (pts[:, 1] - pts[:, 1].min()))
+    nxt = np.flatnonzero(sl.pair_slab < sl.tri_hi[sl.pair_tri])
+    want = np.unique(np.stack([sl.pair_node[nxt], sl.pair_node[nxt + 1]], axis=1), axis=0)
+    assert len(want) > 10 and np.array_equal(sl.links, want)
+
+
+def test_dijkstra_links_join_the_corners_facing_each_shared_edge():
+    from types import SimpleNamespace
+
+    from hairrig_usd.stages.locks import _edge_graph, surface
+
+    # a strip of two quads: four triangles, three interior edges
+    pts = np.array([[0, 0, 0], [1, 0, 0], [2, 0, 0], [0, 1, 0], [1, 1, 0], [2, 1, 0]], float)
+    s = surface(SimpleNamespace(points=pts, quads=np.array([[0, 1, 4, 3], [1, 2, 5, 4]])))
+    plain, linked = _edge_graph(s), _edge_graph(s, across=True)
+    extra = (linked - plain).tocoo()
+    got = {tuple(sorted(p)) for p in zip(extra.row.tolist(), extra.col.tolist())}
+    want = set()
+    for a, b in s.twins // 3:
+        ta, tb = set(s.tris[a].tolist()), set(s.tris[b].tolist())
+        want.add(tuple(sorted((ta - tb) | (tb - ta))))
+    assert len(want) == 3 and got == want
+    assert np.allclose(
+        extra.data, [np.linalg.norm(pts[i] - pts[j]) for i, j in zip(extra.row, extra.col)]
+    )
+
+
+@pytest.mark.parametrize("with_keep", [False, True])
+def test_surface_keeps_the_quads_triangles_with_no_repeated_corner_in_order(with_keep):
+    from types import SimpleNamespace
+
+    from hairrig_usd.geometry.proximity import quad_triangles
+    from hairrig_usd.stages.locks import surface
+
+    rng = np.random.default_rng(6)
+    quads = rng.integers(0, 50, size=(200, 4))
+    quads[::3, 3] = quads[::3, 2]  # trapezoids: the apex repeated
+    quads[::7, 1] = quads[::7, 0]
+    keep = rng.random(200) < 0.7 if with_keep else None
+    s = surface(SimpleNamespace(points=rng.normal(size=(50, 3)), quads=quads), keep)
+    tris, src = quad_triangles(quads)
+    ok = (tris[:, 0] != tris[:, 1]) & (tris[:, 1] != tris[:, 2]) & (tris[:, 0] != tris[:, 2])
+    if keep is not None:
+        ok &= keep[src]
+    assert np.array_equal(s.tris, tris[ok]) and np.array_equal(s.tri_quad, src[ok])

@@ -42,8 +42,8 @@ from scipy.sparse.csgraph import connected_components, dijkstra
 
 from ..geometry import polyline
 from ..geometry.proximity import contacts, quad_triangles
-from ..geometry.topology import unique_rows
-from ..geometry.vectors import cross, group_scatter, norms
+from ..geometry.topology import components, unique_rows
+from ..geometry.vectors import group_scatter, norms
 from ..params import LockParams
 from ..types import Diagnostic, Lock, Locks, QuadMesh
 from .roots import Head, bowls_over, fit_sphere, is_bowl
@@ -100,7 +100,7 @@ class Surface:
     @cached_property
     def edge_len(self) -> np.ndarray:
         """(e,) float length of each edge."""
-        return _distances(self.points, self.edges[:, 0], self.edges[:, 1])
+        return _distances(self.columns, self.edges[:, 0], self.edges[:, 1])
 
     def vertices_of(self, p: int) -> np.ndarray:
         """The vertices of piece ``p``, ascending (``piece == p`` without a pass over all)."""
@@ -157,24 +157,53 @@ def _sort_unique(key: np.ndarray):
     return sk[new], inv, order, new
 
 
-def _distances(points: np.ndarray, i: np.ndarray, j: np.ndarray) -> np.ndarray:
-    """|points[i] - points[j]| row by row, bit for bit as np.linalg.norm(axis=1) sums the
-    squares ((x² + y²) + z²), by coordinate columns: several times quicker on long lists."""
+def _distances(columns: np.ndarray, i: np.ndarray, j: np.ndarray) -> np.ndarray:
+    """|points[i] - points[j]| row by row from the points' (3, p) ``columns``
+    (:attr:`Surface.columns`), bit for bit as np.linalg.norm(axis=1) sums the squares
+    ((x² + y²) + z²), by coordinate: several times quicker on long lists."""
     out = np.zeros(len(i))
-    for k, c in enumerate(np.ascontiguousarray(np.asarray(points, dtype=float).T)):
+    for k, c in enumerate(columns):
         x = c[i] - c[j]
         out = out + x * x if k else x * x
     return np.sqrt(out)
 
 
+def _tri_areas(s: Surface, t: np.ndarray) -> np.ndarray:
+    """(k,) float areas of triangles ``t``, bit for bit ``0.5 * norms(cross(b - a, c - a))``,
+    by coordinate columns: gathering (k, 3, 3) corners and slicing them costs several times
+    more."""
+    c = s.columns
+    i, j, k = (s.tris[t, m] for m in range(3))
+    u = [c[m][j] - c[m][i] for m in range(3)]
+    v = [c[m][k] - c[m][i] for m in range(3)]
+    x = u[1] * v[2] - u[2] * v[1]
+    y = u[2] * v[0] - u[0] * v[2]
+    z = u[0] * v[1] - u[1] * v[0]
+    return 0.5 * np.sqrt((x * x + y * y) + z * z)
+
+
 def surface(quads: QuadMesh, keep: np.ndarray | None = None) -> Surface:
     """Triangles of ``quads`` (the kept quads only, ``keep`` (q,) bool) with edges and pieces."""
-    tris, src = quad_triangles(quads.quads)
-    ok = (tris[:, 0] != tris[:, 1]) & (tris[:, 1] != tris[:, 2]) & (tris[:, 0] != tris[:, 2])
+    # quad_triangles' two triangles per quad (012, then 023), those with no repeated corner
+    # (a trapezoid's apex repeats) of the kept quads: tested on the quads' columns and
+    # gathered once, not built whole and then masked
+    q = np.asarray(quads.quads, dtype=np.int64)
+    c0, c1, c2, c3 = q[:, 0], q[:, 1], q[:, 2], q[:, 3]
+    diag = c0 != c2
+    ok1, ok2 = diag & (c0 != c1) & (c1 != c2), diag & (c2 != c3) & (c0 != c3)
     if keep is not None:
-        ok &= np.asarray(keep, bool)[src]
-    if not ok.all():  # most meshes have no degenerate or excluded triangle: no copies
-        tris, src = tris[ok], src[ok]
+        kept = np.asarray(keep, bool)
+        ok1 &= kept
+        ok2 &= kept
+    if ok1.all() and ok2.all():  # nothing degenerate or excluded
+        tris, src = quad_triangles(q)
+    else:
+        first, second = np.flatnonzero(ok1), np.flatnonzero(ok2)
+        tris = np.empty((len(first) + len(second), 3), dtype=np.int64)
+        tris[: len(first)] = q[first, :3]
+        tris[len(first) :, 0] = c0[second]
+        tris[len(first) :, 1:] = q[second, 2:4]
+        src = np.concatenate([first, second])
     n = len(quads.points)
     # one key per side (01, 12, 20); one stable sort of them (quick on the runs neighbouring
     # faces make) gives the unique edges and the sides sharing one; built in place (these
@@ -223,15 +252,18 @@ def _edge_graph(s: Surface, across: bool = False) -> sparse.csr_matrix:
     n = len(s.points)
     e, w = s.edges, s.edge_len
     if across:
-        # the corner facing each twin side (01, 12, 20 face corners 2, 0, 1), by flat index:
-        # no copy of every triangle's corners reordered
-        side = s.twins
-        extra = s.tris.ravel()[side + np.where(side % 3 == 0, 2, -1)]
+        # the corner facing each twin side (01, 12, 20 face corners 2, 0, 1): the corners
+        # rotated once by slices, then one gather by side (quicker than the flat index of
+        # each, whose % 3 costs more than the copy)
+        t = s.tris
+        facing = np.empty_like(t)
+        facing[:, 0], facing[:, 1:] = t[:, 2], t[:, :2]
+        extra = facing.ravel()[s.twins]
         ok = extra[:, 0] != extra[:, 1]
         if not ok.all():  # a corner shared round an edge (a fold): no copy otherwise
             extra = extra[ok]
         e = np.concatenate([e, extra])
-        w = np.concatenate([w, _distances(s.points, extra[:, 0], extra[:, 1])])
+        w = np.concatenate([w, _distances(s.columns, extra[:, 0], extra[:, 1])])
     return sparse.coo_matrix((np.maximum(w, 1e-300), (e[:, 0], e[:, 1])), shape=(n, n)).tocsr()
 
 
@@ -399,14 +431,17 @@ def level_slabs(s: Surface, level: np.ndarray) -> Slabs:
     more = more[row]
     np.add(pa[more], k - k_lo[more], out=pa[m:])  # base[ta] + k
     np.add(pb[more], k - k_lo[more], out=pb[m:])
-    g = sparse.coo_matrix((np.ones(len(pa)), (pa, pb)), shape=(n_pairs, n_pairs))
-    n_nodes, pair_node = connected_components(g, directed=False)
+    n_nodes, pair_node = components(pa, pb, n_pairs)
     slab = np.zeros(n_nodes, dtype=np.int64)
     slab[pair_node] = pair_slab
 
     # a triangle reaching into the next slab links its two parts
     nxt = np.flatnonzero(pair_slab < hi[pair_tri])
-    links = _unique_rows(np.stack([pair_node[nxt], pair_node[nxt + 1]], axis=1))
+    a, b = pair_node[nxt], pair_node[nxt + 1]
+    # neighbouring triangles repeat their links: drop runs of one before the sort
+    run = np.ones(len(a), dtype=bool)
+    run[1:] = (a[1:] != a[:-1]) | (b[1:] != b[:-1])
+    links = _unique_rows(np.stack([a[run], b[run]], axis=1))
 
     # mid-slab iso-curves (marching triangles)
     mid = pair_slab + 0.5
@@ -1077,11 +1112,13 @@ def _stations(
         (tri_lock >= 0) & (np.maximum(np.maximum(lv[:, 0], lv[:, 1]), lv[:, 2]) > 0)
     )
     tkey = tri_lock[mine] * stride + sl.slab[tri_node[mine]]
-    at = np.minimum(np.searchsorted(ukey, tkey), last)
-    hit = ukey[at] == tkey if len(ukey) else np.zeros(len(tkey), dtype=bool)
-    p = s.points[s.tris[mine[hit]]]
-    tri_area = 0.5 * norms(cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]))
-    area = np.bincount(at[hit], tri_area, len(ukey))
+    # each triangle's row by a table over the keys (locks x slabs: small), not a search
+    size = int(max(ukey.max(initial=-1), tkey.max(initial=-1))) + 1
+    row_of = np.full(size, -1, dtype=np.int64)
+    row_of[ukey] = row
+    at = row_of[tkey]
+    hit = at >= 0
+    area = np.bincount(at[hit], _tri_areas(s, mine[hit]), len(ukey))
     return cen, spread, across, closed, area, on_cap, bounds, ukey % stride
 
 

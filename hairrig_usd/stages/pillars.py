@@ -40,7 +40,7 @@ from scipy.sparse.csgraph import connected_components, dijkstra
 
 from ..geometry.topology import unique_rows
 from ..geometry.triangulate import loop_cdt
-from ..geometry.vectors import norms
+from ..geometry.vectors import cross, norms
 from ..params import PillarParams
 from ..types import Belts, Diagnostic, Pillar, Pillars, QuadMesh
 
@@ -161,9 +161,9 @@ def _loop_shapes(pts: np.ndarray, ring_v: np.ndarray, off: np.ndarray, which: np
     m0_of = np.take(m0, loop_of, axis=0)
     a = P - m0_of
     b = np.take(P, nxt, axis=0) - m0_of
-    cr = np.cross(a, b)
+    cr = cross(a, b)  # np.cross's and np.linalg.norm's numbers, without their set-up
     avec = 0.5 * np.add.reduceat(cr, off[:-1], axis=0)
-    area = np.linalg.norm(avec, axis=1)
+    area = norms(avec)
     centre = np.zeros((len(n), 3))
     rmax = np.zeros(len(n))
     if len(which) == 0:
@@ -1141,7 +1141,8 @@ def _cone_tips(cverts, cstart, end_k, inner_k, Q, nv) -> list[int | None]:
     # (ring, quad) pairs: every quad with a corner on a ring, once per such corner (harmless)
     touch = np.zeros(nv, dtype=bool)
     touch[rv] = True
-    cq = np.nonzero(touch[Q].any(axis=1))[0]
+    tq = np.take(touch, Q)  # by columns: any(axis=1) over (q, 4) is slow
+    cq = np.nonzero(tq[:, 0] | tq[:, 1] | tq[:, 2] | tq[:, 3])[0]
     corner = Q[cq].ravel()
     vo = np.argsort(rv, kind="stable")
     vs = rv[vo]
@@ -1231,7 +1232,8 @@ def _absorb_caps(quads, belts, belt_pillar, pillars, ends, passes: int = 4):
         used[Q[~free].ravel()] = True
         # Only belts touching an end ring can qualify: look at their faces alone.
         near = np.zeros(len(belts.belts), dtype=bool)
-        near[face_belt[free & (end_of[Q] >= 0).any(axis=1)]] = True
+        ring = np.take(end_of, Q) >= 0  # any corner on a ring, by columns (any(axis=1) is slow)
+        near[face_belt[free & (ring[:, 0] | ring[:, 1] | ring[:, 2] | ring[:, 3])]] = True
         fa = np.nonzero(free & near[face_belt])[0]
         if len(fa) == 0:
             break

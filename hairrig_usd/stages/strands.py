@@ -15,14 +15,16 @@ Closed round pieces such as hair balls (:func:`round_pieces`) get a single bone 
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 from scipy import sparse
 
 from ..geometry import polyline
+from ..geometry.topology import components
 from ..geometry.vectors import norms
-from ..types import Belts, Pillars, QuadMesh, StrandKind
+from ..types import Belts, Pillar, Pillars, QuadMesh, StrandKind
 
 
 @dataclass(frozen=True)
@@ -105,6 +107,27 @@ def sheet_chain_count(width: float, length: float, max_aspect: float, belts: int
     return int(min(belts, max(1, math.ceil(x))))  # per sheet: no numpy scalar on the way
 
 
+def _pillar_vertices(
+    quads: QuadMesh, belts: Belts, ps: Sequence[Pillar]
+) -> tuple[np.ndarray, np.ndarray]:
+    """Every distinct (pillar, vertex) of the pillars' quads, as (pillar, vertex) (k,) int
+    arrays in no particular order, without a sort per pillar: each vertex's one pillar is
+    stamped on it (any of its pillars), and only the corners of its other pillars (the few
+    along rows two pillars share) are sorted."""
+    nv = len(quads.points)
+    bl = [b for p in ps for b in p.belts]
+    faces = [belts.belts[b].faces for b in bl]
+    per_belt = np.repeat(np.arange(len(ps)), [len(p.belts) for p in ps])
+    corner_p = np.repeat(np.repeat(per_belt, [len(f) for f in faces]), 4)
+    corner_v = quads.quads[np.concatenate(faces)].ravel()
+    stamp = np.full(nv, -1, dtype=np.int64)
+    stamp[corner_v] = corner_p
+    other = corner_p != stamp[corner_v]
+    key = np.unique(corner_p[other] * nv + corner_v[other])
+    touched = np.flatnonzero(stamp >= 0)
+    return np.concatenate([stamp[touched], key // nv]), np.concatenate([touched, key % nv])
+
+
 def _pillar_strands(
     quads: QuadMesh, belts: Belts, pillars: Pillars, max_aspect: float
 ) -> list[Strand]:
@@ -118,13 +141,7 @@ def _pillar_strands(
     lines = [np.asarray(p.centers, dtype=float) for p in ps]
     radii = [np.asarray(p.radii, dtype=float) for p in ps]
     widths = np.array([2 * float(np.mean(r)) if len(r) else 0.0 for r in radii])
-    rows, cols = [], []
-    for i, p in enumerate(ps):
-        f = np.concatenate([belts.belts[b].faces for b in p.belts])
-        v = np.unique(quads.quads[f])
-        rows.append(np.full(len(v), i))
-        cols.append(v)
-    r, c = np.concatenate(rows), np.concatenate(cols)
+    r, c = _pillar_vertices(quads, belts, ps)
     inc = sparse.csr_matrix((np.ones(len(r)), (r, c)), shape=(len(ps), len(quads.points)))
     shared = (inc @ inc.T).tocoo()
     stations = np.array([len(x) for x in lines])
@@ -230,9 +247,12 @@ def short_median(x) -> float:
     """``float(np.median(x))`` of a short sequence of floats, bit for bit (the middle value, or
     the mean of the middle two), without its overhead, which costs more than the sort on the
     short rows of lengths and widths here; np.median's own answer when empty or with a NaN."""
-    v = sorted(float(a) for a in x)
+    # an array's floats by tolist and the NaN test by one sum (NaN when any is, or when
+    # infinities cancel: np.median then) run in C, not a Python step per element
+    fast = isinstance(x, np.ndarray) and x.ndim == 1 and x.dtype.kind == "f"
+    v = sorted(x.tolist() if fast else map(float, x))
     n = len(v)
-    if n == 0 or any(a != a for a in v):
+    if n == 0 or math.isnan(sum(v)):
         return float(np.median(np.asarray(x, dtype=float)))
     return v[n // 2] if n % 2 else (v[n // 2 - 1] + v[n // 2]) / 2.0
 
@@ -553,10 +573,7 @@ def _quad_components(q: np.ndarray, nv: int) -> np.ndarray:
     ``connected_components`` numbers the quad-by-quad graph): from the vertex graph of the
     quads' sides, far smaller than the quad-by-quad one."""
     e0, e1 = q[:, :3].ravel(), q[:, 1:].ravel()
-    graph = sparse.coo_matrix((np.ones(len(e0), dtype=np.int8), (e0, e1)), shape=(nv, nv))
-    from scipy.sparse.csgraph import connected_components
-
-    _, vlab = connected_components(graph, directed=False)
+    _, vlab = components(e0, e1, nv)
     ql = vlab[q[:, 0]]
     first = np.full(int(vlab.max()) + 1, len(ql), dtype=np.int64)
     np.minimum.at(first, ql, np.arange(len(ql)))
