@@ -264,6 +264,12 @@ def add_rig_options(p: argparse.ArgumentParser, *, outputs: bool = False) -> Non
         metavar="F",
         help="weld distance as a fraction of the bounding-box diagonal",
     )
+    rig.add_argument(
+        "--no-uv-seams",
+        action="store_true",
+        help="weld across UV seams too (by default cards side by side, each its own UV island, "
+        "stay apart)",
+    )
     rig.add_argument("--no-pillars", action="store_true", help="do not merge belts into pillars")
     rig.add_argument(
         "--pillar-engine",
@@ -396,6 +402,8 @@ def _params(args: argparse.Namespace):
     pre = params.preprocess
     if args.weld_tolerance is not None:
         pre = replace(pre, weld_tolerance=args.weld_tolerance)
+    if args.no_uv_seams:
+        pre = replace(pre, uv_seams=False)
     return replace(
         params,
         preprocess=pre,

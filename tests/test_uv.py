@@ -171,3 +171,24 @@ def test_fused_cards_get_a_chain_each_only_with_uvs():
     assert locks([replace(m, uv=None) for m in hair.meshes()]) < 4
     welded = replace(params, preprocess=PreprocessParams(uv_seams=False))
     assert locks(hair.meshes(), welded) < 4
+
+
+def test_usdrig_reads_st_and_no_uv_seams_welds_them(tmp_path):
+    """As a user runs it: ``usdrig`` on a stage whose ``primvars:st`` lays each fused card out
+    as its own island gives a chain a card; ``--no-uv-seams`` welds the seams, fewer chains."""
+    import json
+
+    from hairrig_usd.cli import main
+    from hairrig_usd.testing.usdstage import write_realistic_stage
+
+    hair = R.make_head("fused_cards", 0)
+    src = write_realistic_stage(tmp_path / "fused.usda", hair)
+    cards = sum(lk.kind == "fused_card" for lk in hair.rigged_locks)
+
+    def chains(*extra: str) -> int:
+        report = tmp_path / "r.json"
+        assert main([str(src), "--all", "-q", "--dry-run", "--report", str(report), *extra]) == 0
+        return json.loads(report.read_text())["chains"]
+
+    seamed, welded = chains(), chains("--no-uv-seams")
+    assert seamed - welded >= cards - 4 > 0
