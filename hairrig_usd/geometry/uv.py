@@ -11,8 +11,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import sparse
-from scipy.sparse.csgraph import connected_components
+
+from .topology import components, fan_triangles
+from .vectors import cross, norms
 
 
 def corner_uvs(uv: np.ndarray | None, n_corners: int) -> np.ndarray | None:
@@ -87,8 +88,7 @@ def face_islands(
         d = np.abs(uv[sd.at(corners, s1, end)] - uv[sd.at(corners, s2, end)])
         match &= (d[:, 0] <= tol) & (d[:, 1] <= tol)
     f1, f2 = sd.face[s1[match]], sd.face[s2[match]]
-    g = sparse.coo_matrix((np.ones(len(f1)), (f1, f2)), shape=(m, m)).tocsr()
-    _, lab = connected_components(g, directed=False)
+    _, lab = components(f1, f2, m)
     # number the islands by their first face
     first = np.full(int(lab.max()) + 1, m, dtype=np.int64)
     np.minimum.at(first, lab, np.arange(m))
@@ -103,10 +103,6 @@ def face_mean_uv(counts: np.ndarray, uv: np.ndarray) -> np.ndarray:
     face = np.repeat(np.arange(len(counts)), counts)
     out = np.stack([np.bincount(face, uv[:, k], len(counts)) for k in range(2)], axis=1)
     return out / np.maximum(counts, 1)[:, None]
-
-
-def _norms(v: np.ndarray) -> np.ndarray:
-    return np.sqrt(np.einsum("ij,ij->i", v, v))
 
 
 def _group_range(group: np.ndarray, values: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
@@ -124,17 +120,6 @@ def _group_range(group: np.ndarray, values: np.ndarray, n: int) -> tuple[np.ndar
         lo[some] = np.minimum.reduceat(v, start, axis=0)
         hi[some] = np.maximum.reduceat(v, start, axis=0)
     return lo, hi
-
-
-def _fan(counts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Fan triangles of polygons as flat corner indices ((t, 3) int) and their face ((t,))."""
-    counts = np.asarray(counts, dtype=np.int64)
-    start = np.cumsum(counts) - counts
-    n_tri = np.maximum(counts - 2, 0)
-    face = np.repeat(np.arange(len(counts)), n_tri)
-    k = np.arange(len(face)) - np.repeat(np.cumsum(n_tri) - n_tri, n_tri)
-    s = start[face]
-    return np.stack([s, s + k + 1, s + k + 2], axis=1), face
 
 
 def seams_apart(
@@ -181,12 +166,12 @@ def seams_apart(
         return corners, island
     # each meeting pair's border length against the islands' extents (bounding box diagonals)
     lo, hi = _group_range(island[sd.face], points[corners], n_isl)
-    extent = _norms(hi - lo)
+    extent = norms(hi - lo)
     s1 = sd.s1[seam]
     ia, ib = island[f1[seam]], island[f2[seam]]
     pairs, inv = np.unique(np.minimum(ia, ib) * n_isl + np.maximum(ia, ib), return_inverse=True)
     inv = inv.reshape(-1)
-    border = np.bincount(inv, _norms(points[corners[s1]] - points[corners[sd.nxt[s1]]]))
+    border = np.bincount(inv, norms(points[corners[s1]] - points[corners[sd.nxt[s1]]]))
     pa, pb = np.divmod(pairs, n_isl)
     cut_pair = (np.minimum(extent[pa], extent[pb]) >= min_length) & (
         border >= along * np.maximum(extent[pa], extent[pb])
@@ -205,15 +190,15 @@ def seams_apart(
         lo_, hi_ = _group_range(inv, fv[f], len(pairs))
         cut_pair &= (v_range[p] > 0) & (hi_ - lo_ >= along * v_range[p])
     # side by side: centroids a width apart (area over extent)
-    tri_c, tri_f = _fan(counts)
+    tri_c, tri_f = fan_triangles(counts, np.arange(len(corners)))  # as corner numbers
     cp = points[corners[tri_c]]
-    area = 0.5 * _norms(np.cross(cp[:, 1] - cp[:, 0], cp[:, 2] - cp[:, 0]))
+    area = 0.5 * norms(cross(cp[:, 1] - cp[:, 0], cp[:, 2] - cp[:, 0]))
     ti = island[tri_f]
     tot = np.maximum(np.bincount(ti, area, n_isl), 1e-300)
     mid = cp.mean(axis=1)
     cen = np.stack([np.bincount(ti, area * mid[:, k], n_isl) for k in range(3)], 1) / tot[:, None]
     width = tot / np.maximum(extent, 1e-300)
-    cut_pair &= _norms(cen[pa] - cen[pb]) >= apart * np.minimum(width[pa], width[pb])
+    cut_pair &= norms(cen[pa] - cen[pb]) >= apart * np.minimum(width[pa], width[pb])
     if not cut_pair.any():
         return corners, island
     # Corners of one vertex stay one vertex unless it lies on a parted edge; then the corners
@@ -234,8 +219,7 @@ def seams_apart(
     first[corners[plain][::-1]] = plain[::-1]
     links.append(np.stack([plain, first[corners[plain]]], 1))
     e = np.concatenate(links)
-    g = sparse.coo_matrix((np.ones(len(e)), (e[:, 0], e[:, 1])), shape=(nc, nc)).tocsr()
-    _, lab = connected_components(g, directed=False)
+    _, lab = components(e[:, 0], e[:, 1], nc)
     # one vertex per (vertex, group): the group with the first corner keeps its index
     g_first = np.full(int(lab.max()) + 1, nc, dtype=np.int64)
     np.minimum.at(g_first, lab, np.arange(nc))
