@@ -77,3 +77,26 @@ def test_components_are_scipys_labels_with_repeats_and_any_order():
     count, labels = components(a, b, n)
     assert count == want[0] and np.array_equal(labels, want[1])
     assert components(a[:0], b[:0], 4)[0] == 4
+
+
+def test_group_sum_adds_each_groups_rows():
+    from hairrig_usd.geometry.vectors import group_sum
+
+    rng = np.random.default_rng(2)
+    x, g = rng.normal(size=(50, 4)), rng.integers(0, 6, 50)
+    want = np.stack([x[g == k].sum(axis=0) for k in range(7)])  # group 6 is empty
+    assert np.allclose(group_sum(x, g, 7), want, rtol=1e-12, atol=1e-12)
+
+
+def test_direction_spread_tells_a_cap_from_a_strip():
+    from hairrig_usd.stages.roots import direction_spread
+
+    rng = np.random.default_rng(4)
+    th = np.r_[rng.uniform(0.0, 1.2, 300), rng.uniform(0.2, 1.2, 300)]  # from +Y
+    ph = np.r_[rng.uniform(0.0, 2 * np.pi, 300), rng.uniform(0.0, 0.1, 300)]
+    d = np.stack([np.sin(th) * np.sin(ph), np.cos(th), np.sin(th) * np.cos(ph)], axis=1)
+    group = np.repeat([0, 1], 300)  # a cap round the crown, a strip running down from it
+    m, spread = direction_spread(d, group, 2)
+    assert np.allclose(norms(m), 1.0)
+    assert m[0] @ [0.0, 1.0, 0.0] > 0.95  # the cap's mean direction is up
+    assert spread[0] > 0.3 > 0.05 > spread[1]

@@ -33,3 +33,9 @@ def group_scatter(x: np.ndarray, group: np.ndarray, n: int) -> np.ndarray:
     bins = (np.asarray(group, dtype=np.int64)[:, None] * 9 + np.arange(9)).ravel()
     pairs = x[:, :, None] * x[:, None, :]
     return np.bincount(bins, pairs.ravel(), 9 * n).reshape(n, 3, 3)
+
+
+def group_sum(x: np.ndarray, group: np.ndarray, n: int) -> np.ndarray:
+    """(n, k) float: each group's sum of its rows of ``x`` ((m, k) float, ``group`` (m,) int in
+    [0, n)), a ``bincount`` per column (each adds its group's values in row order)."""
+    return np.stack([np.bincount(group, x[:, c], n) for c in range(x.shape[1])], axis=1)

@@ -46,7 +46,7 @@ from ..geometry.topology import components, unique_rows
 from ..geometry.vectors import group_scatter, norms
 from ..params import LockParams
 from ..types import Diagnostic, Lock, Locks, QuadMesh
-from .roots import Head, bowls_over, fit_sphere, is_bowl
+from .roots import Head, bowls_over, direction_spread, empty_radius, fit_sphere, is_bowl
 from .strands import Strand, point_distance, sheet_chain_count, short_median
 
 # An open cross-section bent no further than a semicircle is at most 1.33 times as long as twice
@@ -812,27 +812,17 @@ def _touching(s: Surface, probe: np.ndarray, flat: np.ndarray, touch: float) -> 
 
 def _broad_pieces(s: Surface, which: np.ndarray, center: np.ndarray, least: float = 0.2):
     """(n_pieces,) bool: the pieces of ``which`` whose vertices cover a broad patch of
-    directions from ``center``: a spread (standard deviation, radians) of at least ``least``
-    both ways. A scalp cap does; a card lying along the scalp, a bang over the forehead, is a
-    narrow strip. All pieces at once: the middle eigenvalue of each piece's covariance of its
-    directions, less their mean direction (a piece's squared singular values over its size)."""
+    directions from ``center`` (:func:`~hairrig_usd.stages.roots.direction_spread` at least
+    ``least`` radians). A scalp cap does; a card lying along the scalp, a bang over the
+    forehead, is a narrow strip. All pieces at once."""
     out = np.zeros(s.n_pieces, dtype=bool)
     v = s.by_piece[which[s.piece[s.by_piece]]]
     if len(v) == 0:
         return out
-    p = s.piece[v]
-    pieces, start, n = np.unique(p, return_index=True, return_counts=True)
     d = s.points[v] - center
     d = d / np.maximum(norms(d), 1e-300)[:, None]
-    m = np.add.reduceat(d, start, axis=0)
-    m = m / np.maximum(norms(m), 1e-300)[:, None]
-    rank = np.repeat(np.arange(len(pieces)), n)  # each vertex's piece among ``pieces``
-    m = m[rank]
-    t = d - np.einsum("ij,ij->i", d, m)[:, None] * m
-    t = t - (np.add.reduceat(t, start, axis=0) / n[:, None])[rank]
-    cov = np.add.reduceat(t[:, :, None] * t[:, None, :], start, axis=0) / n[:, None, None]
-    mid = np.linalg.eigvalsh(cov)[:, 1]  # ascending: the middle one
-    out[pieces] = np.sqrt(np.maximum(mid, 0.0)) >= least
+    pieces, rank = np.unique(s.piece[v], return_inverse=True)
+    out[pieces] = direction_spread(d, rank.reshape(-1), len(pieces))[1] >= least
     return out
 
 
@@ -1275,8 +1265,6 @@ def merge_layers(
     n = len(locks)
     if n < 2:
         return locks
-    from scipy.sparse.csgraph import connected_components as components
-
     depth = closeness if depth is None else depth
     f = np.linspace(0.0, 1.0, 12)
     samples = np.stack([polyline.at_fractions(lk.line, f) for lk in locks])  # (n, 12, 3)
@@ -1335,8 +1323,7 @@ def merge_layers(
     if not good:
         return locks
     g = np.asarray(good)
-    graph = sparse.coo_matrix((np.ones(len(g)), (g[:, 0], g[:, 1])), shape=(n, n))
-    _, label = components(graph, directed=False)
+    _, label = components(g[:, 0], g[:, 1], n)
     out = []
     for lab in np.unique(label):  # groups: as many as locks at most
         members = [locks[k] for k in np.flatnonzero(label == lab)]
@@ -1428,9 +1415,8 @@ def _hull_may_cut_head(head: Head, hair: np.ndarray) -> bool:
         return True
     up = np.asarray(head.up, dtype=float)
     up = up / np.linalg.norm(up)
-    c = np.asarray(head.center, dtype=float)
-    below = float(c @ up - np.min(hair @ up))
-    return below <= float(np.sqrt(np.min(np.einsum("ij,ij->i", hair - c, hair - c))))
+    below = float(np.asarray(head.center, dtype=float) @ up - np.min(hair @ up))
+    return below <= empty_radius(hair, head.center)
 
 
 def refit_on_caps(

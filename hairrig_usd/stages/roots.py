@@ -27,9 +27,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import sparse
 
-from ..geometry.vectors import cross
+from ..geometry.vectors import cross, group_scatter, group_sum, norms
 from ..types import QuadMesh
 from .strands import Strand
 
@@ -426,16 +425,26 @@ def is_bowl(points: np.ndarray, tris: np.ndarray, center: np.ndarray) -> bool:
     return _footprint_fill(points, tris, center) >= 0.7
 
 
-# the upper triangle of a 3x3 matrix as pairs of columns, and the six back into the matrix
-_I, _J = np.triu_indices(3)
-_SYM = np.array([[0, 1, 2], [1, 3, 4], [2, 4, 5]])
+def empty_radius(hair: np.ndarray, center: np.ndarray) -> float:
+    """The radius of the ball about ``center`` empty of ``hair`` ((n, 3) float): its distance
+    to the nearest hair point (a few centres: no tree)."""
+    d = hair - np.asarray(center, dtype=float)
+    return float(np.sqrt(np.min(np.einsum("ij,ij->i", d, d))))
 
 
-def _group_sum(group: np.ndarray, n: int) -> sparse.csr_matrix:
-    """(n, len(group)) sparse matrix whose product with per-row columns sums them by
-    ``group``: many columns' sums in one pass (a bincount each would pass over all rows)."""
-    m = len(group)
-    return sparse.csr_matrix((np.ones(m), (group, np.arange(m))), shape=(n, m))
+def direction_spread(d: np.ndarray, group: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Unit directions ``d`` ((m, 3) float) in ``n`` groups (``group`` (m,) int): each group's
+    mean direction ((n, 3) unit) and how broad a patch its directions cover ((n,) float, radians):
+    the standard deviation across the mean direction the narrower way (the square root of the
+    middle eigenvalue of the covariance of the directions less their mean direction). A scalp
+    cap covers a broad patch seen from the head's centre; a strip along the scalp does not."""
+    cnt = np.maximum(np.bincount(group, minlength=n), 1)
+    m = group_sum(d, group, n)
+    m /= np.maximum(norms(m), 1e-300)[:, None]
+    t = d - np.einsum("ij,ij->i", d, m[group])[:, None] * m[group]
+    t -= (group_sum(t, group, n) / cnt[:, None])[group]
+    cov = group_scatter(t, group, n) / cnt[:, None, None]
+    return m, np.sqrt(np.maximum(np.linalg.eigvalsh(cov)[:, 1], 0.0))  # ascending: the middle
 
 
 def bowls_over(
@@ -468,11 +477,7 @@ def bowls_over(
 
     est = np.asarray(estimate, dtype=float)
     hair = np.asarray(hair, dtype=float)
-
-    def empty_radius(c: np.ndarray) -> float:  # a few centres: no tree
-        return float(np.sqrt(np.min(np.einsum("ij,ij->i", hair - c, hair - c))))
-
-    empty = empty_radius(est)
+    empty = empty_radius(hair, est)
     keep = quad_piece >= 0
     quads, quad_piece = quads[keep], quad_piece[keep]
     if len(quads) == 0:
@@ -485,46 +490,36 @@ def bowls_over(
     # every piece's least-squares sphere (fit_sphere) at once: about the piece's mean the
     # normal equations part into 4 S x = 2 sum(p |p|^2) for the centre's offset x (S the sum
     # of p p^T) and r^2 = |x|^2 + mean |p|^2
-    group = _group_sum(lab, n)
-    mean = (group @ points[used]) / np.maximum(cnt, 1)[:, None]
+    mean = group_sum(points[used], lab, n) / np.maximum(cnt, 1)[:, None]
     p = points[used] - mean[lab]
     pp = np.einsum("ij,ij->i", p, p)
-    sums = group @ np.column_stack([p[:, _I] * p[:, _J], p * pp[:, None], pp])
-    S = sums[:, _SYM]
-    x = 0.5 * np.einsum("pij,pj->pi", np.linalg.pinv(S), sums[:, 6:9])
+    x = 0.5 * np.einsum(
+        "pij,pj->pi", np.linalg.pinv(group_scatter(p, lab, n)), group_sum(p * pp[:, None], lab, n)
+    )
     center = mean + x
-    radius = np.sqrt(np.einsum("ij,ij->i", x, x) + sums[:, 9] / np.maximum(cnt, 1))
+    radius = np.sqrt(np.einsum("ij,ij->i", x, x) + np.bincount(lab, pp, n) / np.maximum(cnt, 1))
     maybe = (cnt >= 6) & (np.linalg.norm(center - est, axis=1) < radius)
-    if not maybe.any():
-        return []
     # an estimate whose empty ball reaches a bowl, short of the bowl's own spread, is at its
     # centre already: only a bowl well beyond it says the estimate is off
     maybe &= empty < (1.0 - BOWL_SPREAD) * radius
     if not maybe.any():
         return []
     # each piece's directions from its centre: their mean above the centre, their spread
-    # across it (the middle eigenvalue of their covariance less the mean direction) broad
+    # across it broad
     sel = maybe[lab]
     lab, used = lab[sel], used[sel]
     d = points[used] - center[lab]
-    d /= np.maximum(np.linalg.norm(d, axis=1), 1e-300)[:, None]
-    group = _group_sum(lab, n)
-    m = group @ d
-    m /= np.maximum(np.linalg.norm(m, axis=1), 1e-300)[:, None]
+    d /= np.maximum(norms(d), 1e-300)[:, None]
+    m, spread = direction_spread(d, lab, n)
     if up is not None:
         maybe &= m @ _unit(np.asarray(up, dtype=float)) > 0
-    t = d - np.einsum("ij,ij->i", d, m[lab])[:, None] * m[lab]
-    tsums = group @ np.column_stack([t[:, _I] * t[:, _J], t])
-    c2 = tsums[:, _SYM]
-    tm = tsums[:, 6:9] / np.maximum(cnt, 1)[:, None]
-    cov = c2 / np.maximum(cnt, 1)[:, None, None] - tm[:, :, None] * tm[:, None, :]
-    maybe &= np.sqrt(np.maximum(np.linalg.eigvalsh(cov)[:, 1], 0.0)) >= least
+    maybe &= spread >= least
     out = []
     order = np.argsort(lab, kind="stable")
     start = np.searchsorted(lab[order], np.arange(n))
     for k in np.flatnonzero(maybe):  # broad bowls round the estimate: few
         vid = used[order[start[k] : start[k] + cnt[k]]]
-        if empty_radius(center[k]) < max(empty, (1.0 - BOWL_SPREAD) * radius[k]):
+        if empty_radius(hair, center[k]) < max(empty, (1.0 - BOWL_SPREAD) * radius[k]):
             continue  # hair inside the sphere, or a smaller empty ball than the estimate's
         local = np.searchsorted(vid, quad_triangles(quads[quad_piece == k])[0])
         if is_bowl(points[vid], local, center[k]):
