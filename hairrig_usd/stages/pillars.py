@@ -38,7 +38,7 @@ import numpy as np
 from scipy.sparse import coo_matrix, csr_matrix
 from scipy.sparse.csgraph import connected_components, dijkstra
 
-from ..geometry.topology import unique_rows
+from ..geometry.topology import components, unique_rows
 from ..geometry.triangulate import loop_cdt
 from ..geometry.vectors import cross, norms
 from ..params import PillarParams
@@ -1102,8 +1102,7 @@ def _break_cycles(links: np.ndarray, nloop: int) -> np.ndarray:
     """Drop one link of every ring of loops (a tube closed on itself) so bundles are paths."""
     if len(links) == 0:
         return links
-    g = coo_matrix((np.ones(len(links)), (links[:, 0], links[:, 1])), shape=(nloop,) * 2)
-    ncomp, comp = connected_components(g, directed=False)
+    ncomp, comp = components(links[:, 0], links[:, 1], nloop)
     deg = np.bincount(links[:, :2].ravel(), minlength=nloop)
     has_end = np.zeros(ncomp, dtype=bool)
     has_end[comp[deg <= 1]] = True
