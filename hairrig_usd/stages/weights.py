@@ -59,16 +59,20 @@ def _incidence(quads: QuadMesh, quad_chain: np.ndarray) -> sparse.csr_matrix:
     )
 
 
-def _ramp(u: np.ndarray) -> np.ndarray:
+def _ramp(u: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
     """0 below 0, 1 above 1; between, rising fast then levelling off (ease-out, 1 - (1-u)^2).
+    ``out``: where to write it (``u`` itself may be, for no temporaries).
 
     Skinning blends positions turned about the joint with unturned ones; the farther a blended
     vertex is from the joint, the more a change of weight swings it sideways, so the weight
     should change most near the joint. Against a linear ramp (24% stretch along the strand at a
     30-degree bend) or smoothstep (15%), the ease-out stretches it about 6%.
     """
-    u = np.clip(u, 0.0, 1.0)
-    return 1.0 - (1.0 - u) ** 2
+    r = np.maximum(u, 0.0, out=out)
+    np.minimum(r, 1.0, out=r)
+    np.subtract(1.0, r, out=r)
+    r **= 2
+    return np.subtract(1.0, r, out=r)
 
 
 def straight_run(joints: np.ndarray, at: np.ndarray, tol: float, limit: float) -> np.ndarray:
@@ -166,11 +170,7 @@ def banded_weights(
     span_p = np.concatenate([np.ones(pad), span[1:bones]])
     slot = last[None, :] + np.arange(BAND - 1)[:, None]  # (BAND - 1, n)
     r = (t - at_p[slot]) / span_p[slot]
-    np.maximum(r, 0.0, out=r)
-    np.minimum(r, 1.0, out=r)
-    np.subtract(1.0, r, out=r)
-    r **= 2
-    np.subtract(1.0, r, out=r)  # _ramp's arithmetic
+    _ramp(r, out=r)
     for j in range(1, BAND - 1):  # nested ramps: no weight goes negative (a running minimum,
         np.minimum(r[j - 1], r[j], out=r[j])  # row by row: 4x quicker than accumulate's)
     w = np.empty((BAND, n))
