@@ -232,9 +232,9 @@ class LockParams:
     smooth: int = 4  # Laplacian passes over a level-set centre line (its ends stay put)
     max_bands: int = 8  # chains across a lock wide for its length, at most
     cap_lead: float = 2.0  # a chain below a cap starts this many lock widths above its edge
-    # Locks lying on one another (layered sheets) are one when their lines run this x their
-    # mean width apart or nearer across their width (locks side by side are about one width
-    # apart) and layer_depth x it off their faces (stacked cards lie a gap or a few apart)
+    # Locks lying on one another (layered sheets) are one when their lines run this x the
+    # narrower one's width apart or nearer across their width (locks side by side are about one
+    # width apart) and layer_depth x it off their faces (stacked cards lie a gap or a few apart)
     merge_layers: bool = True
     layer_closeness: float = 0.35
     layer_depth: float = 0.5
