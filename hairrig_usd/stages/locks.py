@@ -43,7 +43,7 @@ from scipy.sparse.csgraph import connected_components, dijkstra
 from ..geometry import polyline
 from ..geometry.proximity import contacts, quad_triangles
 from ..geometry.topology import components, unique_rows
-from ..geometry.vectors import group_scatter, norms
+from ..geometry.vectors import group_scatter, group_sum, norms
 from ..params import LockParams
 from ..types import Diagnostic, Lock, Locks, QuadMesh
 from .roots import Head, bowls_over, direction_spread, empty_radius, fit_sphere, is_bowl
@@ -601,6 +601,10 @@ def tips(
     p = parent[kid]
     # the sibling continuing the parent's branch is the one whose far leaf is the parent's
     elder = leaf[kid] == leaf[p]
+    # A reach is a whole number of slabs, and the default lengths are whole numbers of the
+    # default slab: an exact tie, which rounding would settle differently at another scale
+    # (Uka at 100x lost 7 of its 69 locks). Ties count, at any scale.
+    min_length = min_length * (1.0 - 1e-9)
     reach = (far[kid] - slab[p]) * step[kid]
     # a branch much narrower than where it parts (a lock off a cap) hangs min_aspect x its own
     # width; a fork of a lock into parts about as wide as it must reach fork_aspect x its width
@@ -952,7 +956,7 @@ def wrapping(
     rel = sl.seg_mid - head.center
     r = norms(rel)
     u = rel / np.maximum(r, 1e-300)[:, None]
-    mean = np.stack([np.bincount(sl.seg_node, u[:, k], sl.n) for k in range(3)], 1)
+    mean = group_sum(u, sl.seg_node, sl.n).astype(float)  # float when there are no segments
     mean /= np.maximum(np.linalg.norm(mean, axis=1), 1e-300)[:, None]
     angle = np.arccos(np.clip(np.einsum("ij,ij->i", u, mean[sl.seg_node]), -1.0, 1.0))
     widest = np.zeros(sl.n)
