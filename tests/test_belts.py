@@ -502,7 +502,7 @@ def original_quads(mesh: QuadMesh, hair: HairMesh, quads: np.ndarray) -> np.ndar
     key = {frozenset(q.tolist()): i for i, q in enumerate(quads)}
     out = np.full(mesh.n_quads, -1)
     for i, (f0, _) in enumerate(mesh.quad_source.tolist()):
-        corners = frozenset(mesh.vertex_map[tris[f0]].tolist())
+        corners = frozenset(tris[f0].tolist())  # input numbers, as ``quads``
         out[i] = next(v for k, v in key.items() if corners <= k)
     return out
 

@@ -221,9 +221,10 @@ def test_bits_follow_their_strand_and_loose_bits_ride_rigidly():
     )
     rig = _run([_mesh(pts2, quads2)], head_center=HEAD)
     qc = rig.meshes[0].chains.quad_chain
+    fq = rig.meshes[0].quads.face_quad  # the quad each input face became
     assert len(rig.chains) == 1
-    assert qc[len(quads)] == 0  # the welded flap follows the tube's chain
-    assert qc[len(quads) + 1] == -1  # the scrap rides on the hair root joint
+    assert qc[fq[len(quads)]] == 0  # the welded flap follows the tube's chain
+    assert qc[fq[len(quads) + 1]] == -1  # the scrap rides on the hair root joint
 
 
 def test_a_lock_over_the_crown_hangs_from_where_it_leaves_the_scalp():

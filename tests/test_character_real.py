@@ -184,11 +184,16 @@ def _objects(shot: Shot) -> dict[str, str]:
 @pytest.mark.skipif(not HAS_BPY, reason="bpy (Blender as a module) is not installed")
 def test_blender_plays_the_hair_with_the_head(character, blender_runs):
     (_, plain), (_, rigged) = blender_runs(character)
-    # every vertex that is not hair moves exactly as in the shot without the rig
+    # every vertex that is not hair moves as in the shot without the rig, to float32 rounding
+    # (its weights are its own, bit for bit; Blender sums its bones in an order the skeleton's
+    # joints set, which moves a few by one unit in the last place)
     hair_of = {o: character.result.hair_prims[p] for p, o in _objects(character).items()}
     compared = 0
     for key, keep in body_vertices(plain, hair_of):
-        assert np.array_equal(plain[key][:, keep], rigged[key][:, keep]), key
+        size = float(np.ptp(plain[key][0], axis=0).max())
+        np.testing.assert_allclose(
+            rigged[key][:, keep], plain[key][:, keep], rtol=0, atol=1e-6 * size, err_msg=key
+        )
         compared += len(keep)
     assert compared > 1000
     _, b = character.stages()

@@ -27,6 +27,15 @@ def quad_set(quads: np.ndarray) -> set[tuple[int, ...]]:
     return {tuple(sorted(q)) for q in np.asarray(quads).tolist()}
 
 
+def input_quads(result) -> np.ndarray:
+    """The quads in the input's vertex numbers (a welded vertex as its first input vertex):
+    the quad mesh numbers its vertices in the canonical order of the surface, not the input's."""
+    n = len(result.vertex_map)
+    first = np.full(len(result.points), n, dtype=np.int64)
+    np.minimum.at(first, result.vertex_map, np.arange(n))
+    return first[result.quads]
+
+
 def original_quads_recovered(result, points, quads) -> float:
     """Share of the generator's quads found (as welded vertex sets) among the output quads."""
     # map generator vertices to welded vertices by position
@@ -60,7 +69,7 @@ def test_two_triangles_make_one_quad():
     mesh = mg.hair_mesh(pts, [3, 3], [0, 1, 2, 0, 2, 3])
     r = preprocess(mesh, PreprocessParams())
     assert r.n_quads == 1
-    assert quad_set(r.quads) == {(0, 1, 2, 3)}
+    assert quad_set(input_quads(r)) == {(0, 1, 2, 3)}
     assert r.quad_source.tolist() == [[0, 1]]
     assert r.face_quad.tolist() == [0, 0]
     assert r.stats["tri_pair_share"] == 1.0
@@ -74,7 +83,7 @@ def test_triangulated_grid_gives_back_exactly_its_quads():
     counts, idx, tri_quad = mg.triangulate(quads, rng)
     r = preprocess(mg.hair_mesh(pts, counts, idx))
     assert r.n_quads == 30
-    assert quad_set(r.quads) == quad_set(quads)
+    assert quad_set(input_quads(r)) == quad_set(quads)
     # each quad's two sources are the two halves of one generator quad
     assert np.all(tri_quad[r.quad_source[:, 0]] == tri_quad[r.quad_source[:, 1]])
     assert r.stats["n_trapezoids"] == 0
@@ -99,7 +108,7 @@ def test_seam_split_vertices_weld_back():
     r = preprocess(mg.hair_mesh(spts, scounts, sidx))
     assert len(r.points) == len(pts)
     assert r.stats["weld_merged"] == len(spts) - len(pts)
-    assert quad_set(r.quads) == quad_set(quads)
+    assert quad_set(input_quads(r)) == quad_set(quads)
     # every copy maps to the vertex it was split from
     _, near = __import__("scipy.spatial", fromlist=["cKDTree"]).cKDTree(pts).query(spts)
     assert len(set(zip(near.tolist(), r.vertex_map.tolist(), strict=True))) == len(pts)
@@ -128,7 +137,7 @@ def test_double_sided_card_sets_duplicates_aside():
     assert np.all(r.face_twin[:m] == -1)
     # each reversed copy names the face it repeats
     assert np.array_equal(r.face_twin[m:], np.arange(m))
-    assert quad_set(r.quads) == quad_set(quads)
+    assert quad_set(input_quads(r)) == quad_set(quads)
     assert any(d.code == "faces-duplicate" for d in r.diagnostics)
     # quads and tris alike: a double-sided quad card
     qc, qi = mg.as_polygons(quads)
@@ -187,7 +196,7 @@ def test_welding_turns_a_quad_into_a_triangle_that_still_pairs():
     # quad 0,1,4,2 collapses to triangle 0,1,2 (4 welds onto 2); triangle 0,2,3 pairs with it
     r = preprocess(mg.hair_mesh(pts, [4, 3], [0, 1, 4, 2, 0, 2, 3]))
     assert r.n_quads == 1
-    assert quad_set(r.quads) == {(0, 1, 2, 3)}
+    assert quad_set(input_quads(r)) == {(0, 1, 2, 3)}
 
 
 @pytest.mark.parametrize("k", [5, 6, 7, 8, 9])
@@ -213,14 +222,14 @@ def test_ngon_split_into_quads_along_its_length(k):
     for s, t in zip(used, used[1:], strict=False):
         cut = sorted(s & t)
         assert len(cut) == 2
-        d = pts[cut[0]] - pts[cut[1]]
+        d = r.points[cut[0]] - r.points[cut[1]]
         assert abs(d[0]) > abs(d[1]) * 0.2
 
 
 def test_lone_triangle_becomes_trapezoid_with_apex_repeated():
     pts = np.array([[0, 0, 0], [0.2, 0, 0], [0.1, 3, 0]], float)
     r = preprocess(mg.hair_mesh(pts, [3], [1, 2, 0]))
-    assert r.quads.tolist() == [[0, 1, 2, 2]]  # shortest edge 0-1, apex 2, winding kept
+    assert input_quads(r).tolist() == [[0, 1, 2, 2]]  # shortest edge 0-1, apex 2, winding kept
     assert r.quad_source.tolist() == [[0, -1]]
     assert r.stats["n_trapezoids"] == 1
     assert r.stats["tri_pair_share"] == 0.0

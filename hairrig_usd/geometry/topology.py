@@ -245,3 +245,98 @@ def components(a: np.ndarray, b: np.ndarray, n: int) -> tuple[int, np.ndarray]:
     g.has_canonical_format = True  # not so: see above
     count, labels = connected_components(g, directed=False)
     return int(count), labels
+
+
+def canonical_points(points: np.ndarray) -> np.ndarray:
+    """An order of points that depends on where they are alone: (n,) int, new point ``i`` is
+    point ``order[i]``.
+
+    Points are sorted along a Z-order curve through their bounding box (so neighbours keep
+    nearby numbers, as the phases' sorts and gathers like), points in one cell of it by x, y, z;
+    points at one position keep their input order among themselves. With
+    :func:`canonical_faces` after it, two exports that number one surface differently get the
+    same numbering, so every tie the phases break by index is broken the same way.
+    """
+    points = np.asarray(points, dtype=np.float64)
+    cols = points.T
+    return _sorted_by(_z_order(points), lambda sub: (cols[2][sub], cols[1][sub], cols[0][sub]))
+
+
+def canonical_faces(
+    face_counts: np.ndarray, face_indices: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """An order of faces and their corners that depends on their (canonically numbered,
+    :func:`canonical_points`) indices alone: each face turned to start at its least index (its
+    winding kept), faces sorted by that index, its neighbours in the face (the lesser first)
+    and the corner count; faces with one key (a face and its reverse) keep their input order.
+
+    Returns ``face_order`` (m,) (new face ``i`` is face ``face_order[i]``) and
+    ``corner_order`` (sum(face_counts),) (the input corner of each new corner): the new faces
+    are ``face_counts[face_order]`` with indices ``face_indices[corner_order]``.
+    """
+    counts = np.asarray(face_counts, dtype=np.int64)
+    r = np.asarray(face_indices, dtype=np.int64)
+    m = len(counts)
+    offsets = face_offsets(counts)
+    corner_face = corner_faces(counts)
+    # the first corner of each face holding its least index
+    least = np.full(m, np.iinfo(np.int64).max)
+    np.minimum.at(least, corner_face, r)
+    at = np.arange(len(r), dtype=np.int64)
+    first = np.full(m, len(r), dtype=np.int64)
+    np.minimum.at(first, corner_face, np.where(r == least[corner_face], at, len(r)))
+    turn = first - offsets[:-1]  # (m,) corners to turn each face by
+    c = np.maximum(counts, 1)
+
+    def key(j: int) -> np.ndarray:  # the index at corner j of each turned face, -1 past its end
+        got = r[np.minimum(offsets[:-1] + (turn + j) % c, max(len(r) - 1, 0))] if m else r[:0]
+        return np.where(counts > j % c, got, -1)
+
+    # keyed by the least corner and its two neighbours, whichever way round: a face and its
+    # reverse (the two sides of a double-sided card) tie, and keep their input order, so the
+    # side an export writes first is the one kept, card by card
+    after, before = key(1), np.where(counts > 2, key(-1), -1)
+    lo, hi = np.minimum(after, before), np.maximum(after, before)
+    top = int(r.max(initial=0)) + 2
+    face_order = _sorted_by(key(0) * top + (lo + 1), lambda sub: (counts[sub], hi[sub]))
+    new_counts = counts[face_order]
+    new_face = np.repeat(face_order, new_counts)
+    j = at - np.repeat(face_offsets(new_counts)[:-1], new_counts)
+    return face_order, offsets[new_face] + (j + turn[new_face]) % c[new_face]
+
+
+def _z_order(points: np.ndarray) -> np.ndarray:
+    """(n,) uint64 position of each point along a Z-order (Morton) curve through its bounding
+    box, 21 bits an axis."""
+    code = np.zeros(len(points), dtype=np.uint64)
+    if len(points) == 0:
+        return code
+    for axis, col in enumerate(np.ascontiguousarray(points.T)):  # reductions along rows: quick
+        lo, ext = col.min(), col.max() - col.min()
+        v = ((col - lo) * ((2**21 - 1) / (ext if ext > 0 else 1.0))).astype(np.uint64)
+        # spread the axis's bits two apart, then interleave
+        for shift, mask in (
+            (32, 0x1F00000000FFFF), (16, 0x1F0000FF0000FF), (8, 0x100F00F00F00F00F),
+            (4, 0x10C30C30C30C30C3), (2, 0x1249249249249249),
+        ):  # fmt: skip
+            v = (v | (v << np.uint64(shift))) & np.uint64(mask)
+        code |= v << np.uint64(axis)
+    return code
+
+
+def _sorted_by(key: np.ndarray, then) -> np.ndarray:
+    """Stable argsort of (n,) ``key``; runs of equal keys (few) sorted on by the keys
+    ``then(rows)`` gives for those rows (a tuple for ``np.lexsort``, most significant last)."""
+    order = np.argsort(key, kind="stable")
+    k = key[order]
+    tie = np.flatnonzero(k[1:] == k[:-1])
+    if len(tie) == 0:
+        return order
+    in_run = np.zeros(len(order), dtype=bool)
+    in_run[tie] = True
+    in_run[tie + 1] = True
+    pos = np.flatnonzero(in_run)
+    run = np.cumsum(np.r_[True, k[pos[1:]] != k[pos[:-1]]])  # a run's rows stay together
+    rows = order[pos]
+    order[pos] = rows[np.lexsort((*then(rows), run))]
+    return order

@@ -24,6 +24,8 @@ The Hausdorff deviation of the result from the input is always reported in ``sta
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import connected_components
@@ -1261,10 +1263,47 @@ def preprocess(
     if diag is None:
         diag = bbox_diagonal(points_in)
     diag = float(diag) if diag and np.isfinite(diag) and diag > 0 else 1.0
-    tol = params.weld_tolerance * diag
-
-    points, vertex_map = weld(points_in, tol)
     uv = corner_uvs(mesh.uv, len(indices)) if params.uv_seams else None
+    # The phases break ties by index (which triangles pair, which face of a double-sided card
+    # is kept, which branch is the elder): numbered in an order set by the shape alone, an
+    # export that numbers the same hair differently gets the same rig. The faces are ordered
+    # by their welded corners, so a card's back face and its front compare the same way.
+    vo = topology.canonical_points(points_in)
+    rank = np.empty(len(vo), dtype=np.int64)
+    rank[vo] = np.arange(len(vo))
+    points_c, indices_r = points_in[vo], rank[indices]
+    welded = weld(points_c, params.weld_tolerance * diag)
+    fo, co = topology.canonical_faces(counts, welded[1][indices_r])
+    q = _quads(
+        mesh.name, points_c, counts[fo], indices_r[co], None if uv is None else uv[co], params,
+        diag, welded,
+    )  # fmt: skip
+    # back to the input's numbering of points and faces
+    face_quad = np.empty_like(q.face_quad)
+    face_quad[fo] = q.face_quad
+    face_twin = np.empty_like(q.face_twin)
+    face_twin[fo] = np.where(q.face_twin >= 0, fo[np.maximum(q.face_twin, 0)], -1)
+    src = np.where(q.quad_source >= 0, fo[np.maximum(q.quad_source, 0)], -1)
+    return replace(
+        q, vertex_map=q.vertex_map[rank], quad_source=src, face_quad=face_quad,
+        face_twin=face_twin,
+    )  # fmt: skip
+
+
+def _quads(
+    name: str,
+    points_in: np.ndarray,
+    counts: np.ndarray,
+    indices: np.ndarray,
+    uv: np.ndarray | None,
+    params: PreprocessParams,
+    diag: float,
+    welded: tuple[np.ndarray, np.ndarray],
+) -> QuadMesh:
+    """:func:`preprocess` of a checked mesh in its canonical order, welded (``weld``'s points
+    and vertex map)."""
+    tol = params.weld_tolerance * diag
+    points, vertex_map = welded
     if uv is not None:
         points, vertex_map = _part_seams(
             points, vertex_map, counts, indices, uv, params.uv_seam_length * diag
@@ -1337,7 +1376,7 @@ def preprocess(
         "bump_faces_removed": float(n_bump),
         "bump_loose_faces": float(binfo.get("loose_faces", 0)),
     }
-    diagnostics = _diagnostics(mesh.name, status, len(lone), n_ngons)
+    diagnostics = _diagnostics(name, status, len(lone), n_ngons)
     return QuadMesh(
         points=points,
         quads=quads,
