@@ -313,3 +313,16 @@ def test_realistic_smoke(capsys):
         assert rc == (1 if data["tables"]["hairrig"]["failing"] else 0)
     else:
         assert rc == 0
+
+
+@pytest.mark.real
+def test_real_invariance_smoke(real_data, capsys):
+    from benchmarks import real, real_invariance
+
+    assert real_invariance.main(["--data", str(real_data), "--only", *real.SMOKE]) == 0
+    data = json.loads((ROOT / "benchmarks" / "out" / "real_invariance.json").read_text())
+    rows = data["variants"]
+    assert set(rows) == set(real_invariance.VARIANTS)
+    for name in ("as read", "renumbered", "triangles", "centimetres"):
+        assert [r["same"] for r in rows[name]] == [True]
+    assert "same rig" in capsys.readouterr().out
