@@ -13,22 +13,16 @@ Writes ``benchmarks/out/real_budget.json``.
 
 from __future__ import annotations
 
-import argparse
-from pathlib import Path
-
 import numpy as np
 
 from benchmarks import metrics, real
-from benchmarks.common import OUT, REAL, data_absent, finish, fmt_table, run_rigger, write_json
+from benchmarks.common import OUT, finish, fmt_table, real_models_args, run_rigger, write_json
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description="authored-chain recall under a chain budget")
-    ap.add_argument("--data", type=Path, default=REAL)
-    ap.add_argument("--only", nargs="*", default=(), help="these models only")
-    args = ap.parse_args(argv)
-    if (absent := data_absent("real_budget", args.data)) is not None:
-        return absent
+    args = real_models_args("real_budget", "authored-chain recall under a chain budget", argv)
+    if isinstance(args, int):
+        return args
     work = OUT / "real_budget"
     work.mkdir(parents=True, exist_ok=True)
     rows, results = [], []

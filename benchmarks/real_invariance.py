@@ -17,14 +17,12 @@ Skips (exit 0) when the data folder is absent. Writes ``benchmarks/out/real_inva
 
 from __future__ import annotations
 
-import argparse
 import time
-from pathlib import Path
 
 import numpy as np
 
 from benchmarks import metrics, real
-from benchmarks.common import OUT, REAL, data_absent, fmt_table, write_json
+from benchmarks.common import OUT, fmt_table, real_models_args, write_json
 from hairrig_usd.testing import variants as V
 
 VARIANTS = ("as read", "renumbered", "triangles", "centimetres", "mirrored", "turned 35°")
@@ -46,12 +44,9 @@ def _variant(name: str, meshes: list, up: np.ndarray) -> tuple[list, np.ndarray]
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description="the rig under renumbering, units and mirrors")
-    ap.add_argument("--data", type=Path, default=REAL)
-    ap.add_argument("--only", nargs="*", default=(), help="these models only")
-    args = ap.parse_args(argv)
-    if (absent := data_absent("real_invariance", args.data)) is not None:
-        return absent
+    args = real_models_args("real_invariance", "the rig under renumbering, units and mirrors", argv)
+    if isinstance(args, int):
+        return args
     import hairrig_adapters
     from pxr import Usd
 
