@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .topology import components, fan_triangles
-from .vectors import cross, norms
+from .vectors import cross, group_sum, norms
 
 
 def corner_uvs(uv: np.ndarray | None, n_corners: int) -> np.ndarray | None:
@@ -101,7 +101,7 @@ def face_mean_uv(counts: np.ndarray, uv: np.ndarray) -> np.ndarray:
     """(m, 2) float64 mean UV of each face's corners (0 for a face with none)."""
     counts = np.asarray(counts, dtype=np.int64)
     face = np.repeat(np.arange(len(counts)), counts)
-    out = np.stack([np.bincount(face, uv[:, k], len(counts)) for k in range(2)], axis=1)
+    out = group_sum(uv, face, len(counts))
     return out / np.maximum(counts, 1)[:, None]
 
 
@@ -196,7 +196,7 @@ def seams_apart(
     ti = island[tri_f]
     tot = np.maximum(np.bincount(ti, area, n_isl), 1e-300)
     mid = cp.mean(axis=1)
-    cen = np.stack([np.bincount(ti, area * mid[:, k], n_isl) for k in range(3)], 1) / tot[:, None]
+    cen = group_sum(area[:, None] * mid, ti, n_isl) / tot[:, None]
     width = tot / np.maximum(extent, 1e-300)
     cut_pair &= norms(cen[pa] - cen[pb]) >= apart * np.minimum(width[pa], width[pb])
     if not cut_pair.any():

@@ -744,9 +744,7 @@ def find_cap_pieces(
     pts = s.points
     sp = s.piece[probe]
     cnt = np.maximum(np.bincount(sp, minlength=s.n_pieces), 1)
-    root = (
-        np.stack([np.bincount(sp, pts[probe, k], s.n_pieces) for k in range(3)], 1) / cnt[:, None]
-    )
+    root = group_sum(pts[probe], sp, s.n_pieces) / cnt[:, None]
     used = np.flatnonzero(s.piece >= 0)
     far = norms(pts[used] - root[s.piece[used]])
     order = np.lexsort((-far, s.piece[used]))
@@ -1078,7 +1076,7 @@ def _stations(
     stride = int(slab.max(initial=0)) + 1
     ukey, inv, order, new = _sort_unique(seg_lock[ok] * stride + slab)
     w = np.maximum(np.bincount(inv, seg_len, len(ukey)).astype(float), 1e-300)
-    cen = np.stack([np.bincount(inv, seg_len * mid[:, k], len(ukey)) for k in range(3)], 1)
+    cen = group_sum(seg_len[:, None] * mid, inv, len(ukey))
     cen = cen.astype(float).reshape(-1, 3) / w[:, None]
     # each row's largest distance from its centroid: one reduceat over the sort (ufunc.at is
     # slow)
@@ -1161,7 +1159,7 @@ def _bands(
         m = band == k
         _, inv = np.unique(slab[m], return_inverse=True)
         w = np.maximum(np.bincount(inv, length[m]), 1e-300)
-        c = np.stack([np.bincount(inv, length[m] * mid[m, j]) for j in range(3)], 1) / w[:, None]
+        c = group_sum(length[m][:, None] * mid[m], inv, len(w)) / w[:, None]
         if len(c) >= 2:
             lines.append((polyline.smooth(c, passes), w))
     if len(lines) < 2:

@@ -34,7 +34,7 @@ from scipy.spatial import cKDTree
 from ..errors import GeometryError
 from ..geometry import topology
 from ..geometry.uv import corner_uvs, seams_apart
-from ..geometry.vectors import cross
+from ..geometry.vectors import cross, group_sum
 from ..params import PreprocessParams
 from ..types import Diagnostic, HairMesh, QuadMesh
 
@@ -105,11 +105,7 @@ def weld(points: np.ndarray, tolerance: float) -> tuple[np.ndarray, np.ndarray]:
     relabel[np.argsort(first, kind="stable")] = np.arange(n_groups, dtype=np.int64)
     vertex_map = relabel[labels]
     size = np.bincount(vertex_map, minlength=n_groups).astype(np.float64)
-    welded = np.stack(
-        [np.bincount(vertex_map, weights=points[:, c], minlength=n_groups) for c in range(3)],
-        axis=1,
-    )
-    return welded / size[:, None], vertex_map
+    return group_sum(points, vertex_map, n_groups) / size[:, None], vertex_map
 
 
 # cells a little wider than the tolerance, so that rounding in the cell index never puts two
@@ -491,9 +487,7 @@ def _area_vectors(points: np.ndarray, counts: np.ndarray, indices: np.ndarray) -
     first = indices[topology.face_offsets(counts)[:-1]][face]
     rel = points[indices] - points[first]
     cr = cross(rel, rel[topology.next_corners(counts)])
-    return 0.5 * np.stack(
-        [np.bincount(face, weights=cr[:, c], minlength=len(counts)) for c in range(3)], axis=1
-    )
+    return 0.5 * group_sum(cr, face, len(counts))
 
 
 # ----------------------------------------------------------------------------------------------

@@ -23,7 +23,7 @@ from scipy import sparse
 
 from ..geometry import polyline
 from ..geometry.topology import components
-from ..geometry.vectors import norms
+from ..geometry.vectors import group_sum, norms
 from ..types import Belts, Pillar, Pillars, QuadMesh, StrandKind
 
 
@@ -606,7 +606,7 @@ def round_pieces(quads: QuadMesh, strands: list[Strand]) -> tuple[np.ndarray, li
     cv = vc[used]
     nvert = np.bincount(cv, minlength=ncomp)
     pts = np.asarray(quads.points, dtype=float)[used]
-    mean = np.stack([np.bincount(cv, pts[:, k], ncomp) for k in range(3)], axis=1)
+    mean = group_sum(pts, cv, ncomp)
     d = pts - np.take(mean / np.maximum(nvert, 1)[:, None], cv, axis=0)
     scatter = np.empty((ncomp, 3, 3))
     for i in range(3):
