@@ -53,14 +53,19 @@ def data_absent(name: str, folder: Path) -> int | None:
     return 0
 
 
-def real_models_args(name: str, description: str, argv: list[str] | None):
-    """The options of a benchmark over the real models (``--data``, ``--only``): the parsed
-    arguments, or the exit status when the data folder is absent (:func:`data_absent`)."""
+def real_models_args(
+    name: str, description: str, argv: list[str] | None, extra: Sequence[tuple[str, str]] = ()
+):
+    """The options of a benchmark over the real models (``--data``, ``--only``, and ``extra``
+    switches as (flag, help)): the parsed arguments, or the exit status when the data folder is
+    absent (:func:`data_absent`)."""
     import argparse
 
     ap = argparse.ArgumentParser(description=description)
     ap.add_argument("--data", type=Path, default=REAL)
     ap.add_argument("--only", nargs="*", default=(), help="these models only")
+    for flag, text in extra:
+        ap.add_argument(flag, action="store_true", help=text)
     args = ap.parse_args(argv)
     absent = data_absent(name, args.data)
     return args if absent is None else absent

@@ -10,7 +10,10 @@ judges them. "same rig" counts the models whose chains are the original's, joint
 (to 1e-6 of the hair's size): renumbering, triangles and units must give 7 of 7; a mirror or
 a turn orders the points another way, and the table shows how much the ties then move.
 
-    python -m benchmarks.real_invariance [--only MODEL ...]
+The 64 heads of :mod:`benchmarks.realistic` are rigged the same ways (in process, without the
+scoring): their chain count in all, and how many heads got the same rig.
+
+    python -m benchmarks.real_invariance [--only MODEL ...] [--no-realistic]
 
 Skips (exit 0) when the data folder is absent. Writes ``benchmarks/out/real_invariance.json``.
 """
@@ -43,15 +46,47 @@ def _variant(name: str, meshes: list, up: np.ndarray) -> tuple[list, np.ndarray]
     return [V.transformed(m, mat) for m in meshes], np.linalg.inv(mat)
 
 
+def _params(up: np.ndarray):
+    from hairrig_usd.params import ChainParams, RigParams
+
+    return RigParams(chains=ChainParams(up=tuple(map(float, up))))
+
+
+def _realistic(run, params_for) -> dict[str, dict]:
+    """Per variant: the realistic suite's chains in all and the heads rigged the same."""
+    from benchmarks.realistic import cases
+    from hairrig_usd.testing import realistic as R
+
+    out = {v: {"chains": 0, "same": 0, "heads": 0} for v in VARIANTS}
+    for case in cases(smoke=False):
+        hair = R.make_head(
+            case["style"], case["seed"], space=case["space"], defects=case["defects"],
+            n_locks=case["n_locks"],
+        )  # fmt: skip
+        meshes, up = hair.meshes(), np.asarray(hair.up, float)
+        first = None
+        for name in VARIANTS:
+            moved, back = _variant(name, meshes, up)
+            chains = [c.joints @ back.T for c in run(moved, params_for(up)).chains]
+            first = chains if first is None else first
+            row = out[name]
+            row["chains"] += len(chains)
+            row["heads"] += 1
+            row["same"] += V.same_chains(first, chains, 1e-6 * hair.diag)
+    return out
+
+
 def main(argv: list[str] | None = None) -> int:
-    args = real_models_args("real_invariance", "the rig under renumbering, units and mirrors", argv)
+    args = real_models_args(
+        "real_invariance", "the rig under renumbering, units and mirrors", argv,
+        extra=[("--no-realistic", "leave out the realistic heads")],
+    )  # fmt: skip
     if isinstance(args, int):
         return args
     import hairrig_adapters
     from pxr import Usd
 
     from hairrig_usd import pipeline
-    from hairrig_usd.params import ChainParams, RigParams
     from hairrig_usd.usd import read
 
     by_variant: dict[str, list[dict]] = {v: [] for v in VARIANTS}
@@ -69,7 +104,7 @@ def main(argv: list[str] | None = None) -> int:
         )
         diag = float(np.linalg.norm(np.ptp(pts, axis=0)))
         judged = metrics.judge_authored(metrics.authored_chains(model.bones), pts, tris, diag)
-        params = RigParams(chains=ChainParams(up=tuple(up)))
+        params = _params(up)
         first = None
         for name in VARIANTS:
             moved, back = _variant(name, meshes, up)
@@ -103,10 +138,19 @@ def main(argv: list[str] | None = None) -> int:
         "joints / authored", "same rig", "models that moved (their chains)",
     ]  # fmt: skip
     text = fmt_table(head, rows)
+    heads = {} if args.no_realistic else _realistic(pipeline.run, params_for=_params)
+    if heads:
+        text += "\n\nthe realistic suite's heads\n\n" + fmt_table(
+            ["written as", "chains", "same rig"],
+            [[n, r["chains"], f"{r['same']} / {r['heads']}"] for n, r in heads.items()],
+        )
     print(text)
-    write_json(OUT / "real_invariance.json", {"variants": by_variant, "table": text})
+    write_json(
+        OUT / "real_invariance.json", {"variants": by_variant, "realistic": heads, "table": text}
+    )
     must = ("as read", "renumbered", "triangles", "centimetres")
     broken = [n for n in must if not all(r["same"] for r in by_variant[n])]
+    broken += [f"{n} (realistic)" for n in must if heads and heads[n]["same"] < heads[n]["heads"]]
     if broken:
         print(f"real_invariance: the rig changed when written as: {', '.join(broken)}")
     return 1 if broken else 0

@@ -37,10 +37,12 @@ def characters() -> Path:
 
 @pytest.hookimpl(hookwrapper=True)
 def pytest_runtest_makereport(item, call):
-    """Under HAIRRIG_REQUIRE_DATA a real-data test that skips, for whatever reason, fails."""
+    """Under HAIRRIG_REQUIRE_DATA a real-data test that skips, for whatever reason, fails (an
+    expected failure, ``xfail``, ran: it stays one)."""
     outcome = yield
     rep = outcome.get_result()
-    if rep.skipped and data.required() and item.get_closest_marker("real") is not None:
+    ran = hasattr(rep, "wasxfail")
+    if rep.skipped and not ran and data.required() and item.get_closest_marker("real") is not None:
         rep.outcome = "failed"
         reason = rep.longrepr[2] if isinstance(rep.longrepr, tuple) else rep.longrepr
         rep.longrepr = f"real-data test skipped while {data.REQUIRE_ENV} is set: {reason}"

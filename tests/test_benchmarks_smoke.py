@@ -319,7 +319,8 @@ def test_realistic_smoke(capsys):
 def test_real_invariance_smoke(real_data, capsys):
     from benchmarks import real, real_invariance
 
-    assert real_invariance.main(["--data", str(real_data), "--only", *real.SMOKE]) == 0
+    argv = ["--data", str(real_data), "--only", *real.SMOKE, "--no-realistic"]
+    assert real_invariance.main(argv) == 0
     data = json.loads((ROOT / "benchmarks" / "out" / "real_invariance.json").read_text())
     rows = data["variants"]
     assert set(rows) == set(real_invariance.VARIANTS)

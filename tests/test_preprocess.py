@@ -682,8 +682,13 @@ def test_welding_and_pairing_recover_the_quads(kind, seed, double):
     assert len(r.points) == len(pts)
     m = mesh.n_faces
     if double:
-        assert r.stats["duplicates_dropped"] == m // 2
-        assert np.all(r.face_twin[m // 2 :] >= 0)
+        # of each face and its reversed copy, one is set aside and names the other
+        h = m // 2
+        assert r.stats["duplicates_dropped"] == h
+        front, back = r.face_twin[:h], r.face_twin[h:]
+        assert np.all((front >= 0) != (back >= 0))
+        assert np.all(front[front >= 0] == np.flatnonzero(front >= 0) + h)
+        assert np.all(back[back >= 0] == np.flatnonzero(back >= 0))
     # structural invariants
     assert r.quads.min() >= 0 and r.quads.max() < len(r.points)
     assert np.all(r.face_quad[r.face_twin >= 0] == -1)

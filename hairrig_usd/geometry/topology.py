@@ -263,12 +263,17 @@ def canonical_points(points: np.ndarray) -> np.ndarray:
 
 
 def canonical_faces(
-    face_counts: np.ndarray, face_indices: np.ndarray
+    face_counts: np.ndarray, face_indices: np.ndarray, points: np.ndarray | None = None
 ) -> tuple[np.ndarray, np.ndarray]:
     """An order of faces and their corners that depends on their (canonically numbered,
     :func:`canonical_points`) indices alone: each face turned to start at its least index (its
     winding kept), faces sorted by that index, its neighbours in the face (the lesser first)
-    and the corner count; faces with one key (a face and its reverse) keep their input order.
+    and the corner count.
+
+    A face and its reverse (the two sides of a double-sided card) share that key. With
+    ``points`` (those the indices number), the one facing away from the points' centroid comes
+    first, so a curved card keeps one side throughout; faces that still tie (edge-on to the
+    centroid, as on a flat card through it) keep their input order.
 
     Returns ``face_order`` (m,) (new face ``i`` is face ``face_order[i]``) and
     ``corner_order`` (sum(face_counts),) (the input corner of each new corner): the new faces
@@ -293,16 +298,34 @@ def canonical_faces(
         return np.where(counts > j % c, got, -1)
 
     # keyed by the least corner and its two neighbours, whichever way round: a face and its
-    # reverse (the two sides of a double-sided card) tie, and keep their input order, so the
-    # side an export writes first is the one kept, card by card
+    # reverse tie, and are told apart (only those that tie) by the way they face
     after, before = key(1), np.where(counts > 2, key(-1), -1)
     lo, hi = np.minimum(after, before), np.maximum(after, before)
     top = int(r.max(initial=0)) + 2
-    face_order = _sorted_by(key(0) * top + (lo + 1), lambda sub: (counts[sub], hi[sub]))
+
+    def then(sub: np.ndarray) -> tuple:
+        if points is None:
+            return counts[sub], hi[sub]
+        return _facing(points, r, offsets, sub), counts[sub], hi[sub]
+
+    face_order = _sorted_by(key(0) * top + (lo + 1), then)
     new_counts = counts[face_order]
     new_face = np.repeat(face_order, new_counts)
     j = at - np.repeat(face_offsets(new_counts)[:-1], new_counts)
     return face_order, offsets[new_face] + (j + turn[new_face]) % c[new_face]
+
+
+def _facing(points: np.ndarray, r: np.ndarray, offsets: np.ndarray, faces: np.ndarray):
+    """(k,) int 0 for each of ``faces`` facing away from ``points``' centroid, 2 towards it,
+    1 edge-on (by its first three corners)."""
+    p = np.asarray(points, dtype=np.float64)
+    tri = r[np.minimum(offsets[faces][:, None] + np.arange(3), len(r) - 1)]
+    a, b, c = p[tri[:, 0]], p[tri[:, 1]], p[tri[:, 2]]
+    n = np.cross(b - a, c - a)
+    out = (a + b + c) / 3.0 - p.mean(axis=0)
+    dot = np.einsum("ij,ij->i", n, out)
+    edge_on = np.abs(dot) <= 1e-6 * np.linalg.norm(n, axis=1) * np.linalg.norm(out, axis=1)
+    return np.where(edge_on, 1, np.where(dot > 0, 0, 2))
 
 
 def _z_order(points: np.ndarray) -> np.ndarray:

@@ -1261,13 +1261,14 @@ def preprocess(
     # The phases break ties by index (which triangles pair, which face of a double-sided card
     # is kept, which branch is the elder): numbered in an order set by the shape alone, an
     # export that numbers the same hair differently gets the same rig. The faces are ordered
-    # by their welded corners, so a card's back face and its front compare the same way.
+    # by their welded corners, so a card's back face and its front compare the same way, and
+    # the side facing out is kept.
     vo = topology.canonical_points(points_in)
     rank = np.empty(len(vo), dtype=np.int64)
     rank[vo] = np.arange(len(vo))
     points_c, indices_r = points_in[vo], rank[indices]
     welded = weld(points_c, params.weld_tolerance * diag)
-    fo, co = topology.canonical_faces(counts, welded[1][indices_r])
+    fo, co = topology.canonical_faces(counts, welded[1][indices_r], welded[0])
     q = _quads(
         mesh.name, points_c, counts[fo], indices_r[co], None if uv is None else uv[co], params,
         diag, welded,
