@@ -141,3 +141,18 @@ def test_canonical_order_is_the_same_for_any_numbering():
     # each face starts at its least point and keeps its winding
     starts = np.r_[0, np.cumsum(a[1])[:-1]]
     assert all(a[2][s] == a[2][s : s + c].min() for s, c in zip(starts, a[1]))
+
+
+@pytest.mark.parametrize(
+    ("counts", "indices"),
+    [([0, 0], []), ([1, 1, 1], [0, 0, 0]), ([2, 2], [0, 1, 1, 0]), ([0, 3, 0], [0, 1, 2])],
+)
+def test_faces_of_fewer_than_three_corners_are_numbered_and_dropped(counts, indices):
+    from hairrig_usd.geometry.topology import canonical_faces
+
+    pts = np.random.default_rng(0).normal(size=(4, 3))
+    fo, co = canonical_faces(np.array(counts), np.array(indices, dtype=np.int64), pts)
+    assert sorted(fo.tolist()) == list(range(len(counts)))
+    assert sorted(co.tolist()) == list(range(len(indices)))
+    rig = pipeline.run([HairMesh("/m", pts, np.array(counts), np.array(indices, np.int64))])
+    assert len(rig.meshes[0].weights.indices) == len(pts)  # every vertex weighted

@@ -294,7 +294,9 @@ def canonical_faces(
     c = np.maximum(counts, 1)
 
     def key(j: int) -> np.ndarray:  # the index at corner j of each turned face, -1 past its end
-        got = r[np.minimum(offsets[:-1] + (turn + j) % c, max(len(r) - 1, 0))] if m else r[:0]
+        if len(r) == 0:  # faces with no corners at all
+            return np.full(m, -1, dtype=np.int64)
+        got = r[np.minimum(offsets[:-1] + (turn + j) % c, len(r) - 1)]
         return np.where(counts > j % c, got, -1)
 
     # keyed by the least corner and its two neighbours, whichever way round: a face and its
@@ -317,14 +319,17 @@ def canonical_faces(
 
 def _facing(points: np.ndarray, r: np.ndarray, offsets: np.ndarray, faces: np.ndarray):
     """(k,) int 0 for each of ``faces`` facing away from ``points``' centroid, 2 towards it,
-    1 edge-on (by its first three corners)."""
+    1 edge-on (by its first three corners; a face of fewer is edge-on)."""
     p = np.asarray(points, dtype=np.float64)
+    if len(r) == 0 or len(p) == 0:
+        return np.ones(len(faces), dtype=np.int64)
     tri = r[np.minimum(offsets[faces][:, None] + np.arange(3), len(r) - 1)]
     a, b, c = p[tri[:, 0]], p[tri[:, 1]], p[tri[:, 2]]
     n = np.cross(b - a, c - a)
     out = (a + b + c) / 3.0 - p.mean(axis=0)
     dot = np.einsum("ij,ij->i", n, out)
     edge_on = np.abs(dot) <= 1e-6 * np.linalg.norm(n, axis=1) * np.linalg.norm(out, axis=1)
+    edge_on |= (offsets[faces + 1] - offsets[faces]) < 3
     return np.where(edge_on, 1, np.where(dot > 0, 0, 2))
 
 
