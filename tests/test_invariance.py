@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 from pxr import Usd
 
 from hairrig_usd import pipeline
@@ -156,3 +158,24 @@ def test_faces_of_fewer_than_three_corners_are_numbered_and_dropped(counts, indi
     assert sorted(co.tolist()) == list(range(len(indices)))
     rig = pipeline.run([HairMesh("/m", pts, np.array(counts), np.array(indices, np.int64))])
     assert len(rig.meshes[0].weights.indices) == len(pts)  # every vertex weighted
+
+
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(seed=st.integers(0, 2**31 - 1), rounded=st.booleans())
+def test_random_soups_give_the_same_quads_renumbered(seed, rounded):
+    from hairrig_usd.stages.preprocess import preprocess
+
+    rng = np.random.default_rng(seed)
+    n = int(rng.integers(4, 40))
+    pts = rng.normal(size=(n, 3))
+    if rounded:
+        pts = np.round(pts, 1)  # points at one place, degenerate faces
+    counts = rng.integers(3, 6, size=int(rng.integers(1, 40)))
+    idx = rng.integers(0, n, size=int(counts.sum()))
+    mesh = HairMesh("/soup", pts, counts, idx)
+
+    def quads(m: HairMesh) -> list:
+        q = preprocess(m)
+        return sorted(tuple(sorted(map(tuple, q.points[row].round(12)))) for row in q.quads)
+
+    assert quads(mesh) == quads(renumbered(mesh, seed))
