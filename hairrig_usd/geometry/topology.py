@@ -33,6 +33,25 @@ def corner_faces(face_counts: np.ndarray) -> np.ndarray:
     return np.repeat(np.arange(len(face_counts), dtype=np.int64), face_counts)
 
 
+def face_corners(
+    face_counts: np.ndarray, order: np.ndarray, turn: np.ndarray, reverse: bool = False
+) -> np.ndarray:
+    """The corners of faces ``order`` ((k,) int), in that order, each face starting ``turn``
+    ((m,) int, per face) corners on: (sum(face_counts[order]),) int64 indices into the flat
+    corner list. The cyclic order, so the winding, is kept; with ``reverse`` it is run the
+    other way round from the same first corner."""
+    counts = np.asarray(face_counts, dtype=np.int64)
+    order = np.asarray(order, dtype=np.int64)
+    new_counts = counts[order]
+    face = np.repeat(order, new_counts)
+    j = np.arange(int(new_counts.sum()), dtype=np.int64)
+    j -= np.repeat(face_offsets(new_counts)[:-1], new_counts)
+    step = -j if reverse else j
+    return face_offsets(counts)[face] + (step + np.asarray(turn)[face]) % np.maximum(
+        counts[face], 1
+    )
+
+
 def next_corners(face_counts: np.ndarray) -> np.ndarray:
     """Index of the next corner around the same face (cyclic), ``(sum(face_counts),) int64``."""
     offsets = face_offsets(face_counts)
@@ -311,10 +330,7 @@ def canonical_faces(
         return _facing(points, r, offsets, sub), counts[sub], hi[sub]
 
     face_order = _sorted_by(key(0) * top + (lo + 1), then)
-    new_counts = counts[face_order]
-    new_face = np.repeat(face_order, new_counts)
-    j = at - np.repeat(face_offsets(new_counts)[:-1], new_counts)
-    return face_order, offsets[new_face] + (j + turn[new_face]) % c[new_face]
+    return face_order, face_corners(counts, face_order, turn)
 
 
 def _facing(points: np.ndarray, r: np.ndarray, offsets: np.ndarray, faces: np.ndarray):

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..geometry.topology import face_offsets
+from ..geometry.topology import face_corners, fan_triangles
 from ..types import HairMesh
 
 
@@ -23,16 +23,11 @@ def renumbered(mesh: HairMesh, seed: int = 0) -> HairMesh:
     new_of = np.empty(n, dtype=np.int64)
     new_of[perm] = np.arange(n)
     counts = np.asarray(mesh.face_counts, dtype=np.int64)
-    starts = face_offsets(counts)[:-1]
     order = rng.permutation(len(counts))
-    new_counts = counts[order]
-    turn = rng.integers(0, np.maximum(new_counts, 1))
-    j = np.arange(int(new_counts.sum())) - np.repeat(face_offsets(new_counts)[:-1], new_counts)
-    face = np.repeat(np.arange(len(order)), new_counts)
-    corner = starts[order][face] + (j + turn[face]) % np.maximum(new_counts[face], 1)
+    corner = face_corners(counts, order, rng.integers(0, np.maximum(counts, 1)))
     uv = None if mesh.uv is None else mesh.uv[corner]
     return HairMesh(
-        mesh.name, mesh.points[perm], new_counts, new_of[mesh.face_indices[corner]],
+        mesh.name, mesh.points[perm], counts[order], new_of[mesh.face_indices[corner]],
         mesh.settings, mesh.display_name, uv,
     )  # fmt: skip
 
@@ -40,15 +35,12 @@ def renumbered(mesh: HairMesh, seed: int = 0) -> HairMesh:
 def triangulated(mesh: HairMesh) -> HairMesh:
     """Every polygon as a fan of triangles from its first corner (how most exporters and game
     engines store a quad); UVs follow their corners."""
-    counts = np.asarray(mesh.face_counts, dtype=np.int64)
-    starts = face_offsets(counts)[:-1]
-    k = np.maximum(counts - 2, 0)  # triangles per face
-    face = np.repeat(np.arange(len(counts)), k)
-    t = np.arange(int(k.sum())) - np.repeat(face_offsets(k)[:-1], k)
-    corner = np.stack([starts[face], starts[face] + t + 1, starts[face] + t + 2], axis=1).ravel()
+    # the fan of the corners themselves, so the UVs can follow
+    tris, _ = fan_triangles(mesh.face_counts, np.arange(len(mesh.face_indices)))
+    corner = tris.ravel()
     uv = None if mesh.uv is None else mesh.uv[corner]
     return HairMesh(
-        mesh.name, mesh.points, np.full(len(face), 3), mesh.face_indices[corner],
+        mesh.name, mesh.points, np.full(len(tris), 3), mesh.face_indices[corner],
         mesh.settings, mesh.display_name, uv,
     )  # fmt: skip
 
@@ -60,11 +52,8 @@ def transformed(mesh: HairMesh, matrix: np.ndarray) -> HairMesh:
     counts = np.asarray(mesh.face_counts, dtype=np.int64)
     idx, uv = mesh.face_indices, mesh.uv
     if np.linalg.det(m) < 0:
-        starts = face_offsets(counts)[:-1]
-        j = np.arange(len(idx)) - np.repeat(starts, counts)
-        face_start = np.repeat(starts, counts)
-        c = np.repeat(counts, counts)
-        corner = face_start + (c - j) % np.maximum(c, 1)
+        n = len(counts)
+        corner = face_corners(counts, np.arange(n), np.zeros(n, np.int64), reverse=True)
         idx = idx[corner]
         uv = None if uv is None else uv[corner]
     return HairMesh(
