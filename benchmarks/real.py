@@ -117,15 +117,46 @@ def stage_meshes(path: Path) -> list[tuple[str, np.ndarray, np.ndarray, np.ndarr
     return out
 
 
-def fan(counts: np.ndarray, indices: np.ndarray) -> np.ndarray:
-    """Polygons as fan triangles ``(t, 3) int``."""
-    offs = np.concatenate([[0], np.cumsum(counts)[:-1]])
-    tris = [
-        np.stack([np.full(c - 2, o), o + np.arange(1, c - 1), o + np.arange(2, c)], axis=1)
-        for o, c in zip(offs, counts)
-        if c >= 3
-    ]
-    return indices[np.concatenate(tris)] if tris else np.zeros((0, 3), np.int64)
+@dataclass(frozen=True)
+class Judged:
+    """A model's hair as one triangle soup and its authored chains, judged on it."""
+
+    pts: np.ndarray  # (n, 3) every mesh's world points
+    tris: np.ndarray  # (t, 3) fan triangles into pts
+    diag: float  # the hair's bounding-box diagonal
+    authored: list  # metrics.authored_chains
+    judged: list  # metrics.judge_authored
+    n_joints: int  # the authored hair joints
+
+
+def judge(model: Model, meshes) -> Judged:
+    """``meshes``: (path, world points, face counts, face indices) each, as
+    :func:`stage_meshes` gives them."""
+    from hairrig_usd.geometry.topology import fan_triangles
+
+    pts = np.concatenate([m[1] for m in meshes])
+    offs = np.cumsum([0] + [len(m[1]) for m in meshes])
+    tris = np.concatenate([fan_triangles(m[2], m[3])[0] + o for m, o in zip(meshes, offs)])
+    diag = float(np.linalg.norm(np.ptp(pts, axis=0)))
+    authored = metrics.authored_chains(model.bones)
+    judged = metrics.judge_authored(authored, pts, tris, diag)
+    n_joints = int(model.bones.get("n_hair_joints") or sum(len(a) for a in authored))
+    return Judged(pts, tris, diag, authored, judged, n_joints)
+
+
+def hair_meshes(model: Model):
+    """The model's hair as ``usdrig --all`` reads it, through the OBJ adapter, in process:
+    (list of ``HairMesh``, (3,) up vector)."""
+    import hairrig_adapters
+    from pxr import Usd
+
+    from hairrig_usd.usd import read
+
+    stage = hairrig_adapters.load(model.obj, hairrig_adapters.AdapterOptions(model.up, model.mpu))
+    hair = read.read_hair(
+        stage, read.Selection(all_meshes=True), Usd.TimeCode.Default(), model.name
+    )
+    return [h.mesh for h in hair], np.asarray(read.up_vector(stage), float)
 
 
 def _score(rig_path: Path, judged, diag: float) -> dict:
@@ -198,13 +229,15 @@ def main(argv: list[str] | None = None) -> int:
     for model in chosen:
         usda = obj_to_usda(model.obj, work / f"{model.name}.usda", model.up, model.mpu)
         meshes = stage_meshes(usda)
-        pts = np.concatenate([m[1] for m in meshes])
-        offs = np.cumsum([0] + [len(m[1]) for m in meshes])
-        tris = np.concatenate([fan(m[2], m[3]) + o for m, o in zip(meshes, offs)])
-        diag = float(np.linalg.norm(np.ptp(pts, axis=0)))
-        authored = metrics.authored_chains(model.bones)
-        judged = metrics.judge_authored(authored, pts, tris, diag)
-        n_joints = int(model.bones.get("n_hair_joints") or sum(len(a) for a in authored))
+        j = judge(model, meshes)
+        pts, tris, diag, authored, judged, n_joints = (
+            j.pts,
+            j.tris,
+            j.diag,
+            j.authored,
+            j.judged,
+            j.n_joints,
+        )
         for variant in variants:
             entry = {
                 "model": model.name,

@@ -13,9 +13,7 @@ Writes ``benchmarks/out/real_budget.json``.
 
 from __future__ import annotations
 
-import numpy as np
-
-from benchmarks import metrics, real
+from benchmarks import real
 from benchmarks.common import OUT, finish, fmt_table, real_models_args, run_rigger, write_json
 
 
@@ -28,12 +26,8 @@ def main(argv: list[str] | None = None) -> int:
     rows, results = [], []
     for model in real.models(args.data, tuple(args.only)):
         usda = real.obj_to_usda(model.obj, work / f"{model.name}.usda", model.up, model.mpu)
-        meshes = real.stage_meshes(usda)
-        pts = np.concatenate([m[1] for m in meshes])
-        offs = np.cumsum([0] + [len(m[1]) for m in meshes])
-        tris = np.concatenate([real.fan(m[2], m[3]) + o for m, o in zip(meshes, offs)])
-        diag = float(np.linalg.norm(np.ptp(pts, axis=0)))
-        judged = metrics.judge_authored(metrics.authored_chains(model.bones), pts, tris, diag)
+        j = real.judge(model, real.stage_meshes(usda))
+        judged, diag = j.judged, j.diag
         n = len(judged)
         for budget in (None, max(1, n // 2), n, 2 * n):
             extra = ["--all"] + ([] if budget is None else ["--max-chains", str(budget)])

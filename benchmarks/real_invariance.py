@@ -46,13 +46,25 @@ def _variant(name: str, meshes: list, up: np.ndarray) -> tuple[list, np.ndarray]
     return [V.transformed(m, mat) for m in meshes], np.linalg.inv(mat)
 
 
-def _params(up: np.ndarray):
+def _rig_each(meshes: list, up: np.ndarray):
+    """(variant, chains moved back, seconds, same rig as read) for every variant."""
+    from hairrig_usd import pipeline
     from hairrig_usd.params import ChainParams, RigParams
 
-    return RigParams(chains=ChainParams(up=tuple(map(float, up))))
+    params = RigParams(chains=ChainParams(up=tuple(map(float, up))))
+    size = float(np.linalg.norm(np.ptp(np.concatenate([m.points for m in meshes]), axis=0)))
+    first = None
+    for name in VARIANTS:
+        moved, back = _variant(name, meshes, up)
+        t0 = time.perf_counter()
+        rig = pipeline.run(moved, params)
+        seconds = time.perf_counter() - t0
+        chains = [c.joints @ back.T for c in rig.chains]
+        first = chains if first is None else first
+        yield name, chains, seconds, V.same_chains(first, chains, 1e-6 * size)
 
 
-def _realistic(run, params_for) -> dict[str, dict]:
+def _realistic() -> dict[str, dict]:
     """Per variant: the realistic suite's chains in all and the heads rigged the same."""
     from benchmarks.realistic import cases
     from hairrig_usd.testing import realistic as R
@@ -63,16 +75,11 @@ def _realistic(run, params_for) -> dict[str, dict]:
             case["style"], case["seed"], space=case["space"], defects=case["defects"],
             n_locks=case["n_locks"],
         )  # fmt: skip
-        meshes, up = hair.meshes(), np.asarray(hair.up, float)
-        first = None
-        for name in VARIANTS:
-            moved, back = _variant(name, meshes, up)
-            chains = [c.joints @ back.T for c in run(moved, params_for(up)).chains]
-            first = chains if first is None else first
+        for name, chains, _, same in _rig_each(hair.meshes(), np.asarray(hair.up, float)):
             row = out[name]
             row["chains"] += len(chains)
             row["heads"] += 1
-            row["same"] += V.same_chains(first, chains, 1e-6 * hair.diag)
+            row["same"] += same
     return out
 
 
@@ -83,42 +90,15 @@ def main(argv: list[str] | None = None) -> int:
     )  # fmt: skip
     if isinstance(args, int):
         return args
-    import hairrig_adapters
-    from pxr import Usd
-
-    from hairrig_usd import pipeline
-    from hairrig_usd.usd import read
-
     by_variant: dict[str, list[dict]] = {v: [] for v in VARIANTS}
     for model in real.models(args.data, tuple(args.only)):
-        stage = hairrig_adapters.load(
-            model.obj, hairrig_adapters.AdapterOptions(model.up, model.mpu)
-        )
-        sel = read.Selection(all_meshes=True)
-        meshes = [h.mesh for h in read.read_hair(stage, sel, Usd.TimeCode.Default(), model.name)]
-        up = np.asarray(read.up_vector(stage), float)
-        pts = np.concatenate([m.points for m in meshes])
-        offs = np.cumsum([0] + [len(m.points) for m in meshes])
-        tris = np.concatenate(
-            [real.fan(m.face_counts, m.face_indices) + o for m, o in zip(meshes, offs)]
-        )
-        diag = float(np.linalg.norm(np.ptp(pts, axis=0)))
-        judged = metrics.judge_authored(metrics.authored_chains(model.bones), pts, tris, diag)
-        params = _params(up)
-        first = None
-        for name in VARIANTS:
-            moved, back = _variant(name, meshes, up)
-            t0 = time.perf_counter()
-            rig = pipeline.run(moved, params)
-            seconds = time.perf_counter() - t0
-            chains = [c.joints @ back.T for c in rig.chains]
-            first = chains if first is None else first
-            row = metrics.recall_summary(metrics.match_authored(judged, chains, diag))
+        meshes, up = real.hair_meshes(model)
+        j = real.judge(model, [(m.name, m.points, m.face_counts, m.face_indices) for m in meshes])
+        for name, chains, seconds, same in _rig_each(meshes, up):
+            row = metrics.recall_summary(metrics.match_authored(j.judged, chains, j.diag))
             row.update(
                 model=model.name, generated=len(chains), joints=int(sum(map(len, chains))),
-                authored=len(metrics.authored_chains(model.bones)),
-                authored_joints=int(model.bones.get("n_hair_joints") or 0), seconds=seconds,
-                same=V.same_chains(first, chains, 1e-6 * diag),
+                authored=len(j.authored), authored_joints=j.n_joints, seconds=seconds, same=same,
             )  # fmt: skip
             by_variant[name].append(row)
     rows = []
@@ -138,7 +118,7 @@ def main(argv: list[str] | None = None) -> int:
         "joints / authored", "same rig", "models that moved (their chains)",
     ]  # fmt: skip
     text = fmt_table(head, rows)
-    heads = {} if args.no_realistic else _realistic(pipeline.run, params_for=_params)
+    heads = {} if args.no_realistic else _realistic()
     if heads:
         text += "\n\nthe realistic suite's heads\n\n" + fmt_table(
             ["written as", "chains", "same rig"],

@@ -12,7 +12,6 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-from pxr import Usd
 
 from hairrig_usd import pipeline
 from hairrig_usd.params import ChainParams, RigParams
@@ -56,16 +55,10 @@ def test_realistic_heads_rig_the_same_renumbered(style):
     assert same_chains(base, got, 1e-6 * _size(meshes))
 
 
-def _real(real_data, name: str) -> tuple[list[HairMesh], tuple[float, float, float]]:
-    import hairrig_adapters
+def _real(real_data, name: str) -> tuple[list[HairMesh], np.ndarray]:
+    from benchmarks.real import hair_meshes, models
 
-    from benchmarks.real import models
-    from hairrig_usd.usd import read
-
-    m = models(real_data, (name,))[0]
-    stage = hairrig_adapters.load(m.obj, hairrig_adapters.AdapterOptions(m.up, m.mpu))
-    hair = read.read_hair(stage, read.Selection(all_meshes=True), Usd.TimeCode.Default(), name)
-    return [h.mesh for h in hair], read.up_vector(stage)
+    return hair_meshes(models(real_data, (name,))[0])
 
 
 @pytest.mark.real
