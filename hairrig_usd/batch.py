@@ -33,7 +33,7 @@ import threading
 import time
 import uuid
 from collections.abc import Callable, Iterable, Sequence
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -82,6 +82,9 @@ class AssetRecord:
     seconds: float = 0.0
     attempts: int = 0
     worker: str = ""
+    # which run of the task made this record: its start event carries the same id, so a
+    # rerun's result is counted even when it reaches the client before that event
+    run: str = field(default="", repr=False, compare=False)
 
     @property
     def failed(self) -> bool:
@@ -176,7 +179,7 @@ class BatchResult:
             },
             "slowest": [r.rel for r in self.slowest()],
             "options": self.options,
-            "assets": [asdict(r) for r in self.records],
+            "assets": [{c: getattr(r, c) for c in REPORT_COLUMNS} for r in self.records],
         }
 
 
@@ -293,7 +296,8 @@ def discover(
 
 
 def _event(**msg: Any) -> str:
-    """Tell the client about the running task (its key, worker and pid); the worker's address."""
+    """Tell the client about the running task (its key, worker, pid and run id); the worker's
+    address."""
     try:
         from distributed import get_worker
 
@@ -355,8 +359,9 @@ def rig_one(
 ) -> AssetRecord:
     """Rig one asset as ``usdrig job.input -o job.output [options]`` would; never raises for
     the asset's own faults (they become a failed record with their exit class)."""
-    worker = _event(event="start", rel=job.rel)
-    rec = AssetRecord(job.input, job.output, job.rel, status="rigged", worker=worker)
+    run = uuid.uuid4().hex
+    worker = _event(event="start", rel=job.rel, run=run)
+    rec = AssetRecord(job.input, job.output, job.rel, status="rigged", worker=worker, run=run)
     t0 = time.perf_counter()
     try:
         if resume and up_to_date(job, rig_options):
@@ -604,6 +609,7 @@ def _run(client, jobs, rig_options, resume, validate, mqx, timeout, on_progress)
     done: dict[str, AssetRecord] = {}
     started: dict[str, float] = {}  # key -> start of its current attempt (client clock)
     attempts: dict[str, int] = {}
+    runs: dict[str, set[str]] = {}  # key -> the run ids its start events named
     where: dict[str, str] = {}
     pending = set(futures.values())
     t0 = time.perf_counter()
@@ -651,6 +657,7 @@ def _run(client, jobs, rig_options, resume, validate, mqx, timeout, on_progress)
                 if key not in futures or key in done:
                     continue
                 attempts[key] = attempts.get(key, 0) + 1
+                runs.setdefault(key, set()).add(msg.get("run", ""))
                 started[key] = time.perf_counter() - t0
                 where[key] = msg.get("worker", "")
                 progress("start", job=job_of[key], pid=msg.get("pid"), worker=where[key])
@@ -661,7 +668,8 @@ def _run(client, jobs, rig_options, resume, validate, mqx, timeout, on_progress)
                 key = f.key
                 if f.status == "finished":
                     rec = f.result()
-                    rec.attempts = max(attempts.get(key, 0), 1)  # its start may come later
+                    # its own start event may come later than its result
+                    rec.attempts = len(runs.get(key, set()) | {rec.run})
                 elif f.status == "error":
                     exc = f.exception()
                     if isinstance(exc, distributed.KilledWorker):
