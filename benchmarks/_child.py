@@ -23,6 +23,11 @@ def main() -> int:
         import hairrig_usd.pipeline  # noqa: F401
         from hairrig_usd.cli import main as usdrig
 
+        try:  # the pillar engine, which the pillars phase imports on first use
+            import triangle  # noqa: F401
+        except ImportError:  # the ear-clipping engine stands in
+            pass
+
         args = rest[1:] if rest and rest[0] == "--" else rest
         t0 = time.perf_counter()
         rc = usdrig(args)

@@ -166,7 +166,9 @@ def test_killed_worker_task_is_retried_once(cluster, tmp_path):
     from hairrig_usd import rig_many
 
     lib = tmp_path / "lib"
-    big = _asset(lib / "big.usda", 3, n_strands=40)
+    # about a second of rigging: far longer than the client takes to see it start and kill it,
+    # so the kill lands while it runs rather than after its result is home
+    big = _asset(lib / "big.usda", 3, n_strands=40, segments=60)
     rest = [_asset(lib / f"a{i}.usda", i) for i in range(5)]
     killed: list[int] = []
 
