@@ -148,6 +148,9 @@ def test_batch_on_a_scheduler_matches_single_runs(cluster, tmp_path):
         assert "\n" not in a["message"] and not Path(a["output"]).exists()
     rows = list(csv.DictReader((tmp_path / "b.csv").read_text().splitlines()))
     assert len(rows) == 22 and {r["status"] for r in rows} == {"rigged", "failed"}
+    # both reports carry the same columns, and nothing private (a run's id) besides
+    assert all(list(a) == list(rows[0]) for a in report["assets"])
+    assert "run" not in rows[0] and {"attempts", "worker"} <= set(rows[0])
     assert all(int(r["chains"]) > 0 for r in rows if r["status"] == "rigged")
     # the summary: counts, wall time, rate, the slowest five
     lines = run.stdout.splitlines()
