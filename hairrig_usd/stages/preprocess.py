@@ -1524,12 +1524,19 @@ def _deviation(
     h = max(h, float(binfo.get("loose_distance", 0.0)))
     degenerate = np.isin(status, [_COLLAPSED, _NONSIMPLE, _ZERO_AREA])
     if degenerate.any():
-        sel = np.isin(topology.corner_faces(counts), np.flatnonzero(degenerate))
+        sel = np.repeat(degenerate, counts)
         deg_tris = _as_triangles((counts[degenerate], indices[sel]))
-        result = _as_triangles(quads)
-        deg_tris = deg_tris[~_welded_onto(vertex_map[deg_tris], result, len(points))]
+        # whether a dropped face is welded onto the result only asks about the result's
+        # triangles at its corners: those of the quads touching them, not all of them (a
+        # single collapsed face of a 400k-face mesh cost 50 ms for the whole triangulation)
+        welded = vertex_map[deg_tris]
+        asked = np.zeros(len(points), dtype=bool)
+        asked[welded] = True
+        quads = np.asarray(quads)
+        touching = _as_triangles(quads[asked[quads].any(axis=1)])
+        deg_tris = deg_tris[~_welded_onto(welded, touching, len(points))]
         if len(deg_tris):
-            h = max(h, _one_sided(points_in, deg_tris, points, result, 4, 8))
+            h = max(h, _one_sided(points_in, deg_tris, points, _as_triangles(quads), 4, 8))
     return h
 
 
