@@ -23,7 +23,7 @@ from .stages.chains import blob_bones, budget_chains, hair_surface, lock_chains
 from .stages.locks import LockSurface, find_locks, lock_surface, refit_on_caps
 from .stages.pillars import find_pillars
 from .stages.preprocess import check_mesh, preprocess
-from .stages.roots import Head, locate_head
+from .stages.roots import Head, check_one_head, locate_head
 from .stages.skeleton import build_skeleton
 from .stages.springs import rig_springs
 from .stages.strands import find_strands, round_pieces
@@ -107,6 +107,9 @@ def _run(meshes: Sequence[HairMesh], params: RigParams) -> Rig:
     all_pts = np.concatenate([m.points for m in usable])
     diag = float(np.linalg.norm(all_pts.max(axis=0) - all_pts.min(axis=0))) or 1.0
     cp = params.chains
+    given = (cp.head_center, cp.head_near, cp.head_joint)
+    if all(g is None for g in given) and all(m.settings.root_hint is None for m in usable):
+        check_one_head(usable, all_pts, diag)  # hairstyles side by side: refused, said why
     work = [_Mesh(m) for m in usable]
 
     # The paper's phases per mesh, independent of where the head is: quads, belts, pillars and

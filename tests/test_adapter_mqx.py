@@ -218,6 +218,8 @@ def test_a_name_the_document_cannot_spell_writes_nothing(tmp_path: Path, capsys)
         mqx.write_mqx(src, rig, tmp_path / "out")
     assert not (tmp_path / "out").exists() or not list((tmp_path / "out").iterdir())
     # through the CLI: the MQX files are made before anything is written, so the layer is not
-    assert main([str(src), "--mqx", "-q"]) == 5
+    # (the head given: this model's four strips lie far apart for their size, as hairstyles
+    # side by side would, and would be refused before any MQX is made)
+    assert main([str(src), "--mqx", "-q", "--head-near", "0,0,0"]) == 5
     assert "cp932" in capsys.readouterr().err
     assert sorted(p.name for p in tmp_path.iterdir() if p.is_file()) == ["hair💇.mqo"]

@@ -85,6 +85,37 @@ def test_nan_points_name_the_prim(tmp_path, capsys):
     assert not (tmp_path / "nan.hairrig.usda").exists()
 
 
+def test_hairstyles_side_by_side_are_refused_not_rigged_as_one(tmp_path, capsys):
+    # a pack of four hairstyles two metres apart: one head and one size for all of them would
+    # rig none (every lock shorter than the minimum); the run says so and writes nothing
+    hair = make_hair(("ribbon", "card", "tube"), n_strands=12, seed=1)
+    stage = Usd.Stage.CreateNew(str(tmp_path / "pack.usda"))
+    UsdGeom.SetStageUpAxis(stage, UsdGeom.Tokens.y)
+    for k in range(4):
+        mesh = UsdGeom.Mesh.Define(stage, f"/Pack/Style{k}/hair")
+        mesh.CreatePointsAttr(Vt.Vec3fArray.FromNumpy((hair.points + [2.0 * k, 0, 0]).astype("f4")))
+        mesh.CreateFaceVertexCountsAttr(Vt.IntArray.FromNumpy(hair.face_counts.astype("i4")))
+        mesh.CreateFaceVertexIndicesAttr(Vt.IntArray.FromNumpy(hair.face_indices.astype("i4")))
+    stage.GetRootLayer().Save()
+    assert main([str(tmp_path / "pack.usda")]) == 4
+    err = _err(capsys)
+    assert len(err.splitlines()) == 1 and "pack.usda" in err and "4 groups far apart" in err
+    assert "/Pack/Style0/hair, /Pack/Style1/hair, /Pack/Style2/hair and 1 more" in err
+    assert "--prim" in err and not (tmp_path / "pack.hairrig.usda").exists()
+    # one of them, named, rigs as it would alone
+    assert main([str(tmp_path / "pack.usda"), "--prim", "/Pack/Style2/hair", "-q"]) == 0
+    alone = write_stage(tmp_path / "alone.usda", hair)
+    assert main([str(alone), "-q"]) == 0
+    ours = Usd.Stage.Open(str(tmp_path / "pack.hairrig.usda"))
+    ref = Usd.Stage.Open(str(tmp_path / "alone.hairrig.usda"))
+    count = [
+        len(next(p for p in st.Traverse() if p.GetTypeName() == "Skeleton")
+            .GetAttribute("joints").Get())
+        for st in (ours, ref)
+    ]  # fmt: skip
+    assert count[0] == count[1] > 12
+
+
 def test_refuses_to_overwrite_input(asset, capsys):
     before = asset.read_bytes()
     assert main([str(asset), "-o", str(asset)]) == 5

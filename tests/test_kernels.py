@@ -100,3 +100,22 @@ def test_direction_spread_tells_a_cap_from_a_strip():
     assert np.allclose(norms(m), 1.0)
     assert m[0] @ [0.0, 1.0, 0.0] > 0.95  # the cap's mean direction is up
     assert spread[0] > 0.3 > 0.05 > spread[1]
+
+
+def test_spatial_groups_join_points_a_chain_of_cells_apart():
+    from hairrig_usd.geometry.proximity import spatial_groups
+
+    rng = np.random.default_rng(0)
+    a = rng.random((200, 3)) * 0.5  # a blob
+    bridge = np.stack([np.linspace(0.5, 2.0, 16), np.full(16, 0.25), np.full(16, 0.25)], 1)
+    b = rng.random((100, 3)) * 0.5 + [2.0, 0, 0]  # another, reached by the bridge's steps
+    far = rng.random((50, 3)) * 0.2 + [5.0, 5.0, 5.0]
+    n, g = spatial_groups(np.concatenate([far, a, bridge, b]), 0.11)
+    assert n == 2 and (g[:50] == 0).all() and (g[50:] == 1).all()  # numbered by first point
+    n, g = spatial_groups(np.concatenate([a, b, far]), 0.11)  # no bridge: three
+    assert n == 3 and list(np.unique(g[[0, 200, 300]])) == [0, 1, 2]
+    assert spatial_groups(np.zeros((0, 3)), 1.0)[0] == 0
+    # groups a kilometre apart: too many cells for a dense table, the sort gives the same
+    near = np.concatenate([a, bridge, b])
+    n, g = spatial_groups(np.concatenate([near, near + 1000.0]), 0.11)
+    assert n == 2 and (g[: len(near)] == 0).all() and (g[len(near) :] == 1).all()

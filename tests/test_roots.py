@@ -11,9 +11,15 @@ from pxr import Usd
 
 import hairrig_usd
 from hairrig_usd import pipeline
-from hairrig_usd.errors import UsageError
+from hairrig_usd.errors import GeometryError, UsageError
 from hairrig_usd.params import ChainParams, RigParams
-from hairrig_usd.stages.roots import Head, bowls_over, estimate_head_center, fit_sphere
+from hairrig_usd.stages.roots import (
+    Head,
+    bowls_over,
+    check_one_head,
+    estimate_head_center,
+    fit_sphere,
+)
 from hairrig_usd.testing.shapes import head_of_hair, write_usd
 from hairrig_usd.testing.synth import make_hair
 from hairrig_usd.types import HairMesh
@@ -222,3 +228,52 @@ def test_bare_cap_sphere_is_the_head():
     # alone, the cape passes for a bowl: the cap's hair inside its sphere is what tells it apart
     p, q = parts[1]
     assert len(bowls_over(np.array([0.0, 0.35, 0.0]), up, p, q, np.zeros(len(q), int), p)) == 1
+
+
+# ----------------------------------------------------------------------------- one head
+
+
+def _check(meshes):
+    pts = np.concatenate([m.points for m in meshes])
+    check_one_head(meshes, pts, float(np.linalg.norm(np.ptp(pts, axis=0))))
+
+
+def test_hair_far_apart_is_refused_whether_one_mesh_or_several():
+    hair = make_hair(("ribbon", "card", "tube"), n_strands=12, seed=2)
+    meshes = [
+        HairMesh(f"/Pack/s{k}", hair.points + [2.0 * k, 0, 0], hair.face_counts,
+                 hair.face_indices)
+        for k in range(3)
+    ]  # fmt: skip
+    with pytest.raises(GeometryError, match=r"3 groups far apart .*/Pack/s0, /Pack/s1, /Pack/s2"):
+        _check(meshes)
+    n = len(hair.points)
+    one = HairMesh(
+        "/Pack/all", np.concatenate([m.points for m in meshes]),
+        np.concatenate([hair.face_counts] * 3),
+        np.concatenate([hair.face_indices + k * n for k in range(3)]),
+    )  # fmt: skip
+    with pytest.raises(GeometryError, match="3 groups far apart"):
+        pipeline.run([one], RigParams(chains=ChainParams(up=(0.0, 1.0, 0.0))))
+    # a head given says the hair is one character's: rigged as asked
+    near = tuple(hair.head_center)
+    pipeline.run([one], RigParams(chains=ChainParams(up=(0.0, 1.0, 0.0), head_near=near)))
+    # loose vertices far off are no hair; one hairstyle, or two groups, pass
+    loose = HairMesh("/Loose", np.vstack([hair.points, [[9.0, 9, 9]] * 3]), hair.face_counts,
+                     hair.face_indices)  # fmt: skip
+    for ok in (meshes[:1], meshes[:2], [loose]):
+        _check(ok)
+
+
+def test_one_characters_hair_in_pieces_or_coarse_is_one_head():
+    from hairrig_usd.testing import realistic as R
+
+    # twin tails without the head between them, and a head of separate strands
+    for style in ("tails_only", "clean"):
+        hair = R.make_head(style, 0)
+        _check(hair.meshes())
+    # a coarse strip whose corners lie farther apart than the grouping's cells: its faces join
+    x = np.array([0.0, 1.0, 2.0, 3.0])
+    pts = np.concatenate([np.stack([x, 0 * x, 0 * x], 1), np.stack([x, 0 * x + 0.1, 0 * x], 1)])
+    strip = HairMesh("/Coarse", pts, [4, 4, 4], [0, 1, 5, 4, 1, 2, 6, 5, 2, 3, 7, 6])
+    _check([strip])

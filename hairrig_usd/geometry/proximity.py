@@ -136,3 +136,52 @@ def contacts(
     d = point_triangle_distance(probes[pi], c[:, 0], c[:, 1], c[:, 2])
     ok = d <= radius[pi]
     return pi[ok], ti[ok], d[ok]
+
+
+def spatial_groups(points: np.ndarray, cell: float) -> tuple[int, np.ndarray]:
+    """Groups of points that a chain of cells ``cell`` wide (each touching the next, corners
+    included) joins: ``(n_groups, (n,) int group of each point)``, numbered by their first
+    point. Points farther apart than a cell in every chain of occupied cells are in different
+    groups, so hair of two characters a step apart is two groups, one character's hair one.
+    Linear in the points (one sort of their cell keys); the cells are few.
+    """
+    from .topology import components
+
+    n = len(points)
+    if n == 0:
+        return 0, np.zeros(0, dtype=np.int64)
+    if not cell > 0:
+        return 1, np.zeros(n, dtype=np.int64)
+    cols = np.ascontiguousarray(np.asarray(points, dtype=float).T)  # row reductions are quick
+    ijk = [np.floor((c - c.min()) / cell).astype(np.int64) + 1 for c in cols]  # a margin round
+    dims = [int(c.max()) + 2 for c in ijk]
+    key = (ijk[0] * dims[1] + ijk[1]) * dims[2] + ijk[2]
+    size = dims[0] * dims[1] * dims[2]
+    if size <= 4 * n + (1 << 20):  # a dense table of the cells: no sort
+        occupied = np.zeros(size, dtype=bool)
+        occupied[key] = True
+        cells = np.flatnonzero(occupied)
+        of_point = (np.cumsum(occupied) - 1)[key]
+    else:
+        cells, of_point = np.unique(key, return_inverse=True)
+        of_point = of_point.reshape(-1)
+    # the 13 neighbours with a larger key of every occupied cell (the others see it from there)
+    a, b = [], []
+    for dx, dy, dz in ((x, y, z) for x in (0, 1) for y in (-1, 0, 1) for z in (-1, 0, 1)):
+        if (dx, dy, dz) <= (0, 0, 0):
+            continue
+        want = cells + (dx * dims[1] + dy) * dims[2] + dz
+        at = np.minimum(np.searchsorted(cells, want), len(cells) - 1)
+        hit = np.flatnonzero(cells[at] == want)
+        a.append(hit)
+        b.append(at[hit])
+    n_groups, label = components(np.concatenate(a), np.concatenate(b), len(cells))
+    if n_groups == 1:
+        return 1, np.zeros(n, dtype=np.int64)
+    group = label[of_point]
+    # numbered by their first point, whatever the cell keys
+    first = np.full(n_groups, n, dtype=np.int64)
+    np.minimum.at(first, group, np.arange(n))
+    rank = np.empty(n_groups, dtype=np.int64)
+    rank[np.argsort(first, kind="stable")] = np.arange(n_groups)
+    return n_groups, rank[group]

@@ -28,12 +28,20 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..errors import GeometryError
+from ..geometry.proximity import spatial_groups
+from ..geometry.topology import components, polygon_edges
 from ..geometry.vectors import cross, group_scatter, group_sum, norms
-from ..types import QuadMesh
+from ..types import HairMesh, QuadMesh
 from .strands import Strand
 
 BETA_UP = 0.75  # weight of height against distance in the scalp potential
 BOWL_SPREAD = 0.15  # a bowl's distances from the head centre: their spread over their median
+# Hairstyles laid out side by side: three groups of hair or more far apart, the largest spanning
+# less than this share of the whole (four a step apart: 0.11; the real models 1.00, the
+# realistic suite's heads at least 0.68). Two groups may be one character's: its two tails cut
+# without the head between them span 0.48 each, smaller tails less.
+ONE_HEAD_SHARE = 1.0 / 3.0
 
 
 @dataclass(frozen=True)
@@ -54,6 +62,57 @@ class Head:
 
 
 # ----------------------------------------------------------------------------- the head
+
+
+def check_one_head(meshes: list[HairMesh], points: np.ndarray, diag: float) -> None:
+    """Raise GeometryError when the hair lies in three groups or more far apart, its largest
+    spanning less than :data:`ONE_HEAD_SHARE` of the whole: hairstyles laid out side by side,
+    characters in a row. One run rigs one character's hair round one head, and every length is
+    a share of the hair's size, so such a rig would be one group's, badly, and the others'
+    none: say so rather than write it. The pipeline asks only when no head is given: a head
+    (an option, a joint, a prim's hint) says the hair is one character's.
+
+    ``meshes``: checked (:func:`~.preprocess.check_mesh`); ``points``: theirs, in order, (n, 3)
+    float. Only the corners of faces count (not loose vertices). Groups join corners within a
+    cell of 5% of ``diag`` of each other, and the corners of every face (a coarse mesh's long
+    edges).
+    """
+    offsets = np.cumsum([0] + [len(m.points) for m in meshes])
+    edges = []
+    for m, o in zip(meshes, offsets):
+        e, face, _ = polygon_edges(m.face_counts, m.face_indices)
+        edges.append(e[np.asarray(m.face_counts)[face] >= 3] + o)
+    e = np.concatenate(edges)
+    if len(e) == 0:
+        return
+    used = np.unique(e[:, 0])
+    n, group = spatial_groups(np.asarray(points, dtype=float)[used], 0.05 * diag)
+    if n < 3:  # one character's hair, or two groups that may be (the usual case: one pass)
+        return
+    at = np.full(len(points), -1, dtype=np.int64)
+    at[used] = np.arange(len(used))
+    n, label = components(group[at[e[:, 0]]], group[at[e[:, 1]]], n)
+    if n < 3:
+        return
+    pts = np.asarray(points, dtype=float)[used]
+    group = label[group]
+    lo = np.full((n, 3), np.inf)
+    hi = np.full((n, 3), -np.inf)
+    np.minimum.at(lo, group, pts)
+    np.maximum.at(hi, group, pts)
+    span = np.linalg.norm(hi - lo, axis=1)
+    if span.max() >= ONE_HEAD_SHARE * diag:
+        return
+    owner = np.searchsorted(offsets, used, side="right") - 1
+    first = [meshes[int(owner[np.argmax(group == k)])].name for k in range(min(n, 3))]
+    more = f" and {n - 3} more" if n > 3 else ""
+    raise GeometryError(
+        f"the hair lies in {n} groups far apart (the largest spans {span.max() / diag:.0%} of "
+        f"the whole; in {', '.join(first)}{more}): one run rigs one character's hair round "
+        "one head, so rig each group on its own (--prim, or a file each), or give the head "
+        "(--head-near) if they are one character's",
+        prim=meshes[0].name,
+    )
 
 
 def _unit(v: np.ndarray) -> np.ndarray:
