@@ -143,7 +143,8 @@ def spatial_groups(points: np.ndarray, cell: float) -> tuple[int, np.ndarray]:
     included) joins: ``(n_groups, (n,) int group of each point)``, numbered by their first
     point. Points farther apart than a cell in every chain of occupied cells are in different
     groups, so hair of two characters a step apart is two groups, one character's hair one.
-    Linear in the points (one sort of their cell keys); the cells are few.
+    Linear in the points: the cells are marked in a dense table (sorted only when that table
+    would be far larger than the points).
     """
     from .topology import components
 

@@ -78,23 +78,28 @@ def check_one_head(meshes: list[HairMesh], points: np.ndarray, diag: float) -> N
     edges).
     """
     offsets = np.cumsum([0] + [len(m.points) for m in meshes])
-    edges = []
+    corner = np.zeros(len(points), dtype=bool)
     for m, o in zip(meshes, offsets):
-        e, face, _ = polygon_edges(m.face_counts, m.face_indices)
-        edges.append(e[np.asarray(m.face_counts)[face] >= 3] + o)
-    e = np.concatenate(edges)
-    if len(e) == 0:
+        counts = np.asarray(m.face_counts, dtype=np.int64)
+        corner[np.asarray(m.face_indices)[np.repeat(counts >= 3, counts)] + o] = True
+    used = np.flatnonzero(corner)
+    if len(used) == 0:
         return
-    used = np.unique(e[:, 0])
-    n, group = spatial_groups(np.asarray(points, dtype=float)[used], 0.05 * diag)
+    pts = np.asarray(points, dtype=float)[used]
+    n, group = spatial_groups(pts, 0.05 * diag)
     if n < 3:  # one character's hair, or two groups that may be (the usual case: one pass)
         return
     at = np.full(len(points), -1, dtype=np.int64)
     at[used] = np.arange(len(used))
-    n, label = components(group[at[e[:, 0]]], group[at[e[:, 1]]], n)
+    ea, eb = [], []
+    for m, o in zip(meshes, offsets):
+        e, face, _ = polygon_edges(m.face_counts, m.face_indices)
+        e = e[np.asarray(m.face_counts)[face] >= 3] + o
+        ea.append(group[at[e[:, 0]]])
+        eb.append(group[at[e[:, 1]]])
+    n, label = components(np.concatenate(ea), np.concatenate(eb), n)
     if n < 3:
         return
-    pts = np.asarray(points, dtype=float)[used]
     group = label[group]
     lo = np.full((n, 3), np.inf)
     hi = np.full((n, 3), -np.inf)
