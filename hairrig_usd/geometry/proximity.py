@@ -138,6 +138,33 @@ def contacts(
     return pi[ok], ti[ok], d[ok]
 
 
+def touching_cells(ukey: np.ndarray, dims) -> tuple[np.ndarray, np.ndarray]:
+    """Pairs ``(u, v)`` of occupied grid cells that touch (faces, edges or corners), each pair
+    once: indices into ``ukey``, the sorted distinct keys ``(i * dims[1] + j) * dims[2] + k``
+    of cells with a free cell round every occupied one (no key wraps). ``v`` is one of the
+    13 neighbours of ``u`` with a larger key; those of one ``(di, dj)`` are runs of up to three
+    consecutive keys, found with one search."""
+    cu = []
+    cv = []
+    nxt = np.flatnonzero(ukey[1:] == ukey[:-1] + 1)  # (0, 0, 1)
+    cu.append(nxt)
+    cv.append(nxt + 1)
+    m = len(ukey)
+    for dx, dy in ((0, 1), (1, -1), (1, 0), (1, 1)):
+        want = ukey + (dx * dims[1] + dy) * dims[2]
+        at = np.searchsorted(ukey, want - 1)
+        # the keys are sorted: a cell whose first candidate is past want + 1 has none (most
+        # cells, when the cells are far smaller than the points' spacing)
+        cand = np.flatnonzero(ukey[np.minimum(at, m - 1)] <= want + 1)
+        cand = cand[at[cand] < m]
+        for j in range(3):
+            t = np.minimum(at[cand] + j, m - 1)
+            ok = (ukey[t] <= want[cand] + 1) & (at[cand] + j < m)
+            cu.append(cand[ok])
+            cv.append(t[ok])
+    return np.concatenate(cu), np.concatenate(cv)
+
+
 def spatial_groups(points: np.ndarray, cell: float) -> tuple[int, np.ndarray]:
     """Groups of points that a chain of cells ``cell`` wide (each touching the next, corners
     included) joins: ``(n_groups, (n,) int group of each point)``, numbered by their first
@@ -166,17 +193,7 @@ def spatial_groups(points: np.ndarray, cell: float) -> tuple[int, np.ndarray]:
     else:
         cells, of_point = np.unique(key, return_inverse=True)
         of_point = of_point.reshape(-1)
-    # the 13 neighbours with a larger key of every occupied cell (the others see it from there)
-    a, b = [], []
-    for dx, dy, dz in ((x, y, z) for x in (0, 1) for y in (-1, 0, 1) for z in (-1, 0, 1)):
-        if (dx, dy, dz) <= (0, 0, 0):
-            continue
-        want = cells + (dx * dims[1] + dy) * dims[2] + dz
-        at = np.minimum(np.searchsorted(cells, want), len(cells) - 1)
-        hit = np.flatnonzero(cells[at] == want)
-        a.append(hit)
-        b.append(at[hit])
-    n_groups, label = components(np.concatenate(a), np.concatenate(b), len(cells))
+    n_groups, label = components(*touching_cells(cells, dims), len(cells))
     if n_groups == 1:
         return 1, np.zeros(n, dtype=np.int64)
     group = label[of_point]

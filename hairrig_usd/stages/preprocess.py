@@ -33,6 +33,7 @@ from scipy.spatial import cKDTree
 
 from ..errors import GeometryError
 from ..geometry import topology
+from ..geometry.proximity import touching_cells
 from ..geometry.uv import corner_uvs, seams_apart
 from ..geometry.vectors import cross, group_sum
 from ..params import PreprocessParams
@@ -140,27 +141,11 @@ def _close_pairs(points: np.ndarray, tol: float) -> np.ndarray | None:
     head = np.flatnonzero(np.r_[True, sk[1:] != sk[:-1]])
     ukey = sk[head]
     count = np.diff(np.r_[head, n])
-    # occupied cell pairs (u, v), each once: the same cell, and the 13 neighbours with a
-    # larger key; those of one (dx, dy) are runs of up to three consecutive keys
-    cu = [np.flatnonzero(count > 1)]
-    cv = [cu[0]]
-    nxt = np.flatnonzero(ukey[1:] == ukey[:-1] + 1)  # (0, 0, 1)
-    cu.append(nxt)
-    cv.append(nxt + 1)
-    m = len(ukey)
-    for dx, dy in ((0, 1), (1, -1), (1, 0), (1, 1)):
-        want = ukey + (dx * dims[1] + dy) * dims[2]
-        at = np.searchsorted(ukey, want - 1)
-        # the keys are sorted: a cell whose first candidate is past want + 1 has none (most
-        # cells, the tolerance being far below the point spacing)
-        cand = np.flatnonzero(ukey[np.minimum(at, m - 1)] <= want + 1)
-        cand = cand[at[cand] < m]
-        for j in range(3):
-            t = np.minimum(at[cand] + j, m - 1)
-            ok = (ukey[t] <= want[cand] + 1) & (at[cand] + j < m)
-            cu.append(cand[ok])
-            cv.append(t[ok])
-    u, v = np.concatenate(cu), np.concatenate(cv)
+    # occupied cell pairs (u, v), each once: the same cell (of two points or more), and the
+    # cells touching it
+    shared = np.flatnonzero(count > 1)
+    tu, tv = touching_cells(ukey, dims)
+    u, v = np.concatenate([shared, tu]), np.concatenate([shared, tv])
     # every point pair of every cell pair (in one cell: the later point second)
     size = count[u] * count[v]
     pair = np.repeat(np.arange(len(u)), size)
