@@ -608,8 +608,7 @@ def _run(client, jobs, rig_options, resume, validate, mqx, timeout, on_progress)
     address = getattr(address, "address", "") or ""
     done: dict[str, AssetRecord] = {}
     started: dict[str, float] = {}  # key -> start of its current attempt (client clock)
-    attempts: dict[str, int] = {}
-    runs: dict[str, set[str]] = {}  # key -> the run ids its start events named
+    runs: dict[str, set[str]] = {}  # key -> the run ids its start events named: its attempts
     where: dict[str, str] = {}
     pending = set(futures.values())
     t0 = time.perf_counter()
@@ -625,7 +624,7 @@ def _run(client, jobs, rig_options, resume, validate, mqx, timeout, on_progress)
         )
 
     def finish(key: str, rec: AssetRecord) -> None:
-        rec.attempts = max(attempts.get(key, 0), rec.attempts)
+        rec.attempts = max(len(runs.get(key, ())), rec.attempts)
         rec.worker = rec.worker or where.get(key, "")
         done[key] = rec
         started.pop(key, None)
@@ -656,12 +655,11 @@ def _run(client, jobs, rig_options, resume, validate, mqx, timeout, on_progress)
                 key = msg.get("key") if isinstance(msg, dict) else None
                 if key not in futures or key in done:
                     continue
-                attempts[key] = attempts.get(key, 0) + 1
                 runs.setdefault(key, set()).add(msg.get("run", ""))
                 started[key] = time.perf_counter() - t0
                 where[key] = msg.get("worker", "")
                 progress("start", job=job_of[key], pid=msg.get("pid"), worker=where[key])
-                if attempts[key] > 2:  # an existing cluster that retries more than once
+                if len(runs[key]) > 2:  # an existing cluster that retries more than once
                     stop(key, EXIT_RESOURCE, "KilledWorker", _killed_message(job_of[key]))
             for f in [f for f in pending if f.done()]:
                 pending.discard(f)
