@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import json
 import math
 import os
@@ -84,16 +85,15 @@ def rigger_available() -> str | None:
     return None
 
 
+@functools.cache
 def _compiled() -> None:
     """Byte-compile the rigger once, as ``pip install`` does: a child run from a source tree
     under ``PYTHONDONTWRITEBYTECODE`` would otherwise compile every module on every start
     (about 0.1 s, which no installed copy pays)."""
     import compileall
 
-    if not getattr(_compiled, "done", False):
-        for pkg in ("hairrig_usd", "adapters"):
-            compileall.compile_dir(ROOT / pkg, quiet=2)
-        _compiled.done = True  # type: ignore[attr-defined]
+    for pkg in ("hairrig_usd", "adapters"):
+        compileall.compile_dir(ROOT / pkg, quiet=2)
 
 
 def _child(args: Sequence[str]) -> dict:
