@@ -20,6 +20,8 @@ from pathlib import Path
 import numpy as np
 from scipy.spatial import cKDTree
 
+from hairrig_usd.geometry.proximity import point_triangle_distance
+
 # ----------------------------------------------------------------------------- reading a rig
 
 
@@ -823,12 +825,13 @@ def score_locks(
     gen = [reading.chain_points(c) for c in range(len(reading.chains))]
     cmp = {"chains": [_compare_near(t[2], gen, diag) for t in truth]}
 
-    tree = cKDTree(hair.points)
+    near_face = _NearestFace(hair.points, hair.triangles())
+    flock = hair.face_lock()
     chain_rows = []
     lock_chains: dict[int, list[int]] = {i: [] for i in range(len(locks))}
     for c, cp in enumerate(gen):
-        d, k = tree.query(cp)
-        jl = vlock[k]
+        d, f = near_face(cp)
+        jl = flock[f]
         near = d <= inside * radius[jl]
         votes = np.bincount(jl[near], minlength=len(locks)) if near.any() else np.zeros(len(locks))
         li = int(np.argmax(votes)) if votes.max() > 0.5 * len(cp) else -1
@@ -892,6 +895,28 @@ def score_locks(
         "summary": lock_kind_table(lock_rows, truth_rows, chain_rows)["all"],
         "diag": diag,
     }
+
+
+class _NearestFace:
+    """The hair face nearest each query point and its distance, exact over the ``k`` faces with
+    the nearest centroids. By faces, not vertices: a two-column card has no vertex inside it, so
+    a joint down its middle is as near its neighbour's border vertices as its own."""
+
+    def __init__(self, points: np.ndarray, tris: np.ndarray, k: int = 16):
+        self.corners = [np.asarray(points, float)[tris[:, m]] for m in range(3)]
+        self.tree = cKDTree(sum(self.corners) / 3.0)
+        self.k = min(k, len(tris))
+
+    def __call__(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        q = np.asarray(q, float)
+        _, cand = self.tree.query(q, k=self.k)
+        cand = cand.reshape(len(q), -1)
+        a, b, c = (x[cand.ravel()] for x in self.corners)
+        d = point_triangle_distance(np.repeat(q, cand.shape[1], axis=0), a, b, c)
+        d = d.reshape(cand.shape)
+        best = np.argmin(d, axis=1)
+        rows = np.arange(len(q))
+        return d[rows, best], cand[rows, best]
 
 
 def _compare_near(truth: np.ndarray, gen: Sequence[np.ndarray], diag: float) -> dict:

@@ -10,7 +10,7 @@ judges them. "same rig" counts the models whose chains are the original's, joint
 (to 1e-6 of the hair's size): renumbering, triangles and units must give 7 of 7; a mirror or
 a turn orders the points another way, and the table shows how much the ties then move.
 
-The 64 heads of :mod:`benchmarks.realistic` are rigged the same ways (in process, without the
+The 80 heads of :mod:`benchmarks.realistic` are rigged the same ways (in process, without the
 scoring): their chain count in all, and how many heads got the same rig.
 
     python -m benchmarks.real_invariance [--only MODEL ...] [--no-realistic]

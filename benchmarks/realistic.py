@@ -3,7 +3,8 @@
 A fixed, seeded suite: every style of the generator (each lock kind, fused cap with bangs, twin
 tails as one surface, tails-only cuts, capes, whole characters) over several seeds, spaces (Y-up
 metres, Z-up centimetres, MMD units) and export defects (fragmented triangulation, UV seams,
-duplicate shells, noise, UVs dropped). Each head is written as a USD stage and as OBJ; the
+duplicate shells, noise, UVs dropped, a low-poly head of a game or parts kit: 90-500
+triangles). Each head is written as a USD stage and as OBJ; the
 rigger runs as ``usdrig <file> --all`` (the OBJ cases through the OBJ adapter, with the space's
 ``--up-axis`` and ``--units``), and the *written layer* is scored with
 ``benchmarks.metrics.score_locks``:
@@ -12,6 +13,8 @@ rigger runs as ``usdrig <file> --all`` (the OBJ cases through the OBJ adapter, w
   each count one); target <= 1.1;
 * recall 5% / 2.5%: truth chains with a generated chain running along them root to tip, at a
   mean distance under 5% / 2.5% of the hair's diagonal (the rule of ``benchmarks/real.py``);
+* a chain is given to the lock that holds most of its joints: a joint is in the lock of its
+  nearest face (a two-column card has no vertex down its middle);
 * axis error: mean distance of a chain's bones to its lock's truth centre line, in lock radii;
 * roots right: chains that run from the root to the tip of their lock;
 * leak >1%: chains whose first joint, turned 40 degrees, moves another lock's vertex by more
@@ -92,6 +95,7 @@ def cases(smoke: bool) -> list[dict]:
         (1, "zup_cm", R.HEAVY, "obj", "heavy"),
         (2, "mmd", no_uv, "usd", "no uv"),
         (3, "part", R.EXPORT, "obj", "export"),  # the OBJ route without the heavy damage
+        (4, "part", R.LOW_POLY, "usd", "low poly"),  # a game or parts-kit head
     ]
     for style in R.STYLES:
         for seed, space, defects, route, label in variants:

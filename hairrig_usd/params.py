@@ -268,7 +268,8 @@ class ChainParams:
     # The bone count is set by accuracy: joints are kept in order of significance while the
     # chain strays more than ``tolerance`` from the lock's centre line (None: keep them all),
     # and no bone is longer than ``max_bone_length``, so long locks still bend. "auto" is
-    # AUTO_TOLERANCE / AUTO_MAX_BONE, unless ``bone_length`` asks for even bones instead.
+    # AUTO_TOLERANCE / AUTO_MAX_BONE, unless ``bone_length`` asks for even bones instead; the
+    # auto tolerance is also never below AUTO_TOLERANCE_EDGES of the lock's median edge.
     tolerance: float | str | None = "auto"  # largest chain-to-centre-line deviation
     max_bone_length: float | str | None = "auto"
     bone_length: float | str | None = None  # resample joints to this spacing
@@ -310,18 +311,29 @@ class ChainParams:
 
 AUTO_TOLERANCE = "1%"
 AUTO_MAX_BONE = "15%"
+# A centre line traced over coarse triangles wanders by a fraction of an edge, which no vertex
+# of the lock can follow: the auto tolerance does not chase it (it only tells on low-poly hair,
+# whose edges are 5-10% of its size; on meshes of small edges 1% is the larger).
+AUTO_TOLERANCE_EDGES = 0.5
 
 
-def joint_spacing(params: ChainParams, diag: float) -> tuple[float | None, float | None]:
-    """The tolerance and longest bone of ``params`` in scene units (None: not applied)."""
+def joint_spacing(
+    params: ChainParams, diag: float, edge: float = 0.0
+) -> tuple[float | None, float | None]:
+    """The tolerance and longest bone of ``params`` in scene units (None: not applied), for a
+    lock whose median edge is ``edge`` long."""
     even = params.bone_length is not None
     tol = params.tolerance
     longest = params.max_bone_length
+    auto = tol == "auto" and not even
     if tol == "auto":
         tol = None if even else AUTO_TOLERANCE
     if longest == "auto":
         longest = None if even else AUTO_MAX_BONE
-    return resolve_length(tol, diag), resolve_length(longest, diag)
+    tolerance = resolve_length(tol, diag)
+    if auto and tolerance is not None:
+        tolerance = max(tolerance, AUTO_TOLERANCE_EDGES * edge)
+    return tolerance, resolve_length(longest, diag)
 
 
 @dataclass(frozen=True)

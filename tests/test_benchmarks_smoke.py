@@ -285,6 +285,24 @@ def test_lock_metrics_catch_reversed_split_and_shifted_chains(locks_head):
     assert shifted["axis_error_mean"] > honest["axis_error_mean"]
 
 
+def test_lock_metrics_give_chains_to_cards_with_no_vertex_inside(tmp_path):
+    # low-poly fused cards are two columns wide: their middles are as near a neighbour's
+    # border vertices as their own, so a chain's lock is the lock of its nearest face
+    from hairrig_usd.testing import realistic
+    from hairrig_usd.testing.usdstage import write_realistic_stage
+
+    hair = realistic.make_head("fused_cards", 4, space="part", defects=realistic.LOW_POLY)
+    layout = metrics.locks_layout(hair)
+    chains, w = oracle.oracle_locks(hair, layout)
+    src = write_realistic_stage(tmp_path / "head.usda", hair)
+    out = rigio.write_rig(src, tmp_path / "oracle.usda", chains, w, hair.head_center)
+    s = metrics.score_locks(metrics.read_rig(out), hair, layout)
+    table = metrics.lock_kind_table(s["locks"], s["truth"], s["chains"])
+    row = table["fused_card"]
+    assert row["locks"] >= 5 and row["chains_per_lock"] == 1.0
+    assert row["locks_without_chain"] == 0 and table["outside"]["chains"] == 0
+
+
 def test_lock_metrics_see_leaks(locks_head):
     _hair, score = locks_head
 

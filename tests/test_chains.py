@@ -75,6 +75,31 @@ def test_straight_strands_lose_joints_first():
     assert len(j_curved) > 3
 
 
+def test_auto_tolerance_does_not_chase_the_wander_of_a_coarse_lock():
+    # a centre line traced over coarse triangles zigzags by a fraction of an edge
+    s = np.linspace(0.0, 0.4, 9)
+    zig = 0.02 * (-1.0) ** np.arange(9)
+    line = np.stack([zig, -s, np.zeros(9)], 1) + HEAD_CENTER
+    auto = ChainParams(max_bone_length=None)
+    assert len(chain_joints(line, auto, 1.0, edge=0.0)[0]) == 9  # 1% of the size: every kink
+    assert len(chain_joints(line, auto, 1.0, edge=0.1)[0]) == 2  # half an edge: none
+    # a tolerance the user sets is kept whatever the edges
+    given = ChainParams(tolerance=0.01, max_bone_length=None)
+    assert len(chain_joints(line, given, 1.0, edge=0.1)[0]) == 9
+
+
+def test_median_edge_of_a_lock_skips_a_triangle_s_repeated_corner():
+    from hairrig_usd.stages.chains import median_edge
+    from hairrig_usd.types import QuadMesh
+
+    pts = np.array([[0, 0, 0], [1, 0, 0], [1, 2, 0], [0, 2, 0], [2, 0, 0]], float)
+    q = np.array([[0, 1, 2, 3], [1, 4, 2, 2]])
+    quads = QuadMesh(pts, q, np.arange(5), np.array([[0, -1], [1, -1]]), np.arange(2), -np.ones(2))
+    assert median_edge(quads, np.array([0])) == 1.5  # sides 1, 2, 1, 2
+    assert median_edge(quads, np.array([1])) == 2.0  # sides 1, sqrt 5, 2 (and 2-2: none)
+    assert median_edge(quads, np.array([], dtype=np.int64)) == 0.0
+
+
 def test_no_bone_is_longer_than_the_longest_allowed():
     """A long straight lock still bends: its run is split evenly, and a looser tolerance never
     adds joints (the split count per run never grows when runs merge)."""

@@ -272,6 +272,26 @@ def test_defects_do_what_they_say():
         R.make_head("bogus")
 
 
+def _median_edge_share(h) -> float:
+    t = h.triangles()
+    e = np.linalg.norm(h.points[t] - h.points[np.roll(t, -1, axis=1)], axis=2)
+    return float(np.median(e)) / float(h.diag)
+
+
+@pytest.mark.parametrize("style", ["cap_bangs", "open_tube", "twintail_girl", "fused_cards"])
+def test_low_poly_heads_are_as_coarse_as_a_parts_kit(style):
+    # the PMCA parts and Godette: 180-260 triangles, median edge 0.08-0.095 of the diagonal
+    low = R.make_head(style, 4, space="part", defects=R.LOW_POLY)
+    full = R.make_head(style, 4, space="part", defects=R.EXPORT)
+    assert 60 <= low.n_faces <= 600 and low.n_faces < 0.4 * full.n_faces
+    assert 0.04 <= _median_edge_share(low) <= 0.13
+    assert _median_edge_share(low) > 2.0 * _median_edge_share(full)
+    kinds = {lk.kind for lk in full.locks}
+    assert {lk.kind for lk in low.locks} == kinds  # a coarse hairline still holds its bangs
+    # every lock still has faces, and a cap's hairline has room for 2+ columns a bang
+    assert all(lk.faces[1] > lk.faces[0] for lk in low.locks)
+
+
 def test_written_stage_reads_back_with_the_same_counts(tmp_path, heads):
     from pxr import Usd, UsdGeom
 

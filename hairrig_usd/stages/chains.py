@@ -7,7 +7,8 @@ future-work item ("make the number of bones adjustable to the required accuracy"
 
 * ``tolerance``: the largest distance allowed between the chain and the lock's centre line.
   Joints are dropped in Douglas-Peucker order of significance, so straight runs lose joints
-  first and a larger tolerance never gives more joints (default 1% of the hair's size);
+  first and a larger tolerance never gives more joints (default 1% of the hair's size, or half
+  the lock's median edge where that is more: a low-poly lock cannot follow finer joints);
 * ``max_bone_length``: no bone longer than this (default 15%), so a long lock still bends;
 * ``bone_length``: joints resampled evenly at about this spacing instead of the defaults;
 * ``max_joints``: at most this many joints per chain (end joint included), most significant kept;
@@ -47,9 +48,10 @@ DROP_FACTOR = 3.0  # a merge keeps both strands' motion on their mean line; a dr
 
 
 def chain_joints(
-    line: np.ndarray, params: ChainParams, diag: float
+    line: np.ndarray, params: ChainParams, diag: float, edge: float = 0.0
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Joints for one root-first centre line under the level-of-detail settings.
+    """Joints for one root-first centre line under the level-of-detail settings, for a lock
+    whose median edge is ``edge`` long (:func:`~hairrig_usd.params.joint_spacing`).
 
     Returns joint positions (j, 3) float and their arc-length positions along ``line`` (j,).
     """
@@ -60,7 +62,7 @@ def chain_joints(
         p = line[:1]
         return np.vstack([p, p + [0.0, -1e-3 * diag, 0.0]]), np.array([0.0, 1e-3 * diag])
     bone_length = resolve_length(params.bone_length, diag)
-    tolerance, longest = joint_spacing(params, diag)
+    tolerance, longest = joint_spacing(params, diag, edge)
     pts, at = line, cum
     if bone_length:
         n = max(1, int(round(total / bone_length)))
@@ -104,10 +106,11 @@ def _make_chain(
     width: float,
     method: str,
     quads: np.ndarray,
+    mesh_quads: QuadMesh,
     cap_edge: np.ndarray | None = None,
 ) -> Chain:
     line = polyline.drop_repeats(np.asarray(line, dtype=float), 1e-9 * diag)
-    joints, at = chain_joints(line, params, diag)
+    joints, at = chain_joints(line, params, diag, median_edge(mesh_quads, quads))
     hold_at = None
     if cap_edge is not None and len(line) >= 2:
         hold_at = float(polyline.point_segment_distance(np.asarray(cap_edge)[None], line)[1][0])
@@ -124,6 +127,18 @@ def _make_chain(
         quads=np.asarray(quads, dtype=np.int64),
         hold_at=hold_at,
     )
+
+
+def median_edge(quads: QuadMesh, which: np.ndarray) -> float:
+    """Median length of the sides of quads ``which`` ((k,) int; a triangle's repeated corner
+    makes no side): 0 for none."""
+    q = quads.quads[np.asarray(which, dtype=np.int64)]
+    if len(q) == 0:
+        return 0.0
+    p = quads.points
+    side = np.linalg.norm(p[q] - p[np.roll(q, -1, axis=1)], axis=2).ravel()
+    side = side[side > 0]
+    return float(np.median(side)) if len(side) else 0.0
 
 
 @dataclass(frozen=True)
@@ -278,7 +293,7 @@ def lock_chains(
     for lk in locks.locks:
         c = len(chains)
         chain = _make_chain(mesh_index, lk.kind, (), lk.line, params, diag, f"{label}_{c}",
-                            lk.width, lk.root_method, lk.quads, lk.cap_edge)  # fmt: skip
+                            lk.width, lk.root_method, lk.quads, quads, lk.cap_edge)  # fmt: skip
         if lk.kind == "lock" and is_round(quads, lk.quads, chain.line):
             chain = replace(chain, round=True)
         chains.append(chain)
@@ -570,6 +585,7 @@ def _merge(items, i: int, j: int, quads, params: ChainParams, diag: float) -> No
         width,
         big.chain.root_method,
         q,
+        quads[big.chain.mesh],
     )
     a.chain = chain
     a.quads = q

@@ -207,7 +207,8 @@ class Defects:
     shell_offset : that shell's distance from the first, as a fraction of the lock's radius.
     noise : vertex jitter, as a fraction of the local edge length.
     uv : "islands" (per-lock islands, growth along v), "none", "planar", "constant".
-    density : vertices per unit length, relative (2 doubles the rows and the columns).
+    density : vertices per unit length, relative (2 doubles the rows and the columns); below 1
+        the scalp cap's hairline coarsens with it (and holds fewer bangs).
     """
 
     fragment: float = 0.6
@@ -224,8 +225,11 @@ CLEAN = Defects(fragment=0.0, split_seams=False, noise=0.0)
 # and belts see them: 0.87-0.88 of the triangles pair into quads and 0.69-0.76 of the belts are
 # one or two faces (real: 0.90-1.00 / 0.46-0.66 on the larger MMD / VRM meshes, 0.70-0.74 /
 # 0.75-0.81 on the low-poly PMCA parts). HEAVY is harsher than any of them (half the locks
-# doubled, 0.4-0.6 paired): a stress case.
+# doubled, 0.4-0.6 paired): a stress case. LOW_POLY is an EXPORT of a game or parts-kit head:
+# 90-500 triangles, median edge 0.05-0.11 of the hair's diagonal (the PMCA parts and Godette:
+# 180-260 triangles, 0.08-0.095), locks of 10-70 triangles.
 EXPORT = Defects(fragment=0.6)
+LOW_POLY = Defects(fragment=0.6, density=0.3)
 HEAVY = Defects(fragment=1.0, double_sided=0.5, noise=0.1, density=1.4)
 
 
@@ -956,6 +960,8 @@ def _cap_bangs(H: _Head, a: int, *, bangs: bool = True, sides: bool = True) -> N
     """A cap with short bangs over the forehead and side locks at the temples, one mesh."""
     rng = H.rng
     n_rim = int(2 * rng.integers(20, 30))
+    if H.d.density < 1.0:  # a low-poly head has a coarse scalp too
+        n_rim = max(12, 2 * int(round(0.5 * n_rim * H.d.density)))
     front = rng.uniform(0.6, 0.8)
     rim = _rim(front, rng.uniform(1.15, 1.3), rng.uniform(1.6, 1.85))
     cap, rim_row = _cap(H, a, rim, n_rim)
@@ -967,13 +973,17 @@ def _cap_bangs(H: _Head, a: int, *, bangs: bool = True, sides: bool = True) -> N
     plan = []
     if bangs:
         nb = int(rng.integers(3, 7))
+        if H.d.density < 1.0:  # a coarse hairline has room for fewer bangs, 2+ columns each
+            nb = max(1, min(nb, int(np.count_nonzero(np.abs(phi) <= 0.85)) // 3))
         edges = np.linspace(-0.85, 0.85, nb + 1)
         for j in range(nb):
             plan.append(("bang", edges[j], edges[j + 1]))
     if sides:
+        # a side lock spans 0.34 rad of the hairline, or two columns of a coarse one
+        hw = 0.17 if H.d.density >= 1.0 else max(0.17, 2 * np.pi / n_rim)
         for sgn in (-1.0, 1.0):
             c = sgn * rng.uniform(1.3, 1.5)
-            plan.append(("side_lock", c - 0.17, c + 0.17))
+            plan.append(("side_lock", c - hw, c + hw))
     shared = rng.random() < 0.3  # some artists unwrap the bangs with the cap
     for kind, p0, p1 in plan:
         sel = np.flatnonzero((phi >= p0) & (phi <= p1))
