@@ -25,6 +25,23 @@ def test_cross_broadcasts_one_vector_against_rows():
     assert np.array_equal(cross(up, rows), np.cross(up, rows))
 
 
+def test_closest_point_on_triangle_regions():
+    from hairrig_usd.geometry.proximity import closest_points_on_triangles
+
+    a, b, c = np.array([0.0, 0, 0]), np.array([1.0, 0, 0]), np.array([0.0, 1, 0])
+    p = np.array([[0.2, 0.2, 1.0], [-1, -1, 0], [2, -1, 0], [0.5, -2, 3], [1, 1, 0]])
+    want = np.array([[0.2, 0.2, 0], [0, 0, 0], [1, 0, 0], [0.5, 0, 0], [0.5, 0.5, 0]])
+    rows = [np.tile(x, (len(p), 1)) for x in (a, b, c)]
+    np.testing.assert_allclose(closest_points_on_triangles(p, *rows), want, atol=1e-12)
+    # a degenerate triangle behaves like its longest edge
+    m = 0.5 * (a + b)
+    for tri in ((a, b, b), (b, a, b), (a, a, b), (b, a, a), (a, m, b), (m, a, b), (a, b, m)):
+        got = closest_points_on_triangles(np.array([[0.5, 1, 0]]), *(x[None] for x in tri))
+        np.testing.assert_allclose(got, [[0.5, 0, 0]], atol=1e-12)
+    got = closest_points_on_triangles(np.array([[3.0, 1, 0]]), a[None], m[None], b[None])
+    np.testing.assert_allclose(got, [[1.0, 0, 0]], atol=1e-12)  # past the collinear end
+
+
 def test_contacts_are_the_pairs_within_reach_and_skip_leaves_some_out():
     from hairrig_usd.geometry.proximity import contacts, point_triangle_distance
 

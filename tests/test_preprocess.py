@@ -12,7 +12,6 @@ from hairrig_usd.geometry import topology
 from hairrig_usd.params import PreprocessParams
 from hairrig_usd.stages import preprocess as pre
 from hairrig_usd.stages.preprocess import (
-    closest_points_on_triangles,
     hausdorff,
     match_pairs,
     pair_scores,
@@ -527,16 +526,6 @@ def test_pair_scores_of_known_shapes():
     assert fold[2] == pytest.approx(np.degrees(np.arccos(2 / 3)), abs=1e-9)
     assert convex.tolist()[:2] == [True, True] and not convex[3]
     assert score[0] == pytest.approx(1.0) and score[2] < quality[2]
-
-
-def test_closest_point_on_triangle_regions():
-    a, b, c = np.array([0.0, 0, 0]), np.array([1.0, 0, 0]), np.array([0.0, 1, 0])
-    p = np.array([[0.2, 0.2, 1.0], [-1, -1, 0], [2, -1, 0], [0.5, -2, 3], [1, 1, 0]])
-    want = np.array([[0.2, 0.2, 0], [0, 0, 0], [1, 0, 0], [0.5, 0, 0], [0.5, 0.5, 0]])
-    np.testing.assert_allclose(closest_points_on_triangles(p, a, b, c), want, atol=1e-12)
-    # degenerate triangle behaves like a segment
-    got = closest_points_on_triangles(np.array([0.5, 1, 0]), a, b, b)
-    np.testing.assert_allclose(got, [0.5, 0, 0])
 
 
 def test_hausdorff_of_shifted_and_partial_surfaces():

@@ -11,12 +11,20 @@ from .vectors import norms
 
 
 def point_triangle_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray, c: np.ndarray):
-    """Distance from points ``p`` to triangles ``(a, b, c)``, row by row: (k,) float.
+    """Distance from points ``p`` to triangles ``(a, b, c)``, row by row: (k,) float (all
+    inputs (k, 3) float; see :func:`closest_points_on_triangles`)."""
+    return norms(p - closest_points_on_triangles(p, a, b, c))
+
+
+def closest_points_on_triangles(p: np.ndarray, a: np.ndarray, b: np.ndarray, c: np.ndarray):
+    """The point of each triangle ``(a, b, c)`` nearest ``p``, row by row: (k, 3) float.
 
     All inputs (k, 3) float. Closest-point regions after Ericson, *Real-Time Collision
-    Detection* §5.1.5, evaluated for every row at once; degenerate triangles fall back to their
-    edges through the same region tests.
+    Detection* §5.1.5, evaluated for every row at once. A degenerate triangle (a trapezoid's
+    repeated apex, collinear corners) is its longest edge: an edge region needs an edge of
+    some length, and a face of no area gives the nearest of its edges.
     """
+    p, a, b, c = (np.asarray(x, dtype=float) for x in (p, a, b, c))
     ab, ac, ap = b - a, c - a, p - a
     d1 = np.einsum("ij,ij->i", ab, ap)
     d2 = np.einsum("ij,ij->i", ac, ap)
@@ -33,9 +41,9 @@ def point_triangle_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray, c: np.n
         (d1 <= 0) & (d2 <= 0),
         (d3 >= 0) & (d4 <= d3),
         (d6 >= 0) & (d5 <= d6),
-        (vc <= 0) & (d1 >= 0) & (d3 <= 0),
-        (vb <= 0) & (d2 >= 0) & (d6 <= 0),
-        (va <= 0) & ((d4 - d3) >= 0) & ((d5 - d6) >= 0),
+        (vc <= 0) & (d1 >= 0) & (d3 <= 0) & (d1 > d3),  # d1 - d3 = |ab|^2
+        (vb <= 0) & (d2 >= 0) & (d6 <= 0) & (d2 > d6),  # d2 - d6 = |ac|^2
+        (va <= 0) & ((d4 - d3) >= 0) & ((d5 - d6) >= 0) & ((d4 - d3) + (d5 - d6) > 0),
     ]
     region = np.full(len(p), 6)  # corners a, b, c, edges ab, ac, bc, else the face
     for k in range(5, -1, -1):  # earlier regions win
@@ -66,7 +74,24 @@ def point_triangle_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray, c: np.n
                 v = np.where(den != 0, vb[i] / den, 0.0)
                 w = np.where(den != 0, vc[i] / den, 0.0)
                 out[i] = a[i] + v[:, None] * ab[i] + w[:, None] * ac[i]
-    return norms(p - out)
+                flat = i[den == 0]  # no area: the nearest point of its three edges
+                if len(flat):
+                    out[flat] = _nearest_on_edges(p[flat], a[flat], b[flat], c[flat])
+    return out
+
+
+def _nearest_on_edges(p: np.ndarray, a: np.ndarray, b: np.ndarray, c: np.ndarray) -> np.ndarray:
+    """The nearest point to ``p`` of the segments ab, bc, ca, row by row: (k, 3) float."""
+    best, out = np.full(len(p), np.inf), np.empty_like(p)
+    for s, t in ((a, b), (b, c), (c, a)):
+        d = t - s
+        den = np.einsum("ij,ij->i", d, d)
+        lam = np.einsum("ij,ij->i", p - s, d) / np.where(den > 0, den, 1.0)
+        q = s + np.clip(lam, 0.0, 1.0)[:, None] * d
+        dist = norms(p - q)
+        nearer = dist < best
+        best[nearer], out[nearer] = dist[nearer], q[nearer]
+    return out
 
 
 def quad_triangles(quads: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

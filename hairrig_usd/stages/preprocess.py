@@ -33,7 +33,7 @@ from scipy.spatial import cKDTree
 
 from ..errors import GeometryError
 from ..geometry import topology
-from ..geometry.proximity import touching_cells
+from ..geometry.proximity import point_triangle_distance, touching_cells
 from ..geometry.uv import corner_uvs, seams_apart
 from ..geometry.vectors import cross, group_sum
 from ..params import PreprocessParams
@@ -41,7 +41,6 @@ from ..types import Diagnostic, HairMesh, QuadMesh
 
 __all__ = [
     "bbox_diagonal",
-    "closest_points_on_triangles",
     "collapse_short_edges",
     "hausdorff",
     "match_pairs",
@@ -940,38 +939,6 @@ def _as_triangles(faces: np.ndarray | tuple[np.ndarray, np.ndarray]) -> np.ndarr
     return tris[ok]
 
 
-def closest_points_on_triangles(
-    p: np.ndarray, a: np.ndarray, b: np.ndarray, c: np.ndarray
-) -> np.ndarray:
-    """Closest point of each triangle ``(a, b, c)`` to ``p`` (all ``(..., 3) float``, broadcast).
-
-    Region tests on the barycentric plane (vertex, edge, interior), robust to degenerate
-    triangles, which behave like their longest edge.
-    """
-    p, a, b, c = np.broadcast_arrays(*(np.asarray(x, dtype=np.float64) for x in (p, a, b, c)))
-
-    def seg(q: np.ndarray, s: np.ndarray, t: np.ndarray) -> np.ndarray:
-        d = t - s
-        den = np.einsum("...i,...i->...", d, d)
-        lam = np.clip(np.einsum("...i,...i->...", q - s, d) / np.where(den > 0, den, 1), 0, 1)
-        return s + lam[..., None] * d
-
-    ab, ac = b - a, c - a
-    n = np.cross(ab, ac)
-    nn = np.einsum("...i,...i->...", n, n)
-    # projection onto the plane and its barycentric coordinates
-    ap = p - a
-    safe = np.where(nn > 0, nn, 1.0)
-    w_b = np.einsum("...i,...i->...", np.cross(ap, ac), n) / safe
-    w_c = np.einsum("...i,...i->...", np.cross(ab, ap), n) / safe
-    inside = (nn > 0) & (w_b >= 0) & (w_c >= 0) & (w_b + w_c <= 1)
-    proj = a + w_b[..., None] * ab + w_c[..., None] * ac
-    cands = np.stack([seg(p, a, b), seg(p, b, c), seg(p, c, a)], axis=0)
-    d2 = np.einsum("k...i,k...i->k...", cands - p, cands - p)
-    best = np.take_along_axis(cands, np.argmin(d2, axis=0)[None, ..., None], axis=0)[0]
-    return np.where(inside[..., None], proj, best)
-
-
 def _surface_samples(
     points: np.ndarray, tris: np.ndarray, level: int
 ) -> tuple[np.ndarray, np.ndarray]:
@@ -999,11 +966,11 @@ def _sample_distances(
         qq = q[lo : lo + 65536]
         dist, idx = tree.query(qq, k=kk)
         idx, dist = idx.reshape(len(qq), kk), dist.reshape(len(qq), kk)
-        cand = tb[ob[idx]]  # (n, k, 3)
-        cp = closest_points_on_triangles(
-            qq[:, None, :], *(np.take(pb, cand[..., i], axis=0) for i in range(3))
+        cand = tb[ob[idx]].reshape(-1, 3)  # (n k, 3) corners
+        dd = point_triangle_distance(
+            np.repeat(qq, kk, axis=0), *(np.take(pb, cand[:, i], axis=0) for i in range(3))
         )
-        d[lo : lo + 65536] = np.sqrt(np.min(np.sum((cp - qq[:, None, :]) ** 2, axis=2), axis=1))
+        d[lo : lo + 65536] = dd.reshape(len(qq), kk).min(axis=1)
         if kk == k:
             dk[lo : lo + 65536] = dist[:, -1]
     return d, dk
