@@ -303,6 +303,28 @@ def test_lock_metrics_give_chains_to_cards_with_no_vertex_inside(tmp_path):
     assert row["locks_without_chain"] == 0 and table["outside"]["chains"] == 0
 
 
+@pytest.mark.xfail(
+    strict=True,
+    reason="known: a low-poly twin tails' band, two quads tall, hugs the scalp on one side of "
+    "its root region only (the other side's cross-sections have 2 of 4 segments within 1.05 x "
+    "the scalp's radius, the next at 1.052-1.058, and a band needs more than half), so one "
+    "tail's lock takes half the band and turning its chain moves the band",
+)
+def test_low_poly_twin_tails_leave_their_band_still(tmp_path):
+    from hairrig_usd.cli import main as usdrig
+    from hairrig_usd.testing import realistic
+    from hairrig_usd.testing.usdstage import write_realistic_stage
+
+    hair = realistic.make_head("twin_tails", 4, space="part", defects=realistic.LOW_POLY)
+    src = write_realistic_stage(tmp_path / "tails.usda", hair)
+    out = tmp_path / "tails.hairrig.usda"
+    assert usdrig([str(src), "--all", "-o", str(out)]) == 0
+    s = metrics.score_locks(metrics.read_rig(out), hair, metrics.locks_layout(hair))
+    tails = [c for c in s["chains"] if c["kind"] == "twin_tail"]
+    assert len(tails) == 2
+    assert max(c["leak"] for c in tails) <= 0.01
+
+
 def test_lock_metrics_see_leaks(locks_head):
     _hair, score = locks_head
 
