@@ -88,8 +88,12 @@ def test_auto_tolerance_does_not_chase_the_wander_of_a_coarse_lock():
     assert len(chain_joints(line, given, 1.0, edge=0.1)[0]) == 9
 
 
-def test_median_edge_of_a_lock_skips_a_triangle_s_repeated_corner():
-    from hairrig_usd.stages.chains import median_edge
+def test_median_edges_of_locks_skip_a_triangle_s_repeated_corner():
+    from hairrig_usd.stages.chains import median_edges
+
+    def median_edge(quads, which, most=128):
+        return float(median_edges(quads, [which], most)[0])
+
     from hairrig_usd.types import QuadMesh
 
     pts = np.array([[0, 0, 0], [1, 0, 0], [1, 2, 0], [0, 2, 0], [2, 0, 0]], float)
@@ -98,6 +102,21 @@ def test_median_edge_of_a_lock_skips_a_triangle_s_repeated_corner():
     assert median_edge(quads, np.array([0])) == 1.5  # sides 1, 2, 1, 2
     assert median_edge(quads, np.array([1])) == 2.0  # sides 1, sqrt 5, 2 (and 2-2: none)
     assert median_edge(quads, np.array([], dtype=np.int64)) == 0.0
+    # a long lock is read from an even spread of its quads: a strip of 2,000 rows 1 apart,
+    # widening from 1 to 3, has the median of all its sides to a percent
+    k = np.arange(2001)
+    side = np.c_[1.0 + 2.0 * k / 2000, k, np.zeros(2001)]
+    pts = np.concatenate([np.c_[np.zeros(2001), k, np.zeros(2001)], side])
+    q = np.stack([k[:-1], k[1:], 2001 + k[1:], 2001 + k[:-1]], axis=1)
+    strip = QuadMesh(pts, q, np.arange(4002), np.c_[k[:-1], -np.ones(2000, int)], k, -np.ones(2))
+    p = strip.points[q]
+    exact = float(np.median(np.linalg.norm(p - np.roll(p, -1, axis=1), axis=2)))
+    assert median_edge(strip, np.arange(2000)) == pytest.approx(exact, rel=0.01)
+    assert median_edge(strip, np.arange(2000), most=5000) == exact
+    # groups at once, as one at a time
+    groups = [np.arange(0, 700), np.array([], dtype=np.int64), np.arange(650, 2000), np.arange(3)]
+    want = [median_edge(strip, g) for g in groups]
+    assert median_edges(strip, groups).tolist() == want
 
 
 def test_no_bone_is_longer_than_the_longest_allowed():

@@ -106,11 +106,12 @@ def _make_chain(
     width: float,
     method: str,
     quads: np.ndarray,
-    mesh_quads: QuadMesh,
+    edge: float,
     cap_edge: np.ndarray | None = None,
 ) -> Chain:
+    """A chain of lock ``quads`` (their median side ``edge``) along ``line``."""
     line = polyline.drop_repeats(np.asarray(line, dtype=float), 1e-9 * diag)
-    joints, at = chain_joints(line, params, diag, median_edge(mesh_quads, quads))
+    joints, at = chain_joints(line, params, diag, edge)
     hold_at = None
     if cap_edge is not None and len(line) >= 2:
         hold_at = float(polyline.point_segment_distance(np.asarray(cap_edge)[None], line)[1][0])
@@ -129,16 +130,32 @@ def _make_chain(
     )
 
 
-def median_edge(quads: QuadMesh, which: np.ndarray) -> float:
-    """Median length of the sides of quads ``which`` ((k,) int; a triangle's repeated corner
-    makes no side): 0 for none."""
-    q = quads.quads[np.asarray(which, dtype=np.int64)]
-    if len(q) == 0:
-        return 0.0
+def median_edges(quads: QuadMesh, groups: list[np.ndarray], most: int = 128) -> np.ndarray:
+    """Median length of the sides of each group of quads (``groups``: (k,) int each; a
+    triangle's repeated corner makes no side), over at most ``most`` of a group's quads evenly
+    spread (a lock's edges vary slowly): (g,) float, 0 for a group with none. All groups in
+    one pass: a lock at a time costs more than the rest of the phase."""
+    picks = []
+    for g in groups:  # locks: tens to hundreds
+        g = np.asarray(g, dtype=np.int64)
+        picks.append(g[np.linspace(0, len(g) - 1, most).astype(np.int64)] if len(g) > most else g)
+    out = np.zeros(len(picks))
+    if not picks or not sum(map(len, picks)):
+        return out
+    q = quads.quads[np.concatenate(picks)]
     p = quads.points
     side = np.linalg.norm(p[q] - p[np.roll(q, -1, axis=1)], axis=2).ravel()
-    side = side[side > 0]
-    return float(np.median(side)) if len(side) else 0.0
+    # each group's sides are one run, in group order
+    end = 4 * np.cumsum([len(g) for g in picks])
+    for k, (a, b) in enumerate(zip(np.r_[0, end[:-1]], end, strict=True)):
+        run = side[a:b]
+        run = run[run > 0]
+        m = len(run)
+        if m:  # np.median's middle value, or mean of the middle two, by one partition
+            h = m // 2
+            part = np.partition(run, (h - 1, h) if m % 2 == 0 else h)
+            out[k] = part[h] if m % 2 else 0.5 * (part[h - 1] + part[h])
+    return out
 
 
 @dataclass(frozen=True)
@@ -290,10 +307,11 @@ def lock_chains(
     chains: list[Chain] = []
     quad_chain = np.full(quads.n_quads, -1, dtype=np.int64)
     methods: dict[str, int] = {}
-    for lk in locks.locks:
+    edges = median_edges(quads, [lk.quads for lk in locks.locks])
+    for lk, edge in zip(locks.locks, edges, strict=True):
         c = len(chains)
         chain = _make_chain(mesh_index, lk.kind, (), lk.line, params, diag, f"{label}_{c}",
-                            lk.width, lk.root_method, lk.quads, quads, lk.cap_edge)  # fmt: skip
+                            lk.width, lk.root_method, lk.quads, edge, lk.cap_edge)  # fmt: skip
         if lk.kind == "lock" and is_round(quads, lk.quads, chain.line):
             chain = replace(chain, round=True)
         chains.append(chain)
@@ -585,7 +603,7 @@ def _merge(items, i: int, j: int, quads, params: ChainParams, diag: float) -> No
         width,
         big.chain.root_method,
         q,
-        quads[big.chain.mesh],
+        float(median_edges(quads[big.chain.mesh], [q])[0]),
     )
     a.chain = chain
     a.quads = q
