@@ -121,6 +121,15 @@ def test_weld_means_and_keeps_far_points():
     np.testing.assert_allclose(welded[0], [0.0005, 0, 0])
     welded, vmap = weld(pts, 0.0)
     assert vmap.tolist() == [0, 1, 2, 3]
+    # transitive (the ends of the run are 0.012 apart), numbered by first member, the points in
+    # no pair renumbered past the groups before them and kept bit for bit
+    run = np.array(
+        [[9, 0, 0], [0, 0, 0], [-1.25, -0.0, 3], [0.006, 0, 0], [0.012, 0, 0], [7, 7, 7]]
+    )
+    welded, vmap = weld(run, 0.01)
+    assert vmap.tolist() == [0, 1, 2, 1, 1, 3]
+    np.testing.assert_array_equal(welded[[0, 2, 3]], run[[0, 2, 5]])
+    assert welded[1].tolist() == [(0.0 + 0.006 + 0.012) / 3, 0.0, 0.0]  # summed in input order
 
 
 def test_double_sided_card_sets_duplicates_aside():

@@ -98,14 +98,22 @@ def weld(points: np.ndarray, tolerance: float) -> tuple[np.ndarray, np.ndarray]:
         pairs = tree.query_pairs(float(tolerance), output_type="ndarray")
     if len(pairs) == 0:
         return points.copy(), np.arange(n, dtype=np.int64)
-    n_groups, labels = topology.components(pairs[:, 0], pairs[:, 1], n)
-    first = np.full(n_groups, n, dtype=np.int64)
-    np.minimum.at(first, labels, np.arange(n, dtype=np.int64))
-    relabel = np.empty(n_groups, dtype=np.int64)
-    relabel[np.argsort(first, kind="stable")] = np.arange(n_groups, dtype=np.int64)
-    vertex_map = relabel[labels]
-    size = np.bincount(vertex_map, minlength=n_groups).astype(np.float64)
-    return group_sum(points, vertex_map, n_groups) / size[:, None], vertex_map
+    # the groups among the points in a pair only (a few, most often): each is numbered by its
+    # first point, and the points in none keep theirs, shifted past the groups before them
+    ids = np.unique(pairs)
+    local = np.searchsorted(ids, pairs)
+    m, lab = topology.components(local[:, 0], local[:, 1], len(ids))
+    first = np.full(m, n, dtype=np.int64)
+    np.minimum.at(first, lab, ids)
+    root = np.arange(n, dtype=np.int64)
+    root[ids] = first[lab]
+    is_root = root == np.arange(n)
+    number = np.cumsum(is_root) - 1
+    vertex_map = number[root]
+    welded = points[is_root] + 0.0  # as a group's sum: -0.0 becomes 0.0
+    size = np.bincount(lab, minlength=m).astype(np.float64)
+    welded[number[first]] = group_sum(points[ids], lab, m) / size[:, None]
+    return welded, vertex_map
 
 
 # cells a little wider than the tolerance, so that rounding in the cell index never puts two
