@@ -325,13 +325,12 @@ def joint_spacing(
     even = params.bone_length is not None
     tol = params.tolerance
     longest = params.max_bone_length
-    auto = tol == "auto" and not even
     if tol == "auto":
         tol = None if even else AUTO_TOLERANCE
     if longest == "auto":
         longest = None if even else AUTO_MAX_BONE
     tolerance = resolve_length(tol, diag)
-    if auto and tolerance is not None:
+    if params.tolerance == "auto" and not even:  # a tolerance given is kept as given
         tolerance = max(tolerance, AUTO_TOLERANCE_EDGES * edge)
     return tolerance, resolve_length(longest, diag)
 

@@ -140,21 +140,18 @@ def median_edges(quads: QuadMesh, groups: list[np.ndarray], most: int = 128) -> 
         g = np.asarray(g, dtype=np.int64)
         picks.append(g[np.linspace(0, len(g) - 1, most).astype(np.int64)] if len(g) > most else g)
     out = np.zeros(len(picks))
-    if not picks or not sum(map(len, picks)):
+    end = 4 * np.cumsum([len(g) for g in picks], dtype=np.int64)
+    if not len(end) or not end[-1]:
         return out
     q = quads.quads[np.concatenate(picks)]
     p = quads.points
     side = np.linalg.norm(p[q] - p[np.roll(q, -1, axis=1)], axis=2).ravel()
     # each group's sides are one run, in group order
-    end = 4 * np.cumsum([len(g) for g in picks])
     for k, (a, b) in enumerate(zip(np.r_[0, end[:-1]], end, strict=True)):
         run = side[a:b]
         run = run[run > 0]
-        m = len(run)
-        if m:  # np.median's middle value, or mean of the middle two, by one partition
-            h = m // 2
-            part = np.partition(run, (h - 1, h) if m % 2 == 0 else h)
-            out[k] = part[h] if m % 2 else 0.5 * (part[h - 1] + part[h])
+        if len(run):
+            out[k] = short_median(run)
     return out
 
 
