@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 from scipy.spatial import cKDTree
 
-from hairrig_usd.geometry.proximity import point_triangle_distance
+from hairrig_usd.geometry.proximity import nearest_candidate
 
 # ----------------------------------------------------------------------------- reading a rig
 
@@ -903,20 +903,17 @@ class _NearestFace:
     a joint down its middle is as near its neighbour's border vertices as its own."""
 
     def __init__(self, points: np.ndarray, tris: np.ndarray, k: int = 16):
-        self.corners = [np.asarray(points, float)[tris[:, m]] for m in range(3)]
-        self.tree = cKDTree(sum(self.corners) / 3.0)
+        self.points = np.asarray(points, float)
+        self.tris = np.asarray(tris, np.int64)
+        self.tree = cKDTree(self.points[self.tris].mean(axis=1))
         self.k = min(k, len(tris))
 
     def __call__(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         q = np.asarray(q, float)
         _, cand = self.tree.query(q, k=self.k)
         cand = cand.reshape(len(q), -1)
-        a, b, c = (x[cand.ravel()] for x in self.corners)
-        d = point_triangle_distance(np.repeat(q, cand.shape[1], axis=0), a, b, c)
-        d = d.reshape(cand.shape)
-        best = np.argmin(d, axis=1)
-        rows = np.arange(len(q))
-        return d[rows, best], cand[rows, best]
+        d, best = nearest_candidate(q, cand, self.points, self.tris)
+        return d, cand[np.arange(len(q)), best]
 
 
 def _compare_near(truth: np.ndarray, gen: Sequence[np.ndarray], diag: float) -> dict:

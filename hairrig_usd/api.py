@@ -361,9 +361,11 @@ def prepare(
 
     t0 = time.perf_counter()
     # the phases (scipy, Triangle, potpourri3d) load only now: a file refused while it is read
-    # costs no more than the reading
+    # costs no more than the reading. Timed apart: a fixed cost that no size of hair changes.
     from . import pipeline
 
+    seconds["load"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
     try:
         result = pipeline.run([h.mesh for h in hair], params)
     except HairRigError as exc:

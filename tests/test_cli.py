@@ -168,6 +168,9 @@ def test_dry_run_writes_nothing_and_report(asset, tmp_path, capsys):
     assert prim["prim"] == "/Hair/hair" and prim["chains"] == 3
     assert set(prim["seconds"]) >= {"preprocess", "belts", "pillars", "chains", "weights"}
     assert prim["faces"] > 0 and prim["belts"] >= 3
+    # loading the phases' libraries is reported apart from running them, inside the total
+    assert set(data["phase_seconds"]) == {"open", "read", "load", "pipeline", "write"}
+    assert data["seconds"] == pytest.approx(sum(data["phase_seconds"].values()))
     assert "dry run" in capsys.readouterr().out
 
 

@@ -42,6 +42,24 @@ def test_closest_point_on_triangle_regions():
     np.testing.assert_allclose(got, [[1.0, 0, 0]], atol=1e-12)  # past the collinear end
 
 
+def test_nearest_candidate_is_the_exact_nearest_of_each_points_own_candidates():
+    from hairrig_usd.geometry.proximity import nearest_candidate, point_triangle_distance
+
+    rng = np.random.default_rng(3)
+    points = rng.normal(size=(60, 3))
+    tris = rng.integers(0, 60, size=(40, 3))
+    q = rng.normal(size=(25, 3))
+    cand = np.stack([rng.choice(40, size=6, replace=False) for _ in q])
+    d, col = nearest_candidate(q, cand, points, tris)
+    for i in range(len(q)):
+        corners = points[tris[cand[i]]]  # (6, 3, 3)
+        each = point_triangle_distance(np.repeat(q[i : i + 1], 6, axis=0), *corners.swapaxes(0, 1))
+        assert col[i] == np.argmin(each) and d[i] == each.min()
+    # the same triangle twice in a row of candidates: the first of equals
+    twice = np.c_[cand[:, :1], cand[:, :1]]
+    assert (nearest_candidate(q, twice, points, tris)[1] == 0).all()
+
+
 def test_contacts_are_the_pairs_within_reach_and_skip_leaves_some_out():
     from hairrig_usd.geometry.proximity import contacts, point_triangle_distance
 

@@ -16,6 +16,21 @@ def point_triangle_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray, c: np.n
     return norms(p - closest_points_on_triangles(p, a, b, c))
 
 
+def nearest_candidate(
+    q: np.ndarray, cand: np.ndarray, points: np.ndarray, tris: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Of the candidate triangles ``cand`` ((n, k) int rows of ``tris``) of each point ``q``
+    ((n, 3) float), the nearest by exact distance: its distance and its column in ``cand``
+    ((n,) each; the first of equals). A k-d tree's neighbours give the candidates."""
+    n, k = cand.shape
+    corners = tris[cand.ravel()]  # (n k, 3)
+    d = point_triangle_distance(
+        np.repeat(q, k, axis=0), *(np.take(points, corners[:, m], axis=0) for m in range(3))
+    ).reshape(n, k)
+    best = np.argmin(d, axis=1)
+    return d[np.arange(n), best], best
+
+
 def closest_points_on_triangles(p: np.ndarray, a: np.ndarray, b: np.ndarray, c: np.ndarray):
     """The point of each triangle ``(a, b, c)`` nearest ``p``, row by row: (k, 3) float.
 

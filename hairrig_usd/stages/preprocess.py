@@ -33,7 +33,7 @@ from scipy.spatial import cKDTree
 
 from ..errors import GeometryError
 from ..geometry import topology
-from ..geometry.proximity import point_triangle_distance, touching_cells
+from ..geometry.proximity import nearest_candidate, touching_cells
 from ..geometry.uv import corner_uvs, seams_apart
 from ..geometry.vectors import cross, group_sum
 from ..params import PreprocessParams
@@ -974,11 +974,7 @@ def _sample_distances(
         qq = q[lo : lo + 65536]
         dist, idx = tree.query(qq, k=kk)
         idx, dist = idx.reshape(len(qq), kk), dist.reshape(len(qq), kk)
-        cand = tb[ob[idx]].reshape(-1, 3)  # (n k, 3) corners
-        dd = point_triangle_distance(
-            np.repeat(qq, kk, axis=0), *(np.take(pb, cand[:, i], axis=0) for i in range(3))
-        )
-        d[lo : lo + 65536] = dd.reshape(len(qq), kk).min(axis=1)
+        d[lo : lo + 65536] = nearest_candidate(qq, ob[idx], pb, tb)[0]
         if kk == k:
             dk[lo : lo + 65536] = dist[:, -1]
     return d, dk
