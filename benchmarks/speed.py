@@ -2,8 +2,7 @@
 
 Synthetic hair (``scaled_hair``: 96 mixed strands, ribbons to flat bundles) at each size is
 rigged by ``usdrig`` in a fresh process, ``--runs`` times; reported are medians of the rigger's
-own per-phase ``seconds`` (from ``--report``), its total (open + read + load + pipeline + write:
-load is importing the phases' libraries, a cost no size of hair changes), the
+own per-phase ``seconds`` (from ``--report``), its total (open + read + pipeline + write), the
 process's peak resident memory, the floor (a fresh process opening the stage and writing an
 override layer with nothing in it, also a median) and total / floor; the floor with weights (a
 fresh process opening the stage, reading the hair meshes and writing a layer with the same
@@ -65,7 +64,7 @@ def measure_stage(src: Path, runs: int, work: Path, stem: str, extra: tuple = ()
         rig_runs.append(
             {
                 "phases": phases,
-                "top": dict(rep["phase_seconds"]),  # open / read / load / pipeline / write
+                "top": dict(rep["phase_seconds"]),  # open / read / pipeline / write
                 "total": rep["seconds"],
                 "maxrss_mb": rep["maxrss_kb"] / 1024.0,
                 "chains": rep["chains"],
@@ -158,16 +157,15 @@ def main(argv: list[str] | None = None) -> int:
             break  # larger sizes will not do better
     ok = [r for r in rows if "error" not in r]
     head = [
-        "faces", "strands", "load s", *PHASES, "total s", "floor s", "total/floor",
-        "floor+weights s", "total/(floor+weights)", "peak MB", "floor MB",
+        "faces", "strands", *PHASES, "total s", "floor s", "total/floor", "floor+weights s",
+        "total/(floor+weights)", "peak MB", "floor MB",
     ]  # fmt: skip
     text = _table(
         head,
         rows,
         "target",
         lambda r: [
-            r["faces"], r["strands"], _load(r), *[r["phases"][p] for p in PHASES], r["total"],
-            r["floor"],
+            r["faces"], r["strands"], *[r["phases"][p] for p in PHASES], r["total"], r["floor"],
             r["ratio"], r["floor_weights"], r["ratio_weights"], r["maxrss_mb"],
             r["floor_maxrss_mb"],
         ],
@@ -232,25 +230,19 @@ def measure_real(data: Path, runs: int, work: Path, synthetic: list[dict], smoke
 
 def real_table(rows: list[dict]) -> str:
     head = [
-        "model", "faces", "load s", *PHASES, "total s", "floor+weights s",
-        "total/(floor+weights)", "us/face", "synthetic faces", "synthetic us/face",
+        "model", "faces", *PHASES, "total s", "floor+weights s", "total/(floor+weights)",
+        "us/face", "synthetic faces", "synthetic us/face",
     ]  # fmt: skip
     return "real hair (usdrig --all)\n\n" + _table(
         head,
         rows,
         "model",
         lambda r: [
-            r["model"], r["faces"], _load(r), *[r["phases"][p] for p in PHASES], r["total"],
+            r["model"], r["faces"], *[r["phases"][p] for p in PHASES], r["total"],
             r["floor_weights"], r["ratio_weights"], r["us_per_face"],
             r.get("synthetic_faces", "-"), r.get("synthetic_us_per_face", float("nan")),
         ],
     )  # fmt: skip
-
-
-def _load(row: dict) -> float:
-    """Seconds the rigger spent loading its phases' libraries (scipy, Triangle): part of the
-    total, and the same at every size."""
-    return row["top"].get("load", float("nan"))
 
 
 def _table(head: list[str], rows: list[dict], label: str, cells) -> str:
