@@ -309,9 +309,10 @@ def test_lock_metrics_give_chains_to_cards_with_no_vertex_inside(tmp_path):
     "its root region only (the other side's cross-sections have 2 of 4 segments within 1.05 x "
     "the scalp's radius, the next at 1.052-1.058, and a band needs more than half), so one "
     "tail's lock takes half the band and turning its chain moves the band. Seeds 0-8 leak over "
-    "1% on 6 of 9 heads: on 5 the band's last row, lifting off the scalp (1.2-1.4 x its "
-    "radius) to the tie past where the band stops hugging, which no share of a cross-section "
-    "reaches; on 1 no band is found (its tails part 4 slabs from the root region, not 3)",
+    "1% on 6 of 9 heads: this one and part of seed 3 by the share above; seeds 3, 5, 6 and 8 "
+    "by the band's last row, lifting off the scalp (1.2-1.4 x its radius) to the tie past "
+    "where the band stops hugging, which no share of a cross-section reaches; seed 1 finds "
+    "no band (its tails part 4 slabs from the root region, not 3 at most)",
 )
 def test_low_poly_twin_tails_leave_their_band_still(tmp_path):
     from hairrig_usd.cli import main as usdrig
