@@ -269,7 +269,8 @@ class ChainParams:
     # chain strays more than ``tolerance`` from the lock's centre line (None: keep them all),
     # and no bone is longer than ``max_bone_length``, so long locks still bend. "auto" is
     # AUTO_TOLERANCE / AUTO_MAX_BONE, unless ``bone_length`` asks for even bones instead; the
-    # auto tolerance is also never below AUTO_TOLERANCE_EDGES of the lock's median edge.
+    # auto tolerance is also never below AUTO_TOLERANCE_EDGES of the lock's median edge, nor
+    # AUTO_TOLERANCE_WIDTHS of its width.
     tolerance: float | str | None = "auto"  # largest chain-to-centre-line deviation
     max_bone_length: float | str | None = "auto"
     bone_length: float | str | None = None  # resample joints to this spacing
@@ -315,13 +316,17 @@ AUTO_MAX_BONE = "15%"
 # of the lock can follow: the auto tolerance does not chase it (it only tells on low-poly hair,
 # whose edges are 5-10% of its size; on meshes of small edges 1% is the larger).
 AUTO_TOLERANCE_EDGES = 0.5
+# A bend of the centre line well inside the lock's own width is not a bend of the lock: a thick
+# tail's line sways inside it, and a joint there moves no part of its outline. A fifth of the
+# width: twin tails (0.74-0.78 of the hair's size, and thick) keep their curves in 7-8 joints.
+AUTO_TOLERANCE_WIDTHS = 0.2
 
 
 def joint_spacing(
-    params: ChainParams, diag: float, edge: float = 0.0
+    params: ChainParams, diag: float, edge: float = 0.0, width: float = 0.0
 ) -> tuple[float | None, float | None]:
     """The tolerance and longest bone of ``params`` in scene units (None: not applied), for a
-    lock whose median edge is ``edge`` long."""
+    lock whose median edge is ``edge`` long and ``width`` wide."""
     even = params.bone_length is not None
     tol = params.tolerance
     longest = params.max_bone_length
@@ -331,7 +336,7 @@ def joint_spacing(
         longest = None if even else AUTO_MAX_BONE
     tolerance = resolve_length(tol, diag)
     if params.tolerance == "auto" and not even:  # a tolerance given is kept as given
-        tolerance = max(tolerance, AUTO_TOLERANCE_EDGES * edge)
+        tolerance = max(tolerance, AUTO_TOLERANCE_EDGES * edge, AUTO_TOLERANCE_WIDTHS * width)
     return tolerance, resolve_length(longest, diag)
 
 

@@ -88,6 +88,19 @@ def test_auto_tolerance_does_not_chase_the_wander_of_a_coarse_lock():
     assert len(chain_joints(line, given, 1.0, edge=0.1)[0]) == 9
 
 
+def test_auto_tolerance_keeps_a_thick_lock_s_bends_not_its_sway():
+    # a line swaying 1.5% of the size either way, bending once by 10% half way down
+    s = np.linspace(0.0, 0.4, 17)
+    sway = 0.015 * (-1.0) ** np.arange(17) + 0.1 * np.minimum(s, 0.4 - s) / 0.2
+    line = np.stack([sway, -s, np.zeros(17)], 1) + HEAD_CENTER
+    auto = ChainParams(max_bone_length=None)
+    assert len(chain_joints(line, auto, 1.0, width=0.01)[0]) == 17  # a thin lock: every kink
+    thick = chain_joints(line, auto, 1.0, width=0.2)[0]  # a fifth of the width is 4%
+    assert len(thick) == 3 and abs(thick[1, 0] - HEAD_CENTER[0] - 0.1) < 0.02  # root, bend, tip
+    given = ChainParams(tolerance=0.01, max_bone_length=None)
+    assert len(chain_joints(line, given, 1.0, width=0.2)[0]) == 17
+
+
 def test_median_edges_of_locks_skip_a_triangle_s_repeated_corner():
     from hairrig_usd.stages.chains import median_edges
 

@@ -8,7 +8,8 @@ future-work item ("make the number of bones adjustable to the required accuracy"
 * ``tolerance``: the largest distance allowed between the chain and the lock's centre line.
   Joints are dropped in Douglas-Peucker order of significance, so straight runs lose joints
   first and a larger tolerance never gives more joints (default 1% of the hair's size, or half
-  the lock's median edge where that is more: a low-poly lock cannot follow finer joints);
+  the lock's median edge or a fifth of its width where more: a low-poly lock cannot follow
+  finer joints, and a sway inside a thick lock is not a bend of it);
 * ``max_bone_length``: no bone longer than this (default 15%), so a long lock still bends;
 * ``bone_length``: joints resampled evenly at about this spacing instead of the defaults;
 * ``max_joints``: at most this many joints per chain (end joint included), most significant kept;
@@ -48,10 +49,11 @@ DROP_FACTOR = 3.0  # a merge keeps both strands' motion on their mean line; a dr
 
 
 def chain_joints(
-    line: np.ndarray, params: ChainParams, diag: float, edge: float = 0.0
+    line: np.ndarray, params: ChainParams, diag: float, edge: float = 0.0, width: float = 0.0
 ) -> tuple[np.ndarray, np.ndarray]:
     """Joints for one root-first centre line under the level-of-detail settings, for a lock
-    whose median edge is ``edge`` long (:func:`~hairrig_usd.params.joint_spacing`).
+    whose median edge is ``edge`` long and ``width`` wide
+    (:func:`~hairrig_usd.params.joint_spacing`).
 
     Returns joint positions (j, 3) float and their arc-length positions along ``line`` (j,).
     """
@@ -62,7 +64,7 @@ def chain_joints(
         p = line[:1]
         return np.vstack([p, p + [0.0, -1e-3 * diag, 0.0]]), np.array([0.0, 1e-3 * diag])
     bone_length = resolve_length(params.bone_length, diag)
-    tolerance, longest = joint_spacing(params, diag, edge)
+    tolerance, longest = joint_spacing(params, diag, edge, width)
     pts, at = line, cum
     if bone_length:
         n = max(1, int(round(total / bone_length)))
@@ -109,9 +111,10 @@ def _make_chain(
     edge: float,
     cap_edge: np.ndarray | None = None,
 ) -> Chain:
-    """A chain of lock ``quads`` (their median side ``edge``) along ``line``."""
+    """A chain of lock ``quads`` (their median side ``edge``, the lock ``width`` wide) along
+    ``line``."""
     line = polyline.drop_repeats(np.asarray(line, dtype=float), 1e-9 * diag)
-    joints, at = chain_joints(line, params, diag, edge)
+    joints, at = chain_joints(line, params, diag, edge, float(width))
     hold_at = None
     if cap_edge is not None and len(line) >= 2:
         hold_at = float(polyline.point_segment_distance(np.asarray(cap_edge)[None], line)[1][0])
