@@ -343,6 +343,16 @@ def test_chain_frames_handle_repeats_and_a_single_joint():
     assert np.allclose(one[0, :3, :3] @ one[0, :3, :3].T, np.eye(3))
 
 
+@pytest.mark.parametrize("hint", [None, (0.0, 0.0, -2.0), (1.0, 0.0, 0.0)])
+def test_chain_frames_of_a_first_bone_along_the_up_hint(hint):
+    # the hint gives no +X then: another axis does (a random soup's chain ran down +Z)
+    axis = np.array([0.0, 0.0, 1.0]) if hint is None else np.asarray(hint) / np.linalg.norm(hint)
+    j = np.array([[0.0, 0.0, 0.0], 0.5 * axis, 0.5 * axis + [0.0, 0.3, 0.0]])
+    m = chain_frames(j, None if hint is None else np.asarray(hint))
+    assert np.isfinite(m).all() and np.allclose(np.linalg.det(m[:, :3, :3]), 1.0)
+    assert np.allclose(m[0, 1, :3], axis) and abs(m[0, 0, :3] @ axis) < 1e-9
+
+
 def test_joint_names_unique_and_readable():
     hair = make_hair(("ribbon", "tube"), n_strands=6, seed=9)
     m1 = _synth_mesh(hair)

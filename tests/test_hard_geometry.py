@@ -7,7 +7,7 @@ from collections import Counter
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 from hairrig_usd import pipeline
@@ -132,6 +132,7 @@ def test_indices_out_of_range_and_count_mismatch():
     n_faces=st.integers(1, 40),
     seed=st.integers(0, 2**31 - 1),
 )
+@example(n_points=4, n_faces=2, seed=102260)  # a chain whose first bone runs along +Z (found in CI)
 def test_random_meshes_never_crash_and_weight_everything(n_points, n_faces, seed):
     rng = np.random.default_rng(seed)
     pts = rng.normal(size=(n_points, 3)) * rng.choice([1e-3, 1.0, 1e3])

@@ -78,7 +78,7 @@ def chain_frames(joints: np.ndarray, up_hint: np.ndarray | None = None) -> np.nd
     y = bone_directions(joints)
     ref = np.array([0.0, 0.0, 1.0]) if up_hint is None else _unit(np.asarray(up_hint, float))
     x0 = cross(y[0], ref)
-    for alt in ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0)):
+    for alt in (np.array([1.0, 0.0, 0.0]), np.array([0.0, 1.0, 0.0])):
         if np.linalg.norm(x0) >= 1e-6:
             break
         x0 = cross(y[0], alt)
