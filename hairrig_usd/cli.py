@@ -214,7 +214,8 @@ def add_rig_options(p: argparse.ArgumentParser, *, outputs: bool = False) -> Non
         type=_length,
         metavar="LEN",
         help="largest distance from chain to the lock's centre line (fewer joints; default 1%% "
-        "of the hair's size, or half the lock's median edge where that is more)",
+        "of the hair's size, or half the lock's median edge or a fifth of its width where that "
+        "is more)",
     )
     rig.add_argument(
         "--max-bone-length",
